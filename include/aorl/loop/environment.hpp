@@ -48,6 +48,9 @@ class Environment {
 
   /// Applies action a_t (action units) and advances one frame. Does not allocate or throw.
   virtual const Step& step(const Eigen::Ref<const Eigen::VectorXd>& action) = 0;
+
+  /// The current frame: after reset() frame 0 (with `applied` zero), after step() the frame it produced.
+  virtual const Step& current() const = 0;
 };
 
 }  // namespace aorl::loop

@@ -1,0 +1,17 @@
+#pragma once
+// Each subcommand lives in its own file and registers itself on the top-level app.
+
+#include <CLI/CLI.hpp>
+
+namespace aorl::cli {
+
+void add_simulate(CLI::App& app);
+void add_tune_integrator(CLI::App& app);
+void add_calibrate(CLI::App& app);
+void add_scenario(CLI::App& app);
+#ifdef AORL_RL_COMMANDS
+void add_train(CLI::App& app);
+void add_evaluate(CLI::App& app);
+#endif
+
+}  // namespace aorl::cli

@@ -1,0 +1,83 @@
+#include "common.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "aorl/analysis/statistics.hpp"
+#include "aorl/analysis/writers.hpp"
+#include "aorl/core/error.hpp"
+
+namespace aorl::cli {
+
+void ScenarioOptions::add_to(CLI::App& app) {
+  app.add_option("--scenario", scenario, "Preset name (" + fmt::format("{}", fmt::join(config::preset_names(), ", ")) +
+                                             ") or a TOML scenario file")
+      ->capture_default_str();
+  app.add_option("--set", overrides, "Override a scenario key, e.g. --set loop.lag_frames=2 (repeatable)");
+}
+
+config::Scenario ScenarioOptions::load() const { return config::load_scenario(scenario, overrides); }
+
+std::filesystem::path prepare_output(const std::string& out, const config::Scenario& scenario) {
+  const std::filesystem::path dir(out);
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) fail("{}: cannot create the output folder: {}", dir.string(), ec.message());
+  std::ofstream file(dir / "scenario.toml");
+  if (!file) fail("{}: cannot write", (dir / "scenario.toml").string());
+  file << "# Fully resolved scenario; load it with --scenario " << (dir / "scenario.toml").string() << "\n"
+       << config::to_toml(scenario) << "\n";
+  return dir;
+}
+
+void write_telemetry(const std::filesystem::path& dir, const std::string& stem, const loop::Telemetry& t) {
+  const auto n = static_cast<Eigen::Index>(t.frames());
+  Eigen::MatrixXd table(n, 12);
+  for (Eigen::Index k = 0; k < n; ++k) table(k, 0) = static_cast<double>(k) / t.rate_hz;
+  table.middleCols(1, 2) = t.disturbance;
+  table.middleCols(3, 2) = t.residual;
+  table.middleCols(5, 2) = t.observation;
+  table.middleCols(7, 2) = t.command;
+  table.middleCols(9, 2) = t.correction;
+  table.col(11) = t.reward;
+  const std::vector<std::string> columns{"t_s",   "dist_x", "dist_y", "res_x", "res_y", "obs_x",
+                                         "obs_y", "cmd_x",  "cmd_y",  "dm_x",  "dm_y",  "reward"};
+  analysis::write_csv(dir / (stem + ".csv"), columns, table);
+  analysis::write_fits_table(dir / (stem + ".fits"), columns, table);
+}
+
+void write_residual_psd(const std::filesystem::path& dir, const std::string& stem, const loop::Telemetry& t) {
+  const int segment = static_cast<int>(std::min<std::size_t>(t.frames(), 1024));
+  const analysis::Psd psd = analysis::welch_psd(t.residual, t.rate_hz, segment);
+  Eigen::MatrixXd table(psd.frequency_hz.size(), 1 + psd.power.cols());
+  table.col(0) = psd.frequency_hz;
+  table.rightCols(psd.power.cols()) = psd.power;
+  analysis::write_csv(dir / (stem + ".csv"), {"frequency_hz", "psd_x", "psd_y"}, table);
+}
+
+nlohmann::json rms_json(const Eigen::Ref<const Eigen::MatrixXd>& residual) {
+  const analysis::Rms r = analysis::rms(residual);
+  return {{"rms", r.total}, {"rms_x", r.per_axis[0]}, {"rms_y", r.per_axis[1]}};
+}
+
+bool show_progress() { return isatty(STDERR_FILENO) != 0; }
+
+void progress_line(const std::string& text) {
+  if (!show_progress()) return;
+  std::fprintf(stderr, "\r\033[K%s", text.c_str());
+  std::fflush(stderr);
+}
+
+void progress_done() {
+  if (show_progress()) std::fprintf(stderr, "\n");
+}
+
+std::size_t frames_for(const config::Scenario& scenario, double seconds) {
+  if (!(seconds > 0.0)) fail("--seconds = {} must be positive", seconds);
+  return std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(seconds * scenario.loop.rate_hz)));
+}
+
+}  // namespace aorl::cli

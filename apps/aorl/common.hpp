@@ -1,0 +1,51 @@
+#pragma once
+// Pieces shared by the subcommands: scenario options, output folders, telemetry and PSD files, progress.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "aorl/config/scenario.hpp"
+#include "aorl/loop/closed_loop.hpp"
+
+namespace aorl::cli {
+
+/// --scenario and --set, shared by every subcommand that runs a scenario.
+struct ScenarioOptions {
+  std::string scenario = "vibrations";
+  std::vector<std::string> overrides;
+
+  void add_to(CLI::App& app);
+  config::Scenario load() const;
+};
+
+/// Creates the output folder (and parents) and writes the resolved scenario to DIR/scenario.toml.
+std::filesystem::path prepare_output(const std::string& out, const config::Scenario& scenario);
+
+/// Writes telemetry as DIR/<stem>.csv and DIR/<stem>.fits with columns t_s, dist_x/y, res_x/y, obs_x/y (lambda/D),
+/// cmd_x/y, dm_x/y (rad RMS), reward.
+void write_telemetry(const std::filesystem::path& dir, const std::string& stem, const loop::Telemetry& telemetry);
+
+/// Writes the Welch PSD of the residual (columns frequency_hz, psd_x, psd_y in (lambda/D)^2/Hz) to DIR/<stem>.csv.
+void write_residual_psd(const std::filesystem::path& dir, const std::string& stem, const loop::Telemetry& telemetry);
+
+/// RMS fields {rms, rms_x, rms_y} of a residual, lambda/D.
+nlohmann::json rms_json(const Eigen::Ref<const Eigen::MatrixXd>& residual);
+
+/// Whether progress lines should be shown (standard error is a terminal).
+bool show_progress();
+
+/// Prints a progress line that overwrites itself on a terminal (no-op otherwise).
+void progress_line(const std::string& text);
+
+/// Ends a progress line.
+void progress_done();
+
+/// Number of frames in `seconds` at the scenario's loop rate (at least 1).
+std::size_t frames_for(const config::Scenario& scenario, double seconds);
+
+}  // namespace aorl::cli

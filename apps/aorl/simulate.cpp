@@ -1,0 +1,85 @@
+// aorl simulate: run one controller in closed loop and write its residuals, commands, PSD and summary.
+
+#include "aorl/analysis/writers.hpp"
+#include "aorl/control/integrator.hpp"
+#include "aorl/core/error.hpp"
+#include "aorl/loop/tiptilt_env.hpp"
+#include "commands.hpp"
+#include "common.hpp"
+
+namespace aorl::cli {
+
+void add_simulate(CLI::App& app) {
+  struct Options {
+    ScenarioOptions scenario;
+    std::string controller = "integrator";
+    double gain = -1.0;
+    double leak = 0.0;
+    double seconds = 10.0;
+    double tune_seconds = 1.0;
+    std::uint64_t seed = 1;
+    std::string out;
+  };
+  auto options = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand("simulate", "Run a controller in closed loop; write telemetry, PSD and summary");
+  options->scenario.add_to(*cmd);
+  cmd->add_option("--controller", options->controller, "none | integrator")
+      ->check(CLI::IsMember({"none", "integrator"}))
+      ->capture_default_str();
+  cmd->add_option("--gain", options->gain, "Integrator loop gain; default: the optimal gain, tuned first");
+  cmd->add_option("--leak", options->leak, "Integrator leak per frame (0 = pure integrator)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd->add_option("--seconds", options->seconds, "Closed-loop duration, s (one episode)")->capture_default_str();
+  cmd->add_option("--tune-seconds", options->tune_seconds, "Duration of each run of the gain search, s")
+      ->capture_default_str();
+  cmd->add_option("--seed", options->seed, "Seed of the disturbance and noise realization")->capture_default_str();
+  cmd->add_option("--out", options->out, "Output folder")->required();
+
+  cmd->callback([options] {
+    config::Scenario scenario = options->scenario.load();
+    const std::size_t frames = frames_for(scenario, options->seconds);
+    const std::filesystem::path dir = prepare_output(options->out, scenario);
+
+    std::unique_ptr<control::Controller> controller;
+    double gain = 0.0;
+    if (options->controller == "integrator") {
+      gain = options->gain;
+      if (gain < 0.0) {
+        progress_line("tuning the integrator gain...");
+        gain = control::tune_integrator(scenario, options->tune_seconds, options->seed).gain;
+        progress_done();
+      }
+      controller = std::make_unique<control::Integrator>(gain, options->leak);
+    } else {
+      controller = std::make_unique<control::OpenLoop>();
+    }
+
+    config::Scenario run = scenario;
+    run.loop.episode_length = static_cast<int>(frames);
+    loop::TipTiltEnvironment env(run);
+    const loop::Telemetry telemetry = loop::run_closed_loop(env, *controller, options->seed, frames, [&](std::size_t k) {
+      progress_line(fmt::format("simulate: {}/{} frames", k, frames));
+    });
+    progress_done();
+
+    write_telemetry(dir, "telemetry", telemetry);
+    write_residual_psd(dir, "residual_psd", telemetry);
+    nlohmann::json summary = rms_json(telemetry.residual);
+    summary["controller"] = options->controller;
+    summary["gain"] = gain;
+    summary["leak"] = options->leak;
+    summary["seed"] = options->seed;
+    summary["seconds"] = options->seconds;
+    summary["frames"] = frames;
+    summary["scenario"] = scenario.name;
+    summary["runaway_frames"] = telemetry.runaway_frames;
+    summary["units"] = {{"rms", "lambda/D"}, {"gain", "dimensionless loop gain"}};
+    analysis::write_json(dir / "summary.json", summary);
+    std::printf("%s on %s: RMS %.4f lambda/D (x %.4f, y %.4f), gain %.3f -> %s\n", options->controller.c_str(),
+                scenario.name.c_str(), summary["rms"].get<double>(), summary["rms_x"].get<double>(),
+                summary["rms_y"].get<double>(), gain, dir.string().c_str());
+  });
+}
+
+}  // namespace aorl::cli

@@ -1,0 +1,114 @@
+// The embedded scenario presets. Each reproduces one of the paper's experiments; docs/configuration.md explains the
+// choices that the paper leaves open (vibration amplitudes, power-law RMS).
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "aorl/config/scenario.hpp"
+#include "aorl/core/error.hpp"
+
+namespace aorl::config {
+namespace {
+
+// Amplitudes halve with frequency so that the integrator corrects the slowest line well, the middle one barely and
+// amplifies the fastest (its rejection is > 1 above ~40 Hz at lag 3): useful but limited, as in the paper's figure 3.
+constexpr const char* kVibrations = R"toml(name = "vibrations"
+description = "Three vibrations per axis (paper section 3.1): x 13/37/91 Hz, y 11/43/87 Hz, 1 kHz, lag 3"
+
+[loop]
+rate_hz = 1000.0
+lag_frames = 3
+episode_length = 500
+
+[[disturbance.vibration]]
+axis = "x"
+frequency_hz = 13.0
+amplitude = 0.5
+
+[[disturbance.vibration]]
+axis = "x"
+frequency_hz = 37.0
+amplitude = 0.25
+
+[[disturbance.vibration]]
+axis = "x"
+frequency_hz = 91.0
+amplitude = 0.125
+
+[[disturbance.vibration]]
+axis = "y"
+frequency_hz = 11.0
+amplitude = 0.5
+
+[[disturbance.vibration]]
+axis = "y"
+frequency_hz = 43.0
+amplitude = 0.25
+
+[[disturbance.vibration]]
+axis = "y"
+frequency_hz = 87.0
+amplitude = 0.125
+)toml";
+
+constexpr const char* kPowerLaw = R"toml(name = "powerlaw"
+description = "Temporal power law f^-8/3 above 2 Hz on both axes, 1 lambda/D RMS, new 500 ms realization per episode (paper section 3.2)"
+
+[loop]
+rate_hz = 1000.0
+lag_frames = 3
+episode_length = 500
+
+[disturbance.power_law]
+index = -2.6666666666666665
+f_min_hz = 2.0
+rms = 1.0
+)toml";
+
+// The paper's lab experiment of section 4.3 in simulation: an 18 Hz loop with 2 frames of lag (the lab had 2-3).
+constexpr const char* kVaryingVibration = R"toml(name = "varying-vibration"
+description = "One x vibration, amplitude U(0,1) lambda/D, frequency U(0,1.8) Hz, redrawn every 500 frames, 18 Hz loop (paper section 4.3)"
+
+[loop]
+rate_hz = 18.0
+lag_frames = 2
+episode_length = 500
+
+[disturbance.varying_vibration]
+axis = "x"
+amplitude_min = 0.0
+amplitude_max = 1.0
+frequency_min_hz = 0.0
+frequency_max_hz = 1.8
+redraw_every = 500
+
+[reward]
+scale = 1.0
+)toml";
+
+const std::map<std::string, const char*>& presets() {
+  static const std::map<std::string, const char*> table{
+      {"vibrations", kVibrations}, {"powerlaw", kPowerLaw}, {"varying-vibration", kVaryingVibration}};
+  return table;
+}
+
+}  // namespace
+
+std::vector<std::string> preset_names() {
+  std::vector<std::string> names;
+  for (const auto& [name, text] : presets()) names.push_back(name);
+  return names;
+}
+
+std::string preset_toml(const std::string& name) {
+  const auto it = presets().find(name);
+  if (it == presets().end()) {
+    fail("unknown scenario '{}': not a file and not a preset (presets: {})", name, fmt::join(preset_names(), ", "));
+  }
+  return it->second;
+}
+
+}  // namespace aorl::config
