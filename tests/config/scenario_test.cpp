@@ -1,0 +1,134 @@
+#include "aorl/config/scenario.hpp"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "aorl/core/error.hpp"
+
+namespace aorl::config {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::string error_of(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  try {
+    parse_scenario(text, "test.toml", ".", overrides);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Scenario, VibrationsPresetIsThePapers) {
+  const Scenario s = load_scenario("vibrations");
+  EXPECT_EQ(s.loop.rate_hz, 1000.0);
+  EXPECT_EQ(s.loop.lag_frames, 3);
+  EXPECT_EQ(s.loop.episode_length, 500);
+  ASSERT_EQ(s.disturbance.vibration.size(), 6u);
+  std::vector<double> x, y;
+  for (const auto& v : s.disturbance.vibration) (v.axis == 0 ? x : y).push_back(v.frequency_hz);
+  EXPECT_EQ(x, (std::vector<double>{13, 37, 91}));
+  EXPECT_EQ(y, (std::vector<double>{11, 43, 87}));
+  EXPECT_FALSE(s.disturbance.power_law.has_value());
+  EXPECT_EQ(s.reward.scale, 4.0);
+  EXPECT_EQ(s.optics.pupil_samples, 64);
+}
+
+TEST(Scenario, PowerLawAndVaryingPresets) {
+  const Scenario p = load_scenario("powerlaw");
+  ASSERT_TRUE(p.disturbance.power_law.has_value());
+  EXPECT_NEAR(p.disturbance.power_law->index, -8.0 / 3.0, 1e-12);
+  EXPECT_EQ(p.disturbance.power_law->f_min_hz, 2.0);
+  const Scenario v = load_scenario("varying-vibration");
+  EXPECT_EQ(v.loop.rate_hz, 18.0);
+  ASSERT_TRUE(v.disturbance.varying_vibration.has_value());
+  EXPECT_EQ(v.disturbance.varying_vibration->frequency_max_hz, 1.8);
+  EXPECT_EQ(v.disturbance.varying_vibration->redraw_every, 500);
+}
+
+TEST(Scenario, KeysNotSetTakeDefaults) {
+  const Scenario s = parse_scenario("[loop]\nlag_frames = 2\n", "t.toml", ".");
+  EXPECT_EQ(s.loop.lag_frames, 2);
+  EXPECT_EQ(s.loop.rate_hz, 1000.0);
+  EXPECT_EQ(s.optics.focal_q, 2);
+  EXPECT_TRUE(s.disturbance.vibration.empty());
+}
+
+TEST(Scenario, UnknownKeyIsAnErrorNamingIt) {
+  EXPECT_THAT(error_of("[loop]\nlag_frame = 2\n"), HasSubstr("'loop.lag_frame'"));
+  EXPECT_THAT(error_of("[[disturbance.vibration]]\naxis = \"x\"\nfrequncy_hz = 3.0\n"),
+              HasSubstr("'disturbance.vibration.0.frequncy_hz'"));
+  EXPECT_THAT(error_of("[optix]\n"), HasSubstr("'optix'"));
+}
+
+TEST(Scenario, WrongTypeAndRangeAreErrorsNamingKeyAndValue) {
+  const std::string type = error_of("[loop]\nlag_frames = 2.5\n");
+  EXPECT_THAT(type, HasSubstr("'loop.lag_frames'"));
+  EXPECT_THAT(type, HasSubstr("integer"));
+  EXPECT_THAT(type, HasSubstr("test.toml"));
+  const std::string range = error_of("[loop]\nlag_frames = 0\n");
+  EXPECT_THAT(range, HasSubstr("'loop.lag_frames' = 0"));
+  EXPECT_THAT(error_of("[[disturbance.vibration]]\naxis = \"z\"\n"), HasSubstr("\"z\""));
+  EXPECT_THAT(error_of("[sensor]\nnoise_rms = -1.0\n"), HasSubstr("'sensor.noise_rms' = -1"));
+  EXPECT_THAT(error_of("[loop\n"), HasSubstr("test.toml:"));
+}
+
+TEST(Scenario, SetOverridesAnyKey) {
+  const Scenario s = load_scenario("vibrations", {"loop.lag_frames=2", "disturbance.vibration.0.amplitude=0.3",
+                                                  "sensor.model=linear", "disturbance.power_law.rms=0.5"});
+  EXPECT_EQ(s.loop.lag_frames, 2);
+  EXPECT_EQ(s.disturbance.vibration[0].amplitude, 0.3);
+  EXPECT_EQ(s.sensor.model, "linear");
+  ASSERT_TRUE(s.disturbance.power_law.has_value());
+  EXPECT_EQ(s.disturbance.power_law->rms, 0.5);
+  EXPECT_EQ(s.disturbance.power_law->f_min_hz, 2.0);
+  EXPECT_THAT(error_of("", {"loop.lagframes=2"}), HasSubstr("'loop.lagframes'"));
+  EXPECT_THAT(error_of("", {"loop.lag_frames"}), HasSubstr("key=value"));
+}
+
+TEST(Scenario, ResolvedDumpRoundTrips) {
+  const Scenario a = load_scenario("vibrations", {"disturbance.vibration.2.phase_rad=0.5", "loop.stroke_limit_rad=3"});
+  const Scenario b = parse_scenario(to_toml(a), "dump.toml", ".");
+  EXPECT_EQ(to_toml(a), to_toml(b));
+  EXPECT_EQ(b.disturbance.vibration.size(), 6u);
+  ASSERT_TRUE(b.disturbance.vibration[2].phase_rad.has_value());
+  EXPECT_EQ(*b.disturbance.vibration[2].phase_rad, 0.5);
+  EXPECT_EQ(b.loop.stroke_limit_rad, 3.0);
+}
+
+TEST(Scenario, ReplayPathIsRelativeToTheScenarioFile) {
+  const auto dir = std::filesystem::temp_directory_path() / "aorl_scenario_test";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream f(dir / "s.toml");
+    f << "[disturbance.replay]\nfile = \"tt.csv\"\nscale = 2.0\n";
+  }
+  const Scenario s = load_scenario((dir / "s.toml").string());
+  ASSERT_TRUE(s.disturbance.replay.has_value());
+  EXPECT_EQ(s.disturbance.replay->file, dir / "tt.csv");
+  EXPECT_EQ(s.disturbance.replay->scale, 2.0);
+  EXPECT_THAT(error_of("[disturbance.replay]\nscale = 1.0\n"), HasSubstr("'disturbance.replay.file' is required"));
+}
+
+TEST(Scenario, UnknownPresetListsThePresets) {
+  try {
+    load_scenario("vibration");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("vibrations"));
+    EXPECT_THAT(e.what(), HasSubstr("powerlaw"));
+  }
+}
+
+TEST(Scenario, KeysAreDocumented) {
+  const std::string keys = describe_keys();
+  EXPECT_THAT(keys, HasSubstr("loop.lag_frames = 3"));
+  EXPECT_THAT(keys, HasSubstr("reward.scale = 4"));
+  EXPECT_THAT(keys, HasSubstr("disturbance.power_law (optional table).index"));
+}
+
+}  // namespace
+}  // namespace aorl::config
