@@ -1,0 +1,103 @@
+// aorl evaluate: a trained policy in closed loop without exploration, beside the optimal integrator tuned on the same
+// scenario and the open loop, all on the same disturbance realization.
+
+#ifdef AORL_RL_COMMANDS
+
+#include <cstdio>
+
+#include "aorl/analysis/writers.hpp"
+#include "aorl/control/integrator.hpp"
+#include "aorl/loop/tiptilt_env.hpp"
+#include "aorl/rl/policy.hpp"
+#include "commands.hpp"
+#include "common.hpp"
+
+namespace aorl::cli {
+
+void add_evaluate(CLI::App& app) {
+  struct Options {
+    ScenarioOptions scenario;
+    std::string policy;
+    double seconds = 10.0;
+    double tune_seconds = 1.0;
+    std::uint64_t seed = 1;
+    std::string out;
+  };
+  auto options = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "evaluate", "Run a trained policy beside the optimal integrator and the open loop on one realization");
+  options->scenario.add_to(*cmd);
+  cmd->add_option("--policy", options->policy, "Policy folder written by `aorl train` (DIR/policy)")->required();
+  cmd->add_option("--seconds", options->seconds, "Closed-loop duration, s (one episode)")->capture_default_str();
+  cmd->add_option("--tune-seconds", options->tune_seconds, "Duration of each run of the integrator's gain search, s")
+      ->capture_default_str();
+  cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")->capture_default_str();
+  cmd->add_option("--out", options->out, "Output folder")->required();
+
+  cmd->callback([options] {
+    const config::Scenario scenario = options->scenario.load();
+    const std::size_t frames = frames_for(scenario, options->seconds);
+    rl::RlPolicy policy = rl::RlPolicy::load(options->policy);
+    const std::filesystem::path dir = prepare_output(options->out, scenario);
+
+    progress_line("tuning the integrator gain...");
+    const control::GainSearch search = control::tune_integrator(scenario, options->tune_seconds, options->seed);
+    progress_done();
+
+    config::Scenario run = scenario;
+    run.loop.episode_length = static_cast<int>(frames);
+    loop::TipTiltEnvironment env(run);
+    control::OpenLoop open_loop;
+    control::Integrator integrator(search.gain);
+    struct Row {
+      const char* key;
+      control::Controller* controller;
+      loop::Telemetry telemetry;
+    };
+    std::vector<Row> rows{{"open_loop", &open_loop, {}}, {"integrator", &integrator, {}}, {"rl", &policy, {}}};
+    for (Row& row : rows) {
+      row.telemetry = loop::run_closed_loop(env, *row.controller, options->seed, frames, [&](std::size_t k) {
+        progress_line(fmt::format("evaluate {}: {}/{} frames", row.key, k, frames));
+      });
+      progress_done();
+      write_telemetry(dir, std::string("telemetry_") + row.key, row.telemetry);
+      write_residual_psd(dir, std::string("psd_") + row.key, row.telemetry);
+    }
+
+    const nlohmann::json open = rms_json(rows[0].telemetry.residual);
+    const nlohmann::json integ = rms_json(rows[1].telemetry.residual);
+    const nlohmann::json rl = rms_json(rows[2].telemetry.residual);
+    const double rms_rl = rl["rms"].get<double>();
+    const double rms_integrator = integ["rms"].get<double>();
+    const nlohmann::json summary{
+        {"rms_rl", rms_rl},
+        {"rms_rl_x", rl["rms_x"]},
+        {"rms_rl_y", rl["rms_y"]},
+        {"rms_integrator", rms_integrator},
+        {"rms_integrator_x", integ["rms_x"]},
+        {"rms_integrator_y", integ["rms_y"]},
+        {"rms_open_loop", open["rms"]},
+        {"rms_open_loop_x", open["rms_x"]},
+        {"rms_open_loop_y", open["rms_y"]},
+        {"integrator_gain", search.gain},
+        {"ratio", rms_integrator / rms_rl},
+        {"rl_runaway_frames", rows[2].telemetry.runaway_frames},
+        {"policy", std::filesystem::absolute(options->policy).string()},
+        {"scenario", scenario.name},
+        {"seed", options->seed},
+        {"seconds", options->seconds},
+        {"units", {{"rms", "lambda/D"}, {"ratio", "rms_integrator / rms_rl"}}}};
+    analysis::write_json(dir / "summary.json", summary);
+    std::printf("%s, %.1f s, seed %llu:\n", scenario.name.c_str(), options->seconds,
+                static_cast<unsigned long long>(options->seed));
+    std::printf("  open loop            RMS %.4f lambda/D\n", open["rms"].get<double>());
+    std::printf("  integrator (g=%.3f)  RMS %.4f lambda/D\n", search.gain, rms_integrator);
+    std::printf("  RL                   RMS %.4f lambda/D   (%.2fx lower than the integrator)\n", rms_rl,
+                rms_integrator / rms_rl);
+    std::printf("-> %s\n", dir.string().c_str());
+  });
+}
+
+}  // namespace aorl::cli
+
+#endif  // AORL_RL_COMMANDS
