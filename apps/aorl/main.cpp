@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   aorl::cli::add_tune_integrator(app);
   aorl::cli::add_calibrate(app);
   aorl::cli::add_scenario(app);
+  aorl::cli::add_report(app);
 #ifdef AORL_RL_COMMANDS
   aorl::cli::add_train(app);
   aorl::cli::add_evaluate(app);

@@ -1,0 +1,325 @@
+#include "aorl/report/report.hpp"
+
+#include <algorithm>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "aorl/core/error.hpp"
+
+namespace aorl::report {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The header and the data rows of a CSV, read as text (values stay in the file; gnuplot reads them).
+struct CsvInfo {
+  std::vector<std::string> columns;
+  std::vector<double> first_column;  // parsed, for counting points in a range
+};
+
+CsvInfo read_info(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) fail("{}: cannot read", file.string());
+  CsvInfo info;
+  std::string line;
+  bool header = true;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (header) {
+      std::stringstream ss(line);
+      for (std::string c; std::getline(ss, c, ',');) info.columns.push_back(c);
+      header = false;
+    } else {
+      info.first_column.push_back(std::strtod(line.c_str(), nullptr));
+    }
+  }
+  return info;
+}
+
+bool has_column(const CsvInfo& info, const std::string& name) {
+  return std::find(info.columns.begin(), info.columns.end(), name) != info.columns.end();
+}
+
+// Display names and a fixed order for the controllers that runs write.
+const std::vector<std::pair<std::string, std::string>>& known_series() {
+  static const std::vector<std::pair<std::string, std::string>> series{
+      {"open_loop", "open loop"}, {"integrator", "optimal integrator"}, {"lqg", "LQG"},
+      {"predictive", "predictive"}, {"rl", "RL (RDPG)"}};
+  return series;
+}
+
+// Files <prefix>_<name>.csv in dir, known controllers first, as (file, legend) pairs; plus <prefix>.csv alone.
+std::vector<std::pair<fs::path, std::string>> series_files(const fs::path& dir, const std::string& prefix,
+                                                           const std::string& single) {
+  std::vector<std::pair<fs::path, std::string>> out;
+  std::vector<std::string> seen;
+  for (const auto& [key, label] : known_series()) {
+    const fs::path f = dir / (prefix + "_" + key + ".csv");
+    if (fs::exists(f)) {
+      out.emplace_back(f, label);
+      seen.push_back(f.filename().string());
+    }
+  }
+  std::vector<fs::path> others;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix + "_", 0) == 0 && entry.path().extension() == ".csv" &&
+        std::find(seen.begin(), seen.end(), name) == seen.end()) {
+      others.push_back(entry.path());
+    }
+  }
+  std::sort(others.begin(), others.end());
+  for (const auto& f : others) out.emplace_back(f, f.stem().string().substr(prefix.size() + 1));
+  if (out.empty() && fs::exists(dir / single)) out.emplace_back(dir / single, "residual");
+  return out;
+}
+
+std::string gp_quote(const fs::path& p) {
+  std::string s = p.string();
+  std::string out = "'";
+  for (char c : s) out += (c == '\'') ? std::string("''") : std::string(1, c);
+  return out + "'";
+}
+
+const char* kPreamble =
+    "set terminal pngcairo size 1000,620 enhanced font 'DejaVu Sans,12' linewidth 1.5\n"
+    "set datafile separator ','\n"
+    "set grid\n"
+    "set key top right box opaque\n";
+
+void run_gnuplot(const fs::path& script) {
+  const std::string command = "gnuplot " + gp_quote(script) + " 2> " + gp_quote(script.string() + ".log");
+  const int status = std::system(command.c_str());
+  if (status != 0) {
+    std::ifstream log(script.string() + ".log");
+    std::stringstream text;
+    text << log.rdbuf();
+    fail("gnuplot failed on {} (is gnuplot installed? scripts/install-deps installs it): {}", script.string(),
+         text.str());
+  }
+}
+
+Figure render_script(const fs::path& figures, const std::string& stem, const std::string& title,
+                     const std::string& body) {
+  const fs::path png = figures / (stem + ".png");
+  const fs::path script = figures / (stem + ".gp");
+  {
+    std::ofstream out(script);
+    if (!out) fail("{}: cannot write", script.string());
+    out << kPreamble << "set output " << gp_quote(png) << "\n" << "set title " << gp_quote(title) << "\n" << body;
+  }
+  run_gnuplot(script);
+  Figure f;
+  f.file = png;
+  f.title = title;
+  return f;
+}
+
+std::optional<double> integrator_rms(const fs::path& dir) {
+  for (const fs::path& file : {dir / "summary.json", dir / "evaluate" / "summary.json"}) {
+    if (!fs::exists(file)) continue;
+    std::ifstream in(file);
+    const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+    if (j.is_discarded()) continue;
+    for (const char* key : {"integrator_rms", "rms_integrator"}) {
+      if (j.contains(key) && j[key].is_number()) return j[key].get<double>();
+    }
+  }
+  return std::nullopt;
+}
+
+std::optional<Figure> training_curve(const fs::path& dir, const fs::path& figures) {
+  const fs::path log = dir / "train_log.csv";
+  if (!fs::exists(log)) return std::nullopt;
+  const CsvInfo info = read_info(log);
+  if (!has_column(info, "iterations") || !has_column(info, "rms_lambda_d") || info.first_column.empty()) {
+    return std::nullopt;
+  }
+  std::string body =
+      "set xlabel 'Iterations (frames collected)'\nset ylabel 'Episode residual RMS ({/Symbol l}/D)'\n"
+      "set logscale y\n";
+  std::string plot = "plot " + gp_quote(log) +
+                     " using 'iterations':'rms_lambda_d' with linespoints pt 7 ps 0.5 lc rgb '#1f77b4' "
+                     "title 'RL, training episodes (with exploration)'";
+  Figure f;
+  f.series.push_back("RL, training episodes");
+  if (has_column(info, "eval_rms_lambda_d")) {
+    plot += ", " + gp_quote(log) +
+            " using 'iterations':(column('eval_rms_lambda_d') > 0 ? column('eval_rms_lambda_d') : 1/0) "
+            "with points pt 9 ps 1.2 lc rgb '#d62728' title 'RL, evaluation (no exploration)'";
+    f.series.push_back("RL, evaluation");
+  }
+  if (const auto rms = integrator_rms(dir)) {
+    plot += fmt::format(", {} with lines dt 2 lw 2 lc rgb '#2ca02c' title 'optimal integrator ({:.3f})'", *rms, *rms);
+    f.series.push_back("optimal integrator");
+  }
+  Figure rendered = render_script(figures, "training_curve", "Training curve", body + plot + "\n");
+  rendered.series = f.series;
+  rendered.points = info.first_column.size();
+  return rendered;
+}
+
+std::optional<Figure> psd(const fs::path& dir, const fs::path& figures) {
+  const auto files = series_files(dir, "psd", "residual_psd.csv");
+  if (files.empty()) return std::nullopt;
+  std::string plot;
+  Figure f;
+  for (const auto& [file, label] : files) {
+    const CsvInfo info = read_info(file);
+    if (!has_column(info, "psd_x")) continue;
+    plot += (plot.empty() ? "plot " : ", ") + gp_quote(file) +
+            " using ($1 > 0 ? $1 : 1/0):'psd_x' with lines title " + gp_quote(label);
+    f.series.push_back(label);
+    f.points += info.first_column.size() - 1;  // the 0 Hz bin is not drawn
+  }
+  if (plot.empty()) return std::nullopt;
+  const std::string body =
+      "set logscale xy\nset format y '10^{%T}'\nset xlabel 'Frequency (Hz)'\nset xrange [*:*] noextend\n"
+      "set ylabel 'PSD of the x residual (({/Symbol l}/D)^2/Hz)'\n";
+  Figure rendered = render_script(figures, "psd", "Residual temporal PSD, x (Welch)", body + plot + "\n");
+  rendered.series = f.series;
+  rendered.points = f.points;
+  return rendered;
+}
+
+std::optional<Figure> timeseries(const fs::path& dir, const fs::path& figures) {
+  const auto files = series_files(dir, "telemetry", "telemetry.csv");
+  if (files.empty()) return std::nullopt;
+  std::string plot;
+  Figure f;
+  for (const auto& [file, label] : files) {
+    const CsvInfo info = read_info(file);
+    if (!has_column(info, "res_x") || !has_column(info, "t_s")) continue;
+    plot += (plot.empty() ? "plot " : ", ") + gp_quote(file) +
+            " using (column('t_s') <= 0.5 ? 1000*column('t_s') : 1/0):'res_x' with lines title " + gp_quote(label);
+    f.series.push_back(label);
+    f.points += static_cast<std::size_t>(
+        std::count_if(info.first_column.begin(), info.first_column.end(), [](double t) { return t <= 0.5; }));
+  }
+  if (plot.empty()) return std::nullopt;
+  const std::string body = "set xlabel 'Time (ms)'\nset ylabel 'x residual ({/Symbol l}/D)'\nset xrange [0:500]\n";
+  Figure rendered = render_script(figures, "timeseries", "Residuals along x, first 500 ms", body + plot + "\n");
+  rendered.series = f.series;
+  rendered.points = f.points;
+  return rendered;
+}
+
+std::optional<Figure> rms_vs_frequency(const fs::path& dir, const fs::path& figures) {
+  const fs::path file = dir / "rms_vs_frequency.csv";
+  if (!fs::exists(file)) return std::nullopt;
+  const CsvInfo info = read_info(file);
+  std::string plot;
+  Figure f;
+  for (const std::string& column : info.columns) {
+    if (column.rfind("rms_", 0) != 0) continue;
+    const std::string key = column.substr(4);
+    std::string label = key;
+    for (const auto& [k, l] : known_series()) {
+      if (k == key) label = l;
+    }
+    plot += (plot.empty() ? "plot " : ", ") + gp_quote(file) + " using 'frequency_hz':'" + column +
+            "' with linespoints pt 7 title " + gp_quote(label);
+    f.series.push_back(label);
+    f.points += info.first_column.size();
+  }
+  if (plot.empty()) return std::nullopt;
+  const std::string body = "set xlabel 'Vibration frequency (Hz)'\nset ylabel 'Residual RMS ({/Symbol l}/D)'\n";
+  Figure rendered = render_script(figures, "rms_vs_frequency", "Residual RMS vs vibration frequency", body + plot + "\n");
+  rendered.series = f.series;
+  rendered.points = f.points;
+  return rendered;
+}
+
+std::string html_escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '&': out += "&amp;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+std::string summary_table(const fs::path& dir) {
+  const fs::path file = dir / "summary.json";
+  if (!fs::exists(file)) return "";
+  std::ifstream in(file);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return "";
+  std::string rows;
+  for (const auto& [key, value] : j.items()) {
+    if (value.is_structured()) continue;
+    std::string shown = value.is_number_float() ? fmt::format("{:.5g}", value.get<double>())
+                        : value.is_string()     ? value.get<std::string>()
+                                                : value.dump();
+    rows += fmt::format("<tr><td>{}</td><td>{}</td></tr>\n", html_escape(key), html_escape(shown));
+  }
+  return "<table>\n<tr><th>quantity</th><th>value</th></tr>\n" + rows + "</table>\n";
+}
+
+std::vector<Figure> render_folder(const fs::path& dir) {
+  const fs::path figures = dir / "figures";
+  std::vector<Figure> out;
+  bool created = false;
+  for (auto maker : {training_curve, psd, timeseries, rms_vs_frequency}) {
+    if (!created) {
+      fs::create_directories(figures);
+      created = true;
+    }
+    if (auto f = maker(dir, figures)) out.push_back(std::move(*f));
+  }
+  if (out.empty()) fs::remove(figures);
+  return out;
+}
+
+}  // namespace
+
+Report render(const fs::path& dir) {
+  if (!fs::is_directory(dir)) fail("{}: no such run folder", dir.string());
+  Report report;
+  report.dir = dir;
+
+  std::vector<fs::path> folders{dir};
+  std::vector<fs::path> subs;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.is_directory() && entry.path().filename() != "figures") subs.push_back(entry.path());
+  }
+  std::sort(subs.begin(), subs.end());
+  folders.insert(folders.end(), subs.begin(), subs.end());
+
+  std::string sections;
+  for (const fs::path& folder : folders) {
+    const std::vector<Figure> figures = render_folder(folder);
+    const std::string table = summary_table(folder);
+    if (figures.empty() && table.empty()) continue;
+    const std::string name = folder == dir ? dir.filename().string() : folder.filename().string();
+    sections += fmt::format("<h2>{}</h2>\n{}", html_escape(name), table);
+    for (const Figure& f : figures) {
+      const std::string rel = fs::relative(f.file, dir).string();
+      sections += fmt::format("<figure><img src=\"{}\" alt=\"{}\"><figcaption>{}</figcaption></figure>\n", rel,
+                              html_escape(f.title), html_escape(f.title));
+    }
+    report.figures.insert(report.figures.end(), figures.begin(), figures.end());
+  }
+  if (sections.empty()) return report;
+
+  report.index = dir / "index.html";
+  std::ofstream html(report.index);
+  if (!html) fail("{}: cannot write", report.index.string());
+  html << "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>aorl report: " << html_escape(dir.string())
+       << "</title>\n<style>body{font-family:sans-serif;max-width:1100px;margin:auto}table{border-collapse:collapse}"
+          "td,th{border:1px solid #ccc;padding:2px 8px;text-align:left}img{max-width:100%}</style></head><body>\n"
+       << "<h1>aorl report</h1>\n<p>Residuals in &lambda;/D; RMS = sqrt(&lt;x&sup2; + y&sup2;&gt;).</p>\n"
+       << sections << "</body></html>\n";
+  return report;
+}
+
+}  // namespace aorl::report
