@@ -1,5 +1,6 @@
 #include "aorl/loop/tiptilt_env.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "aorl/core/units.hpp"
