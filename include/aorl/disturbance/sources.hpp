@@ -2,6 +2,7 @@
 // The disturbance sources of the paper and beyond: sinusoidal vibrations, a temporal power law, the paper's varying
 // vibration, and replay of recorded telemetry. All values are tip/tilt in lambda/D; axis 0 is x, axis 1 is y.
 
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -19,13 +20,17 @@ struct VibrationParams {
   std::optional<double> phase_rad;    ///< Fixed phase, rad; absent = uniform random in [0, 2 pi) per episode.
 };
 
-/// A sinusoidal vibration (paper section 3.1).
+/// A sinusoidal vibration (paper section 3.1): a sin(2 pi f k / rate + phase) at frame k, with a random phase drawn at
+/// every reset unless the parameters fix it.
 class Vibration final : public Source {
  public:
   explicit Vibration(const VibrationParams& params);
   void reset(Rng& rng, std::size_t n_frames, double rate_hz) override;
   void add_to(std::size_t k, Eigen::Ref<Eigen::VectorXd> out) override;
   std::string describe() const override;
+
+  /// The phase of the current episode, rad.
+  double phase_rad() const { return phase_rad_; }
 
  private:
   VibrationParams params_;
@@ -43,7 +48,9 @@ struct PowerLawParams {
 
 /// A new random power-law time series per episode, generated in the Fourier domain (random Gaussian complex
 /// amplitudes with |X(f)|^2 proportional to f^index, inverse FFT) over the episode length, scaled so that each
-/// realization has exactly the requested RMS about zero. The series is periodic with the episode length.
+/// realization has exactly the requested RMS about zero. The series is periodic with the episode length. The Fourier
+/// amplitudes of every bin 1 .. n/2 are drawn whatever f_min is, so that changing f_min changes only the removed bins;
+/// the Nyquist bin (even n) is real. The FFT is fastest for episode lengths with small prime factors.
 class PowerLaw final : public Source {
  public:
   explicit PowerLaw(const PowerLawParams& params);
@@ -70,6 +77,10 @@ struct VaryingVibrationParams {
   int redraw_every = 500;          ///< Frames between redraws.
 };
 
+/// The varying vibration: in segment s (frames s K .. s K + K - 1, K = redraw_every) the value at frame k is
+/// a_s sin(2 pi f_s (k - s K) / rate + phase_s), with a_s, f_s and a phase uniform in [0, 2 pi) drawn afresh for each
+/// segment. Each segment's draws come from its own engine derived from one seed drawn at reset, so the value at frame k
+/// depends only on the episode's stream and k, even when k jumps (forwards or backwards).
 class VaryingVibration final : public Source {
  public:
   explicit VaryingVibration(const VaryingVibrationParams& params);
@@ -77,13 +88,20 @@ class VaryingVibration final : public Source {
   void add_to(std::size_t k, Eigen::Ref<Eigen::VectorXd> out) override;
   std::string describe() const override;
 
+  /// The amplitude of the current segment (the one of the last frame added), lambda/D.
   double amplitude() const { return amplitude_; }
+  /// The frequency of the current segment, Hz.
   double frequency_hz() const { return frequency_hz_; }
+  /// The phase of the current segment at its first frame, rad.
+  double phase_rad() const { return phase_rad_; }
 
  private:
+  void enter_segment(std::size_t segment);
   void redraw();
   VaryingVibrationParams params_;
   Rng rng_;
+  std::uint64_t base_seed_ = 0;
+  std::size_t segment_ = 0;
   double rate_hz_ = 1000.0;
   double amplitude_ = 0.0;
   double frequency_hz_ = 0.0;
@@ -99,9 +117,19 @@ struct ReplayParams {
   bool random_start = true;     ///< Start each episode at a random offset into the recording (else at 0).
 };
 
-/// Reads a tip/tilt recording (n frames x 2 columns x, y) from CSV or FITS; throws aorl::Error naming the file.
+/// Reads a tip/tilt recording (n frames x 2 columns x, y, in the file's units) from CSV or FITS; throws aorl::Error
+/// naming the file.
+/// - CSV (any name not ending in .fits, .fit, .fts, optionally .gz): lines starting with '#' and blank lines are
+///   skipped; the first line is a header (if every field of it is a number it is data and there is no header). The
+///   columns named x and y (any case) are read, or else the last two columns that hold numbers on the first data line.
+///   Errors give the line number and the offending text.
+/// - FITS: the first table extension's columns x and y (any case), or else its last two numeric columns; without a
+///   table, a primary image of n x 2 (NAXIS1 = 2) or 2 x n (NAXIS2 = 2) values.
+/// Non-finite values are errors.
 Eigen::MatrixXd read_tiptilt_series(const std::filesystem::path& file);
 
+/// Replays a recording at one sample per frame, ignoring the episode's rate (the recording is taken to be at the loop
+/// rate). The file is read once, by the constructor.
 class Replay final : public Source {
  public:
   explicit Replay(const ReplayParams& params);
@@ -110,7 +138,10 @@ class Replay final : public Source {
   void add_to(std::size_t k, Eigen::Ref<Eigen::VectorXd> out) override;
   std::string describe() const override;
 
+  /// The recording as replayed (scaled, mean removed if asked): n frames x 2 (x, y), lambda/D.
   const Eigen::MatrixXd& data() const { return data_; }
+  /// The frame of the recording replayed at episode frame 0.
+  std::size_t offset() const { return offset_; }
 
  private:
   ReplayParams params_;

@@ -1,0 +1,213 @@
+// Replay of recorded tip/tilt telemetry from CSV or FITS.
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <string_view>
+#include <system_error>
+
+#include <fmt/format.h>
+
+#include "aorl/analysis/writers.hpp"
+#include "aorl/core/error.hpp"
+#include "aorl/disturbance/sources.hpp"
+
+namespace aorl::disturbance {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string lower(std::string_view text) {
+  std::string result(text);
+  std::transform(result.begin(), result.end(), result.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return result;
+}
+
+bool ends_with(std::string_view text, std::string_view suffix) {
+  return text.size() >= suffix.size() && text.substr(text.size() - suffix.size()) == suffix;
+}
+
+bool is_fits(const fs::path& file) {
+  std::string name = lower(file.filename().string());
+  if (ends_with(name, ".gz")) name.resize(name.size() - 3);
+  return ends_with(name, ".fits") || ends_with(name, ".fit") || ends_with(name, ".fts");
+}
+
+std::string_view trim(std::string_view text) {
+  const auto first = text.find_first_not_of(" \t\r");
+  if (first == std::string_view::npos) return {};
+  const auto last = text.find_last_not_of(" \t\r");
+  return text.substr(first, last - first + 1);
+}
+
+std::vector<std::string_view> split(std::string_view line) {
+  std::vector<std::string_view> fields;
+  std::size_t start = 0;
+  while (true) {
+    const auto comma = line.find(',', start);
+    fields.push_back(trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+  return fields;
+}
+
+std::string unquote(std::string_view name) {
+  if (name.size() >= 2 && name.front() == '"' && name.back() == '"') name = name.substr(1, name.size() - 2);
+  return std::string(name);
+}
+
+bool parse_double(std::string_view text, double& value) {
+  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
+  if (text.empty()) return false;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  return ec == std::errc() && end == text.data() + text.size();
+}
+
+// The indices of the columns named x and y (any case), or -1 each.
+std::array<int, 2> find_xy(const std::vector<std::string>& names) {
+  std::array<int, 2> found{-1, -1};
+  for (std::size_t c = 0; c < names.size(); ++c) {
+    const std::string name = lower(names[c]);
+    if (name == "x" && found[0] < 0) found[0] = static_cast<int>(c);
+    if (name == "y" && found[1] < 0) found[1] = static_cast<int>(c);
+  }
+  return found;
+}
+
+Eigen::MatrixXd read_csv_series(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) fail("{}: cannot open the tip/tilt recording", file.string());
+
+  std::vector<std::string> names;
+  std::array<int, 2> columns{-1, -1};
+  bool header_done = false;
+  std::vector<double> values;  // x0, y0, x1, y1, ...
+  std::string line;
+  std::size_t line_number = 0;
+  std::size_t n_fields = 0;
+  while (std::getline(in, line)) {
+    ++line_number;
+    const std::string_view text = trim(line);
+    if (text.empty() || text.front() == '#') continue;
+    const auto fields = split(text);
+
+    if (!header_done) {
+      header_done = true;
+      n_fields = fields.size();
+      const bool numeric = std::all_of(fields.begin(), fields.end(), [](std::string_view f) {
+        double ignored = 0.0;
+        return parse_double(f, ignored);
+      });
+      if (!numeric) {
+        for (auto field : fields) names.push_back(unquote(field));
+        columns = find_xy(names);
+        continue;
+      }
+      for (std::size_t c = 0; c < fields.size(); ++c) names.push_back(fmt::format("column {}", c + 1));
+    }
+
+    if (fields.size() != n_fields) {
+      fail("{}:{}: {} fields, but the first line has {}: '{}'", file.string(), line_number, fields.size(), n_fields,
+           text);
+    }
+    if (columns[0] < 0 || columns[1] < 0) {
+      // No x and y: the last two columns that hold numbers on this first data line.
+      std::vector<int> numeric;
+      for (std::size_t c = 0; c < fields.size(); ++c) {
+        double ignored = 0.0;
+        if (parse_double(fields[c], ignored)) numeric.push_back(static_cast<int>(c));
+      }
+      if (numeric.size() < 2) {
+        fail("{}:{}: no columns named x and y, and fewer than two numeric columns on the first data line: '{}'",
+             file.string(), line_number, text);
+      }
+      columns = {numeric[numeric.size() - 2], numeric[numeric.size() - 1]};
+    }
+    for (int c : columns) {
+      const std::string_view field = fields[static_cast<std::size_t>(c)];
+      double value = 0.0;
+      if (!parse_double(field, value) || !std::isfinite(value)) {
+        fail("{}:{}: column {} ('{}'): '{}' is not a finite number", file.string(), line_number, c + 1,
+             names[static_cast<std::size_t>(c)], field);
+      }
+      values.push_back(value);
+    }
+  }
+  if (in.bad()) fail("{}: reading the tip/tilt recording failed", file.string());
+  if (values.empty()) fail("{}: the tip/tilt recording has no data lines", file.string());
+  const auto n = static_cast<Eigen::Index>(values.size() / 2);
+  return Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(values.data(), n, 2);
+}
+
+Eigen::MatrixXd read_fits_series(const fs::path& file) {
+  const analysis::CsvTable table = analysis::read_fits(file);
+  Eigen::MatrixXd series;
+  if (table.image) {
+    if (table.data.cols() == 2) {
+      series = table.data;
+    } else if (table.data.rows() == 2) {
+      series = table.data.transpose();
+    } else {
+      fail("{}: the primary image is {} x {} (NAXIS2 x NAXIS1); a tip/tilt recording needs n x 2 or 2 x n",
+           file.string(), table.data.rows(), table.data.cols());
+    }
+  } else {
+    const auto xy = find_xy(table.columns);
+    if (xy[0] >= 0 && xy[1] >= 0) {
+      series.resize(table.data.rows(), 2);
+      series.col(0) = table.data.col(xy[0]);
+      series.col(1) = table.data.col(xy[1]);
+    } else if (table.data.cols() >= 2) {
+      series = table.data.rightCols(2);
+    } else {
+      fail("{}: the table has no columns x and y and fewer than two numeric columns", file.string());
+    }
+  }
+  if (series.rows() == 0) fail("{}: the tip/tilt recording is empty", file.string());
+  for (Eigen::Index r = 0; r < series.rows(); ++r) {
+    if (!series.row(r).allFinite()) {
+      fail("{}: frame {} ({}, {}) is not finite", file.string(), r, series(r, 0), series(r, 1));
+    }
+  }
+  return series;
+}
+
+}  // namespace
+
+Eigen::MatrixXd read_tiptilt_series(const fs::path& file) {
+  if (!fs::is_regular_file(file)) fail("{}: the tip/tilt recording does not exist or is not a file", file.string());
+  return is_fits(file) ? read_fits_series(file) : read_csv_series(file);
+}
+
+Replay::Replay(const ReplayParams& params) : params_(params) {
+  if (!std::isfinite(params.scale)) fail("replay {}: the scale must be finite, got {}", params.file.string(), params.scale);
+  data_ = read_tiptilt_series(params.file) * params.scale;
+  if (params.remove_mean) data_.rowwise() -= data_.colwise().mean();
+}
+
+void Replay::reset(Rng& rng, std::size_t /*n_frames*/, double /*rate_hz*/) {
+  const auto n = static_cast<std::size_t>(data_.rows());
+  offset_ = 0;
+  if (params_.random_start) {
+    offset_ = std::min(n - 1, static_cast<std::size_t>(uniform(rng, 0.0, static_cast<double>(n))));
+  }
+}
+
+void Replay::add_to(std::size_t k, Eigen::Ref<Eigen::VectorXd> out) {
+  const auto row = static_cast<Eigen::Index>((offset_ + k) % static_cast<std::size_t>(data_.rows()));
+  out(0) += data_(row, 0);
+  out(1) += data_(row, 1);
+}
+
+std::string Replay::describe() const {
+  return fmt::format("replay {} x {:g} ({} frames{}{})", params_.file.filename().string(), params_.scale,
+                     data_.rows(), params_.remove_mean ? ", mean removed" : "",
+                     params_.random_start ? ", random start" : "");
+}
+
+}  // namespace aorl::disturbance
