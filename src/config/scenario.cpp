@@ -106,7 +106,7 @@ class Reader {
  public:
   Reader(const toml::table& root, std::string source, std::filesystem::path base_dir)
       : source_(std::move(source)), base_dir_(std::move(base_dir)) {
-    stack_.push_back({&root, ""});
+    stack_.push_back({&root, "", {}});
   }
 
   void number(const char* key, double& value, double lo, double hi, const char*) {
