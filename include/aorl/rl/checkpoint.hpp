@@ -1,0 +1,60 @@
+#pragma once
+// File formats of the RL module: the learner's checkpoint and the trained policy.
+//
+// Both are torch archives (torch::serialize, a zip file) that begin with a header:
+//   "aorl.kind"          "rdpg-checkpoint" or "rl-policy"
+//   "aorl.version"       format version (kCheckpointFormatVersion / kPolicyFormatVersion)
+//   "aorl.architecture"  NetworkConfig::describe() of the networks inside
+//   "aorl.config"        the learner's configuration as TOML (RdpgConfig::to_toml)
+// A checkpoint then holds: the modules "actor", "critic", "target_actor", "target_critic"; the optimizers
+// "actor_optimizer", "critic_optimizer" (Adam moments and step counts); the replay buffer under "replay/"; the random
+// states "rng.exploration", "rng.replay" (std::mt19937_64 text form) and "rng.torch" (torch's CPU generator); the
+// counters "counters" [episode, iterations, train_steps, pretrained] and "counters.wall_s"; and the log as CSV text
+// "log". A policy holds the module "actor" only.
+// Files are written to a temporary name and renamed, so an interrupted write never replaces a good file. Reading a
+// truncated file, another kind, another version or another architecture is an aorl::Error naming the file.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include <torch/torch.h>
+
+namespace aorl::rl {
+
+inline constexpr std::int64_t kCheckpointFormatVersion = 1;
+inline constexpr std::int64_t kPolicyFormatVersion = 1;
+inline constexpr const char* kCheckpointKind = "rdpg-checkpoint";
+inline constexpr const char* kPolicyKind = "rl-policy";
+/// The file inside a policy directory.
+inline constexpr const char* kPolicyFile = "policy.pt";
+
+/// The header of an aorl archive.
+struct ArchiveHeader {
+  std::string kind;
+  std::int64_t version = 0;
+  std::string architecture;
+  std::string config_toml;
+};
+
+/// Writes the header into `archive`.
+void write_header(torch::serialize::OutputArchive& archive, const ArchiveHeader& header);
+
+/// Saves `archive` to `file` via a temporary file and a rename; throws aorl::Error on failure.
+void save_archive(torch::serialize::OutputArchive& archive, const std::filesystem::path& file);
+
+/// Loads `file` and checks its header: kind and version must equal `expected_kind` and `expected_version`, and the
+/// architecture must equal `expected_architecture` unless that is empty. Throws aorl::Error naming the file and
+/// what differs. Returns the header through `header` when given.
+torch::serialize::InputArchive open_archive(const std::filesystem::path& file, const std::string& expected_kind,
+                                            std::int64_t expected_version, const std::string& expected_architecture,
+                                            ArchiveHeader* header = nullptr);
+
+/// Reads the header of `file` without checking it (for tools that print what a file holds).
+ArchiveHeader read_header(const std::filesystem::path& file);
+
+/// Loads a module saved under `key` of `archive`; a shape or name mismatch becomes an aorl::Error naming `file`.
+void load_module(torch::serialize::InputArchive& archive, const std::string& key, torch::nn::Module& module,
+                 const std::filesystem::path& file);
+
+}  // namespace aorl::rl

@@ -1,0 +1,48 @@
+#pragma once
+// A trained RL policy as an aorl::control::Controller, so that it runs and is evaluated exactly like the integrator.
+// act() runs the actor's LSTM one step on (o_t, a_{t-1}); reset() zeroes its memory. This LibTorch implementation
+// allocates small tensors on every call (about 20 us per step on one core); the torch-free runtime is the one for
+// real-time use.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "aorl/control/controller.hpp"
+#include "aorl/loop/environment.hpp"
+#include "aorl/rl/networks.hpp"
+
+namespace aorl::rl {
+
+class RlPolicy final : public control::Controller {
+ public:
+  /// Wraps `actor` (shared, not copied); acting runs on the actor's device.
+  explicit RlPolicy(Actor actor, std::string name = "rdpg");
+
+  /// Loads a policy directory (dir/policy.pt) or a policy file onto `device`. Throws aorl::Error if the file is
+  /// missing, truncated, of another kind or format version, or inconsistent with its declared architecture.
+  static RlPolicy load(const std::filesystem::path& path, const torch::Device& device = torch::kCPU);
+
+  std::string name() const override { return name_; }
+  void reset() override;
+  void act(const Eigen::Ref<const Eigen::VectorXd>& observation,
+           const Eigen::Ref<const Eigen::VectorXd>& previous_action, Eigen::Ref<Eigen::VectorXd> action) override;
+
+  const NetworkConfig& network() const { return actor_->config(); }
+  Actor& actor() { return actor_; }
+
+ private:
+  Actor actor_;
+  std::string name_;
+  LstmState state_;
+  torch::Tensor input_;  // [1, obs + act], CPU float
+};
+
+/// Runs one episode per seed with `controller` on `env` (both reset at each start, a_{-1} = 0, no exploration) and
+/// returns the residual RMS sqrt(<|r_t|^2>) over the frames t = 1 .. T of all episodes, lambda/D.
+double evaluate_rms(loop::Environment& env, control::Controller& controller, const std::vector<std::uint64_t>& seeds);
+
+}  // namespace aorl::rl

@@ -1,0 +1,244 @@
+#pragma once
+// The Recurrent Deterministic Policy Gradient learner of the paper (Algorithm 1, after Heess et al. 2015).
+//
+// Outer loop, one iteration per episode k:
+//   collect   run one episode with a_t = pi(s_t) + N(0, sigma_k) (or an integrator + noise), store it whole
+//   train     (after the warm-up) train_steps_per_episode steps, each on N windows of l frames:
+//               targets  y_t = r_{t+1} + gamma Q'(h_{t+1}, pi'(h_{t+1}))          (target networks, no gradient)
+//               critic   minimise 1/2 E[(y_t - Q(h_t, a_t))^2]                     (truncated BPTT over l)
+//               actor    maximise E[Q(h_t, pi(h_t))], the gradient reaching the actor only through the critic
+//               targets  theta' <- tau theta + (1 - tau) theta'  after every step
+// The defaults of RdpgConfig are the paper's (Table 2 and section 3.1.1); RdpgConfig::stabilised() enables the
+// stabilisers described in docs/rl.md.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "aorl/core/random.hpp"
+#include "aorl/loop/environment.hpp"
+#include "aorl/rl/exploration.hpp"
+#include "aorl/rl/networks.hpp"
+#include "aorl/rl/replay.hpp"
+
+namespace aorl::rl {
+
+/// How the LSTM state at the first frame of a sampled window is obtained.
+enum class InitialState {
+  kZero,    ///< Zero, as if the episode started at the window (cheapest; biased for windows inside an episode).
+  kStored,  ///< The states the actor and the critic had there while the episode was collected (stale later on).
+  kBurnIn,  ///< Each network runs, without gradient, over up to `burn_in` frames before the window (default).
+};
+
+/// "zero", "stored" or "burn_in".
+std::string to_string(InitialState mode);
+/// Inverse of to_string; throws aorl::Error naming the accepted values.
+InitialState parse_initial_state(std::string_view name);
+
+/// Every hyper-parameter of the learner. Defaults are the paper's unless a line says otherwise.
+struct RdpgConfig {
+  // Networks (section 3.1.1).
+  std::int64_t lstm_size = 64;     ///< LSTM units of the actor and the critic.
+  std::int64_t hidden_size = 64;   ///< Units of their fully connected layer.
+  GateActivation gate_activation = GateActivation::kHardSigmoidKeras;  ///< LSTM recurrent gate activation.
+  double output_init = 0.0;        ///< U(+-this) init of the output layers; 0 = Keras default (the paper's).
+
+  // Optimisation (Table 2).
+  double actor_lr = 1e-5;          ///< Adam learning rate of the actor.
+  double critic_lr = 1e-3;         ///< Adam learning rate of the critic.
+  double tau = 1e-3;               ///< Soft target update rate, after every training step.
+  double gamma = 0.99;             ///< Discount factor.
+  std::int64_t batch_size = 64;    ///< N, windows per training step.
+  std::int64_t sequence_length = 50;  ///< l, frames per window (truncated BPTT length).
+  double max_grad_norm = 0.0;      ///< Clip each network's gradient to this global norm; 0 = no clipping (paper).
+
+  // Episodes.
+  std::int64_t episodes = 200;     ///< Episodes to collect in total (training stops after the last one). Not in paper.
+  std::int64_t warmup_episodes = 5;   ///< Episodes collected before the first training step.
+  std::int64_t train_steps_per_episode = 500;  ///< Training steps after each episode.
+  std::int64_t replay_capacity = 2000;  ///< Episodes kept in the replay buffer (oldest dropped). Not in the paper.
+
+  // Exploration (eq. 10).
+  double sigma0_rad = 0.3;         ///< Initial exploration noise sigma_0, rad RMS.
+  double exploration_decay = 0.005;  ///< zeta: sigma_k = sigma_0 / (1 + zeta k).
+
+  // LSTM state at the start of a sampled window (the paper's h_t is the whole history since the episode start).
+  InitialState initial_state = InitialState::kBurnIn;  ///< See InitialState.
+  std::int64_t burn_in = 50;       ///< Frames of burn-in before each window (kBurnIn only).
+
+  // Stabilisers (all off by default; see docs/rl.md and RdpgConfig::stabilised()).
+  double reward_scale = 1.0;       ///< Rewards are multiplied by this before they are stored.
+  bool terminate_on_runaway = false;  ///< End an episode when the environment reports runaway; the last state is
+                                      ///< then absorbing with its reward forever: y = r / (1 - gamma).
+  std::int64_t pretrain_steps = 0;    ///< Supervised steps after the warm-up that fit the actor to the integrator
+                                      ///< a_t = g (pi/2) o_t (0 = no pre-training, the paper's default).
+  double pretrain_lr = 1e-3;          ///< Adam learning rate of the actor pre-training.
+  double integrator_gain = 0.3;       ///< Loop gain g of the integrator used for pre-training and collection.
+  std::int64_t integrator_episodes = 0;  ///< The first this many episodes are collected by the integrator plus
+                                         ///< exploration noise instead of the policy (0 = never, the paper's).
+  std::int64_t critic_warmup_steps = 0;  ///< Training steps that update only the critic before the actor learns.
+
+  // Evaluation and bookkeeping (not in the paper).
+  std::int64_t eval_every = 0;     ///< Run noise-free evaluation episodes every this many episodes; 0 = never.
+  std::int64_t eval_episodes = 1;  ///< Evaluation episodes each time (fixed seeds, the same every time).
+  std::int64_t checkpoint_every = 10;  ///< Write a checkpoint every this many episodes (and at the end); 0 = end.
+  std::uint64_t seed = 1;          ///< Seeds network initialisation, exploration, replay sampling and episodes.
+  int threads = 1;                 ///< torch::set_num_threads; 1 gives bit-identical reruns and is fastest here.
+  std::string device = "cpu";      ///< torch::Device of the networks ("cpu", "cuda", "cuda:1").
+
+  /// The paper's configuration (the defaults).
+  static RdpgConfig paper();
+  /// The paper's hyper-parameters plus the stabilisers that make learning reliable here (docs/rl.md).
+  static RdpgConfig stabilised();
+  /// A preset by name: "paper" or "stabilised"; throws aorl::Error otherwise.
+  static RdpgConfig preset(std::string_view name);
+
+  /// Throws aorl::Error naming the first out-of-range field.
+  void validate() const;
+
+  /// The network architecture for an environment.
+  NetworkConfig network(const loop::Environment& env) const;
+
+  /// Every field as "key = value" TOML lines (the resolved configuration written beside results).
+  std::string to_toml() const;
+};
+
+/// Sets torch's intra-op threads and glibc's malloc thresholds (keeps tensor buffers mapped: page faults made steps
+/// 1.3-1.8x slower). Called by the learner and the policy loader; harmless to call again.
+void configure_runtime(int threads);
+
+/// What one training step measured.
+struct TrainStepStats {
+  double critic_loss = 0.0;  ///< 1/2 mean (y - Q)^2.
+  double actor_loss = 0.0;   ///< -mean Q(h, pi(h)).
+  double q_mean = 0.0;       ///< mean Q(h_t, a_t).
+};
+
+/// One row of the training log, per collected episode.
+struct EpisodeLog {
+  std::int64_t episode = 0;      ///< k, 0-based.
+  std::int64_t iterations = 0;   ///< Environment frames collected so far, this episode included.
+  std::int64_t train_steps = 0;  ///< Training steps done so far.
+  std::string collector;         ///< "policy" or "integrator".
+  double sigma_rad = 0.0;        ///< Exploration noise of this episode.
+  std::int64_t length = 0;       ///< Frames of this episode (shorter than the episode length after a runaway).
+  bool runaway = false;          ///< The environment reported runaway during this episode.
+  double rms_lambda_d = 0.0;     ///< Residual RMS sqrt(<|r|^2>) over the episode's frames, lambda/D.
+  double episode_return = 0.0;   ///< Sum of the (scaled) rewards.
+  double critic_loss = 0.0;      ///< Mean over this episode's training steps (0 if none).
+  double actor_loss = 0.0;       ///< Mean over this episode's training steps.
+  double q_mean = 0.0;           ///< Mean over this episode's training steps.
+  double eval_rms_lambda_d = -1.0;  ///< Noise-free evaluation RMS, lambda/D; negative when not evaluated.
+  double wall_s = 0.0;           ///< Wall time since the start of training (resumed runs continue the count).
+};
+
+/// CSV header and row of EpisodeLog.
+std::string episode_log_header();
+std::string episode_log_row(const EpisodeLog& log);
+
+/// Where and how train() writes its files.
+struct TrainOptions {
+  std::filesystem::path output_dir;  ///< checkpoint.pt, policy/, train_log.csv, rdpg.toml; empty = write nothing.
+  bool resume = false;               ///< Continue from output_dir/checkpoint.pt when it exists.
+  std::function<void(const EpisodeLog&)> on_episode;  ///< Called after every episode.
+};
+
+/// A collected episode and what it measured.
+struct Rollout {
+  Episode episode;              ///< For the replay buffer.
+  double rms_lambda_d = 0.0;    ///< Residual RMS over frames 1 .. T, lambda/D.
+  double episode_return = 0.0;  ///< Sum of the stored (scaled) rewards.
+  bool runaway = false;         ///< The environment reported runaway.
+};
+
+/// Counters that a checkpoint restores.
+struct RdpgCounters {
+  std::int64_t episode = 0;      ///< Episodes collected (the next episode's index).
+  std::int64_t iterations = 0;   ///< Environment frames collected.
+  std::int64_t train_steps = 0;  ///< Training steps done.
+  bool pretrained = false;       ///< The actor pre-training has run.
+  double wall_s = 0.0;           ///< Training wall time so far.
+};
+
+/// The learner. Its parts are public so that tests, the benchmark and the checkpoint code can reach them; the
+/// algorithm is in train_episode() and update(), which read top to bottom.
+class Rdpg {
+ public:
+  /// Builds networks, optimizers and buffers for `env` (which must outlive the learner).
+  Rdpg(const RdpgConfig& config, loop::Environment& env);
+
+  /// Runs episodes until config.episodes have been collected, writing checkpoints, the log and the final policy
+  /// into options.output_dir. Throws aorl::Error if a loss becomes NaN or infinite (the last checkpoint is kept).
+  void train(const TrainOptions& options = {});
+
+  /// One outer iteration: collect an episode, then train (after the warm-up). Returns its log row.
+  EpisodeLog train_episode();
+
+  /// Runs one episode with the policy (or the integrator when `use_integrator`) plus noise of `sigma_rad`, on the
+  /// environment reset with `seed`.
+  Rollout collect(std::uint64_t seed, double sigma_rad, bool use_integrator);
+
+  /// One training step on `batch`: targets, critic update, actor update (unless `update_actor` is false), target
+  /// update. Throws aorl::Error on a non-finite loss before any parameter changes.
+  TrainStepStats update(const SequenceBatch& batch, bool update_actor = true);
+
+  /// One supervised step fitting the actor to the integrator a_t = g (pi/2) o_t on `batch`; returns the MSE, rad^2.
+  double pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& optimizer);
+
+  /// Residual RMS (lambda/D) of noise-free episodes of the current policy on config.eval_episodes fixed seeds.
+  double evaluate();
+
+  /// The losses of one step, with their graphs (for update() and for tests).
+  struct Losses {
+    torch::Tensor critic_loss;  ///< Scalar, graph into the critic only.
+    torch::Tensor actor_loss;   ///< Scalar, graph into the actor and the critic's head (features detached).
+    torch::Tensor q;            ///< Q(h_t, a_t), [l, N, 1].
+    torch::Tensor y;            ///< Targets, [l, N, 1], no graph.
+  };
+  Losses losses(const SequenceBatch& batch);
+
+  /// The LSTM states at the first frame of each window, for each network, by config.initial_state.
+  struct WindowStates {
+    LstmState actor, critic, target_actor, target_critic;
+  };
+  WindowStates window_states(const SequenceBatch& batch);
+
+  /// Samples a training batch from the replay buffer (draws from replay_rng).
+  SequenceBatch sample();
+
+  /// Checkpoint of everything (networks, targets, optimizers, replay, random states, counters, log) and its
+  /// restoration; see checkpoint.hpp for the format.
+  void save_checkpoint(const std::filesystem::path& file) const;
+  void load_checkpoint(const std::filesystem::path& file);
+
+  /// Writes the actor as a policy directory (policy.pt + rdpg.toml), loadable by RlPolicy.
+  void save_policy(const std::filesystem::path& dir) const;
+
+  RdpgConfig config;
+  NetworkConfig network;
+  loop::Environment& env;
+  torch::Device device;
+  RandomStreams streams;
+
+  Actor actor{nullptr};
+  Critic critic{nullptr};
+  Actor target_actor{nullptr};
+  Critic target_critic{nullptr};
+  std::unique_ptr<torch::optim::Adam> actor_optimizer;
+  std::unique_ptr<torch::optim::Adam> critic_optimizer;
+
+  ReplayBuffer replay;
+  ExplorationSchedule exploration;
+  GaussianNoise noise;  ///< Stream "exploration".
+  Rng replay_rng;       ///< Stream "replay".
+  RdpgCounters counters;
+  std::vector<EpisodeLog> log;
+};
+
+}  // namespace aorl::rl

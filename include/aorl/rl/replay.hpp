@@ -1,0 +1,100 @@
+#pragma once
+// The replay buffer of RDPG: whole episodes, from which windows of consecutive frames are sampled for truncated
+// backpropagation through time.
+//
+// Indexing (one episode of T transitions; the environment's step(a_t) returns o_{t+1} and r_{t+1}):
+//   observations o_0 .. o_T,  actions a_0 .. a_{T-1} (as applied, after clipping),  rewards r_1 .. r_T.
+// The network input at frame t is x_t = (o_t, a_{t-1}) with a_{-1} = 0 (the controller's memory is reset at each
+// episode start). A window of length l starting at frame s holds the transitions t = s .. s+l-1 and the inputs
+// x_s .. x_{s+l}: the last input is the next state h_{t+1} of the last transition.
+
+#include <cstddef>
+#include <cstdint>
+#include <deque>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "aorl/core/random.hpp"
+#include "aorl/rl/networks.hpp"
+
+namespace aorl::rl {
+
+/// One recorded episode, stored as flat float arrays (row-major, one row per frame).
+struct Episode {
+  std::int64_t length = 0;          ///< T, transitions.
+  std::vector<float> observations;  ///< (T + 1) x observation_size: o_0 .. o_T, lambda/D.
+  std::vector<float> actions;       ///< T x action_size: a_0 .. a_{T-1} as applied, rad RMS.
+  std::vector<float> rewards;       ///< T: r_1 .. r_T (after the learner's reward scale).
+  /// The episode ended in a terminal state (runaway): the value after its last transition is not bootstrapped.
+  bool terminal = false;
+  /// LSTM states recorded while acting, each (T + 1) x lstm_size: row t is the state before input x_t (row 0 is
+  /// zero). Filled only when the learner uses stored initial states; empty otherwise.
+  std::vector<float> actor_h, actor_c, critic_h, critic_c;
+
+  /// Checks the array sizes against T and the given sizes; throws aorl::Error if they disagree.
+  void validate(std::int64_t observation_size, std::int64_t action_size, std::int64_t lstm_size) const;
+};
+
+/// N windows of l frames, time-major. All tensors are float32 on the requested device.
+struct SequenceBatch {
+  torch::Tensor inputs;       ///< [l + 1, N, obs + act]: x_t = (o_t, a_{t-1}) for t = s .. s+l.
+  torch::Tensor actions;      ///< [l, N, act]: a_t for t = s .. s+l-1, rad RMS.
+  torch::Tensor rewards;      ///< [l, N, 1]: r_{t+1}.
+  torch::Tensor terminal;     ///< [l, N, 1]: 1 where the transition ended the episode in a terminal state.
+  torch::Tensor mask;         ///< [l, N, 1]: 1 for transitions inside the episode, 0 for right padding.
+  torch::Tensor burn_in;      ///< [b, N, obs + act]: x_{s-b} .. x_{s-1}, left-padded with zeros before frame 0.
+  torch::Tensor burn_in_keep; ///< [b, N, 1]: 0 on the left padding (the LSTM state stays zero there), else 1.
+  LstmState actor_state;      ///< Stored actor state before x_s ([N, lstm]); undefined unless states are stored.
+  LstmState critic_state;     ///< Stored critic state before x_s; undefined unless states are stored.
+  std::vector<std::size_t> episode;  ///< Buffer index of each window's episode (at sampling time).
+  std::vector<std::int64_t> start;   ///< Each window's first frame s.
+};
+
+/// Which window to take: episode `episode` (buffer index), frames from `start`.
+struct WindowRef {
+  std::size_t episode = 0;
+  std::int64_t start = 0;
+};
+
+/// A first-in first-out buffer of whole episodes.
+class ReplayBuffer {
+ public:
+  /// `capacity` in episodes; the oldest episode is dropped when a new one exceeds it.
+  ReplayBuffer(std::int64_t observation_size, std::int64_t action_size, std::size_t capacity);
+
+  /// Adds an episode (validated against the buffer's sizes); episodes of length 0 are ignored.
+  void add(Episode episode);
+
+  std::size_t size() const { return episodes_.size(); }
+  std::size_t capacity() const { return capacity_; }
+  std::int64_t transitions() const;
+  const Episode& episode(std::size_t i) const { return episodes_.at(i); }
+  bool has_stored_states() const;
+
+  /// Number of window starts for length l: for each episode max(1, T - l + 1) (a shorter episode gives one window,
+  /// padded on the right and masked).
+  std::int64_t valid_starts(std::int64_t length) const;
+
+  /// Samples `batch_size` windows of `length` frames uniformly over all valid starts of all episodes (with
+  /// replacement), drawing only from `rng`, with `burn_in` frames before each window.
+  SequenceBatch sample(std::int64_t batch_size, std::int64_t length, std::int64_t burn_in, Rng& rng,
+                       const torch::Device& device = torch::kCPU) const;
+
+  /// The batch of the given windows (what sample() builds after drawing them).
+  SequenceBatch make_batch(const std::vector<WindowRef>& windows, std::int64_t length, std::int64_t burn_in,
+                           const torch::Device& device = torch::kCPU) const;
+
+  /// Writes every episode into `archive` under `prefix` (tensors), and reads it back; load replaces the contents and
+  /// throws aorl::Error if the stored sizes disagree with this buffer's.
+  void save(torch::serialize::OutputArchive& archive, const std::string& prefix) const;
+  void load(torch::serialize::InputArchive& archive, const std::string& prefix);
+
+ private:
+  std::int64_t observation_size_;
+  std::int64_t action_size_;
+  std::size_t capacity_;
+  std::deque<Episode> episodes_;
+};
+
+}  // namespace aorl::rl

@@ -1,0 +1,309 @@
+#include "aorl/rl/checkpoint.hpp"
+
+#include <fstream>
+#include <mutex>
+#include <sstream>
+
+#include <ATen/core/Generator.h>
+#include <ATen/CPUGeneratorImpl.h>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include "aorl/core/error.hpp"
+#include "aorl/rl/rdpg.hpp"
+
+namespace aorl::rl {
+
+void write_header(torch::serialize::OutputArchive& archive, const ArchiveHeader& header) {
+  archive.write("aorl.kind", c10::IValue(header.kind));
+  archive.write("aorl.version", c10::IValue(header.version));
+  archive.write("aorl.architecture", c10::IValue(header.architecture));
+  archive.write("aorl.config", c10::IValue(header.config_toml));
+}
+
+void save_archive(torch::serialize::OutputArchive& archive, const std::filesystem::path& file) {
+  if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
+  auto tmp = file;
+  tmp += ".tmp";
+  try {
+    archive.save_to(tmp.string());
+  } catch (const c10::Error& e) {
+    fail("cannot write {}: {}", tmp.string(), e.what_without_backtrace());
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, file, ec);
+  if (ec) fail("cannot rename {} to {}: {}", tmp.string(), file.string(), ec.message());
+}
+
+namespace {
+
+torch::serialize::InputArchive load_archive(const std::filesystem::path& file) {
+  if (!std::filesystem::is_regular_file(file)) fail("{}: no such file", file.string());
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(file.string());
+  } catch (const c10::Error& e) {
+    fail("{}: not a readable aorl archive (truncated or another format): {}", file.string(),
+         e.what_without_backtrace());
+  }
+  return archive;
+}
+
+template <typename T>
+bool read_value(torch::serialize::InputArchive& archive, const std::string& key, T& out) {
+  c10::IValue v;
+  try {
+    if (!archive.try_read(key, v)) return false;
+    if constexpr (std::is_same_v<T, std::string>) {
+      if (!v.isString()) return false;
+      out = v.toStringRef();
+    } else {
+      if (!v.isInt()) return false;
+      out = v.toInt();
+    }
+  } catch (const c10::Error&) {
+    return false;
+  }
+  return true;
+}
+
+ArchiveHeader header_of(torch::serialize::InputArchive& archive, const std::filesystem::path& file) {
+  ArchiveHeader h;
+  if (!read_value(archive, "aorl.kind", h.kind) || !read_value(archive, "aorl.version", h.version)) {
+    fail("{}: not an aorl archive (no aorl.kind / aorl.version header)", file.string());
+  }
+  read_value(archive, "aorl.architecture", h.architecture);
+  read_value(archive, "aorl.config", h.config_toml);
+  return h;
+}
+
+}  // namespace
+
+ArchiveHeader read_header(const std::filesystem::path& file) {
+  auto archive = load_archive(file);
+  return header_of(archive, file);
+}
+
+torch::serialize::InputArchive open_archive(const std::filesystem::path& file, const std::string& expected_kind,
+                                            std::int64_t expected_version, const std::string& expected_architecture,
+                                            ArchiveHeader* header) {
+  auto archive = load_archive(file);
+  const auto h = header_of(archive, file);
+  if (h.kind != expected_kind) fail("{}: is an aorl '{}' file, expected '{}'", file.string(), h.kind, expected_kind);
+  if (h.version != expected_version) {
+    fail("{}: format version {} is not supported (this build reads version {})", file.string(), h.version,
+         expected_version);
+  }
+  if (!expected_architecture.empty() && h.architecture != expected_architecture) {
+    fail("{}: holds networks of architecture '{}', expected '{}'", file.string(), h.architecture,
+         expected_architecture);
+  }
+  if (header) *header = h;
+  return archive;
+}
+
+void load_module(torch::serialize::InputArchive& archive, const std::string& key, torch::nn::Module& module,
+                 const std::filesystem::path& file) {
+  // torch's Module::load replaces tensors of another shape silently: compare the shapes against the module's.
+  std::vector<std::pair<std::string, std::vector<std::int64_t>>> expected;
+  for (const auto& p : module.named_parameters()) expected.emplace_back(p.key(), p.value().sizes().vec());
+  try {
+    torch::serialize::InputArchive sub;
+    archive.read(key, sub);
+    module.load(sub);
+  } catch (const c10::Error& e) {
+    fail("{}: cannot load '{}' (missing or of another architecture): {}", file.string(), key,
+         e.what_without_backtrace());
+  }
+  const auto loaded = module.named_parameters();
+  for (const auto& [name, shape] : expected) {
+    const auto* p = loaded.find(name);
+    if (p == nullptr || p->sizes().vec() != shape) {
+      fail("{}: '{}' parameter '{}' has shape {} where the declared architecture needs {}", file.string(), key, name,
+           p == nullptr ? std::string("(missing)") : fmt::format("{}", fmt::join(p->sizes().vec(), "x")),
+           fmt::format("{}", fmt::join(shape, "x")));
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// The learner's checkpoint
+
+namespace {
+
+std::string rng_state(const Rng& rng) {
+  std::ostringstream s;
+  s << rng;
+  return s.str();
+}
+
+void set_rng_state(Rng& rng, const std::string& state, const std::filesystem::path& file) {
+  std::istringstream s(state);
+  s >> rng;
+  if (s.fail()) fail("{}: corrupt random-number state", file.string());
+}
+
+torch::Tensor torch_rng_state() {
+  auto gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  return gen.get_state();
+}
+
+void set_torch_rng_state(const torch::Tensor& state) {
+  auto gen = at::detail::getDefaultCPUGenerator();
+  std::lock_guard<std::mutex> lock(gen.mutex());
+  gen.set_state(state);
+}
+
+std::string log_csv(const std::vector<EpisodeLog>& log) {
+  std::string s;
+  for (const auto& r : log) s += episode_log_row(r) + "\n";
+  return s;
+}
+
+std::vector<EpisodeLog> parse_log(const std::string& text, const std::filesystem::path& file) {
+  std::vector<EpisodeLog> out;
+  std::istringstream lines(text);
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.empty()) continue;
+    std::vector<std::string> f;
+    std::stringstream cells(line);
+    std::string cell;
+    while (std::getline(cells, cell, ',')) f.push_back(cell);
+    if (f.size() != 14) fail("{}: corrupt training log in checkpoint", file.string());
+    EpisodeLog r;
+    try {
+      r.episode = std::stoll(f[0]);
+      r.iterations = std::stoll(f[1]);
+      r.train_steps = std::stoll(f[2]);
+      r.collector = f[3];
+      r.sigma_rad = std::stod(f[4]);
+      r.length = std::stoll(f[5]);
+      r.runaway = f[6] == "1";
+      r.rms_lambda_d = std::stod(f[7]);
+      r.episode_return = std::stod(f[8]);
+      r.critic_loss = std::stod(f[9]);
+      r.actor_loss = std::stod(f[10]);
+      r.q_mean = std::stod(f[11]);
+      r.eval_rms_lambda_d = std::stod(f[12]);
+      r.wall_s = std::stod(f[13]);
+    } catch (const std::exception&) {
+      fail("{}: corrupt training log in checkpoint", file.string());
+    }
+    out.push_back(r);
+  }
+  return out;
+}
+
+}  // namespace
+
+void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
+  torch::serialize::OutputArchive archive;
+  write_header(archive, {kCheckpointKind, kCheckpointFormatVersion, network.describe(), config.to_toml()});
+  auto write_module = [&archive](const std::string& key, const torch::nn::Module& m) {
+    torch::serialize::OutputArchive sub;
+    m.save(sub);
+    archive.write(key, sub);
+  };
+  write_module("actor", *actor);
+  write_module("critic", *critic);
+  write_module("target_actor", *target_actor);
+  write_module("target_critic", *target_critic);
+  auto write_optimizer = [&archive](const std::string& key, const torch::optim::Optimizer& o) {
+    torch::serialize::OutputArchive sub;
+    o.save(sub);
+    archive.write(key, sub);
+  };
+  write_optimizer("actor_optimizer", *actor_optimizer);
+  write_optimizer("critic_optimizer", *critic_optimizer);
+  replay.save(archive, "replay/");
+  archive.write("rng.exploration", c10::IValue(rng_state(noise.rng())));
+  archive.write("rng.replay", c10::IValue(rng_state(replay_rng)));
+  archive.write("rng.torch", torch_rng_state());
+  archive.write("counters", torch::tensor({counters.episode, counters.iterations, counters.train_steps,
+                                           static_cast<std::int64_t>(counters.pretrained)},
+                                          torch::kInt64));
+  archive.write("counters.wall_s", torch::tensor({counters.wall_s}, torch::kFloat64));
+  archive.write("log", c10::IValue(log_csv(log)));
+  save_archive(archive, file);
+}
+
+void Rdpg::load_checkpoint(const std::filesystem::path& file) {
+  auto archive = open_archive(file, kCheckpointKind, kCheckpointFormatVersion, network.describe());
+  // Read everything into temporaries first, so that a failure leaves this learner unchanged.
+  Actor new_actor(network), new_target_actor(network);
+  Critic new_critic(network), new_target_critic(network);
+  load_module(archive, "actor", *new_actor, file);
+  load_module(archive, "critic", *new_critic, file);
+  load_module(archive, "target_actor", *new_target_actor, file);
+  load_module(archive, "target_critic", *new_target_critic, file);
+  ReplayBuffer new_replay(network.observation_size, network.action_size, replay.capacity());
+  torch::Tensor counts, wall, torch_rng;
+  std::string exploration_rng, replay_rng_state, log_text;
+  torch::serialize::InputArchive actor_opt, critic_opt;
+  try {
+    new_replay.load(archive, "replay/");
+    archive.read("counters", counts);
+    archive.read("counters.wall_s", wall);
+    archive.read("rng.torch", torch_rng);
+    archive.read("actor_optimizer", actor_opt);
+    archive.read("critic_optimizer", critic_opt);
+    c10::IValue v;
+    archive.read("rng.exploration", v);
+    exploration_rng = v.toStringRef();
+    archive.read("rng.replay", v);
+    replay_rng_state = v.toStringRef();
+    archive.read("log", v);
+    log_text = v.toStringRef();
+  } catch (const c10::Error& e) {
+    fail("{}: incomplete checkpoint: {}", file.string(), e.what_without_backtrace());
+  }
+  if (counts.numel() != 4) fail("{}: corrupt counters", file.string());
+  try {
+    // Validate the optimizer states on throw-away optimizers before touching the live ones.
+    torch::optim::Adam(new_actor->parameters(), torch::optim::AdamOptions(config.actor_lr)).load(actor_opt);
+    torch::optim::Adam(new_critic->parameters(), torch::optim::AdamOptions(config.critic_lr)).load(critic_opt);
+  } catch (const c10::Error& e) {
+    fail("{}: cannot load the optimizer states: {}", file.string(), e.what_without_backtrace());
+  }
+
+  // Commit: copy the parameters into the live modules (the optimizers hold references to them).
+  hard_update(*actor, *new_actor);
+  hard_update(*critic, *new_critic);
+  hard_update(*target_actor, *new_target_actor);
+  hard_update(*target_critic, *new_target_critic);
+  try {
+    actor_optimizer->load(actor_opt);
+    critic_optimizer->load(critic_opt);
+  } catch (const c10::Error& e) {
+    fail("{}: cannot load the optimizer states: {}", file.string(), e.what_without_backtrace());
+  }
+  replay = std::move(new_replay);
+  set_rng_state(noise.rng(), exploration_rng, file);
+  set_rng_state(replay_rng, replay_rng_state, file);
+  try {
+    set_torch_rng_state(torch_rng);
+  } catch (const c10::Error& e) {
+    fail("{}: corrupt torch random-number state: {}", file.string(), e.what_without_backtrace());
+  }
+  counters.episode = counts[0].item<std::int64_t>();
+  counters.iterations = counts[1].item<std::int64_t>();
+  counters.train_steps = counts[2].item<std::int64_t>();
+  counters.pretrained = counts[3].item<std::int64_t>() != 0;
+  counters.wall_s = wall.item<double>();
+  log = parse_log(log_text, file);
+}
+
+void Rdpg::save_policy(const std::filesystem::path& dir) const {
+  std::filesystem::create_directories(dir);
+  torch::serialize::OutputArchive archive;
+  write_header(archive, {kPolicyKind, kPolicyFormatVersion, network.describe(), config.to_toml()});
+  torch::serialize::OutputArchive sub;
+  actor->save(sub);
+  archive.write("actor", sub);
+  save_archive(archive, dir / kPolicyFile);
+  std::ofstream(dir / "rdpg.toml") << config.to_toml();
+}
+
+}  // namespace aorl::rl

@@ -1,0 +1,70 @@
+#include "aorl/rl/policy.hpp"
+
+#include <cmath>
+
+#include "aorl/core/error.hpp"
+#include "aorl/rl/checkpoint.hpp"
+#include "aorl/rl/rdpg.hpp"
+
+namespace aorl::rl {
+
+RlPolicy::RlPolicy(Actor actor, std::string name)
+    : actor_(std::move(actor)), name_(std::move(name)) {
+  input_ = torch::zeros({1, actor_->config().input_size()}, torch::kFloat32);
+  reset();
+}
+
+RlPolicy RlPolicy::load(const std::filesystem::path& path, const torch::Device& device) {
+  const auto file = std::filesystem::is_directory(path) ? path / kPolicyFile : path;
+  ArchiveHeader header;
+  auto archive = open_archive(file, kPolicyKind, kPolicyFormatVersion, "", &header);
+  const auto network = NetworkConfig::parse(header.architecture);
+  configure_runtime(torch::get_num_threads());
+  Actor actor(network);
+  load_module(archive, "actor", *actor, file);
+  actor->to(device);
+  actor->eval();
+  return RlPolicy(actor);
+}
+
+void RlPolicy::reset() {
+  torch::InferenceMode inference;
+  state_ = actor_->lstm->zero_state(1);
+}
+
+void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
+                   const Eigen::Ref<const Eigen::VectorXd>& previous_action, Eigen::Ref<Eigen::VectorXd> action) {
+  torch::InferenceMode inference;
+  const auto O = actor_->config().observation_size;
+  const auto A = actor_->config().action_size;
+  float* in = input_.data_ptr<float>();
+  for (std::int64_t i = 0; i < O; ++i) in[i] = static_cast<float>(observation[i]);
+  for (std::int64_t i = 0; i < A; ++i) in[O + i] = static_cast<float>(previous_action[i]);
+  auto out = actor_->step(input_.to(state_.h.device()), state_).to(torch::kCPU);
+  const float* p = out.data_ptr<float>();
+  for (std::int64_t i = 0; i < A; ++i) action[i] = p[i];
+}
+
+double evaluate_rms(loop::Environment& env, control::Controller& controller, const std::vector<std::uint64_t>& seeds) {
+  const auto A = static_cast<Eigen::Index>(env.action_size());
+  Eigen::VectorXd previous(A), action(A), observation;
+  double squared = 0.0;
+  std::size_t frames = 0;
+  for (const auto seed : seeds) {
+    observation = env.reset(seed);
+    controller.reset();
+    previous.setZero();
+    for (std::size_t t = 0; t < env.episode_length(); ++t) {
+      controller.act(observation, previous, action);
+      const auto& step = env.step(action);
+      squared += step.residual.squaredNorm();
+      ++frames;
+      previous = step.applied.size() == A ? step.applied : action;
+      observation = step.observation;
+      if (step.done) break;
+    }
+  }
+  return frames > 0 ? std::sqrt(squared / static_cast<double>(frames)) : 0.0;
+}
+
+}  // namespace aorl::rl

@@ -1,0 +1,545 @@
+#include "aorl/rl/rdpg.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "aorl/core/error.hpp"
+#include "aorl/core/units.hpp"
+#include "aorl/rl/policy.hpp"
+
+namespace aorl::rl {
+
+// ---------------------------------------------------------------------------------------------------------------
+// Configuration
+
+std::string to_string(InitialState mode) {
+  switch (mode) {
+    case InitialState::kZero: return "zero";
+    case InitialState::kStored: return "stored";
+    case InitialState::kBurnIn: return "burn_in";
+  }
+  return "unknown";
+}
+
+InitialState parse_initial_state(std::string_view name) {
+  for (auto m : {InitialState::kZero, InitialState::kStored, InitialState::kBurnIn}) {
+    if (name == to_string(m)) return m;
+  }
+  fail("unknown initial_state '{}': expected zero, stored or burn_in", name);
+}
+
+RdpgConfig RdpgConfig::paper() { return RdpgConfig{}; }
+
+RdpgConfig RdpgConfig::stabilised() {
+  RdpgConfig c;
+  c.output_init = 3e-3;
+  c.terminate_on_runaway = true;
+  c.pretrain_steps = 500;
+  c.integrator_gain = 0.3;
+  c.integrator_episodes = 5;
+  c.critic_warmup_steps = 2500;
+  c.max_grad_norm = 1.0;
+  return c;
+}
+
+RdpgConfig RdpgConfig::preset(std::string_view name) {
+  if (name == "paper") return paper();
+  if (name == "stabilised") return stabilised();
+  fail("unknown rdpg preset '{}': expected paper or stabilised", name);
+}
+
+void RdpgConfig::validate() const {
+  auto positive = [](const char* key, double v) {
+    if (!(v > 0.0)) fail("rdpg.{} must be > 0, got {}", key, v);
+  };
+  auto at_least = [](const char* key, std::int64_t v, std::int64_t lo) {
+    if (v < lo) fail("rdpg.{} must be >= {}, got {}", key, lo, v);
+  };
+  at_least("lstm_size", lstm_size, 1);
+  at_least("hidden_size", hidden_size, 1);
+  if (output_init < 0.0) fail("rdpg.output_init must be >= 0, got {}", output_init);
+  positive("actor_lr", actor_lr);
+  positive("critic_lr", critic_lr);
+  if (!(tau > 0.0 && tau <= 1.0)) fail("rdpg.tau must be in (0, 1], got {}", tau);
+  if (!(gamma >= 0.0 && gamma < 1.0)) fail("rdpg.gamma must be in [0, 1), got {}", gamma);
+  at_least("batch_size", batch_size, 1);
+  at_least("sequence_length", sequence_length, 1);
+  if (max_grad_norm < 0.0) fail("rdpg.max_grad_norm must be >= 0, got {}", max_grad_norm);
+  at_least("episodes", episodes, 0);
+  at_least("warmup_episodes", warmup_episodes, 1);
+  at_least("train_steps_per_episode", train_steps_per_episode, 0);
+  at_least("replay_capacity", replay_capacity, 1);
+  if (sigma0_rad < 0.0) fail("rdpg.sigma0_rad must be >= 0, got {}", sigma0_rad);
+  if (exploration_decay < 0.0) fail("rdpg.exploration_decay must be >= 0, got {}", exploration_decay);
+  at_least("burn_in", burn_in, 0);
+  positive("reward_scale", reward_scale);
+  at_least("pretrain_steps", pretrain_steps, 0);
+  positive("pretrain_lr", pretrain_lr);
+  at_least("integrator_episodes", integrator_episodes, 0);
+  at_least("critic_warmup_steps", critic_warmup_steps, 0);
+  at_least("eval_every", eval_every, 0);
+  at_least("eval_episodes", eval_episodes, 1);
+  at_least("checkpoint_every", checkpoint_every, 0);
+  at_least("threads", threads, 1);
+}
+
+NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
+  validate();
+  NetworkConfig n;
+  n.observation_size = static_cast<std::int64_t>(env.observation_size());
+  n.action_size = static_cast<std::int64_t>(env.action_size());
+  n.lstm_size = lstm_size;
+  n.hidden_size = hidden_size;
+  n.gate_activation = gate_activation;
+  n.action_limit = env.action_limit();
+  n.output_init = output_init;
+  return n;
+}
+
+namespace {
+
+// A TOML float: shortest round-trip form, always with a decimal point or exponent.
+std::string toml_float(double v) {
+  auto s = fmt::format("{}", v);
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+}  // namespace
+
+std::string RdpgConfig::to_toml() const {
+  std::string s;
+  auto i = [&s](const char* k, std::int64_t v) { s += fmt::format("{} = {}\n", k, v); };
+  auto d = [&s](const char* k, double v) { s += fmt::format("{} = {}\n", k, toml_float(v)); };
+  auto b = [&s](const char* k, bool v) { s += fmt::format("{} = {}\n", k, v ? "true" : "false"); };
+  auto str = [&s](const char* k, const std::string& v) { s += fmt::format("{} = \"{}\"\n", k, v); };
+  i("lstm_size", lstm_size);
+  i("hidden_size", hidden_size);
+  str("gate_activation", rl::to_string(gate_activation));
+  d("output_init", output_init);
+  d("actor_lr", actor_lr);
+  d("critic_lr", critic_lr);
+  d("tau", tau);
+  d("gamma", gamma);
+  i("batch_size", batch_size);
+  i("sequence_length", sequence_length);
+  d("max_grad_norm", max_grad_norm);
+  i("episodes", episodes);
+  i("warmup_episodes", warmup_episodes);
+  i("train_steps_per_episode", train_steps_per_episode);
+  i("replay_capacity", replay_capacity);
+  d("sigma0_rad", sigma0_rad);
+  d("exploration_decay", exploration_decay);
+  str("initial_state", rl::to_string(initial_state));
+  i("burn_in", burn_in);
+  d("reward_scale", reward_scale);
+  b("terminate_on_runaway", terminate_on_runaway);
+  i("pretrain_steps", pretrain_steps);
+  d("pretrain_lr", pretrain_lr);
+  d("integrator_gain", integrator_gain);
+  i("integrator_episodes", integrator_episodes);
+  i("critic_warmup_steps", critic_warmup_steps);
+  i("eval_every", eval_every);
+  i("eval_episodes", eval_episodes);
+  i("checkpoint_every", checkpoint_every);
+  s += fmt::format("seed = {}\n", seed);
+  i("threads", threads);
+  str("device", device);
+  return s;
+}
+
+void configure_runtime(int threads) {
+#if defined(__GLIBC__)
+  // Keep tensor buffers mapped: returning them to the OS made every step page-fault.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
+  if (threads > 0 && torch::get_num_threads() != threads) torch::set_num_threads(threads);
+}
+
+std::string episode_log_header() {
+  return "episode,iterations,train_steps,collector,sigma_rad,length,runaway,rms_lambda_d,return,critic_loss,"
+         "actor_loss,q_mean,eval_rms_lambda_d,wall_s";
+}
+
+std::string episode_log_row(const EpisodeLog& r) {
+  // Shortest round-trip form of every number, so that the log restored from a checkpoint is exact.
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{}", r.episode, r.iterations, r.train_steps, r.collector,
+                     r.sigma_rad, r.length, r.runaway ? 1 : 0, r.rms_lambda_d, r.episode_return, r.critic_loss,
+                     r.actor_loss, r.q_mean, r.eval_rms_lambda_d, r.wall_s);
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// The learner
+
+namespace {
+
+torch::Device parse_device(const std::string& name) {
+  try {
+    return torch::Device(name);
+  } catch (const c10::Error&) {
+    fail("rdpg.device '{}' is not a torch device (e.g. cpu, cuda, cuda:1)", name);
+  }
+}
+
+// The LSTM state of `lstm` at each window's first frame.
+LstmState initial_state(const LstmCell& lstm, const SequenceBatch& batch, InitialState mode, const LstmState& stored) {
+  const auto N = batch.actions.size(1);
+  switch (mode) {
+    case InitialState::kZero: return lstm->zero_state(N);
+    case InitialState::kStored:
+      if (!stored.h.defined()) fail("initial_state = stored, but the replay buffer holds no LSTM states");
+      return stored;
+    case InitialState::kBurnIn: {
+      // Run over the frames before the window without autograd; left padding keeps the state at zero. The result
+      // is copied out of inference mode so that it can start a sequence that is differentiated.
+      LstmState state;
+      {
+        torch::InferenceMode inference;
+        state = lstm->zero_state(N);
+        if (batch.burn_in.size(0) > 0) lstm->forward(batch.burn_in, state, batch.burn_in_keep);
+      }
+      return {state.h.clone(), state.c.clone()};
+    }
+  }
+  return lstm->zero_state(N);
+}
+
+void clip_gradients(torch::nn::Module& module, double max_norm) {
+  if (max_norm > 0.0) torch::nn::utils::clip_grad_norm_(module.parameters(), max_norm);
+}
+
+// Copies a [1, H] tensor into rows of a flat array.
+void append_row(std::vector<float>& dst, const torch::Tensor& t) {
+  auto c = t.to(torch::kCPU).contiguous();
+  const float* p = c.data_ptr<float>();
+  dst.insert(dst.end(), p, p + c.numel());
+}
+
+}  // namespace
+
+Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
+    : config(cfg),
+      network(cfg.network(environment)),
+      env(environment),
+      device(parse_device(cfg.device)),
+      streams(cfg.seed),
+      replay(network.observation_size, network.action_size, static_cast<std::size_t>(cfg.replay_capacity)),
+      exploration{cfg.sigma0_rad, cfg.exploration_decay},
+      noise(streams.stream("exploration")),
+      replay_rng(streams.stream("replay")) {
+  configure_runtime(config.threads);
+  // Networks: initialised from their own stream; targets start equal to them.
+  torch::manual_seed(streams.derive("network_init"));
+  actor = Actor(network);
+  critic = Critic(network);
+  target_actor = Actor(network);
+  target_critic = Critic(network);
+  hard_update(*target_actor, *actor);
+  hard_update(*target_critic, *critic);
+  for (torch::nn::Module* m : {static_cast<torch::nn::Module*>(actor.get()), static_cast<torch::nn::Module*>(critic.get()),
+                               static_cast<torch::nn::Module*>(target_actor.get()),
+                               static_cast<torch::nn::Module*>(target_critic.get())}) {
+    m->to(device);
+  }
+  for (auto& p : target_actor->parameters()) p.set_requires_grad(false);
+  for (auto& p : target_critic->parameters()) p.set_requires_grad(false);
+  actor_optimizer = std::make_unique<torch::optim::Adam>(actor->parameters(), torch::optim::AdamOptions(config.actor_lr));
+  critic_optimizer =
+      std::make_unique<torch::optim::Adam>(critic->parameters(), torch::optim::AdamOptions(config.critic_lr));
+}
+
+Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator) {
+  torch::InferenceMode inference;
+  const auto O = network.observation_size;
+  const auto A = network.action_size;
+  const bool stored = config.initial_state == InitialState::kStored;
+  const double limit = network.action_limit;
+  const auto T = static_cast<std::int64_t>(env.episode_length());
+
+  Rollout out;
+  Episode& e = out.episode;
+  e.observations.reserve(static_cast<std::size_t>((T + 1) * O));
+  e.actions.reserve(static_cast<std::size_t>(T * A));
+  e.rewards.reserve(static_cast<std::size_t>(T));
+
+  Eigen::VectorXd observation = env.reset(seed);
+  Eigen::VectorXd previous = Eigen::VectorXd::Zero(A);
+  Eigen::VectorXd action(A);
+  auto input = torch::zeros({1, O + A}, torch::kFloat32);
+  float* in = input.data_ptr<float>();
+  LstmState actor_state = actor->lstm->zero_state(1);
+  LstmState critic_state = critic->lstm->zero_state(1);
+  double squared = 0.0;
+  for (std::int64_t i = 0; i < O; ++i) e.observations.push_back(static_cast<float>(observation[i]));
+
+  for (std::int64_t t = 0; t < T; ++t) {
+    // The state s_t = (o_t, a_{t-1}).
+    for (std::int64_t i = 0; i < O; ++i) in[i] = static_cast<float>(observation[i]);
+    for (std::int64_t i = 0; i < A; ++i) in[O + i] = static_cast<float>(previous[i]);
+    if (stored) {
+      append_row(e.actor_h, actor_state.h);
+      append_row(e.actor_c, actor_state.c);
+      append_row(e.critic_h, critic_state.h);
+      append_row(e.critic_c, critic_state.c);
+    }
+    // The command: policy or integrator (a_t = g (pi/2) o_t), plus exploration noise.
+    if (!use_integrator || stored) {
+      auto x = input.to(device);
+      auto pi = actor->step(x, actor_state).to(torch::kCPU);
+      if (stored) critic_state = critic->lstm->step(x, critic_state);
+      const float* p = pi.data_ptr<float>();
+      for (std::int64_t i = 0; i < A; ++i) action[i] = p[i];
+    }
+    if (use_integrator) action = config.integrator_gain * units::kRadPerLambdaD * observation.head(A);
+    noise.add(action, sigma_rad);
+
+    const loop::Step& step = env.step(action);
+    const bool has_applied = step.applied.size() == A;
+    for (std::int64_t i = 0; i < A; ++i) {
+      previous[i] = has_applied ? step.applied[i] : std::fmax(-limit, std::fmin(limit, action[i]));
+      e.actions.push_back(static_cast<float>(previous[i]));
+    }
+    observation = step.observation;
+    for (std::int64_t i = 0; i < O; ++i) e.observations.push_back(static_cast<float>(observation[i]));
+    const double reward = config.reward_scale * step.reward;
+    e.rewards.push_back(static_cast<float>(reward));
+    out.episode_return += reward;
+    squared += step.residual.squaredNorm();
+    ++e.length;
+    if (step.runaway) {
+      out.runaway = true;
+      if (config.terminate_on_runaway) {
+        e.terminal = true;
+        break;
+      }
+    }
+    if (step.done) break;
+  }
+  if (stored) {
+    append_row(e.actor_h, actor_state.h);
+    append_row(e.actor_c, actor_state.c);
+    append_row(e.critic_h, critic_state.h);
+    append_row(e.critic_c, critic_state.c);
+  }
+  out.rms_lambda_d = e.length > 0 ? std::sqrt(squared / static_cast<double>(e.length)) : 0.0;
+  return out;
+}
+
+SequenceBatch Rdpg::sample() {
+  const auto burn_in = config.initial_state == InitialState::kBurnIn ? config.burn_in : 0;
+  return replay.sample(config.batch_size, config.sequence_length, burn_in, replay_rng, device);
+}
+
+Rdpg::WindowStates Rdpg::window_states(const SequenceBatch& batch) {
+  const auto mode = config.initial_state;
+  // With stored states the target networks start from the online networks' stored states (as in R2D2).
+  return {initial_state(actor->lstm, batch, mode, batch.actor_state),
+          initial_state(critic->lstm, batch, mode, batch.critic_state),
+          initial_state(target_actor->lstm, batch, mode, batch.actor_state),
+          initial_state(target_critic->lstm, batch, mode, batch.critic_state)};
+}
+
+Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
+  const auto l = batch.actions.size(0);
+  auto states = window_states(batch);
+  const auto inputs = batch.inputs.narrow(0, 0, l);  // x_t, t = s .. s+l-1
+  const auto count = batch.mask.sum();
+  Losses out;
+
+  // targets: y_t = r_{t+1} + gamma Q'(h_{t+1}, pi'(h_{t+1})); a terminal transition is absorbing at its reward.
+  {
+    torch::InferenceMode inference;
+    auto next_actions = target_actor->forward(batch.inputs, states.target_actor).narrow(0, 1, l);
+    auto next_features = target_critic->features(batch.inputs, states.target_critic).narrow(0, 1, l);
+    auto q_next = target_critic->head(next_features, next_actions);
+    auto absorbing = batch.rewards / (1.0 - config.gamma);
+    auto bootstrap = q_next * (1.0 - batch.terminal) + absorbing * batch.terminal;
+    out.y = batch.rewards + config.gamma * bootstrap;
+  }
+  out.y = out.y.clone();  // a normal tensor again, outside inference mode
+
+  // critic loss: 1/2 E[(y - Q(h_t, a_t))^2] over the frames inside the episodes.
+  auto features = critic->features(inputs, states.critic);
+  out.q = critic->head(features, batch.actions);
+  out.critic_loss = 0.5 * ((out.y - out.q).pow(2) * batch.mask).sum() / count;
+
+  // actor loss: -E[Q(h_t, pi(h_t))] through the critic's head only (its LSTM features do not depend on a_t).
+  auto pi = actor->forward(inputs, states.actor);
+  auto q_pi = critic->head(features.detach(), pi);
+  out.actor_loss = -(q_pi * batch.mask).sum() / count;
+  return out;
+}
+
+TrainStepStats Rdpg::update(const SequenceBatch& batch, bool update_actor) {
+  auto L = losses(batch);
+  TrainStepStats stats;
+  stats.critic_loss = L.critic_loss.item<double>();
+  stats.actor_loss = L.actor_loss.item<double>();
+  stats.q_mean = (L.q * batch.mask).sum().item<double>() / batch.mask.sum().item<double>();
+  if (!std::isfinite(stats.critic_loss) || !std::isfinite(stats.actor_loss)) {
+    fail("non-finite loss (critic {}, actor {}) at training step {} (episode {}); training stopped before the "
+         "update",
+         stats.critic_loss, stats.actor_loss, counters.train_steps, counters.episode);
+  }
+
+  // The actor's gradient, taken first: both gradients come from the same critic, as in Algorithm 1.
+  std::vector<torch::Tensor> actor_gradients;
+  if (update_actor) actor_gradients = torch::autograd::grad({L.actor_loss}, actor->parameters());
+
+  // critic update
+  critic_optimizer->zero_grad();
+  L.critic_loss.backward();
+  clip_gradients(*critic, config.max_grad_norm);
+  critic_optimizer->step();
+
+  // actor update
+  if (update_actor) {
+    auto params = actor->parameters();
+    for (std::size_t i = 0; i < params.size(); ++i) params[i].mutable_grad() = actor_gradients[i];
+    clip_gradients(*actor, config.max_grad_norm);
+    actor_optimizer->step();
+  }
+
+  // target update
+  soft_update(*target_actor, *actor, config.tau);
+  soft_update(*target_critic, *critic, config.tau);
+  return stats;
+}
+
+double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& optimizer) {
+  const auto l = batch.actions.size(0);
+  const auto inputs = batch.inputs.narrow(0, 0, l);
+  auto state = initial_state(actor->lstm, batch, config.initial_state, batch.actor_state);
+  auto pi = actor->forward(inputs, state);
+  // The integrator's command for the same observations, inside the reach of the tanh output.
+  const double limit = 0.99 * network.action_limit;
+  auto target = (config.integrator_gain * units::kRadPerLambdaD *
+                 inputs.narrow(2, 0, network.action_size))
+                    .clamp(-limit, limit);
+  auto loss = ((pi - target).pow(2) * batch.mask).sum() / (batch.mask.sum() * network.action_size);
+  optimizer.zero_grad();
+  loss.backward();
+  optimizer.step();
+  return loss.item<double>();
+}
+
+double Rdpg::evaluate() {
+  RlPolicy policy(actor);
+  std::vector<std::uint64_t> seeds;
+  for (std::int64_t i = 0; i < config.eval_episodes; ++i) seeds.push_back(streams.derive("evaluation", i));
+  return evaluate_rms(env, policy, seeds);
+}
+
+EpisodeLog Rdpg::train_episode() {
+  const auto start = std::chrono::steady_clock::now();
+  const auto k = counters.episode;
+  EpisodeLog row;
+  row.episode = k;
+
+  // collect
+  const bool use_integrator = k < config.integrator_episodes;
+  row.collector = use_integrator ? "integrator" : "policy";
+  row.sigma_rad = exploration.sigma(k);
+  auto rollout = collect(streams.derive("episode", static_cast<std::uint64_t>(k)), row.sigma_rad, use_integrator);
+  row.length = rollout.episode.length;
+  row.runaway = rollout.runaway;
+  row.rms_lambda_d = rollout.rms_lambda_d;
+  row.episode_return = rollout.episode_return;
+  replay.add(std::move(rollout.episode));
+  counters.iterations += row.length;
+  counters.episode += 1;
+
+  const bool warm = counters.episode >= config.warmup_episodes;
+
+  // pre-train the actor to behave like the integrator, once, on the warm-up data
+  if (warm && config.pretrain_steps > 0 && !counters.pretrained) {
+    torch::optim::Adam optimizer(actor->parameters(), torch::optim::AdamOptions(config.pretrain_lr));
+    double mse = 0.0;
+    for (std::int64_t j = 0; j < config.pretrain_steps; ++j) mse = pretrain_step(sample(), optimizer);
+    hard_update(*target_actor, *actor);
+    counters.pretrained = true;
+    spdlog::info("rdpg: actor pre-trained to the integrator (g = {}) in {} steps, final MSE {:.3g} rad^2",
+                 config.integrator_gain, config.pretrain_steps, mse);
+  }
+
+  // train: critic, actor and targets on sampled windows
+  if (warm) {
+    double critic_loss = 0.0, actor_loss = 0.0, q_mean = 0.0;
+    for (std::int64_t j = 0; j < config.train_steps_per_episode; ++j) {
+      const bool update_actor = counters.train_steps >= config.critic_warmup_steps;
+      const auto stats = update(sample(), update_actor);
+      counters.train_steps += 1;
+      critic_loss += stats.critic_loss;
+      actor_loss += stats.actor_loss;
+      q_mean += stats.q_mean;
+    }
+    const double n = std::max<double>(1.0, static_cast<double>(config.train_steps_per_episode));
+    row.critic_loss = critic_loss / n;
+    row.actor_loss = actor_loss / n;
+    row.q_mean = q_mean / n;
+  }
+
+  // evaluate
+  if (config.eval_every > 0 && counters.episode % config.eval_every == 0) row.eval_rms_lambda_d = evaluate();
+
+  counters.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  row.iterations = counters.iterations;
+  row.train_steps = counters.train_steps;
+  row.wall_s = counters.wall_s;
+  log.push_back(row);
+  return row;
+}
+
+void Rdpg::train(const TrainOptions& options) {
+  const auto& dir = options.output_dir;
+  const auto checkpoint = dir.empty() ? std::filesystem::path{} : dir / "checkpoint.pt";
+  std::ofstream csv;
+  if (!dir.empty()) {
+    std::filesystem::create_directories(dir);
+    if (options.resume && std::filesystem::exists(checkpoint)) {
+      load_checkpoint(checkpoint);
+      spdlog::info("rdpg: resumed from {} at episode {}", checkpoint.string(), counters.episode);
+    }
+    std::ofstream(dir / "rdpg.toml") << config.to_toml();
+    // The log is rewritten from the checkpoint's copy, so rows after the last checkpoint are not duplicated.
+    csv.open(dir / "train_log.csv");
+    if (!csv) fail("cannot write {}", (dir / "train_log.csv").string());
+    csv << episode_log_header() << '\n';
+    for (const auto& r : log) csv << episode_log_row(r) << '\n';
+    csv.flush();
+  }
+
+  while (counters.episode < config.episodes) {
+    EpisodeLog row;
+    try {
+      row = train_episode();
+    } catch (const Error& e) {
+      if (checkpoint.empty()) throw;
+      fail("{}; the last good checkpoint is {}", e.what(), checkpoint.string());
+    }
+    spdlog::info("rdpg: episode {} ({} frames, {}) rms {:.4g} lambda/D{}, critic loss {:.3g}, Q {:.3g}", row.episode,
+                 row.iterations, row.collector, row.rms_lambda_d,
+                 row.eval_rms_lambda_d >= 0.0 ? fmt::format(", eval {:.4g}", row.eval_rms_lambda_d) : std::string{},
+                 row.critic_loss, row.q_mean);
+    if (csv.is_open()) csv << episode_log_row(row) << '\n' << std::flush;
+    if (options.on_episode) options.on_episode(row);
+    if (!checkpoint.empty() && config.checkpoint_every > 0 && counters.episode % config.checkpoint_every == 0) {
+      save_checkpoint(checkpoint);
+    }
+  }
+  if (!dir.empty()) {
+    save_checkpoint(checkpoint);
+    save_policy(dir / "policy");
+  }
+}
+
+}  // namespace aorl::rl

@@ -1,0 +1,276 @@
+#include "aorl/rl/replay.hpp"
+
+#include <algorithm>
+#include <cstring>
+
+#include "aorl/core/error.hpp"
+
+namespace aorl::rl {
+
+void Episode::validate(std::int64_t observation_size, std::int64_t action_size, std::int64_t lstm_size) const {
+  const auto T = static_cast<std::size_t>(length);
+  if (length < 0) fail("replay episode has negative length {}", length);
+  if (observations.size() != (T + 1) * static_cast<std::size_t>(observation_size) ||
+      actions.size() != T * static_cast<std::size_t>(action_size) || rewards.size() != T) {
+    fail("replay episode of length {} has {} observation, {} action and {} reward values (expected {}, {}, {})",
+         length, observations.size(), actions.size(), rewards.size(), (T + 1) * observation_size, T * action_size,
+         T);
+  }
+  if (!actor_h.empty()) {
+    const auto n = (T + 1) * static_cast<std::size_t>(lstm_size);
+    if (lstm_size <= 0 || actor_h.size() != n || actor_c.size() != n || critic_h.size() != n ||
+        critic_c.size() != n) {
+      fail("replay episode of length {} has stored LSTM states of the wrong size", length);
+    }
+  }
+}
+
+ReplayBuffer::ReplayBuffer(std::int64_t observation_size, std::int64_t action_size, std::size_t capacity)
+    : observation_size_(observation_size), action_size_(action_size), capacity_(capacity) {
+  if (observation_size < 1 || action_size < 1) fail("replay buffer sizes must be positive");
+  if (capacity < 1) fail("replay buffer capacity must be at least 1 episode");
+}
+
+namespace {
+
+std::int64_t stored_lstm_size(const Episode& e) {
+  return e.actor_h.empty() ? 0 : static_cast<std::int64_t>(e.actor_h.size()) / (e.length + 1);
+}
+
+}  // namespace
+
+void ReplayBuffer::add(Episode episode) {
+  if (episode.length == 0) return;
+  const auto lstm = stored_lstm_size(episode);
+  episode.validate(observation_size_, action_size_, lstm);
+  if (!episodes_.empty() && stored_lstm_size(episodes_.front()) != lstm) {
+    fail("replay episodes must all have stored LSTM states of the same size, or none");
+  }
+  episodes_.push_back(std::move(episode));
+  while (episodes_.size() > capacity_) episodes_.pop_front();
+}
+
+std::int64_t ReplayBuffer::transitions() const {
+  std::int64_t n = 0;
+  for (const auto& e : episodes_) n += e.length;
+  return n;
+}
+
+bool ReplayBuffer::has_stored_states() const { return !episodes_.empty() && !episodes_.front().actor_h.empty(); }
+
+std::int64_t ReplayBuffer::valid_starts(std::int64_t length) const {
+  std::int64_t n = 0;
+  for (const auto& e : episodes_) n += std::max<std::int64_t>(1, e.length - length + 1);
+  return n;
+}
+
+SequenceBatch ReplayBuffer::sample(std::int64_t batch_size, std::int64_t length, std::int64_t burn_in, Rng& rng,
+                                   const torch::Device& device) const {
+  if (episodes_.empty()) fail("cannot sample from an empty replay buffer");
+  // Cumulative window counts, then one uniform draw per window over all of them.
+  std::vector<std::int64_t> cumulative(episodes_.size());
+  std::int64_t total = 0;
+  for (std::size_t i = 0; i < episodes_.size(); ++i) {
+    total += std::max<std::int64_t>(1, episodes_[i].length - length + 1);
+    cumulative[i] = total;
+  }
+  std::vector<WindowRef> windows(static_cast<std::size_t>(batch_size));
+  for (auto& w : windows) {
+    auto k = static_cast<std::int64_t>(uniform(rng, 0.0, 1.0) * static_cast<double>(total));
+    k = std::min(k, total - 1);
+    const auto it = std::upper_bound(cumulative.begin(), cumulative.end(), k);
+    w.episode = static_cast<std::size_t>(it - cumulative.begin());
+    w.start = k - (w.episode == 0 ? 0 : cumulative[w.episode - 1]);
+  }
+  return make_batch(windows, length, burn_in, device);
+}
+
+SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, std::int64_t length,
+                                       std::int64_t burn_in, const torch::Device& device) const {
+  const auto N = static_cast<std::int64_t>(windows.size());
+  const auto O = observation_size_;
+  const auto A = action_size_;
+  const auto F = O + A;
+  const bool stored = has_stored_states();
+  const auto H = stored ? stored_lstm_size(episodes_.front()) : 0;
+
+  auto zeros = [](std::initializer_list<std::int64_t> shape) { return torch::zeros(shape, torch::kFloat32); };
+  SequenceBatch b;
+  b.inputs = zeros({length + 1, N, F});
+  b.actions = zeros({length, N, A});
+  b.rewards = zeros({length, N, 1});
+  b.terminal = zeros({length, N, 1});
+  b.mask = zeros({length, N, 1});
+  b.burn_in = zeros({burn_in, N, F});
+  b.burn_in_keep = zeros({burn_in, N, 1});
+  LstmState actor, critic;
+  if (stored) {
+    actor = {zeros({N, H}), zeros({N, H})};
+    critic = {zeros({N, H}), zeros({N, H})};
+  }
+  float* inputs = b.inputs.data_ptr<float>();
+  float* actions = b.actions.data_ptr<float>();
+  float* rewards = b.rewards.data_ptr<float>();
+  float* terminal = b.terminal.data_ptr<float>();
+  float* mask = b.mask.data_ptr<float>();
+  float* burn = b.burn_in.data_ptr<float>();
+  float* keep = b.burn_in_keep.data_ptr<float>();
+
+  for (std::int64_t n = 0; n < N; ++n) {
+    const auto& w = windows[static_cast<std::size_t>(n)];
+    if (w.episode >= episodes_.size()) fail("window episode {} out of range ({})", w.episode, episodes_.size());
+    const Episode& e = episodes_[w.episode];
+    const auto T = e.length;
+    const auto s = w.start;
+    if (s < 0 || s >= T) fail("window start {} out of range for an episode of {} transitions", s, T);
+
+    // x_t = (o_t, a_{t-1}) into row `dst` ([F] floats), for 0 <= t <= T.
+    auto put_input = [&](std::int64_t t, float* dst) {
+      std::memcpy(dst, e.observations.data() + t * O, sizeof(float) * static_cast<std::size_t>(O));
+      if (t > 0) std::memcpy(dst + O, e.actions.data() + (t - 1) * A, sizeof(float) * static_cast<std::size_t>(A));
+    };
+    for (std::int64_t k = 0; k <= length; ++k) {
+      const auto t = s + k;
+      if (t <= T) put_input(t, inputs + (k * N + n) * F);
+      if (k < length && t < T) {
+        std::memcpy(actions + (k * N + n) * A, e.actions.data() + t * A, sizeof(float) * static_cast<std::size_t>(A));
+        rewards[k * N + n] = e.rewards[static_cast<std::size_t>(t)];
+        mask[k * N + n] = 1.0F;
+        terminal[k * N + n] = (e.terminal && t == T - 1) ? 1.0F : 0.0F;
+      }
+    }
+    for (std::int64_t k = 0; k < burn_in; ++k) {
+      const auto t = s - burn_in + k;
+      if (t < 0) continue;
+      put_input(t, burn + (k * N + n) * F);
+      keep[k * N + n] = 1.0F;
+    }
+    if (stored) {
+      auto copy_state = [&](const std::vector<float>& src, torch::Tensor& dst) {
+        std::memcpy(dst.data_ptr<float>() + n * H, src.data() + s * H, sizeof(float) * static_cast<std::size_t>(H));
+      };
+      copy_state(e.actor_h, actor.h);
+      copy_state(e.actor_c, actor.c);
+      copy_state(e.critic_h, critic.h);
+      copy_state(e.critic_c, critic.c);
+    }
+    b.episode.push_back(w.episode);
+    b.start.push_back(s);
+  }
+
+  if (device != torch::Device(torch::kCPU)) {
+    for (auto* t : {&b.inputs, &b.actions, &b.rewards, &b.terminal, &b.mask, &b.burn_in, &b.burn_in_keep}) {
+      *t = t->to(device);
+    }
+    if (stored) {
+      actor = {actor.h.to(device), actor.c.to(device)};
+      critic = {critic.h.to(device), critic.c.to(device)};
+    }
+  }
+  b.actor_state = actor;
+  b.critic_state = critic;
+  return b;
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// Serialization: every episode concatenated into a few tensors.
+
+namespace {
+
+torch::Tensor to_tensor(const std::vector<float>& v) {
+  return torch::from_blob(const_cast<float*>(v.data()), {static_cast<std::int64_t>(v.size())}, torch::kFloat32)
+      .clone();
+}
+
+}  // namespace
+
+void ReplayBuffer::save(torch::serialize::OutputArchive& archive, const std::string& prefix) const {
+  const auto E = static_cast<std::int64_t>(episodes_.size());
+  auto lengths = torch::zeros({E}, torch::kInt64);
+  auto terminal = torch::zeros({E}, torch::kInt64);
+  std::vector<float> obs, act, rew, ah, ac, ch, cc;
+  for (std::int64_t i = 0; i < E; ++i) {
+    const auto& e = episodes_[static_cast<std::size_t>(i)];
+    lengths[i] = e.length;
+    terminal[i] = e.terminal ? 1 : 0;
+    obs.insert(obs.end(), e.observations.begin(), e.observations.end());
+    act.insert(act.end(), e.actions.begin(), e.actions.end());
+    rew.insert(rew.end(), e.rewards.begin(), e.rewards.end());
+    ah.insert(ah.end(), e.actor_h.begin(), e.actor_h.end());
+    ac.insert(ac.end(), e.actor_c.begin(), e.actor_c.end());
+    ch.insert(ch.end(), e.critic_h.begin(), e.critic_h.end());
+    cc.insert(cc.end(), e.critic_c.begin(), e.critic_c.end());
+  }
+  const auto lstm = episodes_.empty() ? 0 : stored_lstm_size(episodes_.front());
+  archive.write(prefix + "sizes", torch::tensor({observation_size_, action_size_, lstm,
+                                                 static_cast<std::int64_t>(capacity_)}, torch::kInt64));
+  archive.write(prefix + "lengths", lengths);
+  archive.write(prefix + "terminal", terminal);
+  archive.write(prefix + "observations", to_tensor(obs));
+  archive.write(prefix + "actions", to_tensor(act));
+  archive.write(prefix + "rewards", to_tensor(rew));
+  archive.write(prefix + "actor_h", to_tensor(ah));
+  archive.write(prefix + "actor_c", to_tensor(ac));
+  archive.write(prefix + "critic_h", to_tensor(ch));
+  archive.write(prefix + "critic_c", to_tensor(cc));
+}
+
+void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::string& prefix) {
+  torch::Tensor sizes, lengths, terminal, obs, act, rew, ah, ac, ch, cc;
+  archive.read(prefix + "sizes", sizes);
+  archive.read(prefix + "lengths", lengths);
+  archive.read(prefix + "terminal", terminal);
+  archive.read(prefix + "observations", obs);
+  archive.read(prefix + "actions", act);
+  archive.read(prefix + "rewards", rew);
+  archive.read(prefix + "actor_h", ah);
+  archive.read(prefix + "actor_c", ac);
+  archive.read(prefix + "critic_h", ch);
+  archive.read(prefix + "critic_c", cc);
+  if (sizes.numel() != 4 || sizes[0].item<std::int64_t>() != observation_size_ ||
+      sizes[1].item<std::int64_t>() != action_size_) {
+    fail("stored replay buffer has other observation/action sizes than this learner ({}, {})", observation_size_,
+         action_size_);
+  }
+  const auto lstm = sizes[2].item<std::int64_t>();
+  const auto E = lengths.numel();
+  auto f = [](const torch::Tensor& t) { return t.contiguous().to(torch::kFloat32); };
+  obs = f(obs), act = f(act), rew = f(rew), ah = f(ah), ac = f(ac), ch = f(ch), cc = f(cc);
+  std::int64_t total_t = 0;
+  for (std::int64_t i = 0; i < E; ++i) total_t += lengths[i].item<std::int64_t>();
+  const bool stored = ah.numel() > 0;
+  if (obs.numel() != (total_t + E) * observation_size_ || act.numel() != total_t * action_size_ ||
+      rew.numel() != total_t || (stored && ah.numel() != (total_t + E) * lstm)) {
+    fail("stored replay buffer is inconsistent ({} episodes, {} transitions)", E, total_t);
+  }
+  std::deque<Episode> episodes;
+  std::int64_t o = 0, a = 0, r = 0, s = 0;
+  auto slice = [](const torch::Tensor& t, std::int64_t offset, std::int64_t n) {
+    const float* p = t.data_ptr<float>() + offset;
+    return std::vector<float>(p, p + n);
+  };
+  for (std::int64_t i = 0; i < E; ++i) {
+    Episode e;
+    e.length = lengths[i].item<std::int64_t>();
+    e.terminal = terminal[i].item<std::int64_t>() != 0;
+    e.observations = slice(obs, o, (e.length + 1) * observation_size_);
+    e.actions = slice(act, a, e.length * action_size_);
+    e.rewards = slice(rew, r, e.length);
+    if (stored) {
+      const auto n = (e.length + 1) * lstm;
+      e.actor_h = slice(ah, s, n);
+      e.actor_c = slice(ac, s, n);
+      e.critic_h = slice(ch, s, n);
+      e.critic_c = slice(cc, s, n);
+      s += n;
+    }
+    o += (e.length + 1) * observation_size_;
+    a += e.length * action_size_;
+    r += e.length;
+    e.validate(observation_size_, action_size_, lstm);
+    episodes.push_back(std::move(e));
+  }
+  episodes_ = std::move(episodes);
+}
+
+}  // namespace aorl::rl

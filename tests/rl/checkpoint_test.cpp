@@ -1,0 +1,239 @@
+#include "aorl/rl/checkpoint.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <random>
+
+#include "aorl/core/error.hpp"
+#include "aorl/rl/policy.hpp"
+#include "aorl/rl/rdpg.hpp"
+#include "aorl/rl/toy_environment.hpp"
+
+namespace aorl::rl {
+namespace {
+
+namespace fs = std::filesystem;
+
+ToyEnvironmentParams toy() {
+  ToyEnvironmentParams p;
+  p.axes = 2;
+  p.lag_frames = 2;
+  p.episode_length = 40;
+  p.vibrations = {{0, 25.0, 0.5}, {1, 40.0, 0.3}};
+  p.runaway_lambda_d = 3.0;
+  return p;
+}
+
+RdpgConfig small(std::int64_t episodes) {
+  RdpgConfig c;
+  c.lstm_size = 8;
+  c.hidden_size = 8;
+  c.batch_size = 4;
+  c.sequence_length = 6;
+  c.burn_in = 4;
+  c.warmup_episodes = 2;
+  c.train_steps_per_episode = 4;
+  c.actor_lr = 1e-3;
+  c.episodes = episodes;
+  c.checkpoint_every = 1;
+  c.pretrain_steps = 3;
+  c.integrator_episodes = 1;
+  c.critic_warmup_steps = 2;
+  c.terminate_on_runaway = true;
+  c.eval_every = 2;
+  c.seed = 5;
+  return c;
+}
+
+class TempDir {
+ public:
+  TempDir() {
+    std::random_device rd;
+    path_ = fs::temp_directory_path() / ("aorl_rl_test_" + std::to_string(rd()) + std::to_string(rd()));
+    fs::create_directories(path_);
+  }
+  ~TempDir() { fs::remove_all(path_); }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+void expect_same_parameters(torch::nn::Module& a, torch::nn::Module& b) {
+  auto pa = a.parameters(), pb = b.parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << i;
+}
+
+TEST(Checkpoint, RoundTripRestoresEverything) {
+  TempDir dir;
+  ToyEnvironment env(toy());
+  Rdpg a(small(3), env);
+  for (int k = 0; k < 3; ++k) a.train_episode();
+  a.save_checkpoint(dir.path() / "c.pt");
+
+  auto other = small(3);
+  other.seed = 99;  // different initial networks and streams, all overwritten by the checkpoint
+  ToyEnvironment env_b(toy());
+  Rdpg b(other, env_b);
+  b.load_checkpoint(dir.path() / "c.pt");
+  expect_same_parameters(*a.actor, *b.actor);
+  expect_same_parameters(*a.critic, *b.critic);
+  expect_same_parameters(*a.target_actor, *b.target_actor);
+  expect_same_parameters(*a.target_critic, *b.target_critic);
+  EXPECT_EQ(b.counters.episode, 3);
+  EXPECT_EQ(b.counters.iterations, a.counters.iterations);
+  EXPECT_EQ(b.counters.train_steps, a.counters.train_steps);
+  EXPECT_TRUE(b.counters.pretrained);
+  ASSERT_EQ(b.replay.size(), a.replay.size());
+  EXPECT_EQ(b.replay.episode(1).observations, a.replay.episode(1).observations);
+  ASSERT_EQ(b.log.size(), 3U);
+  EXPECT_EQ(episode_log_row(b.log[2]), episode_log_row(a.log[2]));
+  // Random streams and optimizer moments: the next step is identical.
+  auto batch_a = a.sample();
+  auto batch_b = b.sample();
+  EXPECT_TRUE(torch::equal(batch_a.inputs, batch_b.inputs));
+  a.update(batch_a);
+  b.update(batch_b);
+  expect_same_parameters(*a.actor, *b.actor);
+  expect_same_parameters(*a.critic, *b.critic);
+}
+
+TEST(Checkpoint, SameSeedGivesABitIdenticalPolicy) {
+  ToyEnvironment env_a(toy()), env_b(toy());
+  Rdpg a(small(4), env_a), b(small(4), env_b);
+  a.train();
+  b.train();
+  expect_same_parameters(*a.actor, *b.actor);
+  ASSERT_EQ(a.log.size(), b.log.size());
+  EXPECT_EQ(a.log.back().rms_lambda_d, b.log.back().rms_lambda_d);
+  EXPECT_EQ(a.log.back().critic_loss, b.log.back().critic_loss);
+}
+
+TEST(Checkpoint, ResumeGivesTheSameResultAsAnUninterruptedRun) {
+  TempDir dir;
+  ToyEnvironment env_a(toy());
+  Rdpg a(small(5), env_a);
+  a.train({dir.path() / "straight", false, {}});
+
+  {
+    ToyEnvironment env(toy());
+    auto interrupted = small(5);
+    interrupted.episodes = 3;  // stops after episode 3, as a killed run would after its last checkpoint
+    Rdpg first(interrupted, env);
+    first.train({dir.path() / "resumed", false, {}});
+  }
+  ToyEnvironment env_c(toy());
+  Rdpg c(small(5), env_c);
+  c.train({dir.path() / "resumed", true, {}});
+  EXPECT_EQ(c.counters.episode, 5);
+  expect_same_parameters(*a.actor, *c.actor);
+  expect_same_parameters(*a.critic, *c.critic);
+  expect_same_parameters(*a.target_actor, *c.target_actor);
+  ASSERT_EQ(a.log.size(), c.log.size());
+  for (std::size_t i = 0; i < a.log.size(); ++i) {
+    EXPECT_EQ(a.log[i].rms_lambda_d, c.log[i].rms_lambda_d) << i;
+    EXPECT_EQ(a.log[i].critic_loss, c.log[i].critic_loss) << i;
+    EXPECT_EQ(a.log[i].eval_rms_lambda_d, c.log[i].eval_rms_lambda_d) << i;
+  }
+  // The log file holds each episode once, and the final policies are the same.
+  std::ifstream csv(dir.path() / "resumed" / "train_log.csv");
+  int lines = 0;
+  for (std::string line; std::getline(csv, line);) ++lines;
+  EXPECT_EQ(lines, 1 + 5);
+  auto pa = RlPolicy::load(dir.path() / "straight" / "policy");
+  auto pc = RlPolicy::load(dir.path() / "resumed" / "policy");
+  expect_same_parameters(*pa.actor(), *pc.actor());
+}
+
+TEST(Checkpoint, BadFilesAreClearErrors) {
+  TempDir dir;
+  ToyEnvironment env(toy());
+  Rdpg a(small(2), env);
+  a.train_episode();
+  const auto good = dir.path() / "good.pt";
+  a.save_checkpoint(good);
+
+  auto expect_error = [&](const fs::path& file, const std::string& needle) {
+    ToyEnvironment e(toy());
+    Rdpg b(small(2), e);
+    try {
+      b.load_checkpoint(file);
+      ADD_FAILURE() << "no error for " << file;
+    } catch (const Error& err) {
+      EXPECT_NE(std::string(err.what()).find(needle), std::string::npos) << err.what();
+    }
+  };
+  // Missing, truncated, garbage.
+  expect_error(dir.path() / "missing.pt", "no such file");
+  {
+    std::ifstream in(good, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::ofstream(dir.path() / "truncated.pt", std::ios::binary).write(bytes.data(), bytes.size() / 2);
+    std::ofstream(dir.path() / "garbage.pt", std::ios::binary) << "not a checkpoint";
+  }
+  expect_error(dir.path() / "truncated.pt", "not a readable aorl archive");
+  expect_error(dir.path() / "garbage.pt", "not a readable aorl archive");
+  // Another architecture.
+  {
+    ToyEnvironment e(toy());
+    auto c = small(2);
+    c.lstm_size = 16;
+    Rdpg wide(c, e);
+    EXPECT_THROW(wide.load_checkpoint(good), Error);
+  }
+  // Another format version, another kind, and a header that lies about the architecture.
+  {
+    torch::serialize::OutputArchive archive;
+    write_header(archive, {kCheckpointKind, kCheckpointFormatVersion + 1, a.network.describe(), ""});
+    save_archive(archive, dir.path() / "future.pt");
+  }
+  expect_error(dir.path() / "future.pt", "format version");
+  a.save_policy(dir.path() / "policy");
+  expect_error(dir.path() / "policy" / kPolicyFile, "expected 'rdpg-checkpoint'");
+  EXPECT_THROW(RlPolicy::load(good), Error);
+  {
+    auto lie = a.network;
+    lie.lstm_size = 4;
+    torch::serialize::OutputArchive archive;
+    write_header(archive, {kPolicyKind, kPolicyFormatVersion, lie.describe(), ""});
+    torch::serialize::OutputArchive sub;
+    a.actor->save(sub);
+    archive.write("actor", sub);
+    save_archive(archive, dir.path() / "lie.pt");
+    EXPECT_THROW(RlPolicy::load(dir.path() / "lie.pt"), Error);
+  }
+  // The good file still loads after all that.
+  ToyEnvironment e(toy());
+  Rdpg b(small(2), e);
+  EXPECT_NO_THROW(b.load_checkpoint(good));
+}
+
+TEST(Policy, LoadedPolicyActsLikeTheActor) {
+  TempDir dir;
+  ToyEnvironment env(toy());
+  Rdpg a(small(3), env);
+  for (int k = 0; k < 3; ++k) a.train_episode();
+  a.save_policy(dir.path() / "p");
+  auto loaded = RlPolicy::load(dir.path() / "p");
+  EXPECT_EQ(loaded.network().describe(), a.network.describe());
+  RlPolicy live(a.actor);
+  std::vector<std::uint64_t> seeds{1, 2};
+  EXPECT_EQ(evaluate_rms(env, loaded, seeds), evaluate_rms(env, live, seeds));
+  // act() runs the LSTM one step at a time and reset() clears its memory.
+  Eigen::VectorXd o(2), prev(2), a1(2), a2(2);
+  o << 0.1, -0.2;
+  prev << 0.05, 0.0;
+  loaded.reset();
+  loaded.act(o, prev, a1);
+  loaded.act(o, prev, a2);
+  EXPECT_NE(a1, a2);
+  loaded.reset();
+  loaded.act(o, prev, a2);
+  EXPECT_EQ(a1, a2);
+  EXPECT_LE(a1.cwiseAbs().maxCoeff(), env.action_limit());
+}
+
+}  // namespace
+}  // namespace aorl::rl

@@ -1,0 +1,168 @@
+#include "aorl/rl/networks.hpp"
+
+#include <gtest/gtest.h>
+
+#include "aorl/core/error.hpp"
+
+namespace aorl::rl {
+namespace {
+
+NetworkConfig small(std::int64_t obs = 2, std::int64_t act = 3) {
+  NetworkConfig c;
+  c.observation_size = obs;
+  c.action_size = act;
+  c.lstm_size = 8;
+  c.hidden_size = 6;
+  c.action_limit = 0.7;
+  return c;
+}
+
+TEST(GateActivation, MatchesTheDocumentedFormulas) {
+  auto x = torch::linspace(-5.0, 5.0, 41, torch::kFloat64);
+  auto keras = gate(x, GateActivation::kHardSigmoidKeras);
+  auto torch_hard = gate(x, GateActivation::kHardSigmoidTorch);
+  auto sigmoid = gate(x, GateActivation::kSigmoid);
+  for (int i = 0; i < 41; ++i) {
+    const double v = x[i].item<double>();
+    EXPECT_NEAR(keras[i].item<double>(), std::clamp(0.2 * v + 0.5, 0.0, 1.0), 1e-12) << v;
+    EXPECT_NEAR(torch_hard[i].item<double>(), std::clamp(v / 6.0 + 0.5, 0.0, 1.0), 1e-12) << v;
+    EXPECT_NEAR(sigmoid[i].item<double>(), 1.0 / (1.0 + std::exp(-v)), 1e-12) << v;
+  }
+  EXPECT_EQ(parse_gate_activation("hard_sigmoid_torch"), GateActivation::kHardSigmoidTorch);
+  EXPECT_THROW(parse_gate_activation("relu"), Error);
+}
+
+TEST(LstmCell, HandComputedStepMatches) {
+  // One step against the formulas written out: blocks [i; f; o; g] of z = x W^T + h U^T + b.
+  torch::manual_seed(3);
+  LstmCell cell(3, 4, GateActivation::kHardSigmoidKeras);
+  auto x = torch::randn({2, 3});
+  LstmState s{torch::randn({2, 4}), torch::randn({2, 4})};
+  auto next = cell->step(x, s);
+  auto z = torch::matmul(x, cell->w_input.t()) + torch::matmul(s.h, cell->w_recurrent.t()) + cell->bias;
+  auto hs = [](const torch::Tensor& v) { return torch::clamp(0.2 * v + 0.5, 0.0, 1.0); };
+  auto i = hs(z.slice(1, 0, 4)), f = hs(z.slice(1, 4, 8)), o = hs(z.slice(1, 8, 12));
+  auto g = torch::tanh(z.slice(1, 12, 16));
+  auto c = f * s.c + i * g;
+  auto h = o * torch::tanh(c);
+  EXPECT_TRUE(torch::allclose(next.c, c, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(next.h, h, 1e-5, 1e-6));
+}
+
+TEST(LstmCell, KerasInitialisation) {
+  torch::manual_seed(1);
+  LstmCell cell(4, 16, GateActivation::kSigmoid);
+  // Forget-gate bias 1, others 0; recurrent matrix with orthonormal columns.
+  EXPECT_TRUE(torch::all(cell->bias.slice(0, 16, 32) == 1.0).item<bool>());
+  EXPECT_EQ(cell->bias.slice(0, 0, 16).abs().sum().item<double>(), 0.0);
+  EXPECT_EQ(cell->bias.slice(0, 32, 64).abs().sum().item<double>(), 0.0);
+  auto u = cell->w_recurrent;
+  EXPECT_TRUE(torch::allclose(torch::matmul(u.t(), u), torch::eye(16), 1e-4, 1e-5));
+  const double limit = std::sqrt(6.0 / (4 + 64));
+  EXPECT_LE(cell->w_input.abs().max().item<double>(), limit);
+}
+
+TEST(LstmCell, SequenceEqualsSteps) {
+  torch::manual_seed(2);
+  LstmCell cell(3, 5, GateActivation::kHardSigmoidTorch);
+  auto x = torch::randn({7, 4, 3});
+  auto state = cell->zero_state(4);
+  auto out = cell->forward(x, state);
+  ASSERT_EQ(out.sizes(), (std::vector<std::int64_t>{7, 4, 5}));
+  auto s = cell->zero_state(4);
+  for (int t = 0; t < 7; ++t) {
+    s = cell->step(x[t], s);
+    EXPECT_TRUE(torch::allclose(out[t], s.h, 1e-5, 1e-6)) << t;
+  }
+  EXPECT_TRUE(torch::allclose(state.h, s.h, 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(state.c, s.c, 1e-5, 1e-6));
+}
+
+TEST(LstmCell, KeepMaskStartsPaddedSequencesFromZero) {
+  // Sequence 0 is padded with 3 steps of garbage on the left; its state must equal running the real part from zero.
+  torch::manual_seed(4);
+  LstmCell cell(2, 3, GateActivation::kHardSigmoidKeras);
+  auto x = torch::randn({6, 2, 2});
+  auto keep = torch::ones({6, 2, 1});
+  keep.slice(0, 0, 3).select(1, 0).fill_(0.0);
+  auto state = cell->zero_state(2);
+  cell->forward(x, state, keep);
+  auto ref = cell->zero_state(1);
+  cell->forward(x.slice(0, 3, 6).slice(1, 0, 1), ref);
+  EXPECT_TRUE(torch::allclose(state.h.slice(0, 0, 1), ref.h, 1e-5, 1e-6));
+  auto full = cell->zero_state(1);
+  cell->forward(x.slice(1, 1, 2), full);
+  EXPECT_TRUE(torch::allclose(state.h.slice(0, 1, 2), full.h, 1e-5, 1e-6));
+}
+
+TEST(Actor, ShapesBoundsAndSingleStep) {
+  torch::manual_seed(5);
+  Actor actor(small());
+  auto x = 10.0 * torch::randn({5, 4, 5});
+  auto state = actor->lstm->zero_state(4);
+  auto a = actor->forward(x, state);
+  ASSERT_EQ(a.sizes(), (std::vector<std::int64_t>{5, 4, 3}));
+  EXPECT_LE(a.abs().max().item<double>(), 0.7);
+  auto s = actor->lstm->zero_state(4);
+  for (int t = 0; t < 5; ++t) EXPECT_TRUE(torch::allclose(actor->step(x[t], s), a[t], 1e-5, 1e-6));
+}
+
+TEST(Critic, FeaturesDoNotDependOnTheAction) {
+  torch::manual_seed(6);
+  Critic critic(small(1, 2));
+  auto x = torch::randn({4, 3, 3});
+  auto a1 = torch::randn({4, 3, 2});
+  auto a2 = torch::randn({4, 3, 2});
+  auto s1 = critic->lstm->zero_state(3), s2 = critic->lstm->zero_state(3);
+  auto q1 = critic->forward(x, a1, s1);
+  auto q2 = critic->forward(x, a2, s2);
+  ASSERT_EQ(q1.sizes(), (std::vector<std::int64_t>{4, 3, 1}));
+  EXPECT_TRUE(torch::equal(s1.h, s2.h));
+  EXPECT_FALSE(torch::allclose(q1, q2));
+  auto s3 = critic->lstm->zero_state(3);
+  EXPECT_TRUE(torch::allclose(critic->head(critic->features(x, s3), a1), q1));
+}
+
+TEST(Networks, OutputLayerInitialisation) {
+  auto c = small();
+  c.output_init = 3e-3;
+  torch::manual_seed(7);
+  Actor actor(c);
+  Critic critic(c);
+  for (auto* p : {&actor->out->weight, &actor->out->bias, &critic->out->weight, &critic->out->bias}) {
+    EXPECT_LE(p->abs().max().item<double>(), 3e-3);
+    EXPECT_GT(p->abs().max().item<double>(), 0.0);
+  }
+  c.output_init = 0.0;
+  Actor keras(c);
+  EXPECT_EQ(keras->out->bias.abs().sum().item<double>(), 0.0);
+  EXPECT_GT(keras->out->weight.abs().max().item<double>(), 3e-3);
+}
+
+TEST(Networks, SoftAndHardUpdate) {
+  torch::manual_seed(8);
+  Actor a(small()), b(small());
+  std::vector<torch::Tensor> before;
+  for (const auto& p : b->parameters()) before.push_back(p.detach().clone());
+  soft_update(*b, *a, 0.25);
+  auto pa = a->parameters(), pb = b->parameters();
+  for (std::size_t i = 0; i < pa.size(); ++i) {
+    EXPECT_TRUE(torch::allclose(pb[i], 0.25 * pa[i] + 0.75 * before[i], 1e-6, 1e-7)) << i;
+  }
+  hard_update(*b, *a);
+  for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pb[i], pa[i]));
+}
+
+TEST(NetworkConfig, DescribeParsesBack) {
+  auto c = small();
+  c.gate_activation = GateActivation::kSigmoid;
+  c.action_limit = 0.123456789;
+  auto p = NetworkConfig::parse(c.describe());
+  EXPECT_EQ(p.describe(), c.describe());
+  EXPECT_EQ(p.action_limit, c.action_limit);
+  EXPECT_THROW(NetworkConfig::parse("obs=2 act=2"), Error);
+  EXPECT_THROW(NetworkConfig::parse("obs=x act=2 lstm=64 fc=64 gate=sigmoid limit=1"), Error);
+}
+
+}  // namespace
+}  // namespace aorl::rl

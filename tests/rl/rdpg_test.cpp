@@ -1,0 +1,264 @@
+#include "aorl/rl/rdpg.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "aorl/core/error.hpp"
+#include "aorl/core/units.hpp"
+#include "aorl/rl/toy_environment.hpp"
+
+namespace aorl::rl {
+namespace {
+
+ToyEnvironmentParams toy() {
+  ToyEnvironmentParams p;
+  p.axes = 2;
+  p.lag_frames = 2;
+  p.episode_length = 40;
+  p.vibrations = {{0, 25.0, 0.5}, {1, 40.0, 0.3}};
+  return p;
+}
+
+RdpgConfig small(InitialState mode = InitialState::kZero) {
+  RdpgConfig c;
+  c.lstm_size = 8;
+  c.hidden_size = 8;
+  c.batch_size = 4;
+  c.sequence_length = 6;
+  c.burn_in = 5;
+  c.initial_state = mode;
+  c.warmup_episodes = 2;
+  c.train_steps_per_episode = 3;
+  c.actor_lr = 1e-3;
+  c.seed = 11;
+  return c;
+}
+
+// A learner whose buffer holds three episodes, one of them cut short by a terminal runaway.
+struct Fixture {
+  explicit Fixture(RdpgConfig c = small()) : env(toy()), learner(c, env) {
+    for (int k = 0; k < 3; ++k) learner.replay.add(learner.collect(static_cast<std::uint64_t>(k), 0.2, k == 1).episode);
+    Episode last = learner.replay.episode(2);
+    last.length = 9;  // cut it, as a runaway termination would
+    last.terminal = true;
+    last.observations.resize(10 * 2);
+    last.actions.resize(9 * 2);
+    last.rewards.resize(9);
+    if (!last.actor_h.empty()) {
+      for (auto* v : {&last.actor_h, &last.actor_c, &last.critic_h, &last.critic_c}) v->resize(10 * 8);
+    }
+    learner.replay.add(last);
+  }
+  ToyEnvironment env;
+  Rdpg learner;
+};
+
+TEST(Rdpg, BellmanTargetsMatchAHandComputation) {
+  Fixture f;
+  auto& L = f.learner;
+  // Windows: inside an episode, at its end (the last transition bootstraps from o_T), and across a terminal end.
+  auto batch = L.replay.make_batch({{0, 10}, {1, 34}, {3, 5}}, 6, 0);
+  auto y = L.losses(batch).y;
+  const double gamma = L.config.gamma;
+  torch::NoGradGuard no_grad;
+  for (int n = 0; n < 3; ++n) {
+    auto sa = L.target_actor->lstm->zero_state(1);
+    auto sc = L.target_critic->lstm->zero_state(1);
+    std::vector<double> q_next(7);
+    for (int t = 0; t <= 6; ++t) {
+      auto x = batch.inputs[t].slice(0, n, n + 1);
+      auto a = L.target_actor->step(x, sa);
+      sc = L.target_critic->lstm->step(x, sc);
+      q_next[static_cast<std::size_t>(t)] = L.target_critic->head(sc.h, a).item<double>();
+    }
+    for (int k = 0; k < 6; ++k) {
+      if (batch.mask[k][n][0].item<float>() == 0.0F) continue;
+      const double r = batch.rewards[k][n][0].item<double>();
+      const bool terminal = batch.terminal[k][n][0].item<float>() > 0.5F;
+      const double expected = terminal ? r + gamma * r / (1.0 - gamma) : r + gamma * q_next[static_cast<std::size_t>(k + 1)];
+      EXPECT_NEAR(y[k][n][0].item<double>(), expected, 1e-6 + 1e-5 * std::abs(expected)) << n << " " << k;
+    }
+  }
+  // The terminal window really has a terminal transition and padding after it.
+  EXPECT_EQ(batch.terminal[3][2][0].item<float>(), 1.0F);
+  EXPECT_EQ(batch.mask[4][2][0].item<float>(), 0.0F);
+}
+
+TEST(Rdpg, CriticLossIsHalfTheMaskedMeanSquaredError) {
+  Fixture f;
+  auto batch = f.learner.replay.make_batch({{0, 3}, {3, 5}}, 6, 0);
+  auto L = f.learner.losses(batch);
+  auto diff = (L.y - L.q).detach();
+  double sum = 0.0;
+  int count = 0;
+  for (int k = 0; k < 6; ++k) {
+    for (int n = 0; n < 2; ++n) {
+      if (batch.mask[k][n][0].item<float>() == 0.0F) continue;
+      sum += std::pow(diff[k][n][0].item<double>(), 2);
+      ++count;
+    }
+  }
+  EXPECT_EQ(count, 6 + 4);
+  EXPECT_NEAR(L.critic_loss.item<double>(), 0.5 * sum / count, 1e-9 + 1e-5 * sum);
+}
+
+TEST(Rdpg, BurnInStateEqualsRunningOverThePrecedingFrames) {
+  Fixture f(small(InitialState::kBurnIn));
+  auto& L = f.learner;
+  const auto& e = L.replay.episode(0);
+  auto batch = L.replay.make_batch({{0, 12}, {0, 2}}, 6, 5);
+  auto states = L.window_states(batch);
+  torch::NoGradGuard no_grad;
+  for (int n = 0; n < 2; ++n) {
+    const int s = n == 0 ? 12 : 2;
+    auto ref = L.critic->lstm->zero_state(1);
+    for (int t = std::max(0, s - 5); t < s; ++t) {
+      auto x = torch::zeros({1, 4});
+      x[0][0] = e.observations[static_cast<std::size_t>(2 * t)];
+      x[0][1] = e.observations[static_cast<std::size_t>(2 * t + 1)];
+      if (t > 0) {
+        x[0][2] = e.actions[static_cast<std::size_t>(2 * (t - 1))];
+        x[0][3] = e.actions[static_cast<std::size_t>(2 * (t - 1) + 1)];
+      }
+      ref = L.critic->lstm->step(x, ref);
+    }
+    EXPECT_TRUE(torch::allclose(states.critic.h.slice(0, n, n + 1), ref.h, 1e-5, 1e-6)) << n;
+    EXPECT_TRUE(torch::allclose(states.critic.c.slice(0, n, n + 1), ref.c, 1e-5, 1e-6)) << n;
+  }
+}
+
+TEST(Rdpg, StoredStatesAreThoseOfCollection) {
+  Fixture f(small(InitialState::kStored));
+  auto& L = f.learner;
+  ASSERT_TRUE(L.replay.has_stored_states());
+  const auto& e = L.replay.episode(0);  // collected by the policy
+  // Re-run the actor over the episode's inputs: its state before x_t is the stored row t.
+  torch::NoGradGuard no_grad;
+  auto s = L.actor->lstm->zero_state(1);
+  for (int t = 0; t < 20; ++t) {
+    for (int k = 0; k < 8; ++k) EXPECT_NEAR(s.h[0][k].item<float>(), e.actor_h[static_cast<std::size_t>(8 * t + k)], 1e-6);
+    auto x = torch::zeros({1, 4});
+    x[0][0] = e.observations[static_cast<std::size_t>(2 * t)];
+    x[0][1] = e.observations[static_cast<std::size_t>(2 * t + 1)];
+    if (t > 0) {
+      x[0][2] = e.actions[static_cast<std::size_t>(2 * (t - 1))];
+      x[0][3] = e.actions[static_cast<std::size_t>(2 * (t - 1) + 1)];
+    }
+    s = L.actor->lstm->step(x, s);
+  }
+}
+
+TEST(Rdpg, ActorGradientFlowsOnlyThroughTheCritic) {
+  Fixture f(small(InitialState::kBurnIn));
+  auto& L = f.learner;
+  auto batch = L.replay.make_batch({{0, 10}, {1, 20}, {3, 4}}, 6, 5);
+  auto actor_params = L.actor->parameters();
+
+  // The critic's loss does not reach the actor at all.
+  {
+    auto losses = L.losses(batch);
+    auto g = torch::autograd::grad({losses.critic_loss}, actor_params, {}, false, false, /*allow_unused=*/true);
+    for (const auto& t : g) EXPECT_FALSE(t.defined() && t.abs().sum().item<double>() != 0.0);
+  }
+
+  // The actor's gradient is dQ/da (the critic's) times dpi/dtheta: the chain rule done by hand gives the same.
+  auto losses = L.losses(batch);
+  auto direct = torch::autograd::grad({losses.actor_loss}, actor_params);
+  auto states = L.window_states(batch);
+  auto inputs = batch.inputs.narrow(0, 0, 6);
+  auto features = L.critic->features(inputs, states.critic).detach();
+  auto pi = L.actor->forward(inputs, states.actor);
+  auto a = pi.detach().requires_grad_(true);
+  auto objective = -(L.critic->head(features, a) * batch.mask).sum() / batch.mask.sum();
+  auto dq_da = torch::autograd::grad({objective}, {a})[0];
+  auto chained = torch::autograd::grad({pi}, actor_params, {dq_da});
+  ASSERT_EQ(direct.size(), chained.size());
+  double norm = 0.0;
+  for (std::size_t i = 0; i < direct.size(); ++i) {
+    EXPECT_TRUE(torch::allclose(direct[i], chained[i], 1e-4, 1e-7)) << i;
+    norm += direct[i].abs().sum().item<double>();
+  }
+  EXPECT_GT(norm, 0.0);
+}
+
+TEST(Rdpg, UpdateMovesEachNetworkByItsOwnLossOnly) {
+  // Two identical learners: one step with and one without the actor update. The critics must end identical (the
+  // actor loss does not touch the critic), the actors must differ, and the targets move by tau.
+  Fixture a, b;
+  auto batch = a.learner.replay.make_batch({{0, 10}, {1, 20}, {3, 2}}, 6, 0);
+  std::vector<torch::Tensor> target_before;
+  for (const auto& p : a.learner.target_critic->parameters()) target_before.push_back(p.detach().clone());
+  a.learner.update(batch, true);
+  b.learner.update(batch, false);
+  auto ca = a.learner.critic->parameters(), cb = b.learner.critic->parameters();
+  for (std::size_t i = 0; i < ca.size(); ++i) EXPECT_TRUE(torch::equal(ca[i], cb[i])) << i;
+  bool actor_moved = false;
+  auto aa = a.learner.actor->parameters(), ab = b.learner.actor->parameters();
+  for (std::size_t i = 0; i < aa.size(); ++i) actor_moved |= !torch::equal(aa[i], ab[i]);
+  EXPECT_TRUE(actor_moved);
+  auto tc = a.learner.target_critic->parameters();
+  const double tau = a.learner.config.tau;
+  for (std::size_t i = 0; i < tc.size(); ++i) {
+    EXPECT_TRUE(torch::allclose(tc[i], tau * ca[i] + (1.0 - tau) * target_before[i], 1e-5, 1e-7)) << i;
+  }
+}
+
+TEST(Rdpg, NonFiniteLossStopsBeforeAnyChange) {
+  Fixture f;
+  auto batch = f.learner.replay.make_batch({{0, 10}, {1, 20}}, 6, 0);
+  batch.rewards[2][1][0] = std::numeric_limits<float>::quiet_NaN();
+  std::vector<torch::Tensor> before;
+  for (const auto& p : f.learner.critic->parameters()) before.push_back(p.detach().clone());
+  EXPECT_THROW(f.learner.update(batch), Error);
+  auto after = f.learner.critic->parameters();
+  for (std::size_t i = 0; i < after.size(); ++i) EXPECT_TRUE(torch::equal(after[i], before[i]));
+}
+
+TEST(Rdpg, PretrainingFitsTheIntegrator) {
+  auto c = small(InitialState::kBurnIn);
+  c.lstm_size = 16;
+  c.hidden_size = 16;
+  c.integrator_gain = 0.4;
+  ToyEnvironment env(toy());
+  Rdpg learner(c, env);
+  for (int k = 0; k < 4; ++k) learner.replay.add(learner.collect(static_cast<std::uint64_t>(k), 0.2, true).episode);
+  torch::optim::Adam opt(learner.actor->parameters(), torch::optim::AdamOptions(3e-3));
+  Rng rng(5);
+  double first = 0.0, last = 0.0;
+  for (int j = 0; j < 400; ++j) {
+    auto batch = learner.replay.sample(16, 6, 5, rng);
+    last = learner.pretrain_step(batch, opt);
+    if (j == 0) first = last;
+  }
+  EXPECT_LT(last, 0.05 * first);
+  // On fresh windows the actor now acts like a = g (pi/2) o: R^2 > 0.95.
+  torch::NoGradGuard no_grad;
+  auto batch = learner.replay.sample(32, 6, 5, rng);
+  auto state = learner.window_states(batch).actor;
+  auto inputs = batch.inputs.narrow(0, 0, 6);
+  auto a = learner.actor->forward(inputs, state);
+  auto target = 0.4 * units::kRadPerLambdaD * inputs.narrow(2, 0, 2);
+  const double residual = (a - target).pow(2).mean().item<double>();
+  const double variance = target.var().item<double>();
+  EXPECT_LT(residual, 0.05 * variance) << residual << " " << variance;
+}
+
+TEST(RdpgConfig, ValidatesAndSerialises) {
+  RdpgConfig c;
+  EXPECT_NO_THROW(c.validate());
+  c.gamma = 1.0;
+  EXPECT_THROW(c.validate(), Error);
+  c = RdpgConfig::stabilised();
+  const auto toml = c.to_toml();
+  EXPECT_NE(toml.find("actor_lr = 1e-05"), std::string::npos);
+  EXPECT_NE(toml.find("initial_state = \"burn_in\""), std::string::npos);
+  EXPECT_NE(toml.find("terminate_on_runaway = true"), std::string::npos);
+  EXPECT_THROW(RdpgConfig::preset("fast"), Error);
+  EXPECT_EQ(parse_initial_state("stored"), InitialState::kStored);
+  EXPECT_THROW(parse_initial_state("warm"), Error);
+}
+
+}  // namespace
+}  // namespace aorl::rl

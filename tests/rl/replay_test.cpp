@@ -1,0 +1,180 @@
+#include "aorl/rl/replay.hpp"
+
+#include <gtest/gtest.h>
+
+#include <map>
+
+#include "aorl/core/error.hpp"
+
+namespace aorl::rl {
+namespace {
+
+// An episode with recognisable values: o_t = (100 e + t, -t), a_t = 1000 e + t, r_{t+1} = -(t + 1).
+Episode make_episode(int e, std::int64_t T, bool terminal = false, std::int64_t lstm = 0) {
+  Episode ep;
+  ep.length = T;
+  ep.terminal = terminal;
+  for (std::int64_t t = 0; t <= T; ++t) {
+    ep.observations.push_back(static_cast<float>(100 * e + t));
+    ep.observations.push_back(static_cast<float>(-t));
+    if (t < T) {
+      ep.actions.push_back(static_cast<float>(1000 * e + t));
+      ep.rewards.push_back(static_cast<float>(-(t + 1)));
+    }
+    for (std::int64_t k = 0; k < lstm; ++k) {
+      ep.actor_h.push_back(static_cast<float>(t + 0.1 * k));
+      ep.actor_c.push_back(static_cast<float>(-t));
+      ep.critic_h.push_back(static_cast<float>(2 * t));
+      ep.critic_c.push_back(static_cast<float>(3 * t));
+    }
+  }
+  return ep;
+}
+
+TEST(ReplayBuffer, WindowHoldsTheRightFrames) {
+  ReplayBuffer buffer(2, 1, 10);
+  buffer.add(make_episode(0, 30));
+  buffer.add(make_episode(1, 30));
+  auto b = buffer.make_batch({{1, 5}, {0, 0}}, 4, 3);
+  ASSERT_EQ(b.inputs.sizes(), (std::vector<std::int64_t>{5, 2, 3}));
+  ASSERT_EQ(b.actions.sizes(), (std::vector<std::int64_t>{4, 2, 1}));
+  ASSERT_EQ(b.burn_in.sizes(), (std::vector<std::int64_t>{3, 2, 3}));
+  for (int k = 0; k <= 4; ++k) {
+    // Window 0: episode 1 from frame 5. x_t = (o_t, a_{t-1}).
+    const int t = 5 + k;
+    EXPECT_EQ(b.inputs[k][0][0].item<float>(), 100 + t);
+    EXPECT_EQ(b.inputs[k][0][1].item<float>(), -t);
+    EXPECT_EQ(b.inputs[k][0][2].item<float>(), 1000 + t - 1);
+    if (k < 4) {
+      EXPECT_EQ(b.actions[k][0][0].item<float>(), 1000 + t);
+      EXPECT_EQ(b.rewards[k][0][0].item<float>(), -(t + 1));
+      EXPECT_EQ(b.mask[k][0][0].item<float>(), 1.0F);
+      EXPECT_EQ(b.terminal[k][0][0].item<float>(), 0.0F);
+    }
+  }
+  // a_{-1} = 0 at the episode start.
+  EXPECT_EQ(b.inputs[0][1][2].item<float>(), 0.0F);
+  // Burn-in: frames 2, 3, 4 before window 0; window 1 starts at 0, so its burn-in is all padding.
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(b.burn_in[k][0][0].item<float>(), 100 + 2 + k);
+    EXPECT_EQ(b.burn_in_keep[k][0][0].item<float>(), 1.0F);
+    EXPECT_EQ(b.burn_in_keep[k][1][0].item<float>(), 0.0F);
+    EXPECT_EQ(b.burn_in[k][1].abs().sum().item<float>(), 0.0F);
+  }
+  EXPECT_FALSE(b.actor_state.h.defined());
+}
+
+TEST(ReplayBuffer, BurnInIsLeftPaddedNearTheEpisodeStart) {
+  ReplayBuffer buffer(2, 1, 10);
+  buffer.add(make_episode(0, 20));
+  auto b = buffer.make_batch({{0, 2}}, 3, 5);
+  const float keep[] = {0, 0, 0, 1, 1};
+  for (int k = 0; k < 5; ++k) EXPECT_EQ(b.burn_in_keep[k][0][0].item<float>(), keep[k]) << k;
+  EXPECT_EQ(b.burn_in[3][0][0].item<float>(), 0.0F);  // o_0
+  EXPECT_EQ(b.burn_in[4][0][0].item<float>(), 1.0F);  // o_1
+}
+
+TEST(ReplayBuffer, ShortAndTerminalEpisodesAreMasked) {
+  ReplayBuffer buffer(2, 1, 10);
+  buffer.add(make_episode(0, 3, /*terminal=*/true));
+  EXPECT_EQ(buffer.valid_starts(5), 1);
+  auto b = buffer.make_batch({{0, 0}}, 5, 0);
+  const float mask[] = {1, 1, 1, 0, 0};
+  const float terminal[] = {0, 0, 1, 0, 0};
+  for (int k = 0; k < 5; ++k) {
+    EXPECT_EQ(b.mask[k][0][0].item<float>(), mask[k]) << k;
+    EXPECT_EQ(b.terminal[k][0][0].item<float>(), terminal[k]) << k;
+  }
+  EXPECT_EQ(b.inputs[3][0][0].item<float>(), 3.0F);  // o_T is present (the next state of the last transition)
+  EXPECT_EQ(b.inputs[4][0].abs().sum().item<float>(), 0.0F);
+}
+
+TEST(ReplayBuffer, SamplingIsUniformOverValidStartsAndSeeded) {
+  ReplayBuffer buffer(2, 1, 10);
+  buffer.add(make_episode(0, 12));  // 12 - 4 + 1 = 9 starts
+  buffer.add(make_episode(1, 6));   // 3 starts
+  buffer.add(make_episode(2, 2));   // shorter than l: 1 start
+  ASSERT_EQ(buffer.valid_starts(4), 13);
+  Rng rng(42);
+  std::map<std::pair<std::size_t, std::int64_t>, int> counts;
+  const int draws = 200, n = 64;
+  for (int i = 0; i < draws; ++i) {
+    auto b = buffer.sample(n, 4, 0, rng);
+    for (int k = 0; k < n; ++k) {
+      const auto e = b.episode[static_cast<std::size_t>(k)];
+      const auto s = b.start[static_cast<std::size_t>(k)];
+      ASSERT_LE(s + 4, std::max<std::int64_t>(4, buffer.episode(e).length));
+      ++counts[{e, s}];
+    }
+  }
+  // Every one of the 13 starts occurs, each with frequency 1/13 within a generous 5-sigma band.
+  ASSERT_EQ(counts.size(), 13U);
+  const double expected = draws * n / 13.0;
+  const double sigma = std::sqrt(expected * (1.0 - 1.0 / 13.0));
+  for (const auto& [key, c] : counts) EXPECT_NEAR(c, expected, 5.0 * sigma);
+  // The same seed gives the same windows.
+  Rng a(7), b(7);
+  auto x = buffer.sample(16, 4, 2, a), y = buffer.sample(16, 4, 2, b);
+  EXPECT_EQ(x.start, y.start);
+  EXPECT_EQ(x.episode, y.episode);
+  EXPECT_TRUE(torch::equal(x.inputs, y.inputs));
+}
+
+TEST(ReplayBuffer, CapacityDropsTheOldestEpisode) {
+  ReplayBuffer buffer(2, 1, 2);
+  buffer.add(make_episode(0, 5));
+  buffer.add(make_episode(1, 5));
+  buffer.add(make_episode(2, 5));
+  ASSERT_EQ(buffer.size(), 2U);
+  EXPECT_EQ(buffer.episode(0).observations[0], 100.0F);
+  EXPECT_EQ(buffer.transitions(), 10);
+}
+
+TEST(ReplayBuffer, StoredStatesAreReturnedForTheWindowStart) {
+  ReplayBuffer buffer(2, 1, 4);
+  buffer.add(make_episode(0, 10, false, 3));
+  ASSERT_TRUE(buffer.has_stored_states());
+  auto b = buffer.make_batch({{0, 4}, {0, 0}}, 3, 0);
+  ASSERT_TRUE(b.actor_state.h.defined());
+  EXPECT_FLOAT_EQ(b.actor_state.h[0][1].item<float>(), 4.1F);
+  EXPECT_EQ(b.actor_state.c[0][0].item<float>(), -4.0F);
+  EXPECT_EQ(b.critic_state.h[0][0].item<float>(), 8.0F);
+  EXPECT_EQ(b.critic_state.c[1][0].item<float>(), 0.0F);
+}
+
+TEST(ReplayBuffer, RejectsInconsistentEpisodes) {
+  ReplayBuffer buffer(2, 1, 4);
+  auto e = make_episode(0, 5);
+  e.rewards.pop_back();
+  EXPECT_THROW(buffer.add(e), Error);
+  ReplayBuffer other(3, 1, 4);
+  EXPECT_THROW(other.add(make_episode(0, 5)), Error);
+}
+
+TEST(ReplayBuffer, SaveLoadRoundTrip) {
+  ReplayBuffer buffer(2, 1, 4);
+  buffer.add(make_episode(0, 7, true, 2));
+  buffer.add(make_episode(1, 4, false, 2));
+  torch::serialize::OutputArchive out;
+  buffer.save(out, "r/");
+  std::stringstream stream;
+  out.save_to(stream);
+  torch::serialize::InputArchive in;
+  in.load_from(stream);
+  ReplayBuffer copy(2, 1, 4);
+  copy.load(in, "r/");
+  ASSERT_EQ(copy.size(), 2U);
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(copy.episode(i).length, buffer.episode(i).length);
+    EXPECT_EQ(copy.episode(i).terminal, buffer.episode(i).terminal);
+    EXPECT_EQ(copy.episode(i).observations, buffer.episode(i).observations);
+    EXPECT_EQ(copy.episode(i).actions, buffer.episode(i).actions);
+    EXPECT_EQ(copy.episode(i).rewards, buffer.episode(i).rewards);
+    EXPECT_EQ(copy.episode(i).critic_c, buffer.episode(i).critic_c);
+  }
+  ReplayBuffer wrong(3, 1, 4);
+  EXPECT_THROW(wrong.load(in, "r/"), Error);
+}
+
+}  // namespace
+}  // namespace aorl::rl
