@@ -1,0 +1,152 @@
+#include "aorl/analysis/bound.hpp"
+
+#include <cmath>
+#include <complex>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "aorl/analysis/statistics.hpp"
+#include "aorl/config/scenario.hpp"
+#include "aorl/core/error.hpp"
+
+namespace aorl::analysis {
+namespace {
+
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+/// S(omega) = var(e) / |1 - phi e^{-i omega}|^2 on M points.
+Eigen::VectorXd ar1_spectrum(double phi, double innovation, int m) {
+  Eigen::VectorXd s(m);
+  for (int k = 0; k < m; ++k) {
+    s[k] = innovation / std::norm(1.0 - phi * std::polar(1.0, -kTwoPi * k / m));
+  }
+  return s;
+}
+
+TEST(Bound, Ar1FactorisationGivesTheInnovationAndWoldCoefficients) {
+  const double phi = 0.9, innovation = 0.3;
+  const SpectralFactor f = spectral_factor(ar1_spectrum(phi, innovation, 4096), 8);
+  EXPECT_NEAR(f.variance, innovation / (1.0 - phi * phi), 1e-9);
+  EXPECT_NEAR(f.innovation_variance, innovation, 1e-9);
+  for (int k = 0; k < 8; ++k) EXPECT_NEAR(f.wold[k], std::pow(phi, k), 1e-9) << "psi_" << k;
+}
+
+TEST(Bound, Ar1PredictionErrorEqualsTheClosedForm) {
+  for (const double phi : {-0.5, 0.3, 0.95}) {
+    const double innovation = 1.7;
+    const Eigen::VectorXd s = ar1_spectrum(phi, innovation, 1 << 14);
+    const SpectralFactor f = spectral_factor(s, 10);
+    const Eigen::VectorXd r = autocovariance_from_spectrum(s, 40);
+    for (const int tau : {1, 3, 10}) {
+      const double exact = ar1_prediction_error_variance(phi, innovation, tau);
+      EXPECT_NEAR(prediction_error_variance(f, tau), exact, 1e-8 * exact) << "phi " << phi << " tau " << tau;
+      // An AR(1) needs a memory of one frame: every longer memory gives the same error.
+      EXPECT_NEAR(finite_memory_prediction_error(r, 0.0, tau, 1), exact, 1e-8 * exact);
+      EXPECT_NEAR(finite_memory_prediction_error(r, 0.0, tau, 20), exact, 1e-8 * exact);
+    }
+  }
+}
+
+TEST(Bound, Ma1ErrorIsTheInnovationThenTheVariance) {
+  // x_t = e_t + theta e_{t-1}, invertible: one step ahead the error is var(e), two or more it is var(x).
+  const double theta = 0.6, innovation = 2.0;
+  const int m = 4096;
+  Eigen::VectorXd s(m);
+  for (int k = 0; k < m; ++k) s[k] = innovation * std::norm(1.0 + theta * std::polar(1.0, -kTwoPi * k / m));
+  const SpectralFactor f = spectral_factor(s, 4);
+  EXPECT_NEAR(prediction_error_variance(f, 1), innovation, 1e-9);
+  EXPECT_NEAR(prediction_error_variance(f, 2), innovation * (1 + theta * theta), 1e-9);
+  EXPECT_NEAR(prediction_error_variance(f, 4), innovation * (1 + theta * theta), 1e-9);
+}
+
+TEST(Bound, RejectsSpectraWithZeros) {
+  Eigen::VectorXd s = Eigen::VectorXd::Ones(64);
+  s[3] = 0.0;
+  EXPECT_THROW(spectral_factor(s, 3), Error);
+}
+
+TEST(Bound, NoiseFreeVibrationsArePerfectlyPredictable) {
+  const config::Scenario s = config::load_scenario("vibrations", {"sensor.model=linear"});
+  const ScenarioBound b = scenario_bound(s);
+  EXPECT_EQ(b.method, "model");
+  EXPECT_EQ(b.horizon_frames, 3);
+  EXPECT_DOUBLE_EQ(b.bound_rms, 0.0);
+  // Three lines of variance a^2/2 per axis: 0.5^2/2 + 0.25^2/2 + 0.125^2/2.
+  EXPECT_NEAR(b.axes[0].variance, 0.5 * (0.25 + 0.0625 + 0.015625), 1e-12);
+  for (double r : b.finite_memory_rms) EXPECT_LT(r, 1e-4);
+  // The integrator on the same lines: the preset's optimum near 0.29, RMS near 0.38 lambda/D.
+  EXPECT_NEAR(b.integrator_gain, 0.29, 0.02);
+  EXPECT_NEAR(b.integrator_rms, 0.38, 0.02);
+}
+
+TEST(Bound, IntegratorModelMatchesTheRejectionTransferFunction) {
+  // Lines only: the stationary residual is sum a^2/2 |E(f)|^2 with the tested integrator_rejection.
+  const config::Scenario s = config::load_scenario("vibrations", {"sensor.model=linear"});
+  const ScenarioBound b = scenario_bound(s);
+  double e = 0.0;
+  for (const auto& v : s.disturbance.vibration) {
+    e += 0.5 * v.amplitude * v.amplitude *
+         std::norm(integrator_rejection(v.frequency_hz, b.integrator_gain, 3, s.loop.rate_hz));
+  }
+  EXPECT_NEAR(b.integrator_rms, std::sqrt(e), 1e-12);
+}
+
+TEST(Bound, PowerLawBoundIsAThirdBelowTheIntegrator) {
+  const config::Scenario s = config::load_scenario("powerlaw", {"sensor.model=linear"});
+  const ScenarioBound b = scenario_bound(s);
+  EXPECT_NEAR(b.axes[0].variance, 1.0, 1e-9);
+  EXPECT_NEAR(b.axes[1].variance, 1.0, 1e-9);
+  // The optimal integrator on the model agrees with the preset's gain search (0.387, RMS 0.238 on one realization).
+  EXPECT_NEAR(b.integrator_gain, 0.387, 0.01);
+  EXPECT_NEAR(b.integrator_rms, 0.24, 0.01);
+  const double reduction = 1.0 - b.bound_rms / b.integrator_rms;
+  EXPECT_GT(reduction, 0.25);
+  EXPECT_LT(reduction, 0.36);
+  // Finite memories: monotone, above the floored infinite-memory bound up to the floor's effect.
+  ASSERT_EQ(b.finite_memory_rms.size(), 3u);
+  EXPECT_GT(b.finite_memory_rms[0], b.finite_memory_rms[1]);
+  EXPECT_GT(b.finite_memory_rms[1], b.finite_memory_rms[2]);
+  EXPECT_NEAR(b.finite_memory_rms[2], b.bound_rms, 0.03 * b.bound_rms);
+}
+
+TEST(Bound, ResidualPsdIntegratesToTheBound) {
+  for (const char* noise : {"sensor.noise_rms=0.0", "sensor.noise_rms=0.05"}) {
+    const config::Scenario s = config::load_scenario("powerlaw", {"sensor.model=linear", noise});
+    const ScenarioBound b = scenario_bound(s);
+    const double df = b.frequency_hz[1] - b.frequency_hz[0];
+    for (const AxisBound& a : b.axes) {
+      EXPECT_NEAR(a.residual_psd.sum() * df, a.error_variance, 1e-3 * a.error_variance) << noise;
+      EXPECT_NEAR(a.disturbance_psd.sum() * df, 1.0, 1e-9);
+    }
+  }
+}
+
+TEST(Bound, NoiseRaisesTheBoundAndLinesStayFree) {
+  const ScenarioBound quiet = scenario_bound(config::load_scenario("powerlaw", {"sensor.model=linear"}));
+  const ScenarioBound noisy =
+      scenario_bound(config::load_scenario("powerlaw", {"sensor.model=linear", "sensor.noise_rms=0.1"}));
+  EXPECT_GT(noisy.bound_rms, quiet.bound_rms);
+  // With noise the spectrum has no zero band and needs no floor: the exact bound of a 1000-frame memory lies just
+  // above the infinite-past one.
+  EXPECT_GT(noisy.finite_memory_rms[2], noisy.bound_rms);
+  EXPECT_LT(noisy.finite_memory_rms[2], 1.02 * noisy.bound_rms);
+  const ScenarioBound lines =
+      scenario_bound(config::load_scenario("vibrations", {"sensor.model=linear", "sensor.noise_rms=0.1"}));
+  EXPECT_LT(lines.bound_rms, 1e-6);
+}
+
+TEST(Bound, SourcesWithoutAModelAreEstimated) {
+  config::Scenario s = config::load_scenario("varying-vibration");
+  BoundOptions options;
+  options.estimate_seconds = 2000.0;  // 36000 frames at 18 Hz
+  options.memories_frames = {10};
+  const ScenarioBound b = scenario_bound(s, options);
+  EXPECT_EQ(b.method, "estimated");
+  EXPECT_EQ(b.horizon_frames, 2);
+  EXPECT_GE(b.bound_rms, 0.0);
+  EXPECT_LT(b.bound_rms, b.integrator_rms);
+}
+
+}  // namespace
+}  // namespace aorl::analysis
