@@ -1,0 +1,104 @@
+#include "aorl/control/predictive.hpp"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "aorl/analysis/bound.hpp"
+#include "aorl/analysis/statistics.hpp"
+#include "aorl/control/identification.hpp"
+#include "aorl/core/error.hpp"
+#include "aorl/core/random.hpp"
+#include "aorl/loop/closed_loop.hpp"
+#include "aorl/loop/tiptilt_env.hpp"
+
+namespace aorl::control {
+namespace {
+
+/// x_t = a1 x_{t-1} + a2 x_{t-2} + e_t, var(e) = 1, after a burn-in.
+Eigen::VectorXd ar2_series(double a1, double a2, Eigen::Index n, std::uint64_t seed) {
+  Rng rng = RandomStreams(seed).stream("test");
+  Eigen::VectorXd x(n);
+  double x1 = 0.0, x2 = 0.0;
+  for (Eigen::Index t = -1000; t < n; ++t) {
+    const double v = a1 * x1 + a2 * x2 + standard_normal(rng);
+    x2 = x1;
+    x1 = v;
+    if (t >= 0) x[t] = v;
+  }
+  return x;
+}
+
+/// Mean squared error of `p` on `x` (every window).
+double test_error(const LinearPredictor& p, const Eigen::VectorXd& x) {
+  const auto n = p.coefficients.size();
+  double e = 0.0;
+  Eigen::Index count = 0;
+  for (Eigen::Index t = n - 1; t + p.horizon_frames < x.size(); ++t) {
+    double y = p.mean;
+    for (Eigen::Index k = 0; k < n; ++k) y += p.coefficients[k] * (x[t - k] - p.mean);
+    e += (x[t + p.horizon_frames] - y) * (x[t + p.horizon_frames] - y);
+    ++count;
+  }
+  return e / static_cast<double>(count);
+}
+
+TEST(Predictor, ReachesTheInnovationVarianceOfAKnownAr2Process) {
+  const double a1 = 1.6, a2 = -0.8;
+  const Eigen::VectorXd train = ar2_series(a1, a2, 50000, 1);
+  const Eigen::VectorXd test = ar2_series(a1, a2, 50000, 2);
+  const LinearPredictor one = fit_predictor(train, 1, {10, 1e-8});
+  EXPECT_NEAR(one.coefficients[0], a1, 0.01);
+  EXPECT_NEAR(one.coefficients[1], a2, 0.01);
+  EXPECT_LT(one.coefficients.tail(8).cwiseAbs().maxCoeff(), 0.02);
+  EXPECT_NEAR(test_error(one, test), 1.0, 0.03);
+  EXPECT_NEAR(one.fit_error_variance, 1.0, 0.03);
+  // Three frames ahead: var(e) (1 + psi_1^2 + psi_2^2) with psi_1 = a1, psi_2 = a1^2 + a2.
+  const LinearPredictor three = fit_predictor(train, 3, {10, 1e-8});
+  const double psi2 = a1 * a1 + a2;
+  EXPECT_NEAR(test_error(three, test), 1.0 + a1 * a1 + psi2 * psi2, 0.03 * (1.0 + a1 * a1 + psi2 * psi2));
+}
+
+TEST(Predictor, RejectsTooShortSeriesAndMismatchedHorizons) {
+  EXPECT_THROW(fit_predictor(Eigen::VectorXd::Zero(100), 3, {32, 1e-6}), Error);
+  const LinearPredictor p = fit_predictor(ar2_series(0.5, 0.0, 2000, 3), 2, {8, 1e-6});
+  EXPECT_THROW(PredictiveController({p, p}, 3), Error);
+  EXPECT_NO_THROW(PredictiveController({p, p}, 2));
+}
+
+TEST(Predictive, ClosedLoopResidualIsThePredictionErrorTauFramesAhead) {
+  // The timing: with DM_t = DM_{t-1} + a_{t-tau} the correction at frame t used the data up to t - tau, so a
+  // predictor fitted tau frames ahead leaves, in closed loop on a new realization, its own prediction error.
+  for (const int lag : {1, 3}) {
+    config::Scenario s =
+        config::load_scenario("powerlaw", {"sensor.model=linear", fmt::format("loop.lag_frames={}", lag)});
+    const Eigen::MatrixXd pol = pseudo_open_loop(identification_run(s, 20.0, 21, 0.2));
+    std::vector<LinearPredictor> predictors;
+    for (int axis = 0; axis < 2; ++axis) predictors.push_back(fit_predictor(pol.col(axis), lag, {32, 1e-6}));
+    PredictiveController controller(predictors, lag);
+    s.loop.episode_length = 20000;
+    loop::TipTiltEnvironment env(s);
+    const loop::Telemetry t = loop::run_closed_loop(env, controller, 22, 20000);
+    const double closed = analysis::rms(t.residual.bottomRows(19000)).total;
+    const double fitted = std::sqrt(predictors[0].fit_error_variance + predictors[1].fit_error_variance);
+    EXPECT_NEAR(closed, fitted, 0.05 * fitted) << "lag " << lag;
+  }
+}
+
+TEST(Predictive, LongHistoryOnThePowerLawApproachesTheBound) {
+  config::Scenario s = config::load_scenario("powerlaw", {"sensor.model=linear"});
+  const analysis::ScenarioBound bound = analysis::scenario_bound(s, {1 << 14, 1e-6, {}, 0.0, 1});
+  const Eigen::MatrixXd pol = pseudo_open_loop(identification_run(s, 60.0, 31, 0.3));
+  std::vector<LinearPredictor> predictors;
+  for (int axis = 0; axis < 2; ++axis) predictors.push_back(fit_predictor(pol.col(axis), 3, {128, 1e-7}));
+  PredictiveController controller(predictors, 3);
+  s.loop.episode_length = 20000;
+  loop::TipTiltEnvironment env(s);
+  const double rms = analysis::rms(loop::run_closed_loop(env, controller, 32, 20000).residual.bottomRows(19000)).total;
+  EXPECT_GT(rms, 0.97 * bound.bound_rms);
+  EXPECT_LT(rms, 1.10 * bound.bound_rms);
+  EXPECT_LT(rms, 0.8 * bound.integrator_rms);
+}
+
+}  // namespace
+}  // namespace aorl::control
