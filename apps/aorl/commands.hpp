@@ -9,6 +9,8 @@ void add_simulate(CLI::App& app);
 void add_tune_integrator(CLI::App& app);
 void add_calibrate(CLI::App& app);
 void add_scenario(CLI::App& app);
+void add_bound(CLI::App& app);
+void add_compare(CLI::App& app);
 void add_report(CLI::App& app);
 #ifdef AORL_RL_COMMANDS
 void add_train(CLI::App& app);

@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   aorl::cli::add_tune_integrator(app);
   aorl::cli::add_calibrate(app);
   aorl::cli::add_scenario(app);
+  aorl::cli::add_bound(app);
+  aorl::cli::add_compare(app);
   aorl::cli::add_report(app);
 #ifdef AORL_RL_COMMANDS
   aorl::cli::add_train(app);

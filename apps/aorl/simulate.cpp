@@ -2,6 +2,8 @@
 
 #include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
+#include "aorl/control/lqg.hpp"
+#include "aorl/control/predictive.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 #include "commands.hpp"
@@ -17,14 +19,17 @@ void add_simulate(CLI::App& app) {
     double leak = 0.0;
     double seconds = 10.0;
     double tune_seconds = 1.0;
+    int history = 64;
+    double id_seconds = 20.0;
+    std::int64_t id_seed = -1;
     std::uint64_t seed = 1;
     std::string out;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand("simulate", "Run a controller in closed loop; write telemetry, PSD and summary");
   options->scenario.add_to(*cmd);
-  cmd->add_option("--controller", options->controller, "none | integrator")
-      ->check(CLI::IsMember({"none", "integrator"}))
+  cmd->add_option("--controller", options->controller, "none | integrator | lqg | predictive")
+      ->check(CLI::IsMember({"none", "integrator", "lqg", "predictive"}))
       ->capture_default_str();
   cmd->add_option("--gain", options->gain, "Integrator loop gain; default: the optimal gain, tuned first");
   cmd->add_option("--leak", options->leak, "Integrator leak per frame (0 = pure integrator)")
@@ -34,6 +39,12 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--tune-seconds", options->tune_seconds, "Duration of each run of the gain search, s")
       ->capture_default_str();
   cmd->add_option("--seed", options->seed, "Seed of the disturbance and noise realization")->capture_default_str();
+  cmd->add_option("--history", options->history, "Past frames used by --controller predictive")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  cmd->add_option("--id-seconds", options->id_seconds, "Identification run of lqg and predictive, s")
+      ->capture_default_str();
+  cmd->add_option("--id-seed", options->id_seed, "Seed of that identification run (default: seed + 1000)");
   cmd->add_option("--out", options->out, "Output folder")->required();
 
   cmd->callback([options] {
@@ -43,6 +54,7 @@ void add_simulate(CLI::App& app) {
 
     std::unique_ptr<control::Controller> controller;
     double gain = 0.0;
+    nlohmann::json identification;  // the fit of lqg and predictive
     if (options->controller == "integrator") {
       gain = options->gain;
       if (gain < 0.0) {
@@ -51,6 +63,19 @@ void add_simulate(CLI::App& app) {
         progress_done();
       }
       controller = std::make_unique<control::Integrator>(gain, options->leak);
+    } else if (options->controller == "lqg" || options->controller == "predictive") {
+      // Fitted on an identification run with another seed than the evaluation (see docs/controllers.md).
+      const std::uint64_t id_seed =
+          options->id_seed >= 0 ? static_cast<std::uint64_t>(options->id_seed) : options->seed + 1000;
+      identification = {{"seed", id_seed}, {"seconds", options->id_seconds}};
+      progress_line("identification run...");
+      if (options->controller == "lqg") {
+        controller = std::make_unique<control::Lqg>(control::fit_lqg(scenario, options->id_seconds, id_seed));
+      } else {
+        controller = std::make_unique<control::PredictiveController>(
+            control::fit_predictive(scenario, options->id_seconds, id_seed, {options->history, 1e-6}));
+      }
+      progress_done();
     } else {
       controller = std::make_unique<control::OpenLoop>();
     }
@@ -75,6 +100,7 @@ void add_simulate(CLI::App& app) {
     summary["scenario"] = scenario.name;
     summary["runaway_frames"] = telemetry.runaway_frames;
     summary["units"] = {{"rms", "lambda/D"}, {"gain", "dimensionless loop gain"}};
+    if (!identification.is_null()) summary["identification"] = identification;
     analysis::write_json(dir / "summary.json", summary);
     std::printf("%s on %s: RMS %.4f lambda/D (x %.4f, y %.4f), gain %.3f -> %s\n", options->controller.c_str(),
                 scenario.name.c_str(), summary["rms"].get<double>(), summary["rms_x"].get<double>(),

@@ -1,0 +1,290 @@
+// aorl compare: open loop, the optimal integrator, LQG, predictive control, an RL policy and the bound on one scenario,
+// every controller on the same disturbance realization, as one table and one PSD plot.
+//
+// Honesty of the comparison: the integrator's gain is tuned, and the LQG model and the predictor are fitted, on an
+// identification run with another seed (--id-seed, default seed + 1000) than the evaluation (--seed). The bound is the
+// stationary one of `aorl bound` (no fitting at all).
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <limits>
+
+#include "aorl/analysis/bound.hpp"
+#include "aorl/analysis/statistics.hpp"
+#include "aorl/analysis/writers.hpp"
+#include "aorl/control/identification.hpp"
+#include "aorl/control/integrator.hpp"
+#include "aorl/control/lqg.hpp"
+#include "aorl/control/predictive.hpp"
+#include "aorl/core/error.hpp"
+#include "aorl/loop/tiptilt_env.hpp"
+#include "commands.hpp"
+#include "common.hpp"
+#ifdef AORL_RL_COMMANDS
+#include "rl_controller.hpp"
+#endif
+
+namespace aorl::cli {
+namespace {
+
+/// One row of the comparison.
+struct Row {
+  std::string key;      // summary.json key
+  std::string label;    // table and legend
+  nlohmann::json json;  // rms fields and details
+  Eigen::VectorXd psd;  // residual PSD, x + y, (lambda/D)^2/Hz
+};
+
+/// Quotes a path for the shell.
+std::string shell_quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+/// Renders DIR/psd.png from DIR/psd.csv with gnuplot (log-log, units, legend); returns false (and leaves the CSV) if
+/// gnuplot fails.
+bool plot_psd(const std::filesystem::path& dir, const std::string& title, const Eigen::VectorXd& frequency,
+              const std::vector<Row>& rows) {
+  std::ofstream gp(dir / "psd.gp");
+  if (!gp) return false;
+  gp << "# Residual PSDs of `aorl compare`; run with: gnuplot psd.gp (in this folder)\n"
+     << "set encoding utf8\n"
+     << "set terminal pngcairo size 1100,750 enhanced font 'Sans,11'\n"
+     << "set output 'psd.png'\n"
+     << "set datafile separator ','\n"
+     << "set logscale xy\n"
+     << "set grid xtics ytics mxtics mytics lc rgb '#dddddd'\n"
+     << "set format y '10^{%L}'\n"
+     << "set xlabel 'Frequency (Hz)'\n"
+     << "set ylabel 'Residual PSD, x + y ((λ/D)^2/Hz)'\n"
+     << "set key bottom left box opaque\n"
+     << "set title \"" << title << "\"\n";
+  // Axes: from the first bin above DC to Nyquist; from the lowest curve (at most ten decades below the highest).
+  double top = 0.0, bottom = std::numeric_limits<double>::infinity();
+  for (const Row& row : rows) {
+    for (Eigen::Index j = 1; j < row.psd.size(); ++j) {
+      top = std::max(top, row.psd[j]);
+      if (row.psd[j] > 0.0) bottom = std::min(bottom, row.psd[j]);
+    }
+  }
+  gp << fmt::format("set xrange [{}:{}]\n", frequency[1], frequency[frequency.size() - 1]);
+  if (top > 0.0) gp << fmt::format("set yrange [{}:{}]\n", std::max(top * 1e-10, bottom * 0.5), top * 3.0);
+  gp << "plot ";
+  int plotted = 0;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const bool bound = rows[i].key == "bound";
+    const std::string rms = fmt::format("{:.3g}", rows[i].json["rms"].get<double>());
+    if (plotted++ > 0) gp << ", \\\n     ";
+    if (!(rows[i].psd.tail(rows[i].psd.size() - 1).maxCoeff() > 0.0)) {
+      // Nothing to draw on a log axis (the bound of noise-free vibrations): a legend entry only.
+      gp << "NaN title \"" << rows[i].label << " (RMS " << rms << " λ/D: perfectly predictable)\"";
+      continue;
+    }
+    gp << "'psd.csv' skip 1 using 1:" << (i + 2) << " with lines lw " << (bound ? "2.5 dt 2 lc rgb 'black'" : "1.5")
+       << " title \"" << rows[i].label << " (RMS " << rms << " λ/D)\"";
+  }
+  gp << "\n";
+  gp.close();
+  if (plotted == 0) return false;
+  const std::string command = "cd " + shell_quote(dir.string()) + " && gnuplot psd.gp > gnuplot.log 2>&1";
+  return std::system(command.c_str()) == 0 && std::filesystem::exists(dir / "psd.png");
+}
+
+}  // namespace
+
+void add_compare(CLI::App& app) {
+  struct Options {
+    ScenarioOptions scenario;
+    double seconds = 10.0;
+    double tune_seconds = 1.0;
+    double id_seconds = 20.0;
+    double settle_seconds = 1.0;
+    std::uint64_t seed = 1;
+    std::int64_t id_seed = -1;
+    int history = 64;
+    double regularization = 1e-6;
+    int turbulence_order = 2;
+    std::string policy;
+    std::string runtime = "torch";
+    std::string out;
+  };
+  auto options = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "compare",
+      "Open loop, optimal integrator, LQG, predictive, RL and the bound on one realization: table and PSD plot");
+  options->scenario.add_to(*cmd);
+  cmd->add_option("--seconds", options->seconds, "Evaluation duration, s (one episode)")->capture_default_str();
+  cmd->add_option("--seed", options->seed, "Seed of the evaluation realization")->capture_default_str();
+  cmd->add_option("--id-seconds", options->id_seconds, "Duration of the identification run, s")->capture_default_str();
+  cmd->add_option("--id-seed", options->id_seed,
+                  "Seed of the identification run and of the integrator's gain search (default: seed + 1000)");
+  cmd->add_option("--tune-seconds", options->tune_seconds, "Duration of each run of the integrator's gain search, s")
+      ->capture_default_str();
+  cmd->add_option("--history", options->history, "Past frames used by the predictive controller")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  cmd->add_option("--regularization", options->regularization, "Ridge regularisation of the predictor (relative)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd->add_option("--turbulence-order", options->turbulence_order, "AR order of the LQG background model (1 or 2)")
+      ->check(CLI::Range(1, 2))
+      ->capture_default_str();
+  cmd->add_option("--settle-seconds", options->settle_seconds,
+                  "The rms_settled column leaves out this start of the run, s")
+      ->capture_default_str();
+#ifdef AORL_RL_COMMANDS
+  cmd->add_option("--policy", options->policy, "Policy folder written by `aorl train` (DIR/policy): adds the rl row");
+  cmd->add_option("--runtime", options->runtime, kRuntimeHelp)
+      ->check(CLI::IsMember({"torch", "rt"}))
+      ->capture_default_str();
+#endif
+  cmd->add_option("--out", options->out, "Output folder")->required();
+
+  cmd->callback([options] {
+    const config::Scenario scenario = options->scenario.load();
+    const std::size_t frames = frames_for(scenario, options->seconds);
+    const auto settle = static_cast<Eigen::Index>(std::llround(options->settle_seconds * scenario.loop.rate_hz));
+    if (settle < 0 || settle >= static_cast<Eigen::Index>(frames)) {
+      fail("--settle-seconds = {} must be in [0, --seconds)", options->settle_seconds);
+    }
+    const std::uint64_t id_seed =
+        options->id_seed >= 0 ? static_cast<std::uint64_t>(options->id_seed) : options->seed + 1000;
+    if (id_seed == options->seed) fail("--id-seed must differ from --seed: controllers are not fitted to the test");
+    const int lag = scenario.loop.lag_frames;
+    config::Scenario run = scenario;
+    run.loop.episode_length = static_cast<int>(frames);
+    loop::TipTiltEnvironment env(run);
+#ifdef AORL_RL_COMMANDS
+    RlController rl;
+    if (!options->policy.empty()) rl = load_rl_controller(options->policy, options->runtime, env);
+#endif
+    const std::filesystem::path dir = prepare_output(options->out, scenario);
+
+    // fit: every controller's parameters from the identification seed.
+    progress_line("tuning the integrator gain...");
+    const control::GainSearch search = control::tune_integrator(scenario, options->tune_seconds, id_seed);
+    progress_line("identification run...");
+    const loop::Telemetry id = control::identification_run(scenario, options->id_seconds, id_seed, search.gain);
+    const Eigen::MatrixXd pol = control::pseudo_open_loop(id);
+    control::IdentificationOptions id_options;
+    id_options.turbulence_order = options->turbulence_order;
+    const control::DisturbanceModel model = control::identify_disturbance(pol, scenario.loop.rate_hz, id_options);
+    const std::vector<control::LinearPredictor> predictors =
+        control::fit_predictors(pol, lag, {options->history, options->regularization});
+    progress_done();
+    analysis::write_json(dir / "lqg_model.json", model.to_json());
+    Eigen::MatrixXd coefficients(options->history, static_cast<Eigen::Index>(predictors.size()) + 1);
+    for (int k = 0; k < options->history; ++k) coefficients(k, 0) = k;
+    for (std::size_t a = 0; a < predictors.size(); ++a) {
+      coefficients.col(static_cast<Eigen::Index>(a) + 1) = predictors[a].coefficients;
+    }
+    analysis::write_csv(dir / "predictor.csv", {"lag_k", "w_x", "w_y"}, coefficients);
+
+    // evaluate: the same realization (seed) for every controller.
+    control::OpenLoop open_loop;
+    control::Integrator integrator(search.gain);
+    control::Lqg lqg(model, lag);
+    control::PredictiveController predictive(predictors, lag);
+    struct Entry {
+      const char* key;
+      std::string label;
+      control::Controller* controller;
+    };
+    std::vector<Entry> entries{{"open_loop", "open loop", &open_loop},
+                               {"integrator", fmt::format("integrator g={:.3f}", search.gain), &integrator},
+                               {"lqg", "LQG", &lqg},
+                               {"predictive", fmt::format("predictive n={}", options->history), &predictive}};
+#ifdef AORL_RL_COMMANDS
+    if (rl.controller) entries.push_back({"rl", "RL", rl.controller.get()});
+#endif
+    const int segment = static_cast<int>(std::min<std::size_t>(frames, 1024));
+    std::vector<Row> rows;
+    Eigen::VectorXd frequency;
+    for (const Entry& e : entries) {
+      const loop::Telemetry t = loop::run_closed_loop(env, *e.controller, options->seed, frames, [&](std::size_t k) {
+        progress_line(fmt::format("compare {}: {}/{} frames", e.key, k, frames));
+      });
+      progress_done();
+      Row row{e.key, e.label, rms_json(t.residual), {}};
+      row.json["rms_settled"] = analysis::rms(t.residual.bottomRows(t.residual.rows() - settle)).total;
+      row.json["runaway_frames"] = t.runaway_frames;
+      const analysis::Psd psd = analysis::welch_psd(t.residual, t.rate_hz, segment);
+      frequency = psd.frequency_hz;
+      row.psd = psd.power.rowwise().sum();
+      rows.push_back(std::move(row));
+    }
+    rows[1].json["gain"] = search.gain;
+    nlohmann::json modes = nlohmann::json::array();
+    for (const auto& axis : model.axes) modes.push_back(axis.vibrations.size());
+    rows[2].json["vibration_modes_per_axis"] = modes;
+    rows[2].json["turbulence_order"] = options->turbulence_order;
+    rows[3].json["history_frames"] = options->history;
+    rows[3].json["regularization"] = options->regularization;
+#ifdef AORL_RL_COMMANDS
+    if (rl.controller) {
+      rows.back().json["policy"] = std::filesystem::absolute(options->policy).string();
+      rows.back().json.update(rl.describe());
+    }
+#endif
+
+    // bound: stationary, from the scenario's spectral model.
+    progress_line("bound...");
+    const analysis::ScenarioBound bound = analysis::scenario_bound(scenario);
+    progress_done();
+    Row bound_row{"bound", "bound", analysis::to_json(bound), Eigen::VectorXd::Zero(frequency.size())};
+    bound_row.json["rms"] = bound.bound_rms;
+    bound_row.json["rms_x"] = bound_row.json["bound_rms_x"];
+    bound_row.json["rms_y"] = bound_row.json["bound_rms_y"];
+    bound_row.json["rms_settled"] = bound.bound_rms;
+    for (std::size_t axis = 0; axis < 2; ++axis) bound_row.psd += analysis::resample_psd(bound, axis, frequency).col(0);
+    rows.push_back(std::move(bound_row));
+
+    // write: PSD table and plot, the summary, a Markdown table.
+    Eigen::MatrixXd table(frequency.size(), static_cast<Eigen::Index>(rows.size()) + 1);
+    table.col(0) = frequency;
+    std::vector<std::string> columns{"frequency_hz"};
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      table.col(static_cast<Eigen::Index>(i) + 1) = rows[i].psd;
+      columns.push_back(rows[i].key);
+    }
+    analysis::write_csv(dir / "psd.csv", columns, table);
+    const std::string title = fmt::format("{}: residual PSD, lag {} frames, {} Hz, seed {} (fitted on seed {})",
+                                          scenario.name, lag, scenario.loop.rate_hz, options->seed, id_seed);
+    const bool plotted = plot_psd(dir, title, frequency, rows);
+    if (!plotted) {
+      std::fprintf(stderr, "aorl: warning: gnuplot could not render psd.png (see %s); psd.csv is written\n",
+                   (dir / "gnuplot.log").string().c_str());
+    }
+
+    nlohmann::json summary{
+        {"scenario", scenario.name},
+        {"seed", options->seed},
+        {"seconds", options->seconds},
+        {"frames", frames},
+        {"settle_seconds", options->settle_seconds},
+        {"identification", {{"seed", id_seed}, {"seconds", options->id_seconds}, {"gain", search.gain}}},
+        {"plot", plotted ? "psd.png" : ""},
+        {"units", {{"rms", "lambda/D"}, {"psd", "(lambda/D)^2/Hz, x + y, one-sided"}}}};
+    for (const Row& row : rows) summary[row.key] = row.json;
+    analysis::write_json(dir / "summary.json", summary);
+
+    std::ofstream md(dir / "table.md");
+    md << "| controller | RMS (λ/D) | RMS x | RMS y | RMS after " << options->settle_seconds << " s |\n"
+       << "|---|---|---|---|---|\n";
+    std::printf("%s, %.1f s, seed %llu (fitted on seed %llu):\n", scenario.name.c_str(), options->seconds,
+                static_cast<unsigned long long>(options->seed), static_cast<unsigned long long>(id_seed));
+    for (const Row& row : rows) {
+      const auto value = [&](const char* k) { return row.json[k].get<double>(); };
+      md << fmt::format("| {} | {:.4f} | {:.4f} | {:.4f} | {:.4f} |\n", row.label, value("rms"), value("rms_x"),
+                        value("rms_y"), value("rms_settled"));
+      std::printf("  %-22s RMS %.4f lambda/D  (x %.4f, y %.4f; after %.1f s %.4f)\n", row.label.c_str(), value("rms"),
+                  value("rms_x"), value("rms_y"), options->settle_seconds, value("rms_settled"));
+    }
+    std::printf("-> %s\n", dir.string().c_str());
+  });
+}
+
+}  // namespace aorl::cli
