@@ -9,6 +9,7 @@
 
 #include "aorl/config/scenario.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/lab/lab_presets.hpp"
 
 namespace aorl::config {
 namespace {
@@ -90,8 +91,12 @@ scale = 1.0
 )toml";
 
 const std::map<std::string, const char*>& presets() {
-  static const std::map<std::string, const char*> table{
-      {"vibrations", kVibrations}, {"powerlaw", kPowerLaw}, {"varying-vibration", kVaryingVibration}};
+  static const std::map<std::string, const char*> table = [] {
+    std::map<std::string, const char*> t{
+        {"vibrations", kVibrations}, {"powerlaw", kPowerLaw}, {"varying-vibration", kVaryingVibration}};
+    for (const auto& [name, text] : lab::lab_presets()) t.emplace(name, text);  // the lab bench's (src/lab)
+    return t;
+  }();
   return table;
 }
 
