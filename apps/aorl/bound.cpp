@@ -30,8 +30,9 @@ void add_bound(CLI::App& app) {
   cmd->add_option("--memory", options->bound.memories_frames,
                   "Memories (frames) for the exact finite-memory bounds (repeatable)")
       ->capture_default_str();
-  cmd->add_option("--estimate-seconds", options->bound.estimate_seconds,
-                  "Open-loop seconds whose PSD models sources without an analytic spectrum (varying vibration, replay)")
+  cmd->add_option("--estimate-frames", options->bound.estimate_frames,
+                  "Open-loop frames whose PSD models sources without an analytic spectrum (varying vibration, replay)")
+      ->check(CLI::Range(512, 1 << 26))
       ->capture_default_str();
   cmd->add_option("--out", options->out, "Output folder")->required();
 

@@ -234,7 +234,9 @@ void add_compare(CLI::App& app) {
     progress_line("bound...");
     const analysis::ScenarioBound bound = analysis::scenario_bound(scenario);
     progress_done();
-    Row bound_row{"bound", "bound", analysis::to_json(bound), Eigen::VectorXd::Zero(frequency.size())};
+    // An estimated spectrum (varying vibration, replay) gives the bound of a Gaussian process with that PSD only.
+    const std::string bound_label = bound.method == "model" ? "bound" : "bound (Gaussian, estimated PSD)";
+    Row bound_row{"bound", bound_label, analysis::to_json(bound), Eigen::VectorXd::Zero(frequency.size())};
     bound_row.json["rms"] = bound.bound_rms;
     bound_row.json["rms_x"] = bound_row.json["bound_rms_x"];
     bound_row.json["rms_y"] = bound_row.json["bound_rms_y"];

@@ -144,10 +144,8 @@ bool analytic_models(const config::Scenario& s, int m, std::vector<AxisModel>& a
 /// Spectral models estimated from the Welch PSD of a long open-loop realization of the scenario's disturbance.
 std::vector<AxisModel> estimated_models(const config::Scenario& s, const BoundOptions& options) {
   const double rate = s.loop.rate_hz;
-  const auto n = static_cast<Eigen::Index>(std::llround(options.estimate_seconds * rate));
-  if (n < 512) {
-    fail("bound: estimate_seconds = {} s gives only {} frames at {} Hz (need 512)", options.estimate_seconds, n, rate);
-  }
+  const Eigen::Index n = options.estimate_frames;
+  if (n < 512) fail("bound: estimate_frames = {} must be at least 512", n);
   // collect: the summed disturbance of one long episode.
   disturbance::Sum sum = loop::make_disturbance(s.disturbance);
   sum.reset(RandomStreams(options.estimate_seed), static_cast<std::size_t>(n), rate);
@@ -268,7 +266,6 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
   b.rate_hz = scenario.loop.rate_hz;
   b.noise_rms = scenario.sensor.noise_rms;
   b.psd_floor = options.psd_floor;
-  b.memories_frames = options.memories_frames;
   const int tau = b.horizon_frames;
 
   std::vector<AxisModel> models;
@@ -277,12 +274,15 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
   const Eigen::Index m = models[0].continuous.size();
   b.frequency_hz =
       Eigen::VectorXd::LinSpaced(m / 2 + 1, 0.0, b.rate_hz * static_cast<double>(m / 2) / static_cast<double>(m));
-  const int max_memory = options.memories_frames.empty()
-                             ? 0
-                             : *std::max_element(options.memories_frames.begin(), options.memories_frames.end());
-  if (max_memory + tau > m) fail("bound: a memory of {} frames needs a grid of more than {} points", max_memory, m);
+  // Finite memories must fit the autocovariance the grid resolves (an estimated spectrum has a short grid).
+  for (int memory : options.memories_frames) {
+    if (memory < 1) fail("bound: a memory of {} frames must be at least 1", memory);
+    if (memory + tau <= m / 2) b.memories_frames.push_back(memory);
+  }
+  const int max_memory =
+      b.memories_frames.empty() ? 0 : *std::max_element(b.memories_frames.begin(), b.memories_frames.end());
 
-  std::vector<double> finite_total(options.memories_frames.size(), 0.0);
+  std::vector<double> finite_total(b.memories_frames.size(), 0.0);
   double total = 0.0;
   for (std::size_t axis = 0; axis < models.size(); ++axis) {
     const AxisModel& model = models[axis];
@@ -342,8 +342,8 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
           r[k] += line.variance * std::cos(line.omega * static_cast<double>(k));
         }
       }
-      for (std::size_t i = 0; i < options.memories_frames.size(); ++i) {
-        const double e = finite_memory_prediction_error(r, model.noise_variance, tau, options.memories_frames[i]);
+      for (std::size_t i = 0; i < b.memories_frames.size(); ++i) {
+        const double e = finite_memory_prediction_error(r, model.noise_variance, tau, b.memories_frames[i]);
         a.finite_memory_error_variance.push_back(e);
         finite_total[i] += e;
       }

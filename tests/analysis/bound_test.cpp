@@ -2,11 +2,15 @@
 
 #include <cmath>
 #include <complex>
+#include <cstdio>
+#include <filesystem>
 #include <numbers>
+#include <string>
 
 #include <gtest/gtest.h>
 
 #include "aorl/analysis/statistics.hpp"
+#include "aorl/analysis/writers.hpp"
 #include "aorl/config/scenario.hpp"
 #include "aorl/core/error.hpp"
 
@@ -139,13 +143,65 @@ TEST(Bound, NoiseRaisesTheBoundAndLinesStayFree) {
 TEST(Bound, SourcesWithoutAModelAreEstimated) {
   config::Scenario s = config::load_scenario("varying-vibration");
   BoundOptions options;
-  options.estimate_seconds = 2000.0;  // 36000 frames at 18 Hz
-  options.memories_frames = {10};
+  options.estimate_frames = 1 << 16;
+  options.memories_frames = {10, 100000};  // the second is longer than the estimated spectrum resolves: left out
   const ScenarioBound b = scenario_bound(s, options);
   EXPECT_EQ(b.method, "estimated");
+  EXPECT_EQ(b.memories_frames, std::vector<int>{10});
   EXPECT_EQ(b.horizon_frames, 2);
   EXPECT_GE(b.bound_rms, 0.0);
   EXPECT_LT(b.bound_rms, b.integrator_rms);
+}
+
+/// Runs the aorl tool with `args`; returns its exit status.
+int run_aorl(const std::string& args) {
+  const std::string command = std::string(AORL_BINARY) + " " + args + " > /dev/null 2>&1";
+  const int status = std::system(command.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::filesystem::path fresh_dir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("aorl_peer_" + name);
+  std::filesystem::remove_all(dir);
+  return dir;
+}
+
+TEST(BoundCli, WritesTheBoundAndTheIntegrator) {
+  const auto dir = fresh_dir("bound");
+  ASSERT_EQ(run_aorl("bound --scenario powerlaw --memory 10 --out " + dir.string()), 0);
+  const nlohmann::json s = read_json(dir / "summary.json");
+  EXPECT_NEAR(s.at("bound_rms").get<double>(), scenario_bound(config::load_scenario("powerlaw")).bound_rms, 1e-12);
+  EXPECT_GT(s.at("integrator_rms").get<double>(), s.at("bound_rms").get<double>());
+  EXPECT_EQ(s.at("horizon_frames"), 3);
+  EXPECT_TRUE(std::filesystem::exists(dir / "bound_psd.csv"));
+  EXPECT_NE(run_aorl("bound --scenario powerlaw --psd-floor 0 --out " + dir.string()), 0);
+}
+
+TEST(CompareCli, OneRowPerControllerOnTheSameRealization) {
+  const auto dir = fresh_dir("compare");
+  ASSERT_EQ(run_aorl("compare --scenario vibrations --set sensor.model=linear --seconds 2 --id-seconds 5 "
+                     "--settle-seconds 0.5 --out " +
+                     dir.string()),
+            0);
+  const nlohmann::json s = read_json(dir / "summary.json");
+  for (const char* key : {"open_loop", "integrator", "lqg", "predictive", "bound"}) {
+    ASSERT_TRUE(s.contains(key)) << key;
+    EXPECT_GE(s[key].at("rms").get<double>(), 0.0) << key;
+  }
+  EXPECT_FALSE(s.contains("rl"));
+  EXPECT_NE(s.at("identification").at("seed"), s.at("seed"));
+  // Open loop: the three lines per axis, sqrt(2 (0.5^2 + 0.25^2 + 0.125^2) / 2) over whole periods, roughly.
+  EXPECT_NEAR(s["open_loop"]["rms"].get<double>(), 0.572, 0.01);
+  EXPECT_LT(s["lqg"]["rms_settled"].get<double>(), 0.1 * s["integrator"]["rms"].get<double>());
+  EXPECT_LT(s["predictive"]["rms_settled"].get<double>(), 0.1 * s["integrator"]["rms"].get<double>());
+  EXPECT_DOUBLE_EQ(s["bound"]["rms"].get<double>(), 0.0);
+  const CsvTable psd = read_csv(dir / "psd.csv");
+  EXPECT_EQ(psd.columns, (std::vector<std::string>{"frequency_hz", "open_loop", "integrator", "lqg", "predictive",
+                                                   "bound"}));
+  EXPECT_TRUE(std::filesystem::exists(dir / "psd.gp"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "table.md"));
+  // The evaluation seed must differ from the identification seed.
+  EXPECT_NE(run_aorl("compare --scenario vibrations --seconds 1 --seed 3 --id-seed 3 --out " + dir.string()), 0);
 }
 
 }  // namespace

@@ -87,7 +87,7 @@ TEST(Predictive, ClosedLoopResidualIsThePredictionErrorTauFramesAhead) {
 
 TEST(Predictive, LongHistoryOnThePowerLawApproachesTheBound) {
   config::Scenario s = config::load_scenario("powerlaw", {"sensor.model=linear"});
-  const analysis::ScenarioBound bound = analysis::scenario_bound(s, {1 << 14, 1e-6, {}, 0.0, 1});
+  const analysis::ScenarioBound bound = analysis::scenario_bound(s, {1 << 14, 1e-6, {}, 1 << 16, 1});
   const Eigen::MatrixXd pol = pseudo_open_loop(identification_run(s, 60.0, 31, 0.3));
   std::vector<LinearPredictor> predictors;
   for (int axis = 0; axis < 2; ++axis) predictors.push_back(fit_predictor(pol.col(axis), 3, {128, 1e-7}));

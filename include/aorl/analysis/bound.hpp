@@ -74,9 +74,9 @@ struct BoundOptions {
   double psd_floor = 1e-6;
   /// Memories (frames) for which the exact finite-memory bound is also computed (no floor needed there).
   std::vector<int> memories_frames{10, 100, 1000};
-  /// For sources without an analytic spectrum (varying vibration, replay): seconds of open-loop disturbance whose
-  /// Welch PSD stands in for the model, and the seed of that realization.
-  double estimate_seconds = 200.0;
+  /// For sources without an analytic spectrum (varying vibration, replay): frames of open-loop disturbance whose
+  /// Welch PSD (segments of 8192 frames) stands in for the model, and the seed of that realization.
+  int estimate_frames = 1 << 18;
   std::uint64_t estimate_seed = 1;
 };
 
@@ -101,7 +101,7 @@ struct ScenarioBound {
   double psd_floor = 0.0;                 ///< BoundOptions::psd_floor used.
   std::vector<AxisBound> axes;            ///< x, y.
   double bound_rms = 0.0;                 ///< sqrt(sum over axes of error_variance), lambda/D.
-  std::vector<int> memories_frames;       ///< As in BoundOptions.
+  std::vector<int> memories_frames;       ///< As in BoundOptions, less those longer than the spectral grid allows.
   std::vector<double> finite_memory_rms;  ///< Total RMS of the finite-memory bound, one per memory, lambda/D.
   double integrator_gain = 0.0;           ///< The integrator gain with the lowest stationary RMS on this model.
   double integrator_rms = 0.0;            ///< Its RMS, sum |E(f)|^2 S(f) over frequencies and axes, lambda/D.
@@ -110,7 +110,9 @@ struct ScenarioBound {
 
 /// Computes the bound of `scenario` (horizon = loop.lag_frames). Disturbance models: vibrations are lines of variance
 /// a^2/2; the power law is the density |f|^index for |f| >= f_min (zero below, then floored), scaled to rms^2 per
-/// axis; the varying vibration and replay have no stationary model and switch the whole scenario to "estimated".
+/// axis; the varying vibration and replay have no stationary model and switch the whole scenario to "estimated": the
+/// result is then the bound of a Gaussian stationary process with the same PSD, which a process that is neither (the
+/// varying vibration is deterministic within each segment) can beat.
 /// Throws aorl::Error for a scenario it cannot bound (no disturbance at all is fine: the bound is zero).
 ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOptions& options = {});
 
