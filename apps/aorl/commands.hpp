@@ -12,6 +12,9 @@ void add_scenario(CLI::App& app);
 void add_bound(CLI::App& app);
 void add_compare(CLI::App& app);
 void add_report(CLI::App& app);
+void add_stream(CLI::App& app);
+void add_bench_emulator(CLI::App& app);
+void add_lab_sweep(CLI::App& app);
 #ifdef AORL_RL_COMMANDS
 void add_train(CLI::App& app);
 void add_evaluate(CLI::App& app);

@@ -19,6 +19,9 @@ int main(int argc, char** argv) {
   aorl::cli::add_bound(app);
   aorl::cli::add_compare(app);
   aorl::cli::add_report(app);
+  aorl::cli::add_stream(app);
+  aorl::cli::add_bench_emulator(app);
+  aorl::cli::add_lab_sweep(app);
 #ifdef AORL_RL_COMMANDS
   aorl::cli::add_train(app);
   aorl::cli::add_evaluate(app);

@@ -5,6 +5,8 @@
 #include "aorl/control/lqg.hpp"
 #include "aorl/control/predictive.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/lab/bench_env.hpp"
+#include "aorl/lab/experiments.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 #include "commands.hpp"
 #include "common.hpp"
@@ -23,6 +25,7 @@ void add_simulate(CLI::App& app) {
     double id_seconds = 20.0;
     std::int64_t id_seed = -1;
     std::uint64_t seed = 1;
+    std::string bench;
     std::string out;
   };
   auto options = std::make_shared<Options>();
@@ -45,12 +48,28 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--id-seconds", options->id_seconds, "Identification run of lqg and predictive, s")
       ->capture_default_str();
   cmd->add_option("--id-seed", options->id_seed, "Seed of that identification run (default: seed + 1000)");
+  cmd->add_option("--bench", options->bench,
+                  "Run on a lab bench (or `aorl bench-emulator`) through ImageStreamIO streams with this prefix, "
+                  "stream names from [bench] (docs/lab.md)");
   cmd->add_option("--out", options->out, "Output folder")->required();
 
   cmd->callback([options] {
     config::Scenario scenario = options->scenario.load();
     const std::size_t frames = frames_for(scenario, options->seconds);
     const std::filesystem::path dir = prepare_output(options->out, scenario);
+
+    config::Scenario run = scenario;
+    run.loop.episode_length = static_cast<int>(frames);
+    std::unique_ptr<loop::Environment> environment;
+    lab::BenchEnvironment* bench = nullptr;  // set when running on a bench
+    if (options->bench.empty()) {
+      environment = std::make_unique<loop::TipTiltEnvironment>(run);
+    } else {
+      auto opened = lab::open_bench_for_run(run, options->bench, dir);
+      bench = opened.get();
+      environment = std::move(opened);
+    }
+    loop::Environment& env = *environment;
 
     std::unique_ptr<control::Controller> controller;
     double gain = 0.0;
@@ -59,7 +78,8 @@ void add_simulate(CLI::App& app) {
       gain = options->gain;
       if (gain < 0.0) {
         progress_line("tuning the integrator gain...");
-        gain = control::tune_integrator(scenario, options->tune_seconds, options->seed).gain;
+        gain = bench ? lab::tune_integrator_on(env, frames_for(scenario, options->tune_seconds), options->seed).gain
+                     : control::tune_integrator(scenario, options->tune_seconds, options->seed).gain;
         progress_done();
       }
       controller = std::make_unique<control::Integrator>(gain, options->leak);
@@ -80,9 +100,6 @@ void add_simulate(CLI::App& app) {
       controller = std::make_unique<control::OpenLoop>();
     }
 
-    config::Scenario run = scenario;
-    run.loop.episode_length = static_cast<int>(frames);
-    loop::TipTiltEnvironment env(run);
     const loop::Telemetry telemetry = loop::run_closed_loop(env, *controller, options->seed, frames, [&](std::size_t k) {
       progress_line(fmt::format("simulate: {}/{} frames", k, frames));
     });
@@ -101,6 +118,12 @@ void add_simulate(CLI::App& app) {
     summary["runaway_frames"] = telemetry.runaway_frames;
     summary["units"] = {{"rms", "lambda/D"}, {"gain", "dimensionless loop gain"}};
     if (!identification.is_null()) summary["identification"] = identification;
+    if (bench) {
+      summary["bench"] = lab::faults_json(bench->faults());
+      summary["bench"]["prefix"] = options->bench;
+      summary["bench"]["truth"] = bench->has_truth();
+      summary["bench"]["rms_measured"] = rms_json(telemetry.observation);
+    }
     analysis::write_json(dir / "summary.json", summary);
     std::printf("%s on %s: RMS %.4f lambda/D (x %.4f, y %.4f), gain %.3f -> %s\n", options->controller.c_str(),
                 scenario.name.c_str(), summary["rms"].get<double>(), summary["rms_x"].get<double>(),

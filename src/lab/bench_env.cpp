@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <span>
 #include <thread>
@@ -342,6 +343,31 @@ void BenchEnvironment::flush_telemetry() { write_telemetry(frame_ >= episode_len
 
 std::unique_ptr<loop::Environment> make_bench_environment(const config::Scenario& scenario, const std::string& prefix) {
   return std::make_unique<BenchEnvironment>(scenario, parse_bench_params(scenario), prefix);
+}
+
+std::unique_ptr<BenchEnvironment> open_bench_for_run(const config::Scenario& scenario, const std::string& prefix,
+                                                     const std::filesystem::path& out_dir) {
+  BenchParams params = parse_bench_params(scenario);
+  if (params.telemetry_dir.empty()) params.telemetry_dir = (out_dir / "bench_telemetry").string();
+  std::ofstream file(out_dir / "bench.toml");
+  if (!file) fail("{}: cannot write", (out_dir / "bench.toml").string());
+  file << "# The [bench] table of this run, every key resolved; prefix " << prefix << "\n"
+       << bench_params_toml(params) << "\n";
+  return std::make_unique<BenchEnvironment>(scenario, params, prefix);
+}
+
+nlohmann::json faults_json(const BenchFaults& f) {
+  return {{"frames", f.frames},
+          {"timeouts", f.timeouts},
+          {"outages", f.outages},
+          {"reconnects", f.reconnects},
+          {"gave_up", f.gave_up},
+          {"missed_frames", f.missed_frames},
+          {"torn_reads", f.torn_reads},
+          {"truth_mismatches", f.truth_mismatches},
+          {"telemetry_errors", f.telemetry_errors},
+          {"longest_outage_s", f.longest_outage_s},
+          {"last_error", f.last_error}};
 }
 
 }  // namespace aorl::lab

@@ -42,6 +42,8 @@ void sleep_until_ns(std::int64_t t) {
 
 bool stopped(const EmulatorOptions& o) { return o.stop && o.stop->load(); }
 
+constexpr std::chrono::nanoseconds kWaitSlice = std::chrono::milliseconds(50);
+
 // Removes the streams it made when the emulator ends, however it ends.
 struct StreamCleanup {
   std::vector<std::string> names;
@@ -123,8 +125,14 @@ EmulatorReport run_emulator(const config::Scenario& scenario, const BenchParams&
 
     // Keep time, or wait for the controller's answer to the previous frame.
     if (options.lockstep) {
-      if (k > 0 && command.wait_for_update(seen_command, lockstep_timeout) == WaitStatus::timeout) {
-        ++report.lockstep_timeouts;
+      // In slices, so that a stop request is seen within 50 ms.
+      if (k > 0) {
+        WaitStatus w = WaitStatus::timeout;
+        for (auto left = lockstep_timeout; left.count() > 0 && w == WaitStatus::timeout && !stopped(options);
+             left -= kWaitSlice) {
+          w = command.wait_for_update(seen_command, std::min(left, kWaitSlice));
+        }
+        if (w == WaitStatus::timeout) ++report.lockstep_timeouts;
       }
     } else {
       sleep_until_ns(next_ns);

@@ -276,7 +276,8 @@ TEST_F(StreamTest, TwoProcessesNeverSeeATornFrame) {
   std::vector<double> out(64);
   std::uint64_t last = 0;
   int reads = 0, torn = 0, waits = 0;
-  while (last < kFrames) {
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (last < kFrames && std::chrono::steady_clock::now() < deadline) {
     if (r.wait_for_update(last, 2s) == WaitStatus::updated) ++waits;
     const ReadResult res = r.read(out);
     if (!res.ok) continue;
@@ -286,7 +287,6 @@ TEST_F(StreamTest, TwoProcessesNeverSeeATornFrame) {
     for (std::size_t i = 0; i < out.size(); ++i) {
       if (out[i] != (i % 2 ? -1.0 : 1.0) * static_cast<double>(res.cnt0)) ++torn;
     }
-    if (::waitpid(child, nullptr, WNOHANG) == child && r.cnt0() == last) break;
   }
   EXPECT_EQ(testing::wait_child(child, 10s), 0);
   EXPECT_EQ(torn, 0);

@@ -34,6 +34,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "aorl/config/scenario.hpp"
 #include "aorl/lab/bench_config.hpp"
 #include "aorl/lab/stream.hpp"
@@ -143,5 +145,14 @@ class BenchEnvironment final : public loop::Environment {
 /// The bench environment for `scenario` (its [bench] table) on the streams with prefix `prefix`. This is the one call
 /// that `aorl train`, `aorl evaluate` and `aorl simulate` need for --bench PREFIX.
 std::unique_ptr<loop::Environment> make_bench_environment(const config::Scenario& scenario, const std::string& prefix);
+
+/// For a command-line run with --bench PREFIX writing to `out_dir`: the bench environment, recording its telemetry in
+/// out_dir/bench_telemetry unless the scenario's bench.telemetry_dir names a folder, with the resolved [bench] table
+/// written to out_dir/bench.toml.
+std::unique_ptr<BenchEnvironment> open_bench_for_run(const config::Scenario& scenario, const std::string& prefix,
+                                                     const std::filesystem::path& out_dir);
+
+/// The fault counters as JSON, for summary files.
+nlohmann::json faults_json(const BenchFaults& faults);
 
 }  // namespace aorl::lab

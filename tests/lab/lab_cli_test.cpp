@@ -1,0 +1,123 @@
+// The lab commands as a user runs them: aorl stream, aorl bench-emulator as a separate process (killed and restarted
+// under a running environment), aorl simulate --bench and aorl lab-sweep.
+
+#include <signal.h>
+
+#include <chrono>
+#include <fstream>
+#include <thread>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "aorl/analysis/writers.hpp"
+#include "aorl/control/integrator.hpp"
+#include "aorl/lab/bench_env.hpp"
+#include "aorl/lab/experiments.hpp"
+#include "aorl/lab/stream.hpp"
+#include "aorl/loop/closed_loop.hpp"
+#include "lab_test_support.hpp"
+
+namespace aorl::lab {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::run_aorl;
+
+class LabCli : public testing::StreamFolder {};
+
+TEST_F(LabCli, StreamCommandsCreateWriteReadAndDescribe) {
+  const std::string name = unique("poke");
+  auto r = run_aorl("stream create " + name + " --shape 2x1 --type f32");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("1544 bytes"));
+  r = run_aorl("stream write " + name + " 0.125 -2.5");
+  ASSERT_EQ(r.status, 0) << r.output;
+  r = run_aorl("stream read " + name);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.output, "0.125 -2.5\n");
+  r = run_aorl("stream info " + name);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("version       2.00"));
+  EXPECT_THAT(r.output, HasSubstr("cnt0 cnt1     1 0"));
+  // The stream is the library's: same file, same values.
+  std::vector<double> v(2);
+  ASSERT_TRUE(Stream::open(name).read(v).ok);
+  EXPECT_EQ(v[1], -2.5);
+  EXPECT_NE(run_aorl("stream write " + name + " 1 2 3").status, 0);
+  EXPECT_NE(run_aorl("stream create x --shape 2x0").status, 0);
+  EXPECT_EQ(run_aorl("stream rm " + name).status, 0);
+  r = run_aorl("stream read " + name);
+  EXPECT_NE(r.status, 0);
+  EXPECT_THAT(r.output, HasSubstr(name));
+}
+
+// The emulator as its own process under a bench environment: killed with SIGKILL (its files stay, frozen) and started
+// again (new files), the environment reconnects and the loop goes on.
+TEST_F(LabCli, EnvironmentSurvivesAKilledAndRestartedEmulatorProcess) {
+  const std::string prefix = unique("proc_");
+  const std::vector<std::string> args{"bench-emulator", "--scenario", "lab-vibrations", "--prefix", prefix,
+                                      "--lockstep", "--lockstep-timeout", "0.2"};
+  auto emulator = std::make_unique<ChildProcess>(AORL_BINARY, args, dir_ / "emulator1.log");
+  config::Scenario s = config::load_scenario("lab-vibrations", {"bench.timeout_s=0.1"});
+  BenchEnvironment bench(s, parse_bench_params(s), prefix);
+  EXPECT_TRUE(bench.has_truth());
+  control::Integrator integrator(0.4);
+  const loop::Telemetry t = loop::run_closed_loop(bench, integrator, 1, 200);
+  EXPECT_EQ(bench.faults().timeouts, 0u);
+  EXPECT_GT(t.observation.cwiseAbs().maxCoeff(), 0.0);
+
+  std::unique_ptr<ChildProcess> second;
+  bench.on_stall([&](const BenchFaults& f) {
+    if (f.timeouts == 2 && !second) second = std::make_unique<ChildProcess>(AORL_BINARY, args, dir_ / "emulator2.log");
+  });
+  ::kill(emulator->pid(), SIGKILL);
+  emulator->stop();
+  bool resumed = false;
+  for (int k = 0; k < 50 && !resumed; ++k) resumed = bench.step(Eigen::Vector2d::Zero()).done;
+  EXPECT_TRUE(resumed);
+  EXPECT_EQ(bench.faults().reconnects, 1u);
+  EXPECT_GE(bench.faults().outages, 1u);
+  bench.reset(2);
+  for (int k = 0; k < 20; ++k) ASSERT_FALSE(bench.step(Eigen::Vector2d::Zero()).done);
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->stop(), 0);  // SIGTERM: a clean stop
+}
+
+TEST_F(LabCli, SimulateOnTheEmulatorRecordsTheBenchAndItsTelemetry) {
+  const std::string prefix = unique("sim_");
+  ChildProcess emulator(AORL_BINARY, {"bench-emulator", "--scenario", "lab-powerlaw", "--prefix", prefix, "--lockstep"},
+                        dir_ / "emulator.log");
+  const auto out = dir_ / "sim";
+  const auto r = run_aorl("simulate --scenario lab-powerlaw --bench " + prefix +
+                          " --gain 0.4 --seconds 30 --seed 3 --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ifstream in(out / "summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(in);
+  EXPECT_EQ(summary.at("bench").at("prefix"), prefix);
+  EXPECT_EQ(summary.at("bench").at("timeouts"), 0);
+  EXPECT_TRUE(summary.at("bench").at("truth").get<bool>());
+  EXPECT_GT(summary.at("bench").at("rms_measured").at("rms").get<double>(), 0.0);
+  EXPECT_TRUE(std::filesystem::exists(out / "bench.toml"));
+  const analysis::CsvTable t = analysis::read_fits(out / "bench_telemetry" / "episode_000001.fits");
+  EXPECT_EQ(t.data.rows(), 541);  // 30 s at 18 Hz, and frame 0
+  EXPECT_EQ(emulator.stop(), 0);
+}
+
+TEST_F(LabCli, LabSweepWritesRmsAgainstFrequency) {
+  const auto out = dir_ / "sweep";
+  const auto r = run_aorl("lab-sweep --frequencies 0.3,1.6 --frames 400 --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const analysis::CsvTable t = analysis::read_csv(out / "rms_vs_frequency.csv");
+  ASSERT_EQ(t.columns, (std::vector<std::string>{"frequency_hz", "rms_integrator", "rms_open_loop"}));
+  ASSERT_EQ(t.data.rows(), 2);
+  // The gain-0.6 integrator corrects a slow vibration and amplifies one outside its bandwidth (paper: from 1.25 Hz).
+  EXPECT_LT(t.data(0, 1), 0.5 * t.data(0, 2));
+  EXPECT_GT(t.data(1, 1), t.data(1, 2));
+  EXPECT_TRUE(std::filesystem::exists(out / "f_0.300" / "scenario.toml"));
+  EXPECT_TRUE(std::filesystem::exists(out / "f_1.600" / "bench_integrator" / "episode_000001.fits"));
+}
+
+}  // namespace
+}  // namespace aorl::lab
