@@ -101,7 +101,7 @@ void add_compare(CLI::App& app) {
     double seconds = 10.0;
     double tune_seconds = 1.0;
     double id_seconds = 20.0;
-    double settle_seconds = 1.0;
+    double settle_seconds = -1.0;
     std::uint64_t seed = 1;
     std::int64_t id_seed = -1;
     int history = 64;
@@ -133,8 +133,8 @@ void add_compare(CLI::App& app) {
       ->check(CLI::Range(1, 2))
       ->capture_default_str();
   cmd->add_option("--settle-seconds", options->settle_seconds,
-                  "The rms_settled column leaves out this start of the run, s")
-      ->capture_default_str();
+                  "The rms_settled column leaves out this start of the run, s (default: 1 s, or a tenth of a shorter "
+                  "run)");
 #ifdef AORL_RL_COMMANDS
   cmd->add_option("--policy", options->policy, "Policy folder written by `aorl train` (DIR/policy): adds the rl row");
   cmd->add_option("--runtime", options->runtime, kRuntimeHelp)
@@ -146,9 +146,11 @@ void add_compare(CLI::App& app) {
   cmd->callback([options] {
     const config::Scenario scenario = options->scenario.load();
     const std::size_t frames = frames_for(scenario, options->seconds);
-    const auto settle = static_cast<Eigen::Index>(std::llround(options->settle_seconds * scenario.loop.rate_hz));
-    if (settle < 0 || settle >= static_cast<Eigen::Index>(frames)) {
-      fail("--settle-seconds = {} must be in [0, --seconds)", options->settle_seconds);
+    const double settle_seconds =
+        options->settle_seconds >= 0.0 ? options->settle_seconds : std::min(1.0, 0.1 * options->seconds);
+    const auto settle = static_cast<Eigen::Index>(std::llround(settle_seconds * scenario.loop.rate_hz));
+    if (settle >= static_cast<Eigen::Index>(frames)) {
+      fail("--settle-seconds = {} must be shorter than --seconds = {}", settle_seconds, options->seconds);
     }
     const std::uint64_t id_seed =
         options->id_seed >= 0 ? static_cast<std::uint64_t>(options->id_seed) : options->seed + 1000;
@@ -266,7 +268,7 @@ void add_compare(CLI::App& app) {
         {"seed", options->seed},
         {"seconds", options->seconds},
         {"frames", frames},
-        {"settle_seconds", options->settle_seconds},
+        {"settle_seconds", settle_seconds},
         {"identification", {{"seed", id_seed}, {"seconds", options->id_seconds}, {"gain", search.gain}}},
         {"plot", plotted ? "psd.png" : ""},
         {"units", {{"rms", "lambda/D"}, {"psd", "(lambda/D)^2/Hz, x + y, one-sided"}}}};
@@ -274,7 +276,7 @@ void add_compare(CLI::App& app) {
     analysis::write_json(dir / "summary.json", summary);
 
     std::ofstream md(dir / "table.md");
-    md << "| controller | RMS (λ/D) | RMS x | RMS y | RMS after " << options->settle_seconds << " s |\n"
+    md << "| controller | RMS (λ/D) | RMS x | RMS y | RMS after " << settle_seconds << " s |\n"
        << "|---|---|---|---|---|\n";
     std::printf("%s, %.1f s, seed %llu (fitted on seed %llu):\n", scenario.name.c_str(), options->seconds,
                 static_cast<unsigned long long>(options->seed), static_cast<unsigned long long>(id_seed));
@@ -283,7 +285,7 @@ void add_compare(CLI::App& app) {
       md << fmt::format("| {} | {:.4f} | {:.4f} | {:.4f} | {:.4f} |\n", row.label, value("rms"), value("rms_x"),
                         value("rms_y"), value("rms_settled"));
       std::printf("  %-22s RMS %.4f lambda/D  (x %.4f, y %.4f; after %.1f s %.4f)\n", row.label.c_str(), value("rms"),
-                  value("rms_x"), value("rms_y"), options->settle_seconds, value("rms_settled"));
+                  value("rms_x"), value("rms_y"), settle_seconds, value("rms_settled"));
     }
     std::printf("-> %s\n", dir.string().c_str());
   });
