@@ -299,5 +299,32 @@ TEST_F(BenchEnvTest, TelemetryHoldsEveryFrameAndReplaysAsTheDisturbance) {
   EXPECT_DOUBLE_EQ(replay.data()(77, 1), t.data(77, kColPolY));
 }
 
+
+TEST_F(BenchEnvTest, CommandStreamMayBeACacaoChannelAndRealTimeKeepsTheRate) {
+  // Stream names from [bench]: the corrector on a DM channel named without the prefix, as cacao names them.
+  const std::filesystem::path telemetry = dir_ / "rt";
+  const config::Scenario s = lab_scenario(
+      fmt::format("[bench]\ncommand_stream = \"dm07disp03\"\ntelemetry_dir = \"{}\"\n", telemetry.string()), 2, 60);
+  const BenchParams p = parse_bench_params(s);
+  const std::string prefix = unique("rt_");
+  EmulatorOptions o;
+  o.prefix = prefix;
+  o.rate_hz = 100.0;  // real time, faster than the lab's 18 Hz
+  EmulatorThread emulator(s, p, o);
+  BenchEnvironment bench(s, p, prefix);
+  EXPECT_TRUE(std::filesystem::exists(Stream::path_of("dm07disp03")));
+  EXPECT_FALSE(std::filesystem::exists(Stream::path_of(prefix + "cmd")));
+  control::Integrator integrator(0.4);
+  const auto start = std::chrono::steady_clock::now();
+  loop::run_closed_loop(bench, integrator, 1, 60);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_GT(wall, 0.55);  // 60 frames and the reset's at 10 ms each
+  bench.flush_telemetry();
+  const analysis::CsvTable t = analysis::read_fits(episode_file(telemetry, 1));
+  const double period = (t.data(60, kColTime) - t.data(0, kColTime)) / 60.0;
+  EXPECT_NEAR(period, 0.01, 0.002);
+  EXPECT_EQ(emulator.error(), "");
+}
+
 }  // namespace
 }  // namespace aorl::lab
