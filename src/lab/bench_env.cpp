@@ -132,33 +132,41 @@ BenchEnvironment::Received BenchEnvironment::next_frame() {
   const auto timeout = seconds_ns(params_.timeout_s);
   bool stalled = false;
   double stall_start = 0.0;
+  double attempt_start = monotonic_s();
   while (true) {
-    if (cog_->wait_for_update(last_cnt0_, timeout) == WaitStatus::updated) {
-      const ReadResult got = cog_->read(cog_values_);
+    bool timed_out = cog_->wait_for_update(last_cnt0_, timeout) == WaitStatus::timeout;
+    if (!timed_out) {
+      const ReadResult got = cog_->read(cog_values_, 100);
       faults_.torn_reads += static_cast<std::uint64_t>(got.retries);
-      if (!got.ok || got.cnt0 == last_cnt0_) continue;
-      missed_before_ = got.cnt0 > last_cnt0_ + 1 ? got.cnt0 - last_cnt0_ - 1 : 0;
-      last_cnt0_ = got.cnt0;
-      acquisition_s_ = got.acquisition_time_s;
-      received_s_ = realtime_s();
-      // The truth record goes with this frame only if it names this COG cnt0.
-      truth_valid_ = false;
-      if (truth_) {
-        const ReadResult t = truth_->read(truth_values_);
-        truth_valid_ = t.ok && truth_values_[kTruthCogCnt0] == static_cast<double>(got.cnt0);
-        if (!truth_valid_) ++faults_.truth_mismatches;
+      if (got.ok && got.cnt0 != last_cnt0_) {
+        missed_before_ = got.cnt0 > last_cnt0_ + 1 ? got.cnt0 - last_cnt0_ - 1 : 0;
+        last_cnt0_ = got.cnt0;
+        acquisition_s_ = got.acquisition_time_s;
+        received_s_ = realtime_s();
+        // The truth record goes with this frame only if it names this COG cnt0.
+        truth_valid_ = false;
+        if (truth_) {
+          const ReadResult t = truth_->read(truth_values_);
+          truth_valid_ = t.ok && truth_values_[kTruthCogCnt0] == static_cast<double>(got.cnt0);
+          if (!truth_valid_) ++faults_.truth_mismatches;
+        }
+        if (stalled) {
+          ++faults_.outages;
+          faults_.longest_outage_s = std::max(faults_.longest_outage_s, monotonic_s() - stall_start);
+          faults_.stalled = false;
+          r.outage = true;
+        }
+        r.ok = true;
+        return r;
       }
-      if (stalled) {
-        ++faults_.outages;
-        faults_.longest_outage_s = std::max(faults_.longest_outage_s, monotonic_s() - stall_start);
-        faults_.stalled = false;
-        r.outage = true;
-      }
-      r.ok = true;
-      return r;
+      // No consistent frame: a writer that died inside a write leaves `write` set. After timeout_s that is a stall.
+      if (!got.ok) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      timed_out = monotonic_s() - attempt_start >= params_.timeout_s;
+      if (!timed_out) continue;
     }
 
     // Timeout: the bench is stalled or gone. Hold the corrector, keep the data, wait on.
+    attempt_start = monotonic_s();
     ++faults_.timeouts;
     if (!stalled) {
       stalled = true;

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <thread>
 
 #include <fmt/format.h>
@@ -324,6 +325,48 @@ TEST_F(BenchEnvTest, CommandStreamMayBeACacaoChannelAndRealTimeKeepsTheRate) {
   const double period = (t.data(60, kColTime) - t.data(0, kColTime)) / 60.0;
   EXPECT_NEAR(period, 0.01, 0.002);
   EXPECT_EQ(emulator.error(), "");
+}
+
+
+// A bench that died in the middle of a write leaves the stream's `write` flag set (and perhaps cnt0 moved): the
+// environment must see a stall, not spin on a frame it can never read.
+TEST_F(BenchEnvTest, WriterThatDiedInsideAWriteIsAStall) {
+  const config::Scenario s =
+      lab_scenario("[bench]\ntimeout_s = 0.05\nmax_outage_s = 0.3\nsettle_frames = 0\ntruth_stream = \"\"\n"
+                   "reset_stream = \"\"\n");
+  const BenchParams p = parse_bench_params(s);
+  const std::string prefix = unique("dead_");
+  Stream cog = Stream::create({prefix + "cog", {2, 1}, DataType::f32});
+  Stream cmd = Stream::create({prefix + "cmd", {2, 1}, DataType::f32});
+  BenchEnvironment bench(s, p, prefix);
+  EXPECT_FALSE(bench.has_truth());
+  std::thread frame([&] {
+    std::this_thread::sleep_for(50ms);
+    cog.write(std::vector<double>{0.01, 0.02});
+  });
+  bench.reset(1);
+  frame.join();
+  EXPECT_DOUBLE_EQ(bench.current().observation[0], static_cast<double>(0.01f));
+  // Without truth the residual is the observation and the disturbance the pseudo open loop.
+  EXPECT_EQ(bench.current().residual, bench.current().observation);
+  {
+    std::fstream f(Stream::path_of(prefix + "cog"), std::ios::in | std::ios::out | std::ios::binary);
+    const std::uint8_t one = 1;
+    const std::uint64_t cnt0 = 2;
+    f.seekp(288);
+    f.write(reinterpret_cast<const char*>(&one), 1);
+    f.seekp(264);
+    f.write(reinterpret_cast<const char*>(&cnt0), 8);
+  }
+  const auto start = std::chrono::steady_clock::now();
+  const loop::Step& st = bench.step(Eigen::Vector2d::Zero());
+  const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_TRUE(st.done);
+  EXPECT_TRUE(st.runaway);
+  EXPECT_EQ(bench.faults().gave_up, 1u);
+  EXPECT_GE(bench.faults().timeouts, 2u);
+  EXPECT_GT(waited, 0.25);
+  EXPECT_LT(waited, 2.0);
 }
 
 }  // namespace
