@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <map>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -10,6 +11,7 @@
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <toml++/toml.h>
 
 #include "aorl/core/error.hpp"
 #include "aorl/core/units.hpp"
@@ -154,6 +156,144 @@ std::string RdpgConfig::to_toml() const {
   i("threads", threads);
   str("device", device);
   return s;
+}
+
+namespace {
+
+using Setter = std::function<void(RdpgConfig&, const toml::node&)>;
+
+template <typename T>
+T node_value(const toml::node& node, const char* type) {
+  if (auto v = node.value<T>()) return *v;
+  fail("expected {}", type);
+}
+
+template <typename T>
+Setter integer(T RdpgConfig::*field) {
+  return [field](RdpgConfig& c, const toml::node& n) {
+    c.*field = static_cast<T>(node_value<std::int64_t>(n, "an integer"));
+  };
+}
+Setter real(double RdpgConfig::*field) {
+  return [field](RdpgConfig& c, const toml::node& n) { c.*field = node_value<double>(n, "a number"); };
+}
+Setter boolean(bool RdpgConfig::*field) {
+  return [field](RdpgConfig& c, const toml::node& n) { c.*field = node_value<bool>(n, "true or false"); };
+}
+Setter text(std::string RdpgConfig::*field) {
+  return [field](RdpgConfig& c, const toml::node& n) { c.*field = node_value<std::string>(n, "a string"); };
+}
+
+const std::map<std::string, Setter>& setters() {
+  static const std::map<std::string, Setter> table{
+      {"lstm_size", integer(&RdpgConfig::lstm_size)},
+      {"hidden_size", integer(&RdpgConfig::hidden_size)},
+      {"gate_activation",
+       [](RdpgConfig& c, const toml::node& n) {
+         c.gate_activation = parse_gate_activation(node_value<std::string>(n, "a string"));
+       }},
+      {"output_init", real(&RdpgConfig::output_init)},
+      {"actor_lr", real(&RdpgConfig::actor_lr)},
+      {"critic_lr", real(&RdpgConfig::critic_lr)},
+      {"tau", real(&RdpgConfig::tau)},
+      {"gamma", real(&RdpgConfig::gamma)},
+      {"batch_size", integer(&RdpgConfig::batch_size)},
+      {"sequence_length", integer(&RdpgConfig::sequence_length)},
+      {"max_grad_norm", real(&RdpgConfig::max_grad_norm)},
+      {"episodes", integer(&RdpgConfig::episodes)},
+      {"warmup_episodes", integer(&RdpgConfig::warmup_episodes)},
+      {"train_steps_per_episode", integer(&RdpgConfig::train_steps_per_episode)},
+      {"replay_capacity", integer(&RdpgConfig::replay_capacity)},
+      {"sigma0_rad", real(&RdpgConfig::sigma0_rad)},
+      {"exploration_decay", real(&RdpgConfig::exploration_decay)},
+      {"initial_state",
+       [](RdpgConfig& c, const toml::node& n) {
+         c.initial_state = parse_initial_state(node_value<std::string>(n, "a string"));
+       }},
+      {"burn_in", integer(&RdpgConfig::burn_in)},
+      {"reward_scale", real(&RdpgConfig::reward_scale)},
+      {"terminate_on_runaway", boolean(&RdpgConfig::terminate_on_runaway)},
+      {"pretrain_steps", integer(&RdpgConfig::pretrain_steps)},
+      {"pretrain_lr", real(&RdpgConfig::pretrain_lr)},
+      {"integrator_gain", real(&RdpgConfig::integrator_gain)},
+      {"integrator_episodes", integer(&RdpgConfig::integrator_episodes)},
+      {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
+      {"eval_every", integer(&RdpgConfig::eval_every)},
+      {"eval_episodes", integer(&RdpgConfig::eval_episodes)},
+      {"checkpoint_every", integer(&RdpgConfig::checkpoint_every)},
+      {"seed", integer(&RdpgConfig::seed)},
+      {"threads", integer(&RdpgConfig::threads)},
+      {"device", text(&RdpgConfig::device)},
+  };
+  return table;
+}
+
+void set_node(RdpgConfig& config, const std::string& key, const toml::node& node) {
+  const auto it = setters().find(key);
+  if (it == setters().end()) {
+    std::string keys;
+    for (const auto& [k, v] : setters()) keys += (keys.empty() ? "" : ", ") + k;
+    fail("unknown key rdpg.{} (keys: {})", key, keys);
+  }
+  RdpgConfig updated = config;
+  try {
+    it->second(updated, node);
+  } catch (const Error& e) {
+    fail("rdpg.{}: {}", key, e.what());  // the setters do not know their key
+  }
+  updated.validate();
+  config = updated;
+}
+
+}  // namespace
+
+void set_rdpg_key(RdpgConfig& config, const std::string& key, const std::string& value) {
+  toml::table parsed;
+  try {
+    parsed = toml::parse("v = " + value);
+  } catch (const toml::parse_error&) {
+    parsed = toml::table{{"v", value}};  // a bare word: a string
+  }
+  set_node(config, key, *parsed.get("v"));
+}
+
+std::vector<std::string> apply_rdpg_overrides(RdpgConfig& config, const std::vector<std::string>& overrides) {
+  std::vector<std::string> keys;
+  for (const auto& o : overrides) {
+    const auto eq = o.find('=');
+    if (eq == std::string::npos) fail("rdpg override '{}' is not key=value", o);
+    auto key = o.substr(0, eq);
+    if (key.rfind("rdpg.", 0) == 0) key = key.substr(5);
+    set_rdpg_key(config, key, o.substr(eq + 1));
+    keys.push_back(key);
+  }
+  return keys;
+}
+
+std::vector<std::string> apply_rdpg_table(RdpgConfig& config, const std::string& toml_text,
+                                          const std::string& source) {
+  std::vector<std::string> keys;
+  toml::table doc;
+  try {
+    doc = toml::parse(toml_text, source);
+  } catch (const toml::parse_error& e) {
+    fail("{}: {}", source, e.description());
+  }
+  const auto* table = doc.get_as<toml::table>("rdpg");
+  if (table == nullptr) {
+    if (doc.contains("rdpg")) fail("{}: rdpg must be a table", source);
+    return keys;
+  }
+  for (const auto& [k, node] : *table) {
+    const std::string key(k.str());
+    try {
+      set_node(config, key, node);
+    } catch (const Error& e) {
+      fail("{}: {}", source, e.what());
+    }
+    keys.push_back(key);
+  }
+  return keys;
 }
 
 void configure_runtime(int threads) {
@@ -432,11 +572,17 @@ double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& 
   return loss.item<double>();
 }
 
+std::vector<std::uint64_t> Rdpg::eval_seeds() const {
+  std::vector<std::uint64_t> seeds;
+  for (std::int64_t i = 0; i < config.eval_episodes; ++i) {
+    seeds.push_back(streams.derive("evaluation", static_cast<std::uint64_t>(i)));
+  }
+  return seeds;
+}
+
 double Rdpg::evaluate() {
   RlPolicy policy(actor);
-  std::vector<std::uint64_t> seeds;
-  for (std::int64_t i = 0; i < config.eval_episodes; ++i) seeds.push_back(streams.derive("evaluation", i));
-  return evaluate_rms(env, policy, seeds);
+  return evaluate_rms(env, policy, eval_seeds());
 }
 
 EpisodeLog Rdpg::train_episode() {
@@ -526,7 +672,7 @@ void Rdpg::train(const TrainOptions& options) {
       if (checkpoint.empty()) throw;
       fail("{}; the last good checkpoint is {}", e.what(), checkpoint.string());
     }
-    spdlog::info("rdpg: episode {} ({} frames, {}) rms {:.4g} lambda/D{}, critic loss {:.3g}, Q {:.3g}", row.episode,
+    spdlog::debug("rdpg: episode {} ({} frames, {}) rms {:.4g} lambda/D{}, critic loss {:.3g}, Q {:.3g}", row.episode,
                  row.iterations, row.collector, row.rms_lambda_d,
                  row.eval_rms_lambda_d >= 0.0 ? fmt::format(", eval {:.4g}", row.eval_rms_lambda_d) : std::string{},
                  row.critic_loss, row.q_mean);

@@ -262,3 +262,45 @@ TEST(RdpgConfig, ValidatesAndSerialises) {
 
 }  // namespace
 }  // namespace aorl::rl
+
+namespace aorl::rl {
+namespace {
+
+TEST(RdpgConfig, KeysFromTomlAndOverrides) {
+  RdpgConfig c;
+  const auto keys = apply_rdpg_table(c, "name = \"x\"\n[rdpg]\nactor_lr = 1e-4\nbatch_size = 32\n"
+                                         "initial_state = \"stored\"\nterminate_on_runaway = true\n", "test.toml");
+  EXPECT_EQ(keys.size(), 4U);
+  EXPECT_EQ(c.actor_lr, 1e-4);
+  EXPECT_EQ(c.batch_size, 32);
+  EXPECT_EQ(c.initial_state, InitialState::kStored);
+  EXPECT_TRUE(c.terminate_on_runaway);
+  apply_rdpg_overrides(c, {"rdpg.gamma=0.95", "gate_activation=sigmoid", "critic_lr=1"});
+  EXPECT_EQ(c.gamma, 0.95);
+  EXPECT_EQ(c.gate_activation, GateActivation::kSigmoid);
+  EXPECT_EQ(c.critic_lr, 1.0);  // an integer is accepted for a real
+  // A round trip through to_toml gives the same configuration.
+  RdpgConfig d;
+  apply_rdpg_table(d, "[rdpg]\n" + c.to_toml(), "resolved");
+  EXPECT_EQ(d.to_toml(), c.to_toml());
+  // Errors name the key.
+  auto message = [&](auto&& f) {
+    try {
+      f();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message([&] { set_rdpg_key(c, "actor_rate", "1"); }).find("unknown key rdpg.actor_rate"),
+            std::string::npos);
+  EXPECT_NE(message([&] { set_rdpg_key(c, "batch_size", "\"many\""); }).find("rdpg.batch_size: expected an integer"),
+            std::string::npos);
+  EXPECT_NE(message([&] { set_rdpg_key(c, "tau", "2.0"); }).find("rdpg.tau must be in (0, 1]"), std::string::npos);
+  EXPECT_EQ(c.tau, 1e-3);  // unchanged after the failed set
+  EXPECT_NE(message([&] { apply_rdpg_table(c, "[rdpg]\nsigma = 1\n", "s.toml"); }).find("s.toml"), std::string::npos);
+  EXPECT_TRUE(apply_rdpg_table(c, "[loop]\nrate_hz = 1.0\n", "none").empty());
+}
+
+}  // namespace
+}  // namespace aorl::rl

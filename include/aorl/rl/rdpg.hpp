@@ -109,6 +109,18 @@ struct RdpgConfig {
   std::string to_toml() const;
 };
 
+/// Sets the field `key` (named as in RdpgConfig::to_toml) from a TOML value, e.g. ("actor_lr", "1e-4"),
+/// ("initial_state", "\"stored\""); a bare word is taken as a string. Throws aorl::Error naming the key on an
+/// unknown key, a wrong type or an out-of-range value.
+void set_rdpg_key(RdpgConfig& config, const std::string& key, const std::string& value);
+
+/// Applies "key=value" overrides (as set_rdpg_key) in order; returns the keys set.
+std::vector<std::string> apply_rdpg_overrides(RdpgConfig& config, const std::vector<std::string>& overrides);
+
+/// Applies the [rdpg] table of a TOML document (e.g. config::Scenario::extra_toml), if it has one; `source` names the
+/// document in errors. Returns the keys set.
+std::vector<std::string> apply_rdpg_table(RdpgConfig& config, const std::string& toml_text, const std::string& source);
+
 /// Sets torch's intra-op threads and glibc's malloc thresholds (keeps tensor buffers mapped: page faults made steps
 /// 1.3-1.8x slower). Called by the learner and the policy loader; harmless to call again.
 void configure_runtime(int threads);
@@ -193,6 +205,9 @@ class Rdpg {
 
   /// Residual RMS (lambda/D) of noise-free episodes of the current policy on config.eval_episodes fixed seeds.
   double evaluate();
+
+  /// The environment seeds of the evaluation episodes (to evaluate other controllers on the same realizations).
+  std::vector<std::uint64_t> eval_seeds() const;
 
   /// The losses of one step, with their graphs (for update() and for tests).
   struct Losses {

@@ -1,0 +1,149 @@
+// aorl train: train an RDPG controller on a scenario, with checkpoints, a training log and the final policy.
+
+#ifdef AORL_RL_COMMANDS
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <fmt/format.h>
+
+#include "aorl/analysis/writers.hpp"
+#include "aorl/control/integrator.hpp"
+#include "aorl/loop/tiptilt_env.hpp"
+#include "aorl/rl/policy.hpp"
+#include "aorl/rl/rdpg.hpp"
+#include "commands.hpp"
+#include "common.hpp"
+
+namespace aorl::cli {
+
+namespace {
+
+// The first logged evaluation at or below `target` (lambda/D): {iterations, wall_s}, or nulls.
+nlohmann::json first_below(const std::vector<rl::EpisodeLog>& log, double target) {
+  for (const auto& row : log) {
+    if (row.eval_rms_lambda_d >= 0.0 && row.eval_rms_lambda_d <= target) {
+      return {{"iterations", row.iterations}, {"episode", row.episode}, {"wall_s", row.wall_s}};
+    }
+  }
+  return {{"iterations", nullptr}, {"episode", nullptr}, {"wall_s", nullptr}};
+}
+
+}  // namespace
+
+void add_train(CLI::App& app) {
+  struct Options {
+    ScenarioOptions scenario;
+    std::string preset = "stabilised";
+    std::vector<std::string> rdpg;
+    std::int64_t episodes = -1;
+    std::int64_t seed = -1;
+    double tune_seconds = 1.0;
+    bool resume = false;
+    std::string out;
+  };
+  auto options = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "train", "Train an RDPG controller (paper section 2); writes checkpoints, train_log.csv and DIR/policy");
+  options->scenario.add_to(*cmd);
+  cmd->add_option("--preset", options->preset,
+                  "RDPG hyper-parameters: paper (as published, Table 2) or stabilised (paper + integrator-like "
+                  "initialisation, critic warm-up, runaway termination; docs/rl.md)")
+      ->check(CLI::IsMember({"paper", "stabilised"}))
+      ->capture_default_str();
+  cmd->add_option("--rdpg", options->rdpg,
+                  "Override an RDPG key, e.g. --rdpg actor_lr=1e-4 (repeatable; applied after the scenario's [rdpg] "
+                  "table)");
+  cmd->add_option("--episodes", options->episodes, "Episodes to collect in total (rdpg.episodes)");
+  cmd->add_option("--seed", options->seed, "Seed of networks, exploration, replay and episodes (rdpg.seed)");
+  cmd->add_option("--tune-seconds", options->tune_seconds,
+                  "Duration of each run of the integrator's gain search (the baseline, and the pre-training gain "
+                  "unless rdpg.integrator_gain is set), s")
+      ->capture_default_str();
+  cmd->add_flag("--resume", options->resume, "Continue from DIR/checkpoint.pt if it exists");
+  cmd->add_option("--out", options->out, "Output folder")->required();
+
+  cmd->callback([options] {
+    const config::Scenario scenario = options->scenario.load();
+
+    // The configuration: preset, then the scenario's [rdpg] table, then --rdpg, then the shortcuts.
+    rl::RdpgConfig config = rl::RdpgConfig::preset(options->preset);
+    auto keys = rl::apply_rdpg_table(config, scenario.extra_toml, scenario.name);
+    for (const auto& k : rl::apply_rdpg_overrides(config, options->rdpg)) keys.push_back(k);
+    if (options->episodes >= 0) rl::set_rdpg_key(config, "episodes", std::to_string(options->episodes));
+    if (options->seed >= 0) rl::set_rdpg_key(config, "seed", std::to_string(options->seed));
+    if (config.eval_every == 0) config.eval_every = 5;
+    const bool gain_given = std::find(keys.begin(), keys.end(), "integrator_gain") != keys.end();
+
+    const std::filesystem::path dir = prepare_output(options->out, scenario);
+    progress_line("tuning the integrator gain...");
+    const control::GainSearch search = control::tune_integrator(scenario, options->tune_seconds, config.seed);
+    progress_done();
+    if (!gain_given) config.integrator_gain = search.gain;
+
+    loop::TipTiltEnvironment env(scenario);
+    rl::Rdpg learner(config, env);
+    control::Integrator integrator(search.gain);
+    const double baseline = rl::evaluate_rms(env, integrator, learner.eval_seeds());
+    std::printf("integrator (g=%.3f) on the %lld evaluation episodes: RMS %.4f lambda/D\n", search.gain,
+                static_cast<long long>(config.eval_episodes), baseline);
+
+    rl::TrainOptions train;
+    train.output_dir = dir;
+    train.resume = options->resume;
+    train.on_episode = [&](const rl::EpisodeLog& row) {
+      const std::string eval =
+          row.eval_rms_lambda_d >= 0.0
+              ? fmt::format(", eval {:.4f} ({:.2f}x the integrator)", row.eval_rms_lambda_d,
+                            baseline / row.eval_rms_lambda_d)
+              : std::string{};
+      std::printf("episode %lld/%lld, %lld frames, %.0f s: rms %.4f lambda/D%s\n", static_cast<long long>(row.episode + 1),
+                  static_cast<long long>(config.episodes), static_cast<long long>(row.iterations), row.wall_s,
+                  row.rms_lambda_d, eval.c_str());
+      std::fflush(stdout);
+    };
+    learner.train(train);
+
+    // Summary: the final policy beside the integrator on the same evaluation episodes, and the milestones.
+    const double final_rms = learner.evaluate();
+    double best = -1.0;
+    std::int64_t best_iterations = 0;
+    for (const auto& row : learner.log) {
+      if (row.eval_rms_lambda_d >= 0.0 && (best < 0.0 || row.eval_rms_lambda_d < best)) {
+        best = row.eval_rms_lambda_d;
+        best_iterations = row.iterations;
+      }
+    }
+    const double ms_per_step = learner.counters.train_steps > 0
+                                   ? 1e3 * learner.counters.wall_s / static_cast<double>(learner.counters.train_steps)
+                                   : 0.0;
+    const nlohmann::json summary{
+        {"rms_rl", final_rms},
+        {"rms_integrator", baseline},
+        {"integrator_gain", search.gain},
+        {"ratio", baseline / final_rms},
+        {"best_eval_rms", best},
+        {"best_eval_iterations", best_iterations},
+        {"beats_integrator", first_below(learner.log, baseline)},
+        {"reaches_6x", first_below(learner.log, baseline / 6.0)},
+        {"reaches_10x", first_below(learner.log, baseline / 10.0)},
+        {"episodes", learner.counters.episode},
+        {"iterations", learner.counters.iterations},
+        {"train_steps", learner.counters.train_steps},
+        {"wall_s", learner.counters.wall_s},
+        {"wall_ms_per_train_step_incl_collection", ms_per_step},
+        {"preset", options->preset},
+        {"scenario", scenario.name},
+        {"eval_episodes", config.eval_episodes},
+        {"policy", (dir / "policy").string()},
+        {"units", {{"rms", "lambda/D"}, {"ratio", "rms_integrator / rms_rl"}}}};
+    analysis::write_json(dir / "summary.json", summary);
+    std::printf("final policy: RMS %.4f lambda/D, integrator %.4f (%.2fx) -> %s\n", final_rms, baseline,
+                baseline / final_rms, (dir / "policy").string().c_str());
+  });
+}
+
+}  // namespace aorl::cli
+
+#endif  // AORL_RL_COMMANDS

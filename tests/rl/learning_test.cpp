@@ -1,0 +1,89 @@
+// The learner must learn: a short training on an easy environment beats the integrator with its best gain.
+//
+// Environment: one axis, lag 2 frames, one 20 Hz vibration of 0.5 lambda/D, linear sensor, 200-frame episodes, runaway
+// beyond 2 lambda/D. The integrator's best gain (about 0.8) leaves about 0.069 lambda/D; a controller that predicts
+// the sinusoid two frames ahead can do far better. The learner uses the stabilised preset with small networks,
+// stored LSTM states and a faster target update, so that 20 episodes (15 of training, 1500 steps) take a few seconds.
+// Seeded and single-threaded, so the run is the same every time.
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+
+#include "aorl/core/units.hpp"
+#include "aorl/rl/policy.hpp"
+#include "aorl/rl/rdpg.hpp"
+#include "aorl/rl/toy_environment.hpp"
+
+namespace aorl::rl {
+namespace {
+
+class Integrator final : public control::Controller {
+ public:
+  explicit Integrator(double gain) : gain_(gain) {}
+  std::string name() const override { return "integrator"; }
+  void reset() override {}
+  void act(const Eigen::Ref<const Eigen::VectorXd>& o, const Eigen::Ref<const Eigen::VectorXd>&,
+           Eigen::Ref<Eigen::VectorXd> a) override {
+    a = gain_ * units::kRadPerLambdaD * o;
+  }
+
+ private:
+  double gain_;
+};
+
+TEST(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
+  ToyEnvironmentParams p;
+  p.axes = 1;
+  p.lag_frames = 2;
+  p.episode_length = 200;
+  p.vibrations = {{0, 20.0, 0.5}};
+  p.runaway_lambda_d = 2.0;
+  ToyEnvironment env(p);
+
+  RdpgConfig c = RdpgConfig::stabilised();
+  c.lstm_size = 32;
+  c.hidden_size = 32;
+  c.batch_size = 32;
+  c.sequence_length = 10;
+  c.initial_state = InitialState::kStored;
+  c.train_steps_per_episode = 100;
+  c.episodes = 20;
+  c.actor_lr = 1e-4;
+  c.tau = 1e-2;
+  c.sigma0_rad = 0.1;
+  c.critic_warmup_steps = 300;
+  c.integrator_gain = 0.5;
+  c.eval_episodes = 8;
+  c.seed = 1;
+  c.threads = 1;
+
+  const auto start = std::chrono::steady_clock::now();
+  Rdpg learner(c, env);
+  const auto seeds = learner.eval_seeds();
+
+  // The integrator with its best gain on the same evaluation episodes (grid 0.05 .. 1.5).
+  double best_integrator = 1e9, best_gain = 0.0;
+  for (int i = 1; i <= 30; ++i) {
+    Integrator integrator(0.05 * i);
+    const double rms = evaluate_rms(env, integrator, seeds);
+    if (rms < best_integrator) best_integrator = rms, best_gain = 0.05 * i;
+  }
+  Integrator initial(c.integrator_gain);
+  const double initial_rms = evaluate_rms(env, initial, seeds);
+
+  learner.train();
+  const double rl = learner.evaluate();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::printf("integrator g=%.2f: %.4f lambda/D; best integrator g=%.2f: %.4f; RL after %lld frames: %.4f "
+              "(%.2fx lower than the best integrator), %.1f s\n",
+              c.integrator_gain, initial_rms, best_gain, best_integrator,
+              static_cast<long long>(learner.counters.iterations), rl, best_integrator / rl, seconds);
+
+  EXPECT_LT(rl, 0.75 * best_integrator);
+  EXPECT_LT(rl, 0.5 * initial_rms);  // far from the integrator it was initialised to behave like
+  for (const auto& row : learner.log) EXPECT_FALSE(row.runaway) << "episode " << row.episode;
+}
+
+}  // namespace
+}  // namespace aorl::rl
