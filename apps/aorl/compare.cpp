@@ -22,7 +22,9 @@
 #include "aorl/loop/tiptilt_env.hpp"
 #include "commands.hpp"
 #include "common.hpp"
-#ifdef AORL_RL_COMMANDS
+// The RL row needs the policy loader of the runtime module.
+#if defined(AORL_RL_COMMANDS) && __has_include("rl_controller.hpp")
+#define AORL_COMPARE_RL 1
 #include "rl_controller.hpp"
 #endif
 
@@ -135,7 +137,7 @@ void add_compare(CLI::App& app) {
   cmd->add_option("--settle-seconds", options->settle_seconds,
                   "The rms_settled column leaves out this start of the run, s (default: 1 s, or a tenth of a shorter "
                   "run)");
-#ifdef AORL_RL_COMMANDS
+#ifdef AORL_COMPARE_RL
   cmd->add_option("--policy", options->policy, "Policy folder written by `aorl train` (DIR/policy): adds the rl row");
   cmd->add_option("--runtime", options->runtime, kRuntimeHelp)
       ->check(CLI::IsMember({"torch", "rt"}))
@@ -159,7 +161,7 @@ void add_compare(CLI::App& app) {
     config::Scenario run = scenario;
     run.loop.episode_length = static_cast<int>(frames);
     loop::TipTiltEnvironment env(run);
-#ifdef AORL_RL_COMMANDS
+#ifdef AORL_COMPARE_RL
     RlController rl;
     if (!options->policy.empty()) rl = load_rl_controller(options->policy, options->runtime, env);
 #endif
@@ -199,7 +201,7 @@ void add_compare(CLI::App& app) {
                                {"integrator", fmt::format("integrator g={:.3f}", search.gain), &integrator},
                                {"lqg", "LQG", &lqg},
                                {"predictive", fmt::format("predictive n={}", options->history), &predictive}};
-#ifdef AORL_RL_COMMANDS
+#ifdef AORL_COMPARE_RL
     if (rl.controller) entries.push_back({"rl", "RL", rl.controller.get()});
 #endif
     const int segment = static_cast<int>(std::min<std::size_t>(frames, 1024));
@@ -225,7 +227,7 @@ void add_compare(CLI::App& app) {
     rows[2].json["turbulence_order"] = options->turbulence_order;
     rows[3].json["history_frames"] = options->history;
     rows[3].json["regularization"] = options->regularization;
-#ifdef AORL_RL_COMMANDS
+#ifdef AORL_COMPARE_RL
     if (rl.controller) {
       rows.back().json["policy"] = std::filesystem::absolute(options->policy).string();
       rows.back().json.update(rl.describe());
