@@ -41,14 +41,21 @@ InitialState parse_initial_state(std::string_view name) {
 RdpgConfig RdpgConfig::paper() { return RdpgConfig{}; }
 
 RdpgConfig RdpgConfig::stabilised() {
+  // What made learning reliable here (docs/rl.md has the measurements): an actor that starts as the integrator
+  // (collected and pre-trained on the integrator's warm-up episodes), a critic trained alone until its targets have
+  // propagated over the servo lag (about lag / tau steps), small output layers, runaway episodes ended as absorbing
+  // states, gradient clipping, and a ten times larger actor learning rate than the paper's.
   RdpgConfig c;
   c.output_init = 3e-3;
   c.terminate_on_runaway = true;
   c.pretrain_steps = 500;
   c.integrator_gain = 0.3;
   c.integrator_episodes = 5;
-  c.critic_warmup_steps = 2500;
+  c.critic_warmup_steps = 3000;
+  c.actor_lr = 1e-4;
   c.max_grad_norm = 1.0;
+  c.eval_every = 5;
+  c.eval_episodes = 4;
   return c;
 }
 

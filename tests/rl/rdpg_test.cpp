@@ -252,7 +252,8 @@ TEST(RdpgConfig, ValidatesAndSerialises) {
   EXPECT_THROW(c.validate(), Error);
   c = RdpgConfig::stabilised();
   const auto toml = c.to_toml();
-  EXPECT_NE(toml.find("actor_lr = 1e-05"), std::string::npos);
+  EXPECT_NE(toml.find("actor_lr = 0.0001"), std::string::npos);
+  EXPECT_NE(RdpgConfig::paper().to_toml().find("actor_lr = 1e-05"), std::string::npos);
   EXPECT_NE(toml.find("initial_state = \"burn_in\""), std::string::npos);
   EXPECT_NE(toml.find("terminate_on_runaway = true"), std::string::npos);
   EXPECT_THROW(RdpgConfig::preset("fast"), Error);
