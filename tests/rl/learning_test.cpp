@@ -9,8 +9,11 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 
+#include "aorl/config/scenario.hpp"
 #include "aorl/core/units.hpp"
+#include "aorl/loop/tiptilt_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/rdpg.hpp"
 #include "aorl/rl/toy_environment.hpp"
@@ -83,6 +86,38 @@ TEST(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
   EXPECT_LT(rl, 0.75 * best_integrator);
   EXPECT_LT(rl, 0.5 * initial_rms);  // far from the integrator it was initialised to behave like
   for (const auto& row : learner.log) EXPECT_FALSE(row.runaway) << "episode " << row.episode;
+}
+
+TEST(Learning, RunsOnTheTipTiltEnvironment) {
+  // The learner on the real loop (optics, centre of gravity, lag 3, the paper's vibrations), briefly: the contract
+  // between the two holds (sizes, applied actions, runaway termination, evaluation) and the pre-trained actor already
+  // closes the loop about as well as the integrator it imitates.
+  auto scenario = config::load_scenario("vibrations", {"loop.episode_length=200", "loop.stroke_limit_rad=4"});
+  loop::TipTiltEnvironment env(scenario);
+  RdpgConfig c = RdpgConfig::stabilised();
+  c.lstm_size = 16;
+  c.hidden_size = 16;
+  c.batch_size = 8;
+  c.sequence_length = 10;
+  c.burn_in = 10;
+  c.warmup_episodes = 2;
+  c.integrator_episodes = 2;
+  c.pretrain_steps = 300;
+  c.integrator_gain = 0.286;
+  c.train_steps_per_episode = 5;
+  c.critic_warmup_steps = 5;
+  c.episodes = 3;
+  c.eval_episodes = 2;
+  Rdpg learner(c, env);
+  learner.train();
+  ASSERT_EQ(learner.counters.episode, 3);
+  EXPECT_EQ(learner.network.observation_size, 2);
+  Integrator integrator(c.integrator_gain);
+  const double reference = evaluate_rms(env, integrator, learner.eval_seeds());
+  const double rl = learner.evaluate();
+  std::printf("tip/tilt loop: integrator %.4f, pre-trained actor %.4f lambda/D\n", reference, rl);
+  EXPECT_TRUE(std::isfinite(rl));
+  EXPECT_LT(rl, 1.5 * reference);
 }
 
 }  // namespace
