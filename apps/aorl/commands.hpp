@@ -19,5 +19,9 @@ void add_lab_sweep(CLI::App& app);
 void add_train(CLI::App& app);
 void add_evaluate(CLI::App& app);
 #endif
+#ifdef AORL_HAVE_TORCH
+void add_export(CLI::App& app);
+void add_latency(CLI::App& app);
+#endif
 
 }  // namespace aorl::cli

@@ -13,6 +13,7 @@
 #include "aorl/rl/policy.hpp"
 #include "commands.hpp"
 #include "common.hpp"
+#include "rl_controller.hpp"
 
 namespace aorl::cli {
 
@@ -20,6 +21,7 @@ void add_evaluate(CLI::App& app) {
   struct Options {
     ScenarioOptions scenario;
     std::string policy;
+    std::string runtime = "torch";
     double seconds = 10.0;
     double tune_seconds = 1.0;
     std::uint64_t seed = 1;
@@ -30,6 +32,9 @@ void add_evaluate(CLI::App& app) {
       "evaluate", "Run a trained policy beside the optimal integrator and the open loop on one realization");
   options->scenario.add_to(*cmd);
   cmd->add_option("--policy", options->policy, "Policy folder written by `aorl train` (DIR/policy)")->required();
+  cmd->add_option("--runtime", options->runtime, kRuntimeHelp)
+      ->check(CLI::IsMember({"torch", "rt"}))
+      ->capture_default_str();
   cmd->add_option("--seconds", options->seconds, "Closed-loop duration, s (one episode)")->capture_default_str();
   cmd->add_option("--tune-seconds", options->tune_seconds, "Duration of each run of the integrator's gain search, s")
       ->capture_default_str();
@@ -39,16 +44,16 @@ void add_evaluate(CLI::App& app) {
   cmd->callback([options] {
     const config::Scenario scenario = options->scenario.load();
     const std::size_t frames = frames_for(scenario, options->seconds);
-    rl::RlPolicy policy = rl::RlPolicy::load(options->policy);
+    config::Scenario run = scenario;
+    run.loop.episode_length = static_cast<int>(frames);
+    loop::TipTiltEnvironment env(run);
+    RlController policy = load_rl_controller(options->policy, options->runtime, env);
     const std::filesystem::path dir = prepare_output(options->out, scenario);
 
     progress_line("tuning the integrator gain...");
     const control::GainSearch search = control::tune_integrator(scenario, options->tune_seconds, options->seed);
     progress_done();
 
-    config::Scenario run = scenario;
-    run.loop.episode_length = static_cast<int>(frames);
-    loop::TipTiltEnvironment env(run);
     control::OpenLoop open_loop;
     control::Integrator integrator(search.gain);
     struct Row {
@@ -56,7 +61,8 @@ void add_evaluate(CLI::App& app) {
       control::Controller* controller;
       loop::Telemetry telemetry;
     };
-    std::vector<Row> rows{{"open_loop", &open_loop, {}}, {"integrator", &integrator, {}}, {"rl", &policy, {}}};
+    std::vector<Row> rows{
+        {"open_loop", &open_loop, {}}, {"integrator", &integrator, {}}, {"rl", policy.controller.get(), {}}};
     for (Row& row : rows) {
       row.telemetry = loop::run_closed_loop(env, *row.controller, options->seed, frames, [&](std::size_t k) {
         progress_line(fmt::format("evaluate {}: {}/{} frames", row.key, k, frames));
@@ -71,7 +77,7 @@ void add_evaluate(CLI::App& app) {
     const nlohmann::json rl = rms_json(rows[2].telemetry.residual);
     const double rms_rl = rl["rms"].get<double>();
     const double rms_integrator = integ["rms"].get<double>();
-    const nlohmann::json summary{
+    nlohmann::json summary{
         {"rms_rl", rms_rl},
         {"rms_rl_x", rl["rms_x"]},
         {"rms_rl_y", rl["rms_y"]},
@@ -89,6 +95,7 @@ void add_evaluate(CLI::App& app) {
         {"seed", options->seed},
         {"seconds", options->seconds},
         {"units", {{"rms", "lambda/D"}, {"ratio", "rms_integrator / rms_rl"}}}};
+    summary.update(policy.describe());
     analysis::write_json(dir / "summary.json", summary);
     std::printf("%s, %.1f s, seed %llu:\n", scenario.name.c_str(), options->seconds,
                 static_cast<unsigned long long>(options->seed));

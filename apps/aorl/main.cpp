@@ -26,6 +26,10 @@ int main(int argc, char** argv) {
   aorl::cli::add_train(app);
   aorl::cli::add_evaluate(app);
 #endif
+#ifdef AORL_HAVE_TORCH
+  aorl::cli::add_export(app);
+  aorl::cli::add_latency(app);
+#endif
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -10,6 +10,7 @@
 #include "aorl/loop/tiptilt_env.hpp"
 #include "commands.hpp"
 #include "common.hpp"
+#include "rl_controller.hpp"
 
 namespace aorl::cli {
 
@@ -17,6 +18,8 @@ void add_simulate(CLI::App& app) {
   struct Options {
     ScenarioOptions scenario;
     std::string controller = "integrator";
+    std::string policy;
+    std::string runtime = "torch";
     double gain = -1.0;
     double leak = 0.0;
     double seconds = 10.0;
@@ -31,8 +34,14 @@ void add_simulate(CLI::App& app) {
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand("simulate", "Run a controller in closed loop; write telemetry, PSD and summary");
   options->scenario.add_to(*cmd);
-  cmd->add_option("--controller", options->controller, "none | integrator | lqg | predictive")
-      ->check(CLI::IsMember({"none", "integrator", "lqg", "predictive"}))
+  cmd->add_option("--controller", options->controller,
+                  "none | integrator | lqg | predictive | rl (a trained policy, needs --policy)")
+      ->check(CLI::IsMember({"none", "integrator", "lqg", "predictive", "rl"}))
+      ->capture_default_str();
+  cmd->add_option("--policy", options->policy,
+                  "Policy folder written by `aorl train` (DIR/policy) for --controller rl");
+  cmd->add_option("--runtime", options->runtime, kRuntimeHelp)
+      ->check(CLI::IsMember({"torch", "rt"}))
       ->capture_default_str();
   cmd->add_option("--gain", options->gain, "Integrator loop gain; default: the optimal gain, tuned first");
   cmd->add_option("--leak", options->leak, "Integrator leak per frame (0 = pure integrator)")
@@ -56,6 +65,9 @@ void add_simulate(CLI::App& app) {
   cmd->callback([options] {
     config::Scenario scenario = options->scenario.load();
     const std::size_t frames = frames_for(scenario, options->seconds);
+    if ((options->controller == "rl") != !options->policy.empty()) {
+      fail("--policy goes with --controller rl (and --controller rl needs --policy)");
+    }
     const std::filesystem::path dir = prepare_output(options->out, scenario);
 
     config::Scenario run = scenario;
@@ -72,9 +84,13 @@ void add_simulate(CLI::App& app) {
     loop::Environment& env = *environment;
 
     std::unique_ptr<control::Controller> controller;
+    RlController rl;
     double gain = 0.0;
     nlohmann::json identification;  // the fit of lqg and predictive
-    if (options->controller == "integrator") {
+    if (options->controller == "rl") {
+      rl = load_rl_controller(options->policy, options->runtime, env);
+      controller = std::move(rl.controller);
+    } else if (options->controller == "integrator") {
       gain = options->gain;
       if (gain < 0.0) {
         progress_line("tuning the integrator gain...");
@@ -123,6 +139,10 @@ void add_simulate(CLI::App& app) {
       summary["bench"]["prefix"] = options->bench;
       summary["bench"]["truth"] = bench->has_truth();
       summary["bench"]["rms_measured"] = rms_json(telemetry.observation);
+    }
+    if (options->controller == "rl") {
+      summary["policy"] = std::filesystem::absolute(options->policy).string();
+      summary.update(rl.describe());
     }
     analysis::write_json(dir / "summary.json", summary);
     std::printf("%s on %s: RMS %.4f lambda/D (x %.4f, y %.4f), gain %.3f -> %s\n", options->controller.c_str(),

@@ -1,0 +1,37 @@
+// aorl export: write a trained policy as a runtime policy file (DIR/policy.aorlrt), readable without LibTorch.
+
+#ifdef AORL_HAVE_TORCH
+
+#include <cstdio>
+
+#include "aorl/rl/export.hpp"
+#include "aorl/rt/model.hpp"
+#include "commands.hpp"
+
+namespace aorl::cli {
+
+void add_export(CLI::App& app) {
+  struct Options {
+    std::string policy;
+    std::string out;
+  };
+  auto options = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "export", "Write a trained policy as a runtime policy file for the real-time runtime (no LibTorch needed)");
+  cmd->add_option("--policy", options->policy, "Policy folder written by `aorl train` (DIR/policy), or its policy.pt")
+      ->required();
+  cmd->add_option("--out", options->out, "Output file; default: policy.aorlrt beside policy.pt");
+
+  cmd->callback([options] {
+    const std::filesystem::path file = rl::export_policy(options->policy, options->out);
+    const rt::Model model = rt::load(file);
+    std::printf("%s (format version %u, %zu bytes): obs=%u act=%u lstm=%u fc=%u gate=%s\n", file.string().c_str(),
+                rt::kFormatVersion, static_cast<std::size_t>(std::filesystem::file_size(file)),
+                model.observation_size, model.action_size, model.lstm_size, model.hidden_size,
+                rt::to_string(model.gate).c_str());
+  });
+}
+
+}  // namespace aorl::cli
+
+#endif  // AORL_HAVE_TORCH

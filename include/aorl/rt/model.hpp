@@ -1,0 +1,116 @@
+#pragma once
+// The runtime policy file: a trained actor in a self-describing binary file that the real-time runtime reads without
+// LibTorch. The byte layout is specified in docs/runtime.md ("File format"); in short, all little-endian:
+//
+//   magic "\x89AORLRT\n" (8 bytes), u32 format version, u32 flags (0), u64 total file size,
+//   u32 architecture (1 = LSTM -> FC + ReLU -> linear -> tanh), u32 gate activation, u32 observation_size,
+//   u32 action_size, u32 lstm_size, u32 hidden_size, u32 description length, u32 reserved (0),
+//   the description (UTF-8, zero-padded to a multiple of 8 bytes), the float32 arrays in the order of the Model
+//   fields below, and a CRC-32 (IEEE 802.3, as zlib's crc32) of every byte before it.
+//
+// Reading a file that is not a runtime policy, is truncated or corrupt, or has a newer format version throws
+// aorl::rt::Error naming the file and what is wrong. This module depends on the C++ standard library only.
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace aorl::rt {
+
+/// The format version this build writes, and the newest it reads.
+inline constexpr std::uint32_t kFormatVersion = 1;
+
+/// The 8 bytes every runtime policy file starts with (PNG-style: a high-bit byte, then a newline, so that 7-bit or
+/// line-ending conversions are detected).
+inline constexpr char kMagic[8] = {'\x89', 'A', 'O', 'R', 'L', 'R', 'T', '\n'};
+
+/// The only architecture of format version 1: LSTM -> FC + ReLU -> linear -> tanh, scaled.
+inline constexpr std::uint32_t kArchitectureLstmFcTanh = 1;
+
+/// Largest accepted layer width or input size (a sanity bound against corrupt headers).
+inline constexpr std::uint32_t kMaxSize = 1u << 16;
+
+/// An error reading, writing or validating a runtime policy (set-up regime only; the step never throws).
+class Error : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// The activation of the LSTM's recurrent gates i, f, o (the cell candidate and the cell output use tanh). The values
+/// are the ones stored in the file.
+enum class Gate : std::uint32_t {
+  kHardSigmoidKeras = 0,  ///< clip(0.2 x + 0.5, 0, 1), Keras 2's hard_sigmoid (the paper's).
+  kHardSigmoidTorch = 1,  ///< clip(x / 6 + 0.5, 0, 1), torch.nn.functional.hardsigmoid.
+  kSigmoid = 2,           ///< 1 / (1 + exp(-x)).
+};
+
+/// "hard_sigmoid_keras", "hard_sigmoid_torch" or "sigmoid".
+std::string to_string(Gate gate);
+
+/// A trained actor, everything the runtime needs. With x = (o_t, a_{t-1}) of input_size() components:
+///   x'_k  = (x_k - input_offset_k) * input_scale_k
+///   z     = w_input x' + w_recurrent h + bias              blocks of lstm_size rows in the order i, f, o, g
+///   i,f,o = gate(z_i, z_f, z_o);  g = tanh(z_g);  c' = f c + i g;  h' = o tanh(c')
+///   y     = relu(fc_weight h' + fc_bias)
+///   a_j   = output_scale_j * tanh(out_weight_j . y + out_bias_j) + output_offset_j
+/// Matrices are row-major ([rows, columns] below); units of x and a are the loop's (lambda/D, rad RMS for aorl).
+struct Model {
+  std::uint32_t observation_size = 0;  ///< Components of o_t.
+  std::uint32_t action_size = 0;       ///< Components of a_t (and of the previous command a_{t-1}).
+  std::uint32_t lstm_size = 0;         ///< H, LSTM units.
+  std::uint32_t hidden_size = 0;       ///< F, units of the fully connected layer.
+  Gate gate = Gate::kHardSigmoidKeras;  ///< Recurrent gate activation.
+  std::string description;             ///< Free text: architecture line and provenance (not interpreted).
+
+  std::vector<float> input_offset;   ///< [input_size()], subtracted from each input.
+  std::vector<float> input_scale;    ///< [input_size()], then multiplied with it.
+  std::vector<float> w_input;        ///< [4 H, input_size()].
+  std::vector<float> w_recurrent;    ///< [4 H, H].
+  std::vector<float> bias;           ///< [4 H].
+  std::vector<float> fc_weight;      ///< [F, H].
+  std::vector<float> fc_bias;        ///< [F].
+  std::vector<float> out_weight;     ///< [action_size, F].
+  std::vector<float> out_bias;       ///< [action_size].
+  std::vector<float> output_scale;   ///< [action_size], the tanh's scale (the actor's action limit), action units.
+  std::vector<float> output_offset;  ///< [action_size], added last, action units.
+
+  /// observation_size + action_size.
+  std::uint32_t input_size() const { return observation_size + action_size; }
+
+  /// Largest |a_j| the network can produce: |output_scale_j| + |output_offset_j|, action units.
+  float output_bound(std::size_t j) const;
+
+  /// Throws Error if a size is out of range (0 or above kMaxSize), an array has the wrong length, or any value is
+  /// not finite.
+  void validate() const;
+};
+
+/// The file bytes of `model` (validated first).
+std::vector<std::uint8_t> encode(const Model& model);
+
+/// Parses file bytes; `source` names them in error messages (a file name). Throws Error on a wrong magic number, a
+/// newer or unknown version, an unknown architecture or gate, a size mismatch (truncated or trailing bytes), a
+/// checksum mismatch or invalid contents.
+Model decode(std::span<const std::uint8_t> bytes, std::string_view source = "<memory>");
+
+/// Writes `model` to `file` through a temporary file and a rename (an interrupted write never leaves a partial file
+/// under the final name). Throws Error on failure.
+void save(const Model& model, const std::filesystem::path& file);
+
+/// Reads and decodes `file`. Throws Error naming the file.
+Model load(const std::filesystem::path& file);
+
+/// A model with weights drawn uniformly in +-sqrt(6 / (fan_in + fan_out)) (Glorot), forget-gate bias 1, unit input
+/// scaling and output_scale = action_limit, from a fixed generator seeded with `seed`: for tests and benchmarks.
+Model random_model(std::uint32_t observation_size, std::uint32_t action_size, std::uint32_t lstm_size,
+                   std::uint32_t hidden_size, Gate gate, float action_limit, std::uint64_t seed);
+
+/// CRC-32 (IEEE 802.3 polynomial, reflected, as zlib's crc32) of `bytes`.
+std::uint32_t crc32(std::span<const std::uint8_t> bytes);
+
+}  // namespace aorl::rt

@@ -1,0 +1,307 @@
+#include "aorl/rt/model.hpp"
+
+#include <array>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <system_error>
+
+namespace aorl::rt {
+
+static_assert(std::endian::native == std::endian::little, "the runtime file reader assumes a little-endian host");
+static_assert(sizeof(float) == 4 && std::numeric_limits<float>::is_iec559, "the runtime needs IEEE-754 float32");
+
+std::string to_string(Gate gate) {
+  switch (gate) {
+    case Gate::kHardSigmoidKeras: return "hard_sigmoid_keras";
+    case Gate::kHardSigmoidTorch: return "hard_sigmoid_torch";
+    case Gate::kSigmoid: return "sigmoid";
+  }
+  return "unknown";
+}
+
+float Model::output_bound(std::size_t j) const { return std::fabs(output_scale[j]) + std::fabs(output_offset[j]); }
+
+namespace {
+
+// Fixed header: magic, then 12 u32/u64 fields (see model.hpp), 56 bytes in all.
+constexpr std::size_t kHeaderBytes = 56;
+constexpr std::size_t kChecksumBytes = 4;
+
+std::size_t padded(std::size_t n) { return (n + 7) / 8 * 8; }
+
+// The arrays of a model in file order, with their expected lengths.
+struct ArrayRef {
+  const char* name;
+  std::size_t length;
+};
+
+std::array<ArrayRef, 11> array_layout(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc) {
+  const std::size_t I = std::size_t{obs} + act, H = lstm, F = fc, A = act;
+  return {{{"input_offset", I},
+           {"input_scale", I},
+           {"w_input", 4 * H * I},
+           {"w_recurrent", 4 * H * H},
+           {"bias", 4 * H},
+           {"fc_weight", F * H},
+           {"fc_bias", F},
+           {"out_weight", A * F},
+           {"out_bias", A},
+           {"output_scale", A},
+           {"output_offset", A}}};
+}
+
+template <typename M>
+auto arrays_of(M& m) {
+  return std::array{&m.input_offset, &m.input_scale, &m.w_input,    &m.w_recurrent, &m.bias,         &m.fc_weight,
+                    &m.fc_bias,      &m.out_weight,  &m.out_bias,   &m.output_scale, &m.output_offset};
+}
+
+std::string where(std::string_view source) { return std::string(source) + ": "; }
+
+void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc, std::string_view source) {
+  const std::pair<const char*, std::uint32_t> sizes[] = {
+      {"observation_size", obs}, {"action_size", act}, {"lstm_size", lstm}, {"hidden_size", fc}};
+  for (const auto& [name, value] : sizes) {
+    if (value < 1 || value > kMaxSize) {
+      throw Error(where(source) + name + " = " + std::to_string(value) + " is out of range (1.." +
+                  std::to_string(kMaxSize) + ")");
+    }
+  }
+}
+
+std::size_t file_size(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc,
+                      std::size_t description) {
+  std::size_t floats = 0;
+  for (const auto& a : array_layout(obs, act, lstm, fc)) floats += a.length;
+  return kHeaderBytes + padded(description) + 4 * floats + kChecksumBytes;
+}
+
+// Little-endian writer and bounds-checked reader over a byte buffer.
+void put32(std::vector<std::uint8_t>& out, std::uint32_t v) {
+  for (int k = 0; k < 4; ++k) out.push_back(static_cast<std::uint8_t>(v >> (8 * k)));
+}
+void put64(std::vector<std::uint8_t>& out, std::uint64_t v) {
+  for (int k = 0; k < 8; ++k) out.push_back(static_cast<std::uint8_t>(v >> (8 * k)));
+}
+void put_bytes(std::vector<std::uint8_t>& out, const void* data, std::size_t n) {
+  const std::size_t at = out.size();
+  out.resize(at + n);
+  if (n > 0) std::memcpy(out.data() + at, data, n);
+}
+std::uint32_t get32(const std::uint8_t* p) {
+  return std::uint32_t{p[0]} | std::uint32_t{p[1]} << 8 | std::uint32_t{p[2]} << 16 | std::uint32_t{p[3]} << 24;
+}
+std::uint64_t get64(const std::uint8_t* p) { return std::uint64_t{get32(p)} | std::uint64_t{get32(p + 4)} << 32; }
+
+// SplitMix64: a small, fixed, portable generator (the test models must not depend on a library's distributions).
+struct SplitMix64 {
+  std::uint64_t state;
+  std::uint64_t next() {
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+  }
+  // Uniform in [-bound, bound).
+  float uniform(double bound) {
+    const double u = static_cast<double>(next() >> 11) * 0x1.0p-53;
+    return static_cast<float>((2.0 * u - 1.0) * bound);
+  }
+};
+
+}  // namespace
+
+std::uint32_t crc32(std::span<const std::uint8_t> bytes) {
+  static const auto table = [] {
+    std::array<std::uint32_t, 256> t{};
+    for (std::uint32_t n = 0; n < 256; ++n) {
+      std::uint32_t c = n;
+      for (int k = 0; k < 8; ++k) c = (c & 1u) ? 0xedb88320u ^ (c >> 1) : c >> 1;
+      t[n] = c;
+    }
+    return t;
+  }();
+  std::uint32_t c = 0xffffffffu;
+  for (const std::uint8_t b : bytes) c = table[(c ^ b) & 0xffu] ^ (c >> 8);
+  return c ^ 0xffffffffu;
+}
+
+void Model::validate() const {
+  check_sizes(observation_size, action_size, lstm_size, hidden_size, "model");
+  if (gate != Gate::kHardSigmoidKeras && gate != Gate::kHardSigmoidTorch && gate != Gate::kSigmoid) {
+    throw Error("model: unknown gate activation " + std::to_string(static_cast<std::uint32_t>(gate)));
+  }
+  const auto layout = array_layout(observation_size, action_size, lstm_size, hidden_size);
+  const auto arrays = arrays_of(*this);
+  for (std::size_t k = 0; k < layout.size(); ++k) {
+    if (arrays[k]->size() != layout[k].length) {
+      throw Error(std::string("model: ") + layout[k].name + " has " + std::to_string(arrays[k]->size()) +
+                  " values, expected " + std::to_string(layout[k].length));
+    }
+    for (std::size_t i = 0; i < arrays[k]->size(); ++i) {
+      if (!std::isfinite((*arrays[k])[i])) {
+        throw Error(std::string("model: ") + layout[k].name + "[" + std::to_string(i) + "] is not finite");
+      }
+    }
+  }
+}
+
+std::vector<std::uint8_t> encode(const Model& model) {
+  model.validate();
+  const std::size_t total = file_size(model.observation_size, model.action_size, model.lstm_size,
+                                      model.hidden_size, model.description.size());
+  std::vector<std::uint8_t> out;
+  out.reserve(total);
+  put_bytes(out, kMagic, sizeof(kMagic));
+  put32(out, kFormatVersion);
+  put32(out, 0);  // flags
+  put64(out, total);
+  put32(out, kArchitectureLstmFcTanh);
+  put32(out, static_cast<std::uint32_t>(model.gate));
+  put32(out, model.observation_size);
+  put32(out, model.action_size);
+  put32(out, model.lstm_size);
+  put32(out, model.hidden_size);
+  put32(out, static_cast<std::uint32_t>(model.description.size()));
+  put32(out, 0);  // reserved
+  put_bytes(out, model.description.data(), model.description.size());
+  out.resize(out.size() + padded(model.description.size()) - model.description.size(), 0);
+  for (const std::vector<float>* a : arrays_of(model)) put_bytes(out, a->data(), 4 * a->size());
+  put32(out, crc32(out));
+  return out;
+}
+
+Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
+  const std::string at = where(source);
+  // Identity and version first, so that a foreign or newer file gets the most useful message.
+  if (bytes.size() < sizeof(kMagic) || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0) {
+    throw Error(at + "not an aorl runtime policy file (wrong magic number; export one with `aorl export`)");
+  }
+  const std::uint8_t* p = bytes.data();
+  if (bytes.size() >= 12) {
+    const std::uint32_t version = get32(p + 8);
+    if (version > kFormatVersion) {
+      throw Error(at + "format version " + std::to_string(version) + " is newer than this build reads (up to " +
+                  std::to_string(kFormatVersion) + "); update aorl, or export the policy with this version");
+    }
+    if (version < 1) throw Error(at + "invalid format version 0");
+  }
+  if (bytes.size() < kHeaderBytes) {
+    throw Error(at + "truncated: " + std::to_string(bytes.size()) + " bytes, shorter than the " +
+                std::to_string(kHeaderBytes) + "-byte header");
+  }
+  const std::uint32_t flags = get32(p + 12);
+  const std::uint64_t total = get64(p + 16);
+  const std::uint32_t architecture = get32(p + 24);
+  const std::uint32_t gate = get32(p + 28);
+  Model m;
+  m.observation_size = get32(p + 32);
+  m.action_size = get32(p + 36);
+  m.lstm_size = get32(p + 40);
+  m.hidden_size = get32(p + 44);
+  const std::uint32_t description = get32(p + 48);
+  const std::uint32_t reserved = get32(p + 52);
+  if (flags != 0 || reserved != 0) throw Error(at + "unknown flags in the header (a newer writer?)");
+  if (architecture != kArchitectureLstmFcTanh) {
+    throw Error(at + "unknown architecture " + std::to_string(architecture) + " (this build knows 1 = lstm_fc_tanh)");
+  }
+  if (gate > static_cast<std::uint32_t>(Gate::kSigmoid)) {
+    throw Error(at + "unknown gate activation " + std::to_string(gate));
+  }
+  m.gate = static_cast<Gate>(gate);
+  check_sizes(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, source);
+  if (description > kMaxSize) throw Error(at + "description length " + std::to_string(description) + " is too large");
+  const std::size_t expected = file_size(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, description);
+  if (total != expected) {
+    throw Error(at + "corrupt header: declares " + std::to_string(total) + " bytes, its sizes need " +
+                std::to_string(expected));
+  }
+  if (bytes.size() < expected) {
+    throw Error(at + "truncated: " + std::to_string(bytes.size()) + " of " + std::to_string(expected) + " bytes");
+  }
+  if (bytes.size() > expected) {
+    throw Error(at + "unexpected " + std::to_string(bytes.size() - expected) + " trailing bytes after the policy");
+  }
+  const std::uint32_t stored = get32(p + expected - kChecksumBytes);
+  if (crc32(bytes.first(expected - kChecksumBytes)) != stored) {
+    throw Error(at + "checksum mismatch (the file is corrupt)");
+  }
+
+  std::size_t offset = kHeaderBytes;
+  m.description.assign(reinterpret_cast<const char*>(p + offset), description);
+  offset += padded(description);
+  const auto layout = array_layout(m.observation_size, m.action_size, m.lstm_size, m.hidden_size);
+  const auto arrays = arrays_of(m);
+  for (std::size_t k = 0; k < layout.size(); ++k) {
+    arrays[k]->resize(layout[k].length);
+    std::memcpy(arrays[k]->data(), p + offset, 4 * layout[k].length);
+    offset += 4 * layout[k].length;
+  }
+  try {
+    m.validate();
+  } catch (const Error& e) {
+    throw Error(at + e.what());
+  }
+  return m;
+}
+
+void save(const Model& model, const std::filesystem::path& file) {
+  const std::vector<std::uint8_t> bytes = encode(model);
+  std::error_code ec;
+  if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path(), ec);
+  auto tmp = file;
+  tmp += ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.close();
+    if (!out) throw Error(tmp.string() + ": cannot write");
+  }
+  std::filesystem::rename(tmp, file, ec);
+  if (ec) throw Error("cannot rename " + tmp.string() + " to " + file.string() + ": " + ec.message());
+}
+
+Model load(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw Error(file.string() + ": cannot open (no such file or not readable)");
+  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw Error(file.string() + ": read error");
+  return decode(bytes, file.string());
+}
+
+Model random_model(std::uint32_t observation_size, std::uint32_t action_size, std::uint32_t lstm_size,
+                   std::uint32_t hidden_size, Gate gate, float action_limit, std::uint64_t seed) {
+  Model m;
+  m.observation_size = observation_size;
+  m.action_size = action_size;
+  m.lstm_size = lstm_size;
+  m.hidden_size = hidden_size;
+  m.gate = gate;
+  m.description = "random model, seed " + std::to_string(seed);
+  const std::size_t I = m.input_size(), H = lstm_size, F = hidden_size, A = action_size;
+  SplitMix64 rng{seed};
+  auto fill = [&rng](std::vector<float>& v, std::size_t n, double fan_in, double fan_out) {
+    const double bound = std::sqrt(6.0 / (fan_in + fan_out));
+    v.resize(n);
+    for (float& x : v) x = rng.uniform(bound);
+  };
+  m.input_offset.assign(I, 0.0f);
+  m.input_scale.assign(I, 1.0f);
+  fill(m.w_input, 4 * H * I, static_cast<double>(I), static_cast<double>(4 * H));
+  fill(m.w_recurrent, 4 * H * H, static_cast<double>(H), static_cast<double>(4 * H));
+  m.bias.assign(4 * H, 0.0f);
+  for (std::size_t k = H; k < 2 * H; ++k) m.bias[k] = 1.0f;  // forget gate
+  fill(m.fc_weight, F * H, static_cast<double>(H), static_cast<double>(F));
+  m.fc_bias.assign(F, 0.0f);
+  fill(m.out_weight, A * F, static_cast<double>(F), static_cast<double>(A));
+  m.out_bias.assign(A, 0.0f);
+  m.output_scale.assign(A, action_limit);
+  m.output_offset.assign(A, 0.0f);
+  return m;
+}
+
+}  // namespace aorl::rt

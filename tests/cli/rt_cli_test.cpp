@@ -1,0 +1,172 @@
+// End-to-end runs of the real-time runtime commands: aorl export, aorl latency, and aorl simulate with a policy
+// through LibTorch and through the runtime.
+
+#ifdef AORL_HAVE_TORCH
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "aorl/rl/checkpoint.hpp"
+#include "aorl/rl/networks.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+struct Result {
+  int status = -1;
+  std::string output;
+};
+
+Result run(const std::string& args) {
+  const std::string command = std::string(AORL_BINARY) + " " + args + " 2>&1";
+  Result r;
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buffer{};
+  while (std::fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
+  const int status = pclose(pipe);
+  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+nlohmann::json read_json(const fs::path& file) {
+  std::ifstream in(file);
+  return nlohmann::json::parse(in);
+}
+
+// A policy directory holding a randomly initialised paper-sized actor with a small output layer (so that the loop
+// does not run away), as `aorl train` would write it.
+fs::path make_policy(const fs::path& dir) {
+  torch::manual_seed(17);
+  aorl::rl::NetworkConfig n;
+  n.output_init = 3e-3;
+  aorl::rl::Actor actor(n);
+  torch::serialize::OutputArchive archive;
+  aorl::rl::write_header(archive, {aorl::rl::kPolicyKind, aorl::rl::kPolicyFormatVersion, n.describe(), ""});
+  torch::serialize::OutputArchive sub;
+  actor->save(sub);
+  archive.write("actor", sub);
+  aorl::rl::save_archive(archive, dir / "policy" / aorl::rl::kPolicyFile);
+  return dir / "policy";
+}
+
+fs::path fresh_dir(const std::string& name) {
+  const auto dir = fs::temp_directory_path() / ("aorl_cli_rt_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+TEST(CliRuntime, SimulateWithBothRuntimesAgrees) {
+  const auto dir = fresh_dir("simulate");
+  const fs::path policy = make_policy(dir);
+  // No policy.aorlrt yet: --runtime rt exports on the fly.
+  const Result rt = run("simulate --controller rl --runtime rt --policy " + policy.string() +
+                        " --seconds 1 --out " + (dir / "rt").string());
+  ASSERT_EQ(rt.status, 0) << rt.output;
+  EXPECT_FALSE(fs::exists(policy / "policy.aorlrt"));
+  const Result torch = run("simulate --controller rl --policy " + policy.string() + " --seconds 1 --out " +
+                           (dir / "torch").string());
+  ASSERT_EQ(torch.status, 0) << torch.output;
+  const auto a = read_json(dir / "rt" / "summary.json");
+  const auto b = read_json(dir / "torch" / "summary.json");
+  EXPECT_EQ(a.at("runtime"), "rt");
+  EXPECT_EQ(b.at("runtime"), "torch");
+  EXPECT_THAT(a.at("policy_source").get<std::string>(), HasSubstr("exported on the fly"));
+  EXPECT_EQ(a.at("rt_nonfinite_inputs"), 0);
+  EXPECT_NEAR(a.at("rms").get<double>(), b.at("rms").get<double>(), 1e-4 * b.at("rms").get<double>());
+
+  // After `aorl export` the file is used.
+  const Result exported = run("export --policy " + policy.string());
+  ASSERT_EQ(exported.status, 0) << exported.output;
+  EXPECT_THAT(exported.output, HasSubstr("lstm=64 fc=64 gate=hard_sigmoid_keras"));
+  ASSERT_TRUE(fs::exists(policy / "policy.aorlrt"));
+  const Result again = run("simulate --controller rl --runtime rt --policy " + policy.string() +
+                           " --seconds 1 --out " + (dir / "rt2").string());
+  ASSERT_EQ(again.status, 0) << again.output;
+  const auto c = read_json(dir / "rt2" / "summary.json");
+  EXPECT_EQ(c.at("policy_source"), (policy / "policy.aorlrt").string());
+  EXPECT_EQ(c.at("rms"), a.at("rms"));  // the file holds exactly what was exported on the fly
+
+  // A policy.pt newer than its runtime file (trained further) makes the file stale: exported on the fly again.
+  fs::last_write_time(policy / "policy.pt", fs::last_write_time(policy / "policy.aorlrt") + std::chrono::seconds(5));
+  const Result stale = run("simulate --controller rl --runtime rt --policy " + policy.string() +
+                           " --seconds 0.2 --out " + (dir / "rt_stale").string());
+  ASSERT_EQ(stale.status, 0) << stale.output;
+  EXPECT_THAT(read_json(dir / "rt_stale" / "summary.json").at("policy_source").get<std::string>(),
+              HasSubstr("exported on the fly"));
+
+  // The runtime file alone is enough for --runtime rt.
+  const Result file_only = run("simulate --controller rl --runtime rt --policy " + (policy / "policy.aorlrt").string() +
+                               " --seconds 0.2 --out " + (dir / "rt3").string());
+  EXPECT_EQ(file_only.status, 0) << file_only.output;
+}
+
+TEST(CliRuntime, EvaluateThroughTheRuntime) {
+  if (run("--help").output.find("evaluate") == std::string::npos) GTEST_SKIP() << "built without `aorl evaluate`";
+  const auto dir = fresh_dir("evaluate");
+  const fs::path policy = make_policy(dir);
+  const Result rt = run("evaluate --runtime rt --policy " + policy.string() +
+                        " --seconds 0.5 --tune-seconds 0.2 --out " + (dir / "rt").string());
+  ASSERT_EQ(rt.status, 0) << rt.output;
+  const Result torch = run("evaluate --policy " + policy.string() + " --seconds 0.5 --tune-seconds 0.2 --out " +
+                           (dir / "torch").string());
+  ASSERT_EQ(torch.status, 0) << torch.output;
+  const auto a = read_json(dir / "rt" / "summary.json");
+  const auto b = read_json(dir / "torch" / "summary.json");
+  EXPECT_EQ(a.at("runtime"), "rt");
+  EXPECT_EQ(b.at("runtime"), "torch");  // the default
+  EXPECT_NEAR(a.at("rms_rl").get<double>(), b.at("rms_rl").get<double>(), 1e-4 * b.at("rms_rl").get<double>());
+  EXPECT_EQ(a.at("rms_integrator"), b.at("rms_integrator"));
+}
+
+TEST(CliRuntime, LatencyWritesItsReport) {
+  const auto dir = fresh_dir("latency");
+  const fs::path policy = make_policy(dir);
+  const Result r = run("latency --policy " + policy.string() + " --steps 3000 --warmup 200 --out " +
+                       (dir / "lat").string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto j = read_json(dir / "lat" / "latency.json");
+  for (const char* key : {"median_us", "p99_us", "p999_us", "max_us", "torch_median_us", "max_abs_diff"}) {
+    ASSERT_TRUE(j.contains(key)) << key;
+  }
+  EXPECT_GT(j.at("median_us").get<double>(), 0.0);
+  EXPECT_LE(j.at("median_us").get<double>(), j.at("p99_us").get<double>());
+  EXPECT_LE(j.at("p99_us").get<double>(), j.at("p999_us").get<double>());
+  EXPECT_LE(j.at("p999_us").get<double>(), j.at("max_us").get<double>());
+  EXPECT_LT(j.at("max_abs_diff").get<double>(), 1e-5);
+  EXPECT_EQ(j.at("steps"), 3000);
+}
+
+TEST(CliRuntime, BadInputsAreClearErrors) {
+  const auto dir = fresh_dir("bad");
+  const fs::path policy = make_policy(dir);
+  const Result no_policy = run("simulate --controller rl --out " + (dir / "x").string());
+  EXPECT_EQ(no_policy.status, 2) << no_policy.output;
+  EXPECT_THAT(no_policy.output, HasSubstr("--policy"));
+  const Result bad_runtime = run("simulate --controller rl --runtime onnx --policy " + policy.string() + " --out " +
+                                 (dir / "x").string());
+  EXPECT_NE(bad_runtime.status, 0);
+  {
+    std::ofstream(policy / "policy.aorlrt") << "not a runtime file";
+  }
+  const Result corrupt = run("simulate --controller rl --runtime rt --policy " + (policy / "policy.aorlrt").string() +
+                             " --out " + (dir / "x").string());
+  EXPECT_EQ(corrupt.status, 2) << corrupt.output;
+  const Result missing = run("export --policy " + (dir / "nothing").string());
+  EXPECT_EQ(missing.status, 2) << missing.output;
+}
+
+}  // namespace
+
+#endif  // AORL_HAVE_TORCH

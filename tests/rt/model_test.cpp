@@ -1,0 +1,190 @@
+// The runtime policy file: round trip, and a clear error for every kind of bad file.
+
+#include "aorl/rt/model.hpp"
+
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <fstream>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace aorl::rt {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::string error_of(std::span<const std::uint8_t> bytes) {
+  try {
+    decode(bytes, "test.aorlrt");
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+void put32(std::vector<std::uint8_t>& bytes, std::size_t at, std::uint32_t v) {
+  for (int k = 0; k < 4; ++k) bytes[at + k] = static_cast<std::uint8_t>(v >> (8 * k));
+}
+
+// Recomputes the trailing checksum after a deliberate header edit (so that the header check, not the checksum,
+// must catch it).
+void reseal(std::vector<std::uint8_t>& bytes) {
+  put32(bytes, bytes.size() - 4, crc32(std::span(bytes).first(bytes.size() - 4)));
+}
+
+TEST(RtModel, Crc32OfAKnownString) {
+  const std::string s = "123456789";  // the standard check value of CRC-32/IEEE
+  EXPECT_EQ(crc32({reinterpret_cast<const std::uint8_t*>(s.data()), s.size()}), 0xcbf43926u);
+}
+
+TEST(RtModel, EncodeDecodeRoundTripIsExact) {
+  Model m = random_model(2, 2, 8, 6, Gate::kSigmoid, 0.7f, 5);
+  m.description = "obs=2 act=2 lstm=8 fc=6 gate=sigmoid limit=0.7 (odd length)";
+  m.input_offset[1] = 0.25f;
+  m.input_scale[3] = -2.0f;
+  m.output_offset[0] = 0.125f;
+  const auto bytes = encode(m);
+  EXPECT_EQ(bytes.size() % 4, 0u);
+  EXPECT_EQ(std::memcmp(bytes.data(), kMagic, 8), 0);
+  const Model back = decode(bytes);
+  EXPECT_EQ(back.observation_size, 2u);
+  EXPECT_EQ(back.action_size, 2u);
+  EXPECT_EQ(back.lstm_size, 8u);
+  EXPECT_EQ(back.hidden_size, 6u);
+  EXPECT_EQ(back.gate, Gate::kSigmoid);
+  EXPECT_EQ(back.description, m.description);
+  EXPECT_EQ(back.input_offset, m.input_offset);
+  EXPECT_EQ(back.input_scale, m.input_scale);
+  EXPECT_EQ(back.w_input, m.w_input);
+  EXPECT_EQ(back.w_recurrent, m.w_recurrent);
+  EXPECT_EQ(back.bias, m.bias);
+  EXPECT_EQ(back.fc_weight, m.fc_weight);
+  EXPECT_EQ(back.fc_bias, m.fc_bias);
+  EXPECT_EQ(back.out_weight, m.out_weight);
+  EXPECT_EQ(back.out_bias, m.out_bias);
+  EXPECT_EQ(back.output_scale, m.output_scale);
+  EXPECT_EQ(back.output_offset, m.output_offset);
+  EXPECT_EQ(encode(back), bytes);
+}
+
+TEST(RtModel, SaveLoadThroughAFile) {
+  const auto dir = std::filesystem::temp_directory_path() / "aorl_rt_model_test";
+  std::filesystem::remove_all(dir);
+  const Model m = random_model(3, 1, 4, 5, Gate::kHardSigmoidTorch, 2.0f, 9);
+  save(m, dir / "sub" / "policy.aorlrt");
+  EXPECT_FALSE(std::filesystem::exists(dir / "sub" / "policy.aorlrt.tmp"));
+  const Model back = load(dir / "sub" / "policy.aorlrt");
+  EXPECT_EQ(encode(back), encode(m));
+  EXPECT_THROW(load(dir / "missing.aorlrt"), Error);
+  try {
+    load(dir / "missing.aorlrt");
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("missing.aorlrt"));
+  }
+}
+
+TEST(RtModel, RandomModelIsDeterministic) {
+  EXPECT_EQ(encode(random_model(2, 2, 16, 16, Gate::kHardSigmoidKeras, 1.0f, 3)),
+            encode(random_model(2, 2, 16, 16, Gate::kHardSigmoidKeras, 1.0f, 3)));
+  EXPECT_NE(encode(random_model(2, 2, 16, 16, Gate::kHardSigmoidKeras, 1.0f, 3)),
+            encode(random_model(2, 2, 16, 16, Gate::kHardSigmoidKeras, 1.0f, 4)));
+}
+
+TEST(RtModel, AnotherFileIsRejected) {
+  const std::string text = "PK\x03\x04 a torch archive, not a runtime policy";
+  EXPECT_THAT(error_of({reinterpret_cast<const std::uint8_t*>(text.data()), text.size()}),
+              HasSubstr("not an aorl runtime policy file"));
+  EXPECT_THAT(error_of({}), HasSubstr("not an aorl runtime policy file"));
+}
+
+TEST(RtModel, EveryTruncationIsRejected) {
+  const auto bytes = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
+  for (std::size_t n = 8; n < bytes.size(); ++n) {
+    const std::string e = error_of(std::span(bytes).first(n));
+    EXPECT_THAT(e, HasSubstr("truncated")) << n;
+    EXPECT_THAT(e, HasSubstr("test.aorlrt")) << n;
+  }
+  auto longer = bytes;
+  longer.push_back(0);
+  EXPECT_THAT(error_of(longer), HasSubstr("trailing bytes"));
+}
+
+TEST(RtModel, NewerVersionIsRejectedByName) {
+  auto bytes = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
+  put32(bytes, 8, kFormatVersion + 1);
+  reseal(bytes);
+  EXPECT_THAT(error_of(bytes), HasSubstr("format version 2 is newer than this build reads"));
+  // Even a newer file that is also truncated reports the version first: that is what the user must fix.
+  EXPECT_THAT(error_of(std::span(bytes).first(20)), HasSubstr("newer"));
+  put32(bytes, 8, 0);
+  reseal(bytes);
+  EXPECT_THAT(error_of(bytes), HasSubstr("invalid format version 0"));
+}
+
+TEST(RtModel, CorruptContentsAreRejected) {
+  const auto good = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
+  {
+    auto bytes = good;
+    bytes[100] ^= 0x10;  // a weight bit
+    EXPECT_THAT(error_of(bytes), HasSubstr("checksum mismatch"));
+  }
+  {
+    auto bytes = good;
+    put32(bytes, 28, 7);  // gate
+    reseal(bytes);
+    EXPECT_THAT(error_of(bytes), HasSubstr("unknown gate activation 7"));
+  }
+  {
+    auto bytes = good;
+    put32(bytes, 24, 2);  // architecture
+    reseal(bytes);
+    EXPECT_THAT(error_of(bytes), HasSubstr("unknown architecture 2"));
+  }
+  {
+    auto bytes = good;
+    put32(bytes, 40, 5);  // lstm_size no longer matches the data
+    reseal(bytes);
+    EXPECT_THAT(error_of(bytes), HasSubstr("corrupt header"));
+  }
+  {
+    auto bytes = good;
+    put32(bytes, 44, 0);  // hidden_size
+    reseal(bytes);
+    EXPECT_THAT(error_of(bytes), HasSubstr("hidden_size = 0 is out of range"));
+  }
+  {
+    auto bytes = good;
+    put32(bytes, 12, 1);  // flags
+    reseal(bytes);
+    EXPECT_THAT(error_of(bytes), HasSubstr("unknown flags"));
+  }
+  {
+    // A NaN weight with a valid checksum: the contents check catches it.
+    Model m = random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1);
+    auto bytes = encode(m);
+    // header, padded description, input_offset and input_scale
+    const std::size_t w_input_at = 56 + (m.description.size() + 7) / 8 * 8 + 4 * 2 * m.input_size();
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    std::memcpy(bytes.data() + w_input_at, &nan, 4);
+    reseal(bytes);
+    EXPECT_THAT(error_of(bytes), HasSubstr("w_input[0] is not finite"));
+  }
+}
+
+TEST(RtModel, ValidateNamesTheBadArray) {
+  Model m = random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1);
+  m.fc_bias.pop_back();
+  try {
+    m.validate();
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("fc_bias has 2 values, expected 3"));
+  }
+  EXPECT_THROW(encode(m), Error);
+}
+
+}  // namespace
+}  // namespace aorl::rt

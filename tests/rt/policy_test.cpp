@@ -1,0 +1,334 @@
+// The real-time policy against the formulas of model.hpp written out in double precision, and its fault handling.
+
+#include "aorl/rt/policy.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "aorl/rt/controller.hpp"
+
+namespace aorl::rt {
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// The model's equations, plainly, in double.
+class Reference {
+ public:
+  explicit Reference(const Model& m) : m_(m), h_(m.lstm_size, 0.0), c_(m.lstm_size, 0.0) {}
+
+  std::vector<double> step(const std::vector<float>& obs, const std::vector<float>& prev) {
+    const std::size_t I = m_.input_size(), H = m_.lstm_size, F = m_.hidden_size, A = m_.action_size;
+    std::vector<double> x(I);
+    for (std::size_t k = 0; k < I; ++k) {
+      const double v = k < m_.observation_size ? obs[k] : prev[k - m_.observation_size];
+      x[k] = (v - m_.input_offset[k]) * m_.input_scale[k];
+    }
+    std::vector<double> z(4 * H);
+    for (std::size_t r = 0; r < 4 * H; ++r) {
+      double s = m_.bias[r];
+      for (std::size_t k = 0; k < I; ++k) s += double{m_.w_input[r * I + k]} * x[k];
+      for (std::size_t k = 0; k < H; ++k) s += double{m_.w_recurrent[r * H + k]} * h_[k];
+      z[r] = s;
+    }
+    auto gate = [this](double v) {
+      switch (m_.gate) {
+        case Gate::kHardSigmoidKeras: return std::clamp(0.2 * v + 0.5, 0.0, 1.0);
+        case Gate::kHardSigmoidTorch: return std::clamp(v / 6.0 + 0.5, 0.0, 1.0);
+        case Gate::kSigmoid: return 1.0 / (1.0 + std::exp(-v));
+      }
+      return 0.0;
+    };
+    for (std::size_t k = 0; k < H; ++k) {
+      const double i = gate(z[k]), f = gate(z[H + k]), o = gate(z[2 * H + k]), g = std::tanh(z[3 * H + k]);
+      c_[k] = f * c_[k] + i * g;
+      h_[k] = o * std::tanh(c_[k]);
+    }
+    std::vector<double> y(F);
+    for (std::size_t r = 0; r < F; ++r) {
+      double s = m_.fc_bias[r];
+      for (std::size_t k = 0; k < H; ++k) s += double{m_.fc_weight[r * H + k]} * h_[k];
+      y[r] = std::max(0.0, s);
+    }
+    std::vector<double> a(A);
+    for (std::size_t j = 0; j < A; ++j) {
+      double s = m_.out_bias[j];
+      for (std::size_t k = 0; k < F; ++k) s += double{m_.out_weight[j * F + k]} * y[k];
+      a[j] = m_.output_scale[j] * std::tanh(s) + m_.output_offset[j];
+    }
+    return a;
+  }
+
+ private:
+  const Model& m_;
+  std::vector<double> h_, c_;
+};
+
+// A reproducible input sequence: observations that wander like a residual, previous commands fed back.
+struct Inputs {
+  std::mt19937_64 rng{11};
+  std::normal_distribution<float> n{0.0f, 1.0f};
+  std::vector<float> obs, prev;
+  Inputs(std::size_t O, std::size_t A) : obs(O, 0.0f), prev(A, 0.0f) {}
+  void next(std::size_t t) {
+    for (std::size_t k = 0; k < obs.size(); ++k) {
+      obs[k] = 0.8f * std::sin(0.07f * static_cast<float>(t) + static_cast<float>(k)) + 0.3f * n(rng);
+    }
+  }
+};
+
+class PolicyMatchesReference : public ::testing::TestWithParam<std::tuple<Gate, int>> {};
+
+TEST_P(PolicyMatchesReference, OverAThousandSteps) {
+  const auto [gate, lstm] = GetParam();
+  Model m = random_model(2, 2, static_cast<std::uint32_t>(lstm), 24, gate, 0.8f, 7);
+  m.input_offset = {0.1f, -0.2f, 0.0f, 0.05f};
+  m.input_scale = {2.0f, 0.5f, 1.5f, 1.0f};
+  m.output_offset = {0.01f, -0.02f};
+  Policy policy(m);
+  Reference ref(m);
+  Inputs in(2, 2);
+  std::vector<float> cmd(2);
+  double max_diff = 0.0;
+  for (std::size_t t = 0; t < 1000; ++t) {
+    in.next(t);
+    ASSERT_EQ(policy.step(in.obs.data(), in.prev.data(), cmd.data()), Status::kOk);
+    const auto a = ref.step(in.obs, in.prev);
+    for (std::size_t j = 0; j < 2; ++j) max_diff = std::max(max_diff, std::abs(a[j] - double{cmd[j]}));
+    in.prev = cmd;
+  }
+  EXPECT_LT(max_diff, 1e-5) << to_string(gate) << " lstm " << lstm;
+  EXPECT_EQ(policy.counters().steps, 1000u);
+  EXPECT_EQ(policy.counters().nonfinite_inputs + policy.counters().nonfinite_outputs, 0u);
+}
+
+INSTANTIATE_TEST_SUITE_P(Gates, PolicyMatchesReference,
+                         ::testing::Combine(::testing::Values(Gate::kHardSigmoidKeras, Gate::kHardSigmoidTorch,
+                                                              Gate::kSigmoid),
+                                            ::testing::Values(1, 7, 64, 256)));
+
+TEST(RtPolicy, ResetRestartsTheSequence) {
+  const Model m = random_model(2, 2, 16, 16, Gate::kHardSigmoidKeras, 1.0f, 2);
+  Policy policy(m);
+  auto run = [&policy] {
+    Inputs in(2, 2);
+    std::vector<float> cmd(2), all;
+    for (std::size_t t = 0; t < 50; ++t) {
+      in.next(t);
+      policy.step(in.obs.data(), in.prev.data(), cmd.data());
+      in.prev = cmd;
+      all.insert(all.end(), cmd.begin(), cmd.end());
+    }
+    return all;
+  };
+  const auto first = run();
+  policy.reset();
+  EXPECT_EQ(run(), first);  // bit-identical
+  policy.reset();
+  EXPECT_EQ(policy.h().norm(), 0.0f);
+  EXPECT_EQ(policy.c().norm(), 0.0f);
+  EXPECT_EQ(policy.counters().steps, 100u);  // reset() keeps the counters
+  policy.reset_counters();
+  EXPECT_EQ(policy.counters().steps, 0u);
+}
+
+TEST(RtPolicy, CommandsAreClampedToTheConfiguredLimit) {
+  Model m = random_model(2, 2, 8, 8, Gate::kHardSigmoidKeras, 1.0f, 3);
+  for (float& w : m.out_bias) w = 5.0f;  // saturate tanh at +1
+  Options o;
+  o.command_limit = 0.25f;
+  Policy policy(m, o);
+  EXPECT_EQ(policy.command_limit(0), 0.25f);
+  const float obs[2] = {0.1f, 0.2f}, prev[2] = {0.0f, 0.0f};
+  float cmd[2];
+  EXPECT_EQ(policy.step(obs, prev, cmd), Status::kOk);
+  EXPECT_EQ(cmd[0], 0.25f);
+  EXPECT_EQ(cmd[1], 0.25f);
+  EXPECT_EQ(policy.counters().clamped, 1u);
+  // Without a configured limit the model's bound applies: tanh * 1 never exceeds it.
+  Policy own(m);
+  EXPECT_EQ(own.command_limit(1), 1.0f);
+  own.step(obs, prev, cmd);
+  EXPECT_LE(cmd[0], 1.0f);
+  EXPECT_GT(cmd[0], 0.99f);
+}
+
+// Runs `steps` steps of the sequence with a NaN injected at `bad` (or none), returning every command.
+std::vector<float> run_with_fault(Policy& policy, std::size_t steps, std::size_t bad, bool in_previous = false) {
+  Inputs in(2, 2);
+  std::vector<float> cmd(2), all;
+  for (std::size_t t = 0; t < steps; ++t) {
+    in.next(t);
+    std::vector<float> obs = in.obs, prev = in.prev;
+    if (t == bad) (in_previous ? prev[1] : obs[0]) = kNaN;
+    policy.step(obs.data(), prev.data(), cmd.data());
+    if (t != bad) in.prev = cmd;
+    all.insert(all.end(), cmd.begin(), cmd.end());
+  }
+  return all;
+}
+
+TEST(RtPolicy, NonFiniteInputHoldsTheLastCommandAndKeepsTheState) {
+  const Model m = random_model(2, 2, 16, 16, Gate::kHardSigmoidKeras, 1.0f, 4);
+  Policy clean(m), faulty(m);
+  const auto ref = run_with_fault(clean, 40, 1000);
+  const auto got = run_with_fault(faulty, 40, 20);
+  // Frame 20 repeats frame 19's command; the memory skipped frame 20, so later frames see one frame less of
+  // history than the clean run but stay finite.
+  EXPECT_EQ(got[40], got[38]);
+  EXPECT_EQ(got[41], got[39]);
+  for (std::size_t k = 0; k < 40; ++k) EXPECT_EQ(got[k], ref[k]) << k;
+  for (const float v : got) EXPECT_TRUE(std::isfinite(v));
+  EXPECT_EQ(faulty.counters().nonfinite_inputs, 1u);
+  EXPECT_EQ(faulty.counters().consecutive_fallbacks, 0u);  // later good steps cleared it
+  EXPECT_EQ(faulty.counters().steps, 40u);
+}
+
+TEST(RtPolicy, FallbackLeavesTheLstmStateUntouched) {
+  const Model m = random_model(2, 2, 16, 16, Gate::kSigmoid, 1.0f, 4);
+  Policy policy(m);
+  const float obs[2] = {0.3f, -0.1f}, prev[2] = {0.05f, 0.0f};
+  float cmd[2];
+  policy.step(obs, prev, cmd);
+  const Eigen::VectorXf h = policy.h(), c = policy.c();
+  for (const float bad : {kNaN, kInf, -kInf}) {
+    const float obs_bad[2] = {bad, 0.0f}, prev_bad[2] = {0.0f, bad};
+    EXPECT_EQ(policy.step(obs_bad, prev, cmd), Status::kNonFiniteInput);
+    EXPECT_EQ(policy.step(obs, prev_bad, cmd), Status::kNonFiniteInput);
+  }
+  EXPECT_EQ(Eigen::VectorXf(policy.h()), h);
+  EXPECT_EQ(policy.c(), c);
+  EXPECT_EQ(policy.counters().nonfinite_inputs, 6u);
+  EXPECT_EQ(policy.counters().consecutive_fallbacks, 6u);
+}
+
+TEST(RtPolicy, IntegratorAndZeroFallbacks) {
+  const Model m = random_model(2, 2, 8, 8, Gate::kHardSigmoidKeras, 1.0f, 5);
+  Options o;
+  o.fallback = Fallback::kIntegrator;
+  o.integrator_gain = 0.4f;
+  o.command_per_observation = 1.5707963f;
+  Policy integ(m, o);
+  const float prev[2] = {0.0f, kNaN};
+  const float obs[2] = {0.5f, -0.25f};
+  float cmd[2];
+  EXPECT_EQ(integ.step(obs, prev, cmd), Status::kNonFiniteInput);
+  EXPECT_FLOAT_EQ(cmd[0], 0.4f * 1.5707963f * 0.5f);
+  EXPECT_FLOAT_EQ(cmd[1], 0.4f * 1.5707963f * -0.25f);
+  const float obs_nan[2] = {kNaN, 1.0f};
+  const float prev_ok[2] = {0.0f, 0.0f};
+  EXPECT_EQ(integ.step(obs_nan, prev_ok, cmd), Status::kNonFiniteInput);
+  EXPECT_EQ(cmd[0], 0.0f);                          // the bad component contributes nothing
+  EXPECT_FLOAT_EQ(cmd[1], 0.4f * 1.5707963f * 1.0f);  // the good one still corrects
+
+  o.fallback = Fallback::kZero;
+  Policy zero(m, o);
+  zero.step(obs, prev_ok, cmd);
+  EXPECT_EQ(zero.step(obs_nan, prev_ok, cmd), Status::kNonFiniteInput);
+  EXPECT_EQ(cmd[0], 0.0f);
+  EXPECT_EQ(cmd[1], 0.0f);
+
+  // A fallback command is clamped like any other.
+  o.fallback = Fallback::kIntegrator;
+  o.integrator_gain = 100.0f;
+  o.command_limit = 0.5f;
+  Policy big(m, o);
+  EXPECT_EQ(big.step(obs_nan, prev_ok, cmd), Status::kNonFiniteInput);
+  EXPECT_EQ(cmd[1], 0.5f);
+  EXPECT_EQ(big.counters().clamped, 1u);
+}
+
+TEST(RtPolicy, NonFiniteOutputFallsBackAndKeepsTheState) {
+  // Finite but enormous weights and inputs: the products overflow to inf - inf = NaN.
+  Model m = random_model(2, 2, 4, 4, Gate::kHardSigmoidKeras, 1.0f, 6);
+  m.w_input[0] = 3e38f;
+  m.w_input[1] = -3e38f;
+  Policy policy(m);
+  const float ok[2] = {0.1f, 0.1f}, zero[2] = {0.0f, 0.0f};
+  float cmd[2], held[2];
+  ASSERT_EQ(policy.step(ok, zero, held), Status::kOk);
+  const Eigen::VectorXf c = policy.c();
+  const float huge[2] = {1e10f, 1e10f};
+  EXPECT_EQ(policy.step(huge, zero, cmd), Status::kNonFiniteOutput);
+  EXPECT_EQ(cmd[0], held[0]);  // hold_last
+  EXPECT_EQ(cmd[1], held[1]);
+  EXPECT_EQ(policy.c(), c);
+  EXPECT_EQ(policy.counters().nonfinite_outputs, 1u);
+}
+
+TEST(RtPolicy, DecayingMemoryNeverBecomesSubnormal) {
+  // A cell that is written once (observation 1 opens the input gate) and then forgets half of itself per frame.
+  const std::uint32_t H = 4;
+  Model m = random_model(2, 2, H, 3, Gate::kHardSigmoidKeras, 1.0f, 1);
+  std::fill(m.w_input.begin(), m.w_input.end(), 0.0f);
+  std::fill(m.w_recurrent.begin(), m.w_recurrent.end(), 0.0f);
+  for (std::uint32_t k = 0; k < H; ++k) {
+    m.w_input[k * m.input_size()] = 20.0f;  // i = clip(0.2 (20 o - 10) + 0.5) = 1 at o = 1, 0 at o = 0
+    m.bias[k] = -10.0f;
+    m.bias[H + k] = 0.0f;        // f = 0.5
+    m.bias[2 * H + k] = 10.0f;   // o = 1
+    m.bias[3 * H + k] = 1.0f;    // g = tanh(1)
+  }
+  Policy policy(m);
+  const float one[2] = {1.0f, 0.0f}, zero[2] = {0.0f, 0.0f};
+  float cmd[2];
+  policy.step(one, zero, cmd);
+  EXPECT_NEAR(policy.c()[0], std::tanh(1.0), 1e-6);
+  bool reached_zero = false;
+  for (int t = 0; t < 300; ++t) {
+    ASSERT_EQ(policy.step(zero, zero, cmd), Status::kOk);
+    for (std::uint32_t k = 0; k < H; ++k) {
+      ASSERT_NE(std::fpclassify(policy.c()[k]), FP_SUBNORMAL) << t;
+      ASSERT_NE(std::fpclassify(policy.h()[k]), FP_SUBNORMAL) << t;
+    }
+    reached_zero = reached_zero || policy.c()[0] == 0.0f;
+  }
+  EXPECT_TRUE(reached_zero);
+}
+
+TEST(RtPolicy, StepIsNoexceptAndOptionsAreChecked) {
+  static_assert(noexcept(std::declval<Policy&>().step(nullptr, nullptr, nullptr)));
+  static_assert(noexcept(std::declval<Policy&>().reset()));
+  const Model m = random_model(1, 2, 4, 4, Gate::kHardSigmoidKeras, 1.0f, 6);
+  Options o;
+  o.fallback = Fallback::kIntegrator;
+  EXPECT_THROW(Policy(m, o), Error);  // 1 observation cannot drive 2 commands
+  o = {};
+  o.command_limit = -1.0f;
+  EXPECT_THROW(Policy(m, o), Error);
+  Model bad = m;
+  bad.bias.clear();
+  EXPECT_THROW(Policy{bad}, Error);
+  EXPECT_EQ(parse_fallback("zero"), Fallback::kZero);
+  EXPECT_THROW(parse_fallback("freeze"), Error);
+}
+
+TEST(RtPolicy, ControllerAdapterMatchesThePolicy) {
+  const Model m = random_model(2, 2, 16, 8, Gate::kHardSigmoidKeras, 1.0f, 8);
+  PolicyController controller(m);
+  Policy policy(m);
+  Eigen::VectorXd obs(2), prev = Eigen::VectorXd::Zero(2), action(2);
+  float o[2], p[2] = {0.0f, 0.0f}, cmd[2];
+  for (int t = 0; t < 100; ++t) {
+    obs << std::sin(0.1 * t), std::cos(0.13 * t);
+    controller.act(obs, prev, action);
+    o[0] = static_cast<float>(obs[0]);
+    o[1] = static_cast<float>(obs[1]);
+    policy.step(o, p, cmd);
+    EXPECT_EQ(action[0], double{cmd[0]});
+    EXPECT_EQ(action[1], double{cmd[1]});
+    prev = action;
+    p[0] = cmd[0];
+    p[1] = cmd[1];
+  }
+  EXPECT_EQ(controller.name(), "rdpg-rt");
+}
+
+}  // namespace
+}  // namespace aorl::rt
