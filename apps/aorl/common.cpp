@@ -9,6 +9,7 @@
 #include "aorl/analysis/statistics.hpp"
 #include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/report/report.hpp"
 
 namespace aorl::cli {
 
@@ -78,6 +79,25 @@ void progress_done() {
 std::size_t frames_for(const config::Scenario& scenario, double seconds) {
   if (!(seconds > 0.0)) fail("--seconds = {} must be positive", seconds);
   return std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(seconds * scenario.loop.rate_hz)));
+}
+
+void add_bench_option(CLI::App& app, std::string& prefix) {
+  app.add_option("--bench", prefix,
+                 "Run on a lab bench (or `aorl bench-emulator`) through ImageStreamIO streams with this prefix, "
+                 "stream names from [bench] (docs/lab.md)");
+}
+
+void add_no_report_option(CLI::App& app, bool& no_report) {
+  app.add_flag("--no-report", no_report, "Do not render the figures and index.html at the end (`aorl report DIR`)");
+}
+
+void render_report(const std::filesystem::path& dir) {
+  try {
+    const report::Report r = report::render(dir);
+    if (!r.index.empty()) std::printf("report: %s (%zu figures)\n", r.index.string().c_str(), r.figures.size());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "warning: no report for %s: %s\n", dir.string().c_str(), e.what());
+  }
 }
 
 }  // namespace aorl::cli

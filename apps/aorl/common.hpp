@@ -48,4 +48,15 @@ void progress_done();
 /// Number of frames in `seconds` at the scenario's loop rate (at least 1).
 std::size_t frames_for(const config::Scenario& scenario, double seconds);
 
+/// --bench PREFIX, shared by simulate, train and evaluate: run on a lab bench (or `aorl bench-emulator`) through
+/// ImageStreamIO streams instead of the simulator.
+void add_bench_option(CLI::App& app, std::string& prefix);
+
+/// --no-report, for the commands that render their run folder's figures when they end.
+void add_no_report_option(CLI::App& app, bool& no_report);
+
+/// Renders `dir`'s figures and index.html as `aorl report DIR` does and prints where they are. A failure (e.g. no
+/// gnuplot) is printed as a warning: the run's own files are written by then and stay valid.
+void render_report(const std::filesystem::path& dir);
+
 }  // namespace aorl::cli

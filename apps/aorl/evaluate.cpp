@@ -9,6 +9,8 @@
 
 #include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
+#include "aorl/lab/bench_env.hpp"
+#include "aorl/lab/experiments.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "commands.hpp"
@@ -25,6 +27,8 @@ void add_evaluate(CLI::App& app) {
     double seconds = 10.0;
     double tune_seconds = 1.0;
     std::uint64_t seed = 1;
+    std::string bench;
+    bool no_report = false;
     std::string out;
   };
   auto options = std::make_shared<Options>();
@@ -39,6 +43,8 @@ void add_evaluate(CLI::App& app) {
   cmd->add_option("--tune-seconds", options->tune_seconds, "Duration of each run of the integrator's gain search, s")
       ->capture_default_str();
   cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")->capture_default_str();
+  add_bench_option(*cmd, options->bench);
+  add_no_report_option(*cmd, options->no_report);
   cmd->add_option("--out", options->out, "Output folder")->required();
 
   cmd->callback([options] {
@@ -46,12 +52,26 @@ void add_evaluate(CLI::App& app) {
     const std::size_t frames = frames_for(scenario, options->seconds);
     config::Scenario run = scenario;
     run.loop.episode_length = static_cast<int>(frames);
-    loop::TipTiltEnvironment env(run);
+    // The simulator (a bad policy is reported before DIR is made), or a bench through its streams.
+    std::unique_ptr<loop::Environment> environment;
+    lab::BenchEnvironment* bench = nullptr;
+    std::filesystem::path dir;
+    if (options->bench.empty()) {
+      environment = std::make_unique<loop::TipTiltEnvironment>(run);
+    } else {
+      dir = prepare_output(options->out, scenario);
+      auto opened = lab::open_bench_for_run(run, options->bench, dir);
+      bench = opened.get();
+      environment = std::move(opened);
+    }
+    loop::Environment& env = *environment;
     RlController policy = load_rl_controller(options->policy, options->runtime, env);
-    const std::filesystem::path dir = prepare_output(options->out, scenario);
+    if (dir.empty()) dir = prepare_output(options->out, scenario);
 
     progress_line("tuning the integrator gain...");
-    const control::GainSearch search = control::tune_integrator(scenario, options->tune_seconds, options->seed);
+    const control::GainSearch search =
+        bench ? lab::tune_integrator_on(env, frames_for(scenario, options->tune_seconds), options->seed)
+              : control::tune_integrator(scenario, options->tune_seconds, options->seed);
     progress_done();
 
     control::OpenLoop open_loop;
@@ -96,6 +116,11 @@ void add_evaluate(CLI::App& app) {
         {"seconds", options->seconds},
         {"units", {{"rms", "lambda/D"}, {"ratio", "rms_integrator / rms_rl"}}}};
     summary.update(policy.describe());
+    if (bench) {
+      summary["bench"] = lab::faults_json(bench->faults());
+      summary["bench"]["prefix"] = options->bench;
+      summary["bench"]["truth"] = bench->has_truth();
+    }
     analysis::write_json(dir / "summary.json", summary);
     std::printf("%s, %.1f s, seed %llu:\n", scenario.name.c_str(), options->seconds,
                 static_cast<unsigned long long>(options->seed));
@@ -104,6 +129,7 @@ void add_evaluate(CLI::App& app) {
     std::printf("  RL                   RMS %.4f lambda/D   (%.2fx lower than the integrator)\n", rms_rl,
                 rms_integrator / rms_rl);
     std::printf("-> %s\n", dir.string().c_str());
+    if (!options->no_report) render_report(dir);
   });
 }
 

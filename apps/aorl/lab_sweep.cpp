@@ -37,6 +37,7 @@ void add_lab_sweep(CLI::App& app) {
     std::uint64_t seed = 1;
     std::string policy;
     bool real_time = false;
+    bool no_report = false;
     std::string out;
   };
   auto options = std::make_shared<Options>();
@@ -57,6 +58,7 @@ void add_lab_sweep(CLI::App& app) {
 #endif
   cmd->add_flag("--real-time", options->real_time,
                 "Run the emulator at the scenario's rate instead of in lockstep (18 Hz: 2000 frames take 111 s)");
+  add_no_report_option(*cmd, options->no_report);
   cmd->add_option("--out", options->out, "Output folder")->required();
 
   cmd->callback([options] {
@@ -140,6 +142,7 @@ void add_lab_sweep(CLI::App& app) {
                           {"points", points},
                           {"units", {{"rms", "lambda/D, of the measured COG (rms_true: of the true residual)"}}}});
     std::printf("-> %s\n", (dir / "rms_vs_frequency.csv").c_str());
+    if (!options->no_report) render_report(dir);
   });
 }
 

@@ -57,9 +57,7 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--id-seconds", options->id_seconds, "Identification run of lqg and predictive, s")
       ->capture_default_str();
   cmd->add_option("--id-seed", options->id_seed, "Seed of that identification run (default: seed + 1000)");
-  cmd->add_option("--bench", options->bench,
-                  "Run on a lab bench (or `aorl bench-emulator`) through ImageStreamIO streams with this prefix, "
-                  "stream names from [bench] (docs/lab.md)");
+  add_bench_option(*cmd, options->bench);
   cmd->add_option("--out", options->out, "Output folder")->required();
 
   cmd->callback([options] {

@@ -10,6 +10,8 @@
 
 #include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
+#include "aorl/lab/bench_env.hpp"
+#include "aorl/lab/experiments.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/rdpg.hpp"
@@ -41,6 +43,8 @@ void add_train(CLI::App& app) {
     std::int64_t seed = -1;
     double tune_seconds = 1.0;
     bool resume = false;
+    std::string bench;
+    bool no_report = false;
     std::string out;
   };
   auto options = std::make_shared<Options>();
@@ -62,6 +66,8 @@ void add_train(CLI::App& app) {
                   "unless rdpg.integrator_gain is set), s")
       ->capture_default_str();
   cmd->add_flag("--resume", options->resume, "Continue from DIR/checkpoint.pt if it exists");
+  add_bench_option(*cmd, options->bench);
+  add_no_report_option(*cmd, options->no_report);
   cmd->add_option("--out", options->out, "Output folder")->required();
 
   cmd->callback([options] {
@@ -77,12 +83,31 @@ void add_train(CLI::App& app) {
     const bool gain_given = std::find(keys.begin(), keys.end(), "integrator_gain") != keys.end();
 
     const std::filesystem::path dir = prepare_output(options->out, scenario);
+
+    // The simulator, or a bench through its streams: every episode's telemetry is then kept in DIR/bench_telemetry,
+    // and a stalled bench pauses training inside env.step() until its frames come again (docs/lab.md).
+    std::unique_ptr<loop::Environment> environment;
+    lab::BenchEnvironment* bench = nullptr;
+    if (options->bench.empty()) {
+      environment = std::make_unique<loop::TipTiltEnvironment>(scenario);
+    } else {
+      auto opened = lab::open_bench_for_run(scenario, options->bench, dir);
+      bench = opened.get();
+      bench->on_stall([](const lab::BenchFaults& f) {
+        std::fprintf(stderr, "bench: no frame (timeout %lld); training paused, corrector held\n",
+                     static_cast<long long>(f.timeouts));
+      });
+      environment = std::move(opened);
+    }
+    loop::Environment& env = *environment;
+
     progress_line("tuning the integrator gain...");
-    const control::GainSearch search = control::tune_integrator(scenario, options->tune_seconds, config.seed);
+    const control::GainSearch search =
+        bench ? lab::tune_integrator_on(env, frames_for(scenario, options->tune_seconds), config.seed)
+              : control::tune_integrator(scenario, options->tune_seconds, config.seed);
     progress_done();
     if (!gain_given) config.integrator_gain = search.gain;
 
-    loop::TipTiltEnvironment env(scenario);
     rl::Rdpg learner(config, env);
     control::Integrator integrator(search.gain);
     const double baseline = rl::evaluate_rms(env, integrator, learner.eval_seeds());
@@ -118,7 +143,7 @@ void add_train(CLI::App& app) {
     const double ms_per_step = learner.counters.train_steps > 0
                                    ? 1e3 * learner.counters.wall_s / static_cast<double>(learner.counters.train_steps)
                                    : 0.0;
-    const nlohmann::json summary{
+    nlohmann::json summary{
         {"rms_rl", final_rms},
         {"rms_integrator", baseline},
         {"integrator_gain", search.gain},
@@ -138,9 +163,14 @@ void add_train(CLI::App& app) {
         {"eval_episodes", config.eval_episodes},
         {"policy", (dir / "policy").string()},
         {"units", {{"rms", "lambda/D"}, {"ratio", "rms_integrator / rms_rl"}}}};
+    if (bench) {
+      summary["bench"] = lab::faults_json(bench->faults());
+      summary["bench"]["prefix"] = options->bench;
+    }
     analysis::write_json(dir / "summary.json", summary);
     std::printf("final policy: RMS %.4f lambda/D, integrator %.4f (%.2fx) -> %s\n", final_rms, baseline,
                 baseline / final_rms, (dir / "policy").string().c_str());
+    if (!options->no_report) render_report(dir);
   });
 }
 

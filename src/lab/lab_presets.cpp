@@ -7,7 +7,8 @@
 // optics model's COG is linear anyway), loop.lag_frames = 2 (the nominal delay, used by the simulator and for the
 // bench's pseudo-open-loop estimate), commands up to 0.16 rad RMS (0.1 lambda/D, the whole range) per frame and a
 // corrector stroke of 0.32 rad RMS (0.2 lambda/D: enough to cancel a full-range disturbance), camera noise 0.002
-// lambda/D RMS per axis.
+// lambda/D RMS per axis. The [rdpg] table converts the paper's exploration (sigma0 = 0.3 in SLM units, section 4: "the
+// same hyperparameters") into rad RMS; everything else is the simulation's.
 
 #include "aorl/lab/lab_presets.hpp"
 
@@ -64,6 +65,12 @@ amplitude = 0.02
 axis = "y"
 frequency_hz = 2.4
 amplitude = 0.01
+
+# The paper's exploration sigma0 = 0.3 is in its action units, 1 = the SLM's full range (0.1 lambda/D = 0.157 rad RMS).
+# A corrector at the SLM's stroke is a saturation on the bench, not a runaway: episodes run to their end.
+[rdpg]
+sigma0_rad = 0.047
+terminate_on_runaway = false
 )toml";
 
 // A new f^-8/3 realization per 500-frame episode (27.8 s at 18 Hz); only the mean is removed (f_min = one cycle per
@@ -90,6 +97,12 @@ scale = 0.05
 index = -2.6666666666666665
 f_min_hz = 0.036
 rms = 0.025
+
+# The paper's exploration sigma0 = 0.3 is in its action units, 1 = the SLM's full range (0.1 lambda/D = 0.157 rad RMS).
+# A corrector at the SLM's stroke is a saturation on the bench, not a runaway: episodes run to their end.
+[rdpg]
+sigma0_rad = 0.047
+terminate_on_runaway = false
 )toml";
 
 // The paper's amplitude "between 0 and 1" is in SLM units, 1 being the full range (0.1 lambda/D).
@@ -117,6 +130,12 @@ amplitude_max = 0.1
 frequency_min_hz = 0.0
 frequency_max_hz = 1.8
 redraw_every = 500
+
+# The paper's exploration sigma0 = 0.3 is in its action units, 1 = the SLM's full range (0.1 lambda/D = 0.157 rad RMS).
+# A corrector at the SLM's stroke is a saturation on the bench, not a runaway: episodes run to their end.
+[rdpg]
+sigma0_rad = 0.047
+terminate_on_runaway = false
 )toml";
 
 }  // namespace

@@ -1,5 +1,5 @@
 // The lab commands as a user runs them: aorl stream, aorl bench-emulator as a separate process (killed and restarted
-// under a running environment), aorl simulate --bench and aorl lab-sweep.
+// under a running environment), aorl simulate/train/evaluate --bench and aorl lab-sweep.
 
 #include <signal.h>
 
@@ -102,6 +102,51 @@ TEST_F(LabCli, SimulateOnTheEmulatorRecordsTheBenchAndItsTelemetry) {
   EXPECT_TRUE(std::filesystem::exists(out / "bench.toml"));
   const analysis::CsvTable t = analysis::read_fits(out / "bench_telemetry" / "episode_000001.fits");
   EXPECT_EQ(t.data.rows(), 541);  // 30 s at 18 Hz, and frame 0
+  EXPECT_EQ(emulator.stop(), 0);
+}
+
+// Training and evaluation over the streams, as on a real bench: every collected episode is recorded, the report is
+// rendered at the end of train (and not with --no-report).
+TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const std::string prefix = unique("rl_");
+  ChildProcess emulator(AORL_BINARY, {"bench-emulator", "--scenario", "lab-vibrations", "--prefix", prefix, "--lockstep"},
+                        dir_ / "emulator.log");
+  const auto train = dir_ / "train";
+  const auto r = run_aorl("train --scenario lab-vibrations --set loop.episode_length=100 --bench " + prefix +
+                          " --episodes 3 --tune-seconds 5 --rdpg warmup_episodes=1 --rdpg train_steps_per_episode=4"
+                          " --rdpg batch_size=4 --rdpg sequence_length=10 --rdpg burn_in=5 --rdpg eval_every=3"
+                          " --rdpg eval_episodes=1 --rdpg critic_warmup_steps=0 --rdpg pretrain_steps=10 --out " +
+                          train.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  std::ifstream in(train / "summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(in);
+  EXPECT_EQ(summary.at("bench").at("prefix"), prefix);
+  EXPECT_EQ(summary.at("bench").at("timeouts"), 0);
+  EXPECT_EQ(summary.at("episodes"), 3);
+  EXPECT_EQ(summary.at("iterations"), 300);
+  // The gain search, 3 training episodes and the evaluations all ran on the bench and were recorded.
+  std::size_t recorded = 0;
+  for (const auto& e : std::filesystem::directory_iterator(train / "bench_telemetry")) recorded += e.is_regular_file();
+  EXPECT_GE(recorded, 3u);
+  EXPECT_TRUE(std::filesystem::exists(train / "policy" / "policy.pt"));
+  EXPECT_TRUE(std::filesystem::exists(train / "index.html"));
+  EXPECT_TRUE(std::filesystem::exists(train / "figures" / "training_curve.png"));
+
+  const auto eval = dir_ / "eval";
+  const auto e = run_aorl("evaluate --scenario lab-vibrations --bench " + prefix + " --policy " +
+                          (train / "policy").string() + " --seconds 20 --tune-seconds 5 --no-report --out " +
+                          eval.string());
+  ASSERT_EQ(e.status, 0) << e.output;
+  std::ifstream ein(eval / "summary.json");
+  const nlohmann::json es = nlohmann::json::parse(ein);
+  EXPECT_EQ(es.at("bench").at("timeouts"), 0);
+  EXPECT_TRUE(es.at("bench").at("truth").get<bool>());
+  // The optimal integrator corrects the lab's slow vibrations on the emulated bench.
+  EXPECT_LT(es.at("rms_integrator").get<double>(), 0.9 * es.at("rms_open_loop").get<double>());
+  EXPECT_NEAR(es.at("ratio").get<double>(), es.at("rms_integrator").get<double>() / es.at("rms_rl").get<double>(),
+              1e-12);
+  EXPECT_FALSE(std::filesystem::exists(eval / "index.html"));
   EXPECT_EQ(emulator.stop(), 0);
 }
 
