@@ -1,5 +1,5 @@
 // aorl compare: open loop, the optimal integrator, LQG, predictive control, an RL policy and the bound on one scenario,
-// every controller on the same disturbance realization, as one table and one PSD plot.
+// every controller on the same disturbance realization, as one table and the figures of `aorl report`.
 //
 // Honesty of the comparison: the integrator's gain is tuned, and the LQG model and the predictor are fitted, on an
 // identification run with another seed (--id-seed, default seed + 1000) than the evaluation (--seed). The bound is the
@@ -7,9 +7,7 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <cstdlib>
 #include <fstream>
-#include <limits>
 
 #include "aorl/analysis/bound.hpp"
 #include "aorl/analysis/statistics.hpp"
@@ -36,64 +34,8 @@ struct Row {
   std::string key;      // summary.json key
   std::string label;    // table and legend
   nlohmann::json json;  // rms fields and details
-  Eigen::VectorXd psd;  // residual PSD, x + y, (lambda/D)^2/Hz
+  Eigen::MatrixXd psd;  // residual PSD, columns x and y, (lambda/D)^2/Hz
 };
-
-/// Quotes a path for the shell.
-std::string shell_quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return out + "'";
-}
-
-/// Renders DIR/psd.png from DIR/psd.csv with gnuplot (log-log, units, legend); returns false (and leaves the CSV) if
-/// gnuplot fails.
-bool plot_psd(const std::filesystem::path& dir, const std::string& title, const Eigen::VectorXd& frequency,
-              const std::vector<Row>& rows) {
-  std::ofstream gp(dir / "psd.gp");
-  if (!gp) return false;
-  gp << "# Residual PSDs of `aorl compare`; run with: gnuplot psd.gp (in this folder)\n"
-     << "set encoding utf8\n"
-     << "set terminal pngcairo size 1100,750 enhanced font 'Sans,11'\n"
-     << "set output 'psd.png'\n"
-     << "set datafile separator ','\n"
-     << "set logscale xy\n"
-     << "set grid xtics ytics mxtics mytics lc rgb '#dddddd'\n"
-     << "set format y '10^{%L}'\n"
-     << "set xlabel 'Frequency (Hz)'\n"
-     << "set ylabel 'Residual PSD, x + y ((λ/D)^2/Hz)'\n"
-     << "set key bottom left box opaque\n"
-     << "set title \"" << title << "\"\n";
-  // Axes: from the first bin above DC to Nyquist; from the lowest curve (at most ten decades below the highest).
-  double top = 0.0, bottom = std::numeric_limits<double>::infinity();
-  for (const Row& row : rows) {
-    for (Eigen::Index j = 1; j < row.psd.size(); ++j) {
-      top = std::max(top, row.psd[j]);
-      if (row.psd[j] > 0.0) bottom = std::min(bottom, row.psd[j]);
-    }
-  }
-  gp << fmt::format("set xrange [{}:{}]\n", frequency[1], frequency[frequency.size() - 1]);
-  if (top > 0.0) gp << fmt::format("set yrange [{}:{}]\n", std::max(top * 1e-10, bottom * 0.5), top * 3.0);
-  gp << "plot ";
-  int plotted = 0;
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    const bool bound = rows[i].key == "bound";
-    const std::string rms = fmt::format("{:.3g}", rows[i].json["rms"].get<double>());
-    if (plotted++ > 0) gp << ", \\\n     ";
-    if (!(rows[i].psd.tail(rows[i].psd.size() - 1).maxCoeff() > 0.0)) {
-      // Nothing to draw on a log axis (the bound of noise-free vibrations): a legend entry only.
-      gp << "NaN title \"" << rows[i].label << " (RMS " << rms << " λ/D: perfectly predictable)\"";
-      continue;
-    }
-    gp << "'psd.csv' skip 1 using 1:" << (i + 2) << " with lines lw " << (bound ? "2.5 dt 2 lc rgb 'black'" : "1.5")
-       << " title \"" << rows[i].label << " (RMS " << rms << " λ/D)\"";
-  }
-  gp << "\n";
-  gp.close();
-  if (plotted == 0) return false;
-  const std::string command = "cd " + shell_quote(dir.string()) + " && gnuplot psd.gp > gnuplot.log 2>&1";
-  return std::system(command.c_str()) == 0 && std::filesystem::exists(dir / "psd.png");
-}
 
 }  // namespace
 
@@ -111,12 +53,13 @@ void add_compare(CLI::App& app) {
     int turbulence_order = 2;
     std::string policy;
     std::string runtime = "torch";
+    bool no_report = false;
     std::string out;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
       "compare",
-      "Open loop, optimal integrator, LQG, predictive, RL and the bound on one realization: table and PSD plot");
+      "Open loop, optimal integrator, LQG, predictive, RL and the bound on one realization: table and figures");
   options->scenario.add_to(*cmd);
   cmd->add_option("--seconds", options->seconds, "Evaluation duration, s (one episode)")->capture_default_str();
   cmd->add_option("--seed", options->seed, "Seed of the evaluation realization")->capture_default_str();
@@ -143,6 +86,7 @@ void add_compare(CLI::App& app) {
       ->check(CLI::IsMember({"torch", "rt"}))
       ->capture_default_str();
 #endif
+  add_no_report_option(*cmd, options->no_report);
   cmd->add_option("--out", options->out, "Output folder")->required();
 
   cmd->callback([options] {
@@ -217,7 +161,8 @@ void add_compare(CLI::App& app) {
       row.json["runaway_frames"] = t.runaway_frames;
       const analysis::Psd psd = analysis::welch_psd(t.residual, t.rate_hz, segment);
       frequency = psd.frequency_hz;
-      row.psd = psd.power.rowwise().sum();
+      row.psd = psd.power;
+      write_telemetry(dir, std::string("telemetry_") + e.key, t);
       rows.push_back(std::move(row));
     }
     rows[1].json["gain"] = search.gain;
@@ -240,30 +185,28 @@ void add_compare(CLI::App& app) {
     progress_done();
     // An estimated spectrum (varying vibration, replay) gives the bound of a Gaussian process with that PSD only.
     const std::string bound_label = bound.method == "model" ? "bound" : "bound (Gaussian, estimated PSD)";
-    Row bound_row{"bound", bound_label, analysis::to_json(bound), Eigen::VectorXd::Zero(frequency.size())};
+    Row bound_row{"bound", bound_label, analysis::to_json(bound), Eigen::MatrixXd::Zero(frequency.size(), 2)};
     bound_row.json["rms"] = bound.bound_rms;
     bound_row.json["rms_x"] = bound_row.json["bound_rms_x"];
     bound_row.json["rms_y"] = bound_row.json["bound_rms_y"];
     bound_row.json["rms_settled"] = bound.bound_rms;
-    for (std::size_t axis = 0; axis < 2; ++axis) bound_row.psd += analysis::resample_psd(bound, axis, frequency).col(0);
+    for (std::size_t axis = 0; axis < 2; ++axis) {
+      bound_row.psd.col(static_cast<Eigen::Index>(axis)) = analysis::resample_psd(bound, axis, frequency).col(0);
+    }
     rows.push_back(std::move(bound_row));
 
-    // write: PSD table and plot, the summary, a Markdown table.
+    // write: the PSD table (x + y), one PSD file per row (x, y) for the figures, the summary, a Markdown table.
     Eigen::MatrixXd table(frequency.size(), static_cast<Eigen::Index>(rows.size()) + 1);
     table.col(0) = frequency;
     std::vector<std::string> columns{"frequency_hz"};
     for (std::size_t i = 0; i < rows.size(); ++i) {
-      table.col(static_cast<Eigen::Index>(i) + 1) = rows[i].psd;
+      table.col(static_cast<Eigen::Index>(i) + 1) = rows[i].psd.rowwise().sum();
       columns.push_back(rows[i].key);
+      Eigen::MatrixXd per_axis(frequency.size(), 3);
+      per_axis << frequency, rows[i].psd;
+      analysis::write_csv(dir / ("psd_" + rows[i].key + ".csv"), {"frequency_hz", "psd_x", "psd_y"}, per_axis);
     }
     analysis::write_csv(dir / "psd.csv", columns, table);
-    const std::string title = fmt::format("{}: residual PSD, lag {} frames, {} Hz, seed {} (fitted on seed {})",
-                                          scenario.name, lag, scenario.loop.rate_hz, options->seed, id_seed);
-    const bool plotted = plot_psd(dir, title, frequency, rows);
-    if (!plotted) {
-      std::fprintf(stderr, "aorl: warning: gnuplot could not render psd.png (see %s); psd.csv is written\n",
-                   (dir / "gnuplot.log").string().c_str());
-    }
 
     nlohmann::json summary{
         {"scenario", scenario.name},
@@ -272,7 +215,6 @@ void add_compare(CLI::App& app) {
         {"frames", frames},
         {"settle_seconds", settle_seconds},
         {"identification", {{"seed", id_seed}, {"seconds", options->id_seconds}, {"gain", search.gain}}},
-        {"plot", plotted ? "psd.png" : ""},
         {"units", {{"rms", "lambda/D"}, {"psd", "(lambda/D)^2/Hz, x + y, one-sided"}}}};
     for (const Row& row : rows) summary[row.key] = row.json;
     analysis::write_json(dir / "summary.json", summary);
@@ -290,6 +232,7 @@ void add_compare(CLI::App& app) {
                   value("rms_x"), value("rms_y"), settle_seconds, value("rms_settled"));
     }
     std::printf("-> %s\n", dir.string().c_str());
+    if (!options->no_report) render_report(dir);
   });
 }
 

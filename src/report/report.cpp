@@ -49,7 +49,7 @@ bool has_column(const CsvInfo& info, const std::string& name) {
 const std::vector<std::pair<std::string, std::string>>& known_series() {
   static const std::vector<std::pair<std::string, std::string>> series{
       {"open_loop", "open loop"}, {"integrator", "optimal integrator"}, {"lqg", "LQG"},
-      {"predictive", "predictive"}, {"rl", "RL (RDPG)"}};
+      {"predictive", "predictive"}, {"rl", "RL (RDPG)"}, {"bound", "bound (optimal prediction)"}};
   return series;
 }
 
@@ -255,12 +255,21 @@ std::string summary_table(const fs::path& dir) {
   const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
   if (j.is_discarded() || !j.is_object()) return "";
   std::string rows;
-  for (const auto& [key, value] : j.items()) {
-    if (value.is_structured()) continue;
-    std::string shown = value.is_number_float() ? fmt::format("{:.5g}", value.get<double>())
-                        : value.is_string()     ? value.get<std::string>()
-                                                : value.dump();
+  const auto add_row = [&rows](const std::string& key, const nlohmann::json& value) {
+    const std::string shown = value.is_number_float() ? fmt::format("{:.5g}", value.get<double>())
+                              : value.is_string()     ? value.get<std::string>()
+                                                      : value.dump();
     rows += fmt::format("<tr><td>{}</td><td>{}</td></tr>\n", html_escape(key), html_escape(shown));
+  };
+  // Scalars, then the scalars of each object one level down (the rows of `aorl compare`, the bench's counters).
+  for (const auto& [key, value] : j.items()) {
+    if (!value.is_structured()) add_row(key, value);
+  }
+  for (const auto& [key, value] : j.items()) {
+    if (!value.is_object()) continue;
+    for (const auto& [sub, v] : value.items()) {
+      if (!v.is_structured()) add_row(key + "." + sub, v);
+    }
   }
   return "<table>\n<tr><th>quantity</th><th>value</th></tr>\n" + rows + "</table>\n";
 }

@@ -198,7 +198,16 @@ TEST(CompareCli, OneRowPerControllerOnTheSameRealization) {
   const CsvTable psd = read_csv(dir / "psd.csv");
   EXPECT_EQ(psd.columns, (std::vector<std::string>{"frequency_hz", "open_loop", "integrator", "lqg", "predictive",
                                                    "bound"}));
-  EXPECT_TRUE(std::filesystem::exists(dir / "psd.gp"));
+  // One PSD file per row (x and y) and one telemetry file per controller, drawn by the report at the end.
+  for (const char* key : {"open_loop", "integrator", "lqg", "predictive", "bound"}) {
+    EXPECT_EQ(read_csv(dir / (std::string("psd_") + key + ".csv")).columns,
+              (std::vector<std::string>{"frequency_hz", "psd_x", "psd_y"}))
+        << key;
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir / "telemetry_lqg.csv"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "figures" / "psd.png"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "figures" / "timeseries.png"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "index.html"));
   EXPECT_TRUE(std::filesystem::exists(dir / "table.md"));
   // The evaluation seed must differ from the identification seed.
   EXPECT_NE(run_aorl("compare --scenario vibrations --seconds 1 --seed 3 --id-seed 3 --out " + dir.string()), 0);
