@@ -2,8 +2,11 @@
 
 #ifdef AORL_RL_COMMANDS
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 
 #include <fmt/format.h>
@@ -30,6 +33,18 @@ nlohmann::json first_below(const std::vector<rl::EpisodeLog>& log, double target
     }
   }
   return {{"iterations", nullptr}, {"episode", nullptr}, {"wall_s", nullptr}};
+}
+
+// SIGINT / SIGTERM: the first one asks training to stop after the current episode (checkpoint and policy written);
+// the handler then reverts to the default, so a second one ends the process at once (the last checkpoint stays).
+volatile std::sig_atomic_t g_stop_signal = 0;
+
+extern "C" void on_stop_signal(int signal) {
+  g_stop_signal = signal;
+  std::signal(signal, SIG_DFL);
+  const char message[] =
+      "\naorl: stopping after this episode, with a checkpoint (press Ctrl-C again to quit without one)\n";
+  [[maybe_unused]] const auto n = ::write(STDERR_FILENO, message, sizeof message - 1);
 }
 
 }  // namespace
@@ -128,7 +143,13 @@ void add_train(CLI::App& app) {
                   row.rms_lambda_d, eval.c_str());
       std::fflush(stdout);
     };
-    learner.train(train);
+    train.stop_requested = [] { return g_stop_signal != 0; };
+    g_stop_signal = 0;
+    std::signal(SIGINT, on_stop_signal);
+    std::signal(SIGTERM, on_stop_signal);
+    const bool completed = learner.train(train);
+    std::signal(SIGINT, SIG_DFL);
+    std::signal(SIGTERM, SIG_DFL);
 
     // Summary: the final policy beside the integrator on the same evaluation episodes, and the milestones.
     const double final_rms = learner.evaluate();
@@ -153,6 +174,7 @@ void add_train(CLI::App& app) {
         {"beats_integrator", first_below(learner.log, baseline)},
         {"reaches_6x", first_below(learner.log, baseline / 6.0)},
         {"reaches_10x", first_below(learner.log, baseline / 10.0)},
+        {"completed", completed},
         {"episodes", learner.counters.episode},
         {"iterations", learner.counters.iterations},
         {"train_steps", learner.counters.train_steps},
@@ -171,6 +193,11 @@ void add_train(CLI::App& app) {
     std::printf("final policy: RMS %.4f lambda/D, integrator %.4f (%.2fx) -> %s\n", final_rms, baseline,
                 baseline / final_rms, (dir / "policy").string().c_str());
     if (!options->no_report) render_report(dir);
+    if (!completed) {
+      std::printf("stopped at episode %lld of %lld: continue with the same command and --resume\n",
+                  static_cast<long long>(learner.counters.episode), static_cast<long long>(config.episodes));
+      throw CLI::RuntimeError(128 + static_cast<int>(g_stop_signal));
+    }
   });
 }
 

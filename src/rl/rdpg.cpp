@@ -652,7 +652,7 @@ EpisodeLog Rdpg::train_episode() {
   return row;
 }
 
-void Rdpg::train(const TrainOptions& options) {
+bool Rdpg::train(const TrainOptions& options) {
   const auto& dir = options.output_dir;
   const auto checkpoint = dir.empty() ? std::filesystem::path{} : dir / "checkpoint.pt";
   std::ofstream csv;
@@ -671,6 +671,7 @@ void Rdpg::train(const TrainOptions& options) {
     csv.flush();
   }
 
+  bool completed = true;
   while (counters.episode < config.episodes) {
     EpisodeLog row;
     try {
@@ -688,11 +689,17 @@ void Rdpg::train(const TrainOptions& options) {
     if (!checkpoint.empty() && config.checkpoint_every > 0 && counters.episode % config.checkpoint_every == 0) {
       save_checkpoint(checkpoint);
     }
+    if (options.stop_requested && options.stop_requested() && counters.episode < config.episodes) {
+      spdlog::info("rdpg: stopped at episode {} on request", counters.episode);
+      completed = false;
+      break;
+    }
   }
   if (!dir.empty()) {
     save_checkpoint(checkpoint);
     save_policy(dir / "policy");
   }
+  return completed;
 }
 
 }  // namespace aorl::rl

@@ -159,6 +159,9 @@ struct TrainOptions {
   std::filesystem::path output_dir;  ///< checkpoint.pt, policy/, train_log.csv, rdpg.toml; empty = write nothing.
   bool resume = false;               ///< Continue from output_dir/checkpoint.pt when it exists.
   std::function<void(const EpisodeLog&)> on_episode;  ///< Called after every episode.
+  /// Polled after every episode (e.g. a flag set by SIGINT/SIGTERM): true ends training there as at the end, with
+  /// the checkpoint and the policy written, so that `resume` continues exactly.
+  std::function<bool()> stop_requested;
 };
 
 /// A collected episode and what it measured.
@@ -186,8 +189,9 @@ class Rdpg {
   Rdpg(const RdpgConfig& config, loop::Environment& env);
 
   /// Runs episodes until config.episodes have been collected, writing checkpoints, the log and the final policy
-  /// into options.output_dir. Throws aorl::Error if a loss becomes NaN or infinite (the last checkpoint is kept).
-  void train(const TrainOptions& options = {});
+  /// into options.output_dir. Returns false if options.stop_requested ended it earlier (checkpoint and policy
+  /// written all the same). Throws aorl::Error if a loss becomes NaN or infinite (the last checkpoint is kept).
+  bool train(const TrainOptions& options = {});
 
   /// One outer iteration: collect an episode, then train (after the warm-up). Returns its log row.
   EpisodeLog train_episode();

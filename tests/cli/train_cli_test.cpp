@@ -1,0 +1,104 @@
+// aorl train as a user runs it: stopped by SIGTERM (or Ctrl-C) part way, then continued with --resume; the result
+// must be the one of an uninterrupted run, episode by episode.
+
+#include <signal.h>
+
+#include <chrono>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "../lab/lab_test_support.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using aorl::lab::testing::run_aorl;
+using aorl::lab::testing::spawn_aorl;
+using aorl::lab::testing::wait_child;
+
+// A small training on the optics tip/tilt loop: 100-frame episodes, a few short training steps each.
+std::vector<std::string> train_args(int episodes, const fs::path& out) {
+  return {"train", "--scenario", "vibrations", "--set", "loop.episode_length=100", "--set",
+          "loop.stroke_limit_rad=4", "--episodes", std::to_string(episodes), "--tune-seconds", "0.2",
+          "--rdpg", "warmup_episodes=1", "--rdpg", "train_steps_per_episode=3", "--rdpg", "batch_size=4",
+          "--rdpg", "sequence_length=10", "--rdpg", "burn_in=5", "--rdpg", "eval_every=2", "--rdpg",
+          "eval_episodes=1", "--rdpg", "critic_warmup_steps=2", "--rdpg", "pretrain_steps=5", "--rdpg",
+          "checkpoint_every=1000", "--no-report", "--out", out.string()};
+}
+
+std::string joined(const std::vector<std::string>& args) {
+  std::string s;
+  for (const auto& a : args) s += a + " ";
+  return s;
+}
+
+std::size_t log_rows(const fs::path& dir) {
+  std::ifstream in(dir / "train_log.csv");
+  std::size_t n = 0;
+  for (std::string line; std::getline(in, line);) n += !line.empty();
+  return n > 0 ? n - 1 : 0;
+}
+
+// The lines of train_log.csv, each without its last field (wall_s).
+std::vector<std::string> log_lines_without_wall_time(const fs::path& dir) {
+  std::ifstream in(dir / "train_log.csv");
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty()) lines.push_back(line.substr(0, line.rfind(',')));
+  }
+  return lines;
+}
+
+nlohmann::json read_json(const fs::path& file) {
+  std::ifstream in(file);
+  return nlohmann::json::parse(in);
+}
+
+TEST(TrainCli, StoppedBySigtermThenResumedEqualsAnUninterruptedRun) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path root = fs::temp_directory_path() / ("aorl_train_cli_" + std::to_string(::getpid()));
+  fs::remove_all(root);
+  fs::create_directories(root);
+
+  // Stop a long run once it has logged two episodes.
+  const fs::path stopped = root / "stopped";
+  const pid_t pid = spawn_aorl(train_args(1000, stopped), root / "stopped.log");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (log_rows(stopped) < 2 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_GE(log_rows(stopped), 2u) << "no training progress in 120 s";
+  ::kill(pid, SIGTERM);
+  EXPECT_EQ(wait_child(pid, std::chrono::seconds(120)), 128 + SIGTERM);
+  const nlohmann::json s = read_json(stopped / "summary.json");
+  EXPECT_FALSE(s.at("completed").get<bool>());
+  const int k = s.at("episodes").get<int>();
+  EXPECT_GE(k, 2);
+  EXPECT_LT(k, 1000);
+  EXPECT_EQ(log_rows(stopped), static_cast<std::size_t>(k));
+  EXPECT_TRUE(fs::exists(stopped / "checkpoint.pt"));
+  EXPECT_TRUE(fs::exists(stopped / "policy" / "policy.pt"));
+
+  // Continue to k + 2 episodes; and the same k + 2 episodes without a stop.
+  const auto resumed = run_aorl(joined(train_args(k + 2, stopped)) + "--resume");
+  ASSERT_EQ(resumed.status, 0) << resumed.output;
+  const fs::path straight = root / "straight";
+  const auto r = run_aorl(joined(train_args(k + 2, straight)));
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_TRUE(read_json(stopped / "summary.json").at("completed").get<bool>());
+
+  // Episode by episode, everything but the wall time (the last column) is identical to the last digit (one thread).
+  const std::vector<std::string> a = log_lines_without_wall_time(stopped);
+  const std::vector<std::string> b = log_lines_without_wall_time(straight);
+  ASSERT_EQ(a.size(), static_cast<std::size_t>(k + 3));  // header and k + 2 episodes
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(read_json(stopped / "summary.json").at("rms_rl"), read_json(straight / "summary.json").at("rms_rl"));
+  fs::remove_all(root);
+}
+
+}  // namespace
