@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
@@ -55,6 +56,7 @@ void add_train(CLI::App& app) {
     std::string preset = "stabilised";
     std::vector<std::string> rdpg;
     std::int64_t episodes = -1;
+    double time_budget = 0.0;
     std::int64_t seed = -1;
     double tune_seconds = 1.0;
     bool resume = false;
@@ -75,6 +77,10 @@ void add_train(CLI::App& app) {
                   "Override an RDPG key, e.g. --rdpg actor_lr=1e-4 (repeatable; applied after the scenario's [rdpg] "
                   "table)");
   cmd->add_option("--episodes", options->episodes, "Episodes to collect in total (rdpg.episodes)");
+  cmd->add_option("--time-budget", options->time_budget,
+                  "Wall-clock budget of this run, s: training stops after the episode that reaches it, with the "
+                  "checkpoint and the policy written (--resume continues)")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--seed", options->seed, "Seed of networks, exploration, replay and episodes (rdpg.seed)");
   cmd->add_option("--tune-seconds", options->tune_seconds,
                   "Duration of each run of the integrator's gain search (the baseline, and the pre-training gain "
@@ -143,7 +149,13 @@ void add_train(CLI::App& app) {
                   row.rms_lambda_d, eval.c_str());
       std::fflush(stdout);
     };
-    train.stop_requested = [] { return g_stop_signal != 0; };
+    const auto started = std::chrono::steady_clock::now();
+    const double budget = options->time_budget;
+    const auto over_budget = [started, budget] {
+      return budget > 0.0 &&
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count() >= budget;
+    };
+    train.stop_requested = [over_budget] { return g_stop_signal != 0 || over_budget(); };
     g_stop_signal = 0;
     std::signal(SIGINT, on_stop_signal);
     std::signal(SIGTERM, on_stop_signal);
@@ -175,6 +187,7 @@ void add_train(CLI::App& app) {
         {"reaches_6x", first_below(learner.log, baseline / 6.0)},
         {"reaches_10x", first_below(learner.log, baseline / 10.0)},
         {"completed", completed},
+        {"stopped_by", completed ? "" : (g_stop_signal != 0 ? "signal" : "time budget")},
         {"episodes", learner.counters.episode},
         {"iterations", learner.counters.iterations},
         {"train_steps", learner.counters.train_steps},
@@ -194,9 +207,10 @@ void add_train(CLI::App& app) {
                 baseline / final_rms, (dir / "policy").string().c_str());
     if (!options->no_report) render_report(dir);
     if (!completed) {
-      std::printf("stopped at episode %lld of %lld: continue with the same command and --resume\n",
-                  static_cast<long long>(learner.counters.episode), static_cast<long long>(config.episodes));
-      throw CLI::RuntimeError(128 + static_cast<int>(g_stop_signal));
+      std::printf("stopped at episode %lld of %lld (%s): continue with the same command and --resume\n",
+                  static_cast<long long>(learner.counters.episode), static_cast<long long>(config.episodes),
+                  g_stop_signal != 0 ? "signal" : "time budget");
+      if (g_stop_signal != 0) throw CLI::RuntimeError(128 + static_cast<int>(g_stop_signal));
     }
   });
 }

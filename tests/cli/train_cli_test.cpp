@@ -101,4 +101,21 @@ TEST(TrainCli, StoppedBySigtermThenResumedEqualsAnUninterruptedRun) {
   fs::remove_all(root);
 }
 
+TEST(TrainCli, TimeBudgetEndsTrainingWithAPolicy) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path out = fs::temp_directory_path() / ("aorl_train_budget_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const auto r = run_aorl(joined(train_args(100000, out)) + "--time-budget 2");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const nlohmann::json s = read_json(out / "summary.json");
+  EXPECT_FALSE(s.at("completed").get<bool>());
+  EXPECT_EQ(s.at("stopped_by"), "time budget");
+  EXPECT_GE(s.at("episodes").get<int>(), 1);
+  EXPECT_LT(s.at("episodes").get<int>(), 100000);
+  EXPECT_EQ(log_rows(out), s.at("episodes").get<std::size_t>());
+  EXPECT_TRUE(fs::exists(out / "policy" / "policy.pt"));
+  EXPECT_NE(run_aorl(joined(train_args(10, out)) + "--time-budget -1").status, 0);  // not a positive number
+  fs::remove_all(out);
+}
+
 }  // namespace
