@@ -67,10 +67,12 @@ frequency_hz = 2.4
 amplitude = 0.01
 
 # The paper's exploration sigma0 = 0.3 is in its action units, 1 = the SLM's full range (0.1 lambda/D = 0.157 rad RMS).
-# A corrector at the SLM's stroke is a saturation on the bench, not a runaway: episodes run to their end.
+# The networks read observations in units of b (0.05 lambda/D) and actions in units of the SLM's range (0.16 rad), so
+# that their inputs are of order one as in the simulation.
 [rdpg]
 sigma0_rad = 0.047
-terminate_on_runaway = false
+observation_scale = 0.05
+action_scale = 0.16
 )toml";
 
 // A new f^-8/3 realization per 500-frame episode (27.8 s at 18 Hz); only the mean is removed (f_min = one cycle per
@@ -99,10 +101,12 @@ f_min_hz = 0.036
 rms = 0.025
 
 # The paper's exploration sigma0 = 0.3 is in its action units, 1 = the SLM's full range (0.1 lambda/D = 0.157 rad RMS).
-# A corrector at the SLM's stroke is a saturation on the bench, not a runaway: episodes run to their end.
+# The networks read observations in units of b (0.05 lambda/D) and actions in units of the SLM's range (0.16 rad), so
+# that their inputs are of order one as in the simulation.
 [rdpg]
 sigma0_rad = 0.047
-terminate_on_runaway = false
+observation_scale = 0.05
+action_scale = 0.16
 )toml";
 
 // The paper's amplitude "between 0 and 1" is in SLM units, 1 being the full range (0.1 lambda/D).
@@ -132,10 +136,12 @@ frequency_max_hz = 1.8
 redraw_every = 500
 
 # The paper's exploration sigma0 = 0.3 is in its action units, 1 = the SLM's full range (0.1 lambda/D = 0.157 rad RMS).
-# A corrector at the SLM's stroke is a saturation on the bench, not a runaway: episodes run to their end.
+# The networks read observations in units of b (0.05 lambda/D) and actions in units of the SLM's range (0.16 rad), so
+# that their inputs are of order one as in the simulation.
 [rdpg]
 sigma0_rad = 0.047
-terminate_on_runaway = false
+observation_scale = 0.05
+action_scale = 0.16
 )toml";
 
 }  // namespace

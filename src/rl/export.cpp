@@ -48,9 +48,11 @@ rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   m.gate = to_runtime_gate(n.gate_activation);
   m.description = n.describe();
   if (!provenance.empty()) m.description += "\n" + provenance;
-  // ActorImpl::step feeds (o_t, a_{t-1}) to the LSTM unscaled.
+  // ActorImpl::step feeds (o_t, a_{t-1}) to the LSTM without an offset.
   m.input_offset.assign(static_cast<std::size_t>(I), 0.0f);
-  m.input_scale.assign(static_cast<std::size_t>(I), 1.0f);
+  // The actor's input scaling (NetworkConfig::observation_scale, action_scale), as multipliers.
+  m.input_scale.assign(static_cast<std::size_t>(n.observation_size), static_cast<float>(1.0 / n.observation_scale));
+  m.input_scale.resize(static_cast<std::size_t>(I), static_cast<float>(1.0 / n.action_scale));
   // LstmCellImpl orders its rows [i; f; o; g], the runtime's order: no permutation.
   m.w_input = values(actor->lstm->w_input, {4 * H, I}, "lstm.w_input");
   m.w_recurrent = values(actor->lstm->w_recurrent, {4 * H, H}, "lstm.w_recurrent");

@@ -33,8 +33,10 @@ torch::Tensor gate(const torch::Tensor& x, GateActivation activation) {
 }
 
 std::string NetworkConfig::describe() const {
-  return fmt::format("obs={} act={} lstm={} fc={} gate={} limit={}", observation_size, action_size, lstm_size,
-                     hidden_size, to_string(gate_activation), action_limit);
+  std::string s = fmt::format("obs={} act={} lstm={} fc={} gate={} limit={}", observation_size, action_size,
+                              lstm_size, hidden_size, to_string(gate_activation), action_limit);
+  if (scales_inputs()) s += fmt::format(" obs_scale={} act_scale={}", observation_scale, action_scale);
+  return s;
 }
 
 NetworkConfig NetworkConfig::parse(std::string_view description) {
@@ -57,22 +59,31 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
       else if (key == "fc") c.hidden_size = std::stoll(value);
       else if (key == "gate") c.gate_activation = parse_gate_activation(value);
       else if (key == "limit") c.action_limit = std::stod(value);
+      else if (key == "obs_scale") c.observation_scale = std::stod(value);
+      else if (key == "act_scale") c.action_scale = std::stod(value);
       else fail("");
       ++seen;
     }
   } catch (const std::exception&) {
     seen = -1;
   }
-  if (seen != 6 || c.describe() != text) fail("malformed network architecture '{}'", text);
+  if ((seen != 6 && seen != 8) || c.describe() != text) fail("malformed network architecture '{}'", text);
   return c;
 }
 
 // ---------------------------------------------------------------------------------------------------------------
 // LSTM cell
 
-LstmCellImpl::LstmCellImpl(std::int64_t input_size, std::int64_t hidden_size, GateActivation activation)
+LstmCellImpl::LstmCellImpl(std::int64_t input_size, std::int64_t hidden_size, GateActivation activation,
+                           const std::vector<double>& scale)
     : hidden_size_(hidden_size), activation_(activation) {
   torch::NoGradGuard no_grad;
+  if (!scale.empty()) {
+    if (static_cast<std::int64_t>(scale.size()) != input_size) {
+      fail("LSTM input scale has {} values for {} inputs", scale.size(), input_size);
+    }
+    input_scale = register_buffer("input_scale", torch::tensor(scale, torch::kFloat32));
+  }
   w_input = register_parameter("w_input", torch::empty({4 * hidden_size, input_size}));
   w_recurrent = register_parameter("w_recurrent", torch::empty({4 * hidden_size, hidden_size}));
   bias = register_parameter("bias", torch::zeros({4 * hidden_size}));
@@ -104,14 +115,15 @@ LstmState cell(const torch::Tensor& xw, const LstmState& state, const torch::Ten
 }  // namespace
 
 LstmState LstmCellImpl::step(const torch::Tensor& x, const LstmState& state) const {
-  return cell(torch::addmm(bias, x, w_input.t()), state, w_recurrent, activation_);
+  const auto input = input_scale.defined() ? x * input_scale : x;
+  return cell(torch::addmm(bias, input, w_input.t()), state, w_recurrent, activation_);
 }
 
 torch::Tensor LstmCellImpl::forward(const torch::Tensor& x, LstmState& state, const torch::Tensor& keep) const {
   // The input projection of all steps in one matrix product; per-step slices by unbind (indexing x[t] or narrow
   // made a training step about 4x slower).
   const auto T = x.size(0);
-  auto xw = torch::matmul(x, w_input.t()) + bias;
+  auto xw = torch::matmul(input_scale.defined() ? x * input_scale : x, w_input.t()) + bias;
   auto steps = xw.unbind(0);
   std::vector<torch::Tensor> keeps;
   if (keep.defined()) keeps = keep.unbind(0);
@@ -158,13 +170,26 @@ void check(const NetworkConfig& c) {
     fail("invalid network sizes ({})", c.describe());
   }
   if (!(c.action_limit > 0.0)) fail("network action_limit must be > 0, got {}", c.action_limit);
+  if (!(c.observation_scale > 0.0) || !(c.action_scale > 0.0)) {
+    fail("network input scales must be > 0, got observation_scale {} and action_scale {}", c.observation_scale,
+         c.action_scale);
+  }
+}
+
+// The LSTM's input multipliers (1 / scale per input), or none when the inputs are not scaled.
+std::vector<double> lstm_input_scale(const NetworkConfig& c) {
+  if (!c.scales_inputs()) return {};
+  std::vector<double> s(static_cast<std::size_t>(c.observation_size), 1.0 / c.observation_scale);
+  s.insert(s.end(), static_cast<std::size_t>(c.action_size), 1.0 / c.action_scale);
+  return s;
 }
 
 }  // namespace
 
 ActorImpl::ActorImpl(const NetworkConfig& config) : config_(config) {
   check(config);
-  lstm = register_module("lstm", LstmCell(config.input_size(), config.lstm_size, config.gate_activation));
+  lstm = register_module("lstm", LstmCell(config.input_size(), config.lstm_size, config.gate_activation,
+                                          lstm_input_scale(config)));
   fc = register_module("fc", torch::nn::Linear(config.lstm_size, config.hidden_size));
   out = register_module("out", torch::nn::Linear(config.hidden_size, config.action_size));
   keras_init(fc);
@@ -186,7 +211,8 @@ torch::Tensor ActorImpl::step(const torch::Tensor& input, LstmState& state) {
 
 CriticImpl::CriticImpl(const NetworkConfig& config) : config_(config) {
   check(config);
-  lstm = register_module("lstm", LstmCell(config.input_size(), config.lstm_size, config.gate_activation));
+  lstm = register_module("lstm", LstmCell(config.input_size(), config.lstm_size, config.gate_activation,
+                                          lstm_input_scale(config)));
   fc = register_module("fc", torch::nn::Linear(config.lstm_size + config.action_size, config.hidden_size));
   out = register_module("out", torch::nn::Linear(config.hidden_size, 1));
   keras_init(fc);
@@ -198,7 +224,8 @@ torch::Tensor CriticImpl::features(const torch::Tensor& inputs, LstmState& state
 }
 
 torch::Tensor CriticImpl::head(const torch::Tensor& features, const torch::Tensor& actions) {
-  return out(torch::relu(fc(torch::cat({features, actions}, -1))));
+  const auto a = config_.action_scale != 1.0 ? actions * (1.0 / config_.action_scale) : actions;
+  return out(torch::relu(fc(torch::cat({features, a}, -1))));
 }
 
 torch::Tensor CriticImpl::forward(const torch::Tensor& inputs, const torch::Tensor& actions, LstmState& state) {

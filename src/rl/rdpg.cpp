@@ -75,6 +75,8 @@ void RdpgConfig::validate() const {
   at_least("lstm_size", lstm_size, 1);
   at_least("hidden_size", hidden_size, 1);
   if (output_init < 0.0) fail("rdpg.output_init must be >= 0, got {}", output_init);
+  positive("observation_scale", observation_scale);
+  positive("action_scale", action_scale);
   positive("actor_lr", actor_lr);
   positive("critic_lr", critic_lr);
   if (!(tau > 0.0 && tau <= 1.0)) fail("rdpg.tau must be in (0, 1], got {}", tau);
@@ -110,6 +112,8 @@ NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
   n.gate_activation = gate_activation;
   n.action_limit = env.action_limit();
   n.output_init = output_init;
+  n.observation_scale = observation_scale;
+  n.action_scale = action_scale;
   return n;
 }
 
@@ -134,6 +138,8 @@ std::string RdpgConfig::to_toml() const {
   i("hidden_size", hidden_size);
   str("gate_activation", rl::to_string(gate_activation));
   d("output_init", output_init);
+  d("observation_scale", observation_scale);
+  d("action_scale", action_scale);
   d("actor_lr", actor_lr);
   d("critic_lr", critic_lr);
   d("tau", tau);
@@ -200,6 +206,8 @@ const std::map<std::string, Setter>& setters() {
          c.gate_activation = parse_gate_activation(node_value<std::string>(n, "a string"));
        }},
       {"output_init", real(&RdpgConfig::output_init)},
+      {"observation_scale", real(&RdpgConfig::observation_scale)},
+      {"action_scale", real(&RdpgConfig::action_scale)},
       {"actor_lr", real(&RdpgConfig::actor_lr)},
       {"critic_lr", real(&RdpgConfig::critic_lr)},
       {"tau", real(&RdpgConfig::tau)},

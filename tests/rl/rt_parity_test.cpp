@@ -102,6 +102,37 @@ INSTANTIATE_TEST_SUITE_P(Gates, RtParity,
                                                               GateActivation::kSigmoid),
                                             ::testing::Values(0.0, 3e-3)));
 
+// An actor that scales its inputs (the lab presets: o / 0.05 lambda/D, a / 0.16 rad): the runtime applies the same
+// multipliers, through its input_scale fields, and the architecture line round-trips.
+TEST(RtParityScaled, InputScalingMatches) {
+  torch::manual_seed(7);
+  NetworkConfig n = paper_network(GateActivation::kHardSigmoidKeras, 0.0);
+  n.observation_scale = 0.2;
+  n.action_scale = 0.5;
+  EXPECT_EQ(NetworkConfig::parse(n.describe()).describe(), n.describe());
+  EXPECT_THAT(n.describe(), ::testing::HasSubstr("obs_scale=0.2 act_scale=0.5"));
+  Actor actor(n);
+  actor->eval();
+  const rt::Model model = rt::decode(rt::encode(to_runtime_model(actor)));
+  EXPECT_FLOAT_EQ(model.input_scale[0], 5.0f);
+  EXPECT_FLOAT_EQ(model.input_scale[3], 2.0f);
+  const Parity p = closed_loop_parity(actor, model, 2000);
+  EXPECT_LT(p.max_abs_diff, 1e-5);
+  EXPECT_GT(p.command_rms, 1e-4);
+  // The scaling is applied: the same weights without it give other commands.
+  Actor unscaled(paper_network(GateActivation::kHardSigmoidKeras, 0.0));
+  torch::NoGradGuard no_grad;
+  for (std::size_t i = 0; i < unscaled->parameters().size(); ++i) {
+    unscaled->parameters()[i].copy_(actor->parameters()[i]);
+  }
+  RlPolicy a(actor), b(unscaled);
+  Eigen::VectorXd o(2), prev = Eigen::VectorXd::Zero(2), ca(2), cb(2);
+  o << 0.3, -0.2;
+  a.act(o, prev, ca);
+  b.act(o, prev, cb);
+  EXPECT_GT((ca - cb).cwiseAbs().maxCoeff(), 1e-6);
+}
+
 TEST(RtExport, ModelMatchesTheActorsArchitecture) {
   torch::manual_seed(3);
   NetworkConfig n;

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include <torch/torch.h>
 
@@ -45,11 +46,20 @@ struct NetworkConfig {
   /// Output layers (actor and critic) are initialised U(-output_init, output_init), biases included, as in DDPG;
   /// 0 keeps the Keras default (Glorot-uniform weights, zero bias), which is the paper's.
   double output_init = 0.0;
+  /// The networks divide observations by observation_scale (lambda/D) and actions, as inputs, by action_scale (rad
+  /// RMS) before using them, so that inputs of a loop with small signals (the lab: ~0.05 lambda/D, 0.16 rad) are of
+  /// order one. 1 and 1 (the paper's, and the default) use them as they are.
+  double observation_scale = 1.0;
+  double action_scale = 1.0;
+
+  /// Whether observation_scale or action_scale is not 1.
+  bool scales_inputs() const { return observation_scale != 1.0 || action_scale != 1.0; }
 
   /// Inputs of the LSTMs: observation_size + action_size.
   std::int64_t input_size() const { return observation_size + action_size; }
 
-  /// One line, e.g. "obs=2 act=2 lstm=64 fc=64 gate=hard_sigmoid_keras limit=1"; equal strings mean compatible files.
+  /// One line, e.g. "obs=2 act=2 lstm=64 fc=64 gate=hard_sigmoid_keras limit=1", followed by
+  /// " obs_scale=.. act_scale=.." when inputs are scaled; equal strings mean compatible files.
   std::string describe() const;
 
   /// Inverse of describe() (output_init is not part of it and is left 0); throws aorl::Error on a malformed string.
@@ -73,7 +83,9 @@ struct LstmState {
 /// Initialisation follows Keras: Glorot-uniform W, orthogonal U, zero bias except 1 for the forget gate.
 class LstmCellImpl : public torch::nn::Module {
  public:
-  LstmCellImpl(std::int64_t input_size, std::int64_t hidden_size, GateActivation activation);
+  /// `input_scale` ([input], optional) multiplies every input before the cell uses it (a buffer, saved with it).
+  LstmCellImpl(std::int64_t input_size, std::int64_t hidden_size, GateActivation activation,
+               const std::vector<double>& input_scale = {});
 
   /// A zero state for `batch` sequences on the module's device.
   LstmState zero_state(std::int64_t batch) const;
@@ -92,6 +104,7 @@ class LstmCellImpl : public torch::nn::Module {
   torch::Tensor w_input;      ///< W, [4 hidden, input].
   torch::Tensor w_recurrent;  ///< U, [4 hidden, hidden].
   torch::Tensor bias;         ///< b, [4 hidden].
+  torch::Tensor input_scale;  ///< Multiplies x before W; undefined = 1.
 
  private:
   std::int64_t hidden_size_;

@@ -48,6 +48,8 @@ struct RdpgConfig {
   std::int64_t hidden_size = 64;   ///< Units of their fully connected layer.
   GateActivation gate_activation = GateActivation::kHardSigmoidKeras;  ///< LSTM recurrent gate activation.
   double output_init = 0.0;        ///< U(+-this) init of the output layers; 0 = Keras default (the paper's).
+  double observation_scale = 1.0;  ///< Networks read o_t / this (lambda/D); 1 = as is (the paper's).
+  double action_scale = 1.0;       ///< Networks read actions / this (rad RMS); 1 = as is (the paper's).
 
   // Optimisation (Table 2).
   double actor_lr = 1e-5;          ///< Adam learning rate of the actor.
