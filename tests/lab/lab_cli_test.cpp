@@ -110,10 +110,15 @@ TEST_F(LabCli, SimulateOnTheEmulatorRecordsTheBenchAndItsTelemetry) {
 TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
   if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
   const std::string prefix = unique("rl_");
-  ChildProcess emulator(AORL_BINARY, {"bench-emulator", "--scenario", "lab-vibrations", "--prefix", prefix, "--lockstep"},
+  // The bench stalls for 1 s once, in the first training episode (emulator frame 2800: after the ~2,700 frames of the
+  // gain search on the bench and the integrator's baseline episode).
+  ChildProcess emulator(AORL_BINARY,
+                        {"bench-emulator", "--scenario", "lab-vibrations", "--prefix", prefix, "--lockstep",
+                         "--stall-after", "2800", "--stall-seconds", "1"},
                         dir_ / "emulator.log");
   const auto train = dir_ / "train";
-  const auto r = run_aorl("train --scenario lab-vibrations --set loop.episode_length=100 --bench " + prefix +
+  const auto r = run_aorl("train --scenario lab-vibrations --set loop.episode_length=100 --set bench.timeout_s=0.2 "
+                          "--bench " + prefix +
                           " --episodes 3 --tune-seconds 5 --rdpg warmup_episodes=1 --rdpg train_steps_per_episode=4"
                           " --rdpg batch_size=4 --rdpg sequence_length=10 --rdpg burn_in=5 --rdpg eval_every=3"
                           " --rdpg eval_episodes=1 --rdpg critic_warmup_steps=0 --rdpg pretrain_steps=10 --out " +
@@ -122,9 +127,13 @@ TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
   std::ifstream in(train / "summary.json");
   const nlohmann::json summary = nlohmann::json::parse(in);
   EXPECT_EQ(summary.at("bench").at("prefix"), prefix);
-  EXPECT_EQ(summary.at("bench").at("timeouts"), 0);
+  // The stall paused training (timeouts, one outage) and cut one episode short; training then went on to the end.
+  EXPECT_GE(summary.at("bench").at("timeouts").get<int>(), 2) << r.output;
+  EXPECT_EQ(summary.at("bench").at("outages"), 1);
+  EXPECT_THAT(r.output, HasSubstr("training paused, corrector held"));
   EXPECT_EQ(summary.at("episodes"), 3);
-  EXPECT_EQ(summary.at("iterations"), 300);
+  EXPECT_GT(summary.at("iterations").get<int>(), 200);
+  EXPECT_LT(summary.at("iterations").get<int>(), 300);
   // The gain search, 3 training episodes and the evaluations all ran on the bench and were recorded.
   std::size_t recorded = 0;
   for (const auto& e : std::filesystem::directory_iterator(train / "bench_telemetry")) recorded += e.is_regular_file();
