@@ -172,8 +172,10 @@ std::optional<Figure> psd(const fs::path& dir, const fs::path& figures) {
   for (const auto& [file, label] : files) {
     const CsvInfo info = read_info(file);
     if (!has_column(info, "psd_x")) continue;
+    // The bound (aorl compare) as a dashed black line under the measured ones.
+    const std::string style = file.stem() == "psd_bound" ? " dt 2 lw 2 lc rgb 'black'" : "";
     plot += (plot.empty() ? "plot " : ", ") + gp_quote(file) +
-            " using ($1 > 0 ? $1 : 1/0):'psd_x' with lines title " + gp_quote(label);
+            " using ($1 > 0 ? $1 : 1/0):'psd_x' with lines" + style + " title " + gp_quote(label);
     f.series.push_back(label);
     f.points += info.first_column.size() - 1;  // the 0 Hz bin is not drawn
   }
