@@ -26,10 +26,12 @@ namespace aorl::cli {
 
 namespace {
 
-// The first logged evaluation at or below `target` (lambda/D): {iterations, wall_s}, or nulls.
-nlohmann::json first_below(const std::vector<rl::EpisodeLog>& log, double target) {
+// The first logged evaluation (episode RMS, or settled RMS with `settled`) at or below `target` (lambda/D):
+// {iterations, episode, wall_s}, or nulls.
+nlohmann::json first_below(const std::vector<rl::EpisodeLog>& log, double target, bool settled = false) {
   for (const auto& row : log) {
-    if (row.eval_rms_lambda_d >= 0.0 && row.eval_rms_lambda_d <= target) {
+    const double rms = settled ? row.eval_settled_rms_lambda_d : row.eval_rms_lambda_d;
+    if (rms >= 0.0 && rms <= target) {
       return {{"iterations", row.iterations}, {"episode", row.episode}, {"wall_s", row.wall_s}};
     }
   }
@@ -131,9 +133,12 @@ void add_train(CLI::App& app) {
 
     rl::Rdpg learner(config, env);
     control::Integrator integrator(search.gain);
-    const double baseline = rl::evaluate_rms(env, integrator, learner.eval_seeds());
-    std::printf("integrator (g=%.3f) on the %lld evaluation episodes: RMS %.4f lambda/D\n", search.gain,
-                static_cast<long long>(config.eval_episodes), baseline);
+    const rl::EvaluationRms reference = rl::evaluate(env, integrator, learner.eval_seeds(),
+                                                     static_cast<std::size_t>(config.eval_settle_frames));
+    const double baseline = reference.rms, settled_baseline = reference.rms_settled;
+    std::printf("integrator (g=%.3f) on the %lld evaluation episodes: RMS %.4f lambda/D (%.4f after %lld frames)\n",
+                search.gain, static_cast<long long>(config.eval_episodes), baseline, settled_baseline,
+                static_cast<long long>(config.eval_settle_frames));
 
     rl::TrainOptions train;
     train.output_dir = dir;
@@ -141,8 +146,9 @@ void add_train(CLI::App& app) {
     train.on_episode = [&](const rl::EpisodeLog& row) {
       const std::string eval =
           row.eval_rms_lambda_d >= 0.0
-              ? fmt::format(", eval {:.4f} ({:.2f}x the integrator)", row.eval_rms_lambda_d,
-                            baseline / row.eval_rms_lambda_d)
+              ? fmt::format(", eval {:.4f} ({:.2f}x the integrator), settled {:.4f} ({:.2f}x)", row.eval_rms_lambda_d,
+                            baseline / row.eval_rms_lambda_d, row.eval_settled_rms_lambda_d,
+                            settled_baseline / row.eval_settled_rms_lambda_d)
               : std::string{};
       std::printf("episode %lld/%lld, %lld frames, %.0f s: rms %.4f lambda/D%s\n", static_cast<long long>(row.episode + 1),
                   static_cast<long long>(config.episodes), static_cast<long long>(row.iterations), row.wall_s,
@@ -164,7 +170,8 @@ void add_train(CLI::App& app) {
     std::signal(SIGTERM, SIG_DFL);
 
     // Summary: the final policy beside the integrator on the same evaluation episodes, and the milestones.
-    const double final_rms = learner.evaluate();
+    const rl::EvaluationRms final_eval = learner.evaluation();
+    const double final_rms = final_eval.rms;
     double best = -1.0;
     std::int64_t best_iterations = 0;
     for (const auto& row : learner.log) {
@@ -186,6 +193,12 @@ void add_train(CLI::App& app) {
         {"beats_integrator", first_below(learner.log, baseline)},
         {"reaches_6x", first_below(learner.log, baseline / 6.0)},
         {"reaches_10x", first_below(learner.log, baseline / 10.0)},
+        {"rms_rl_settled", final_eval.rms_settled},
+        {"rms_integrator_settled", settled_baseline},
+        {"ratio_settled", settled_baseline / final_eval.rms_settled},
+        {"settle_frames", config.eval_settle_frames},
+        {"reaches_6x_settled", first_below(learner.log, settled_baseline / 6.0, true)},
+        {"reaches_10x_settled", first_below(learner.log, settled_baseline / 10.0, true)},
         {"completed", completed},
         {"stopped_by", completed ? "" : (g_stop_signal != 0 ? "signal" : "time budget")},
         {"episodes", learner.counters.episode},

@@ -120,13 +120,14 @@ Figure render_script(const fs::path& figures, const std::string& stem, const std
   return f;
 }
 
-std::optional<double> integrator_rms(const fs::path& dir) {
+// The first number under one of `keys` in DIR/summary.json or DIR/evaluate/summary.json.
+std::optional<double> summary_number(const fs::path& dir, std::initializer_list<const char*> keys) {
   for (const fs::path& file : {dir / "summary.json", dir / "evaluate" / "summary.json"}) {
     if (!fs::exists(file)) continue;
     std::ifstream in(file);
     const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
     if (j.is_discarded()) continue;
-    for (const char* key : {"integrator_rms", "rms_integrator"}) {
+    for (const char* key : keys) {
       if (j.contains(key) && j[key].is_number()) return j[key].get<double>();
     }
   }
@@ -154,9 +155,20 @@ std::optional<Figure> training_curve(const fs::path& dir, const fs::path& figure
             "with points pt 9 ps 1.2 lc rgb '#d62728' title 'RL, evaluation (no exploration)'";
     f.series.push_back("RL, evaluation");
   }
-  if (const auto rms = integrator_rms(dir)) {
+  if (has_column(info, "eval_settled_rms_lambda_d")) {
+    plot += ", " + gp_quote(log) +
+            " using 'iterations':(column('eval_settled_rms_lambda_d') > 0 ? column('eval_settled_rms_lambda_d') : "
+            "1/0) with points pt 6 ps 1.2 lc rgb '#9467bd' title 'RL, evaluation after the start-up (settled)'";
+    f.series.push_back("RL, evaluation, settled");
+  }
+  if (const auto rms = summary_number(dir, {"integrator_rms", "rms_integrator"})) {
     plot += fmt::format(", {} with lines dt 2 lw 2 lc rgb '#2ca02c' title 'optimal integrator ({:.3f})'", *rms, *rms);
     f.series.push_back("optimal integrator");
+  }
+  if (const auto rms = summary_number(dir, {"rms_integrator_settled"})) {
+    plot += fmt::format(", {} with lines dt 3 lw 2 lc rgb '#8c564b' title 'optimal integrator, settled ({:.3f})'",
+                        *rms, *rms);
+    f.series.push_back("optimal integrator, settled");
   }
   Figure rendered = render_script(figures, "training_curve", "Training curve", body + plot + "\n");
   rendered.series = f.series;

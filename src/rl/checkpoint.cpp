@@ -171,7 +171,9 @@ std::vector<EpisodeLog> parse_log(const std::string& text, const std::filesystem
     std::stringstream cells(line);
     std::string cell;
     while (std::getline(cells, cell, ',')) f.push_back(cell);
-    if (f.size() != 14) fail("{}: corrupt training log in checkpoint", file.string());
+    // 15 fields; 14 in checkpoints written before the settled evaluation column (it is then -1, "not measured").
+    if (f.size() != 14 && f.size() != 15) fail("{}: corrupt training log in checkpoint", file.string());
+    const bool settled = f.size() == 15;
     EpisodeLog r;
     try {
       r.episode = std::stoll(f[0]);
@@ -187,7 +189,8 @@ std::vector<EpisodeLog> parse_log(const std::string& text, const std::filesystem
       r.actor_loss = std::stod(f[10]);
       r.q_mean = std::stod(f[11]);
       r.eval_rms_lambda_d = std::stod(f[12]);
-      r.wall_s = std::stod(f[13]);
+      if (settled) r.eval_settled_rms_lambda_d = std::stod(f[13]);
+      r.wall_s = std::stod(f[settled ? 14 : 13]);
     } catch (const std::exception&) {
       fail("{}: corrupt training log in checkpoint", file.string());
     }

@@ -45,11 +45,12 @@ void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
   for (std::int64_t i = 0; i < A; ++i) action[i] = p[i];
 }
 
-double evaluate_rms(loop::Environment& env, control::Controller& controller, const std::vector<std::uint64_t>& seeds) {
+EvaluationRms evaluate(loop::Environment& env, control::Controller& controller, const std::vector<std::uint64_t>& seeds,
+                       std::size_t settle_frames) {
   const auto A = static_cast<Eigen::Index>(env.action_size());
   Eigen::VectorXd previous(A), action(A), observation;
-  double squared = 0.0;
-  std::size_t frames = 0;
+  double squared = 0.0, settled_squared = 0.0;
+  std::size_t frames = 0, settled_frames = 0;
   for (const auto seed : seeds) {
     observation = env.reset(seed);
     controller.reset();
@@ -59,12 +60,23 @@ double evaluate_rms(loop::Environment& env, control::Controller& controller, con
       const auto& step = env.step(action);
       squared += step.residual.squaredNorm();
       ++frames;
+      if (t >= settle_frames) {  // frame t + 1 of the episode
+        settled_squared += step.residual.squaredNorm();
+        ++settled_frames;
+      }
       previous = step.applied.size() == A ? step.applied : action;
       observation = step.observation;
       if (step.done) break;
     }
   }
-  return frames > 0 ? std::sqrt(squared / static_cast<double>(frames)) : 0.0;
+  EvaluationRms r;
+  if (frames > 0) r.rms = std::sqrt(squared / static_cast<double>(frames));
+  if (settled_frames > 0) r.rms_settled = std::sqrt(settled_squared / static_cast<double>(settled_frames));
+  return r;
+}
+
+double evaluate_rms(loop::Environment& env, control::Controller& controller, const std::vector<std::uint64_t>& seeds) {
+  return evaluate(env, controller, seeds, 0).rms;
 }
 
 }  // namespace aorl::rl

@@ -98,6 +98,7 @@ void RdpgConfig::validate() const {
   at_least("critic_warmup_steps", critic_warmup_steps, 0);
   at_least("eval_every", eval_every, 0);
   at_least("eval_episodes", eval_episodes, 1);
+  at_least("eval_settle_frames", eval_settle_frames, 0);
   at_least("checkpoint_every", checkpoint_every, 0);
   at_least("threads", threads, 1);
 }
@@ -164,6 +165,7 @@ std::string RdpgConfig::to_toml() const {
   i("critic_warmup_steps", critic_warmup_steps);
   i("eval_every", eval_every);
   i("eval_episodes", eval_episodes);
+  i("eval_settle_frames", eval_settle_frames);
   i("checkpoint_every", checkpoint_every);
   s += fmt::format("seed = {}\n", seed);
   i("threads", threads);
@@ -235,6 +237,7 @@ const std::map<std::string, Setter>& setters() {
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
       {"eval_every", integer(&RdpgConfig::eval_every)},
       {"eval_episodes", integer(&RdpgConfig::eval_episodes)},
+      {"eval_settle_frames", integer(&RdpgConfig::eval_settle_frames)},
       {"checkpoint_every", integer(&RdpgConfig::checkpoint_every)},
       {"seed", integer(&RdpgConfig::seed)},
       {"threads", integer(&RdpgConfig::threads)},
@@ -322,14 +325,15 @@ void configure_runtime(int threads) {
 
 std::string episode_log_header() {
   return "episode,iterations,train_steps,collector,sigma_rad,length,runaway,rms_lambda_d,return,critic_loss,"
-         "actor_loss,q_mean,eval_rms_lambda_d,wall_s";
+         "actor_loss,q_mean,eval_rms_lambda_d,eval_settled_rms_lambda_d,wall_s";
 }
 
 std::string episode_log_row(const EpisodeLog& r) {
   // Shortest round-trip form of every number, so that the log restored from a checkpoint is exact.
-  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{}", r.episode, r.iterations, r.train_steps, r.collector,
-                     r.sigma_rad, r.length, r.runaway ? 1 : 0, r.rms_lambda_d, r.episode_return, r.critic_loss,
-                     r.actor_loss, r.q_mean, r.eval_rms_lambda_d, r.wall_s);
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", r.episode, r.iterations, r.train_steps,
+                     r.collector, r.sigma_rad, r.length, r.runaway ? 1 : 0, r.rms_lambda_d, r.episode_return,
+                     r.critic_loss, r.actor_loss, r.q_mean, r.eval_rms_lambda_d, r.eval_settled_rms_lambda_d,
+                     r.wall_s);
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -595,9 +599,11 @@ std::vector<std::uint64_t> Rdpg::eval_seeds() const {
   return seeds;
 }
 
-double Rdpg::evaluate() {
+double Rdpg::evaluate() { return evaluation().rms; }
+
+EvaluationRms Rdpg::evaluation() {
   RlPolicy policy(actor);
-  return evaluate_rms(env, policy, eval_seeds());
+  return rl::evaluate(env, policy, eval_seeds(), static_cast<std::size_t>(config.eval_settle_frames));
 }
 
 EpisodeLog Rdpg::train_episode() {
@@ -650,7 +656,11 @@ EpisodeLog Rdpg::train_episode() {
   }
 
   // evaluate
-  if (config.eval_every > 0 && counters.episode % config.eval_every == 0) row.eval_rms_lambda_d = evaluate();
+  if (config.eval_every > 0 && counters.episode % config.eval_every == 0) {
+    const EvaluationRms e = evaluation();
+    row.eval_rms_lambda_d = e.rms;
+    row.eval_settled_rms_lambda_d = e.rms_settled;
+  }
 
   counters.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   row.iterations = counters.iterations;

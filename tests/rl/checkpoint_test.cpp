@@ -5,6 +5,7 @@
 #include <fstream>
 #include <random>
 
+#include "aorl/control/integrator.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/rdpg.hpp"
@@ -221,6 +222,15 @@ TEST(Policy, LoadedPolicyActsLikeTheActor) {
   RlPolicy live(a.actor);
   std::vector<std::uint64_t> seeds{1, 2};
   EXPECT_EQ(evaluate_rms(env, loaded, seeds), evaluate_rms(env, live, seeds));
+  // The settled RMS leaves out the first frames of each episode: with none left out it is the whole RMS, and a
+  // start-up larger than the steady state makes it smaller.
+  const EvaluationRms all = evaluate(env, live, seeds, 0);
+  EXPECT_EQ(all.rms, all.rms_settled);
+  EXPECT_EQ(all.rms, evaluate_rms(env, live, seeds));
+  control::OpenLoop open;
+  const EvaluationRms late = evaluate(env, open, seeds, env.episode_length() - 1);  // the last frame only
+  EXPECT_GT(late.rms_settled, 0.0);
+  EXPECT_NE(late.rms_settled, late.rms);
   // act() runs the LSTM one step at a time and reset() clears its memory.
   Eigen::VectorXd o(2), prev(2), a1(2), a2(2);
   o << 0.1, -0.2;

@@ -25,6 +25,7 @@
 #include "aorl/loop/environment.hpp"
 #include "aorl/rl/exploration.hpp"
 #include "aorl/rl/networks.hpp"
+#include "aorl/rl/policy.hpp"
 #include "aorl/rl/replay.hpp"
 
 namespace aorl::rl {
@@ -89,6 +90,9 @@ struct RdpgConfig {
   // Evaluation and bookkeeping (not in the paper).
   std::int64_t eval_every = 0;     ///< Run noise-free evaluation episodes every this many episodes; 0 = never.
   std::int64_t eval_episodes = 1;  ///< Evaluation episodes each time (fixed seeds, the same every time).
+  /// The settled evaluation RMS leaves out these first frames of each evaluation episode (the start from a flat
+  /// corrector and an empty controller memory, which dominates a 500-frame RMS of a good controller).
+  std::int64_t eval_settle_frames = 50;
   std::int64_t checkpoint_every = 10;  ///< Write a checkpoint every this many episodes (and at the end); 0 = end.
   std::uint64_t seed = 1;          ///< Seeds network initialisation, exploration, replay sampling and episodes.
   int threads = 1;                 ///< torch::set_num_threads; 1 gives bit-identical reruns and is fastest here.
@@ -149,6 +153,7 @@ struct EpisodeLog {
   double actor_loss = 0.0;       ///< Mean over this episode's training steps.
   double q_mean = 0.0;           ///< Mean over this episode's training steps.
   double eval_rms_lambda_d = -1.0;  ///< Noise-free evaluation RMS, lambda/D; negative when not evaluated.
+  double eval_settled_rms_lambda_d = -1.0;  ///< The same after the first eval_settle_frames of each episode.
   double wall_s = 0.0;           ///< Wall time since the start of training (resumed runs continue the count).
 };
 
@@ -211,6 +216,9 @@ class Rdpg {
 
   /// Residual RMS (lambda/D) of noise-free episodes of the current policy on config.eval_episodes fixed seeds.
   double evaluate();
+
+  /// The same, with the RMS after the first config.eval_settle_frames of each episode.
+  EvaluationRms evaluation();
 
   /// The environment seeds of the evaluation episodes (to evaluate other controllers on the same realizations).
   std::vector<std::uint64_t> eval_seeds() const;
