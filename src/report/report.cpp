@@ -194,6 +194,7 @@ std::optional<Figure> psd(const fs::path& dir, const fs::path& figures) {
   if (plot.empty()) return std::nullopt;
   const std::string body =
       "set logscale xy\nset format y '10^{%T}'\nset xlabel 'Frequency (Hz)'\nset xrange [*:*] noextend\n"
+      "set key outside right top box\n"
       "set ylabel 'PSD of the x residual (({/Symbol l}/D)^2/Hz)'\n";
   Figure rendered = render_script(figures, "psd", "Residual temporal PSD, x (Welch)", body + plot + "\n");
   rendered.series = f.series;
@@ -235,6 +236,11 @@ std::optional<Figure> rms_vs_frequency(const fs::path& dir, const fs::path& figu
     std::string label = key;
     for (const auto& [k, l] : known_series()) {
       if (k == key) label = l;
+    }
+    // The sweep's integrator has a fixed gain (the paper's 0.6), not the optimal one.
+    if (key == "integrator") {
+      const auto gain = summary_number(dir, {"gain"});
+      label = gain ? fmt::format("integrator (g = {:.3g})", *gain) : "integrator";
     }
     plot += (plot.empty() ? "plot " : ", ") + gp_quote(file) + " using 'frequency_hz':'" + column +
             "' with linespoints pt 7 title " + gp_quote(label);
