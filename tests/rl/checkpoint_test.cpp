@@ -116,18 +116,18 @@ TEST(Checkpoint, ResumeGivesTheSameResultAsAnUninterruptedRun) {
   TempDir dir;
   ToyEnvironment env_a(toy());
   Rdpg a(small(5), env_a);
-  a.train({dir.path() / "straight", false, {}});
+  a.train({dir.path() / "straight", false, {}, {}});
 
   {
     ToyEnvironment env(toy());
     auto interrupted = small(5);
     interrupted.episodes = 3;  // stops after episode 3, as a killed run would after its last checkpoint
     Rdpg first(interrupted, env);
-    first.train({dir.path() / "resumed", false, {}});
+    first.train({dir.path() / "resumed", false, {}, {}});
   }
   ToyEnvironment env_c(toy());
   Rdpg c(small(5), env_c);
-  c.train({dir.path() / "resumed", true, {}});
+  c.train({dir.path() / "resumed", true, {}, {}});
   EXPECT_EQ(c.counters.episode, 5);
   expect_same_parameters(*a.actor, *c.actor);
   expect_same_parameters(*a.critic, *c.critic);
