@@ -1,7 +1,5 @@
 // End-to-end runs of the aorl command-line tool, as a user would type them.
 
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -11,26 +9,14 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "../support/command.hpp"
+
 namespace {
 
 using ::testing::HasSubstr;
 
-struct Result {
-  int status = -1;
-  std::string output;  // standard output and standard error
-};
-
-Result run(const std::string& args) {
-  const std::string command = std::string(AORL_BINARY) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buffer{};
-  while (std::fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using aorl::test_support::CommandResult;
+using aorl::test_support::run_aorl;
 
 std::filesystem::path fresh_dir(const std::string& name) {
   const auto dir = std::filesystem::temp_directory_path() / ("aorl_cli_" + name);
@@ -52,16 +38,16 @@ std::string read_text(const std::filesystem::path& file) {
 
 TEST(Cli, EverySubcommandHasHelp) {
   for (const char* sub : {"simulate", "tune-integrator", "calibrate", "scenario"}) {
-    const Result r = run(std::string(sub) + " --help");
+    const CommandResult r = run_aorl(std::string(sub) + " --help");
     EXPECT_EQ(r.status, 0) << sub;
     EXPECT_THAT(r.output, HasSubstr("--")) << sub;
   }
-  EXPECT_EQ(run("--help").status, 0);
+  EXPECT_EQ(run_aorl("--help").status, 0);
 }
 
 TEST(Cli, TuneThenSimulateVibrations) {
   const auto dir = fresh_dir("vib");
-  const Result tune = run("tune-integrator --scenario vibrations --seconds 0.5 --out " + (dir / "tune").string());
+  const CommandResult tune = run_aorl("tune-integrator --scenario vibrations --seconds 0.5 --out " + (dir / "tune").string());
   ASSERT_EQ(tune.status, 0) << tune.output;
   const auto t = read_json(dir / "tune" / "summary.json");
   const double gain = t.at("gain").get<double>();
@@ -69,7 +55,7 @@ TEST(Cli, TuneThenSimulateVibrations) {
   EXPECT_LT(gain, 0.618);
   EXPECT_GT(t.at("rms").get<double>(), 0.0);
 
-  const Result sim = run("simulate --scenario vibrations --seconds 1 --seed 4 --gain " + std::to_string(gain) +
+  const CommandResult sim = run_aorl("simulate --scenario vibrations --seconds 1 --seed 4 --gain " + std::to_string(gain) +
                          " --out " + (dir / "sim").string());
   ASSERT_EQ(sim.status, 0) << sim.output;
   const auto s = read_json(dir / "sim" / "summary.json");
@@ -88,13 +74,13 @@ TEST(Cli, TuneThenSimulateVibrations) {
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 1001);
 
   // The open loop leaves the full disturbance: the integrator must do better.
-  const Result open = run("simulate --scenario vibrations --seconds 1 --seed 4 --controller none --out " +
+  const CommandResult open = run_aorl("simulate --scenario vibrations --seconds 1 --seed 4 --controller none --out " +
                           (dir / "open").string());
   ASSERT_EQ(open.status, 0) << open.output;
   EXPECT_GT(read_json(dir / "open" / "summary.json").at("rms").get<double>(), 1.3 * rms);
 
   // The resolved scenario reruns to the same numbers.
-  const Result again = run("simulate --scenario " + (dir / "sim" / "scenario.toml").string() +
+  const CommandResult again = run_aorl("simulate --scenario " + (dir / "sim" / "scenario.toml").string() +
                            " --seconds 1 --seed 4 --gain " + std::to_string(gain) + " --out " +
                            (dir / "again").string());
   ASSERT_EQ(again.status, 0) << again.output;
@@ -103,7 +89,7 @@ TEST(Cli, TuneThenSimulateVibrations) {
 
 TEST(Cli, CalibrateWritesTheSensorResponse) {
   const auto dir = fresh_dir("cal");
-  const Result r = run("calibrate --scenario vibrations --tilts 0,0.5,1,2 --out " + dir.string());
+  const CommandResult r = run_aorl("calibrate --scenario vibrations --tilts 0,0.5,1,2 --out " + dir.string());
   ASSERT_EQ(r.status, 0) << r.output;
   const std::string csv = read_text(dir / "calibration.csv");
   EXPECT_THAT(csv, HasSubstr("tilt_x,tilt_y,cog_x,cog_y"));
@@ -122,34 +108,34 @@ TEST(Cli, CalibrateWritesTheSensorResponse) {
 
 TEST(Cli, BadInputIsAClearError) {
   const auto dir = fresh_dir("bad");
-  Result r = run("simulate --scenario vibrations --set loop.lag_frame=2 --out " + dir.string());
+  CommandResult r = run_aorl("simulate --scenario vibrations --set loop.lag_frame=2 --out " + dir.string());
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.output, HasSubstr("loop.lag_frame"));
-  r = run("simulate --scenario nosuch --out " + dir.string());
+  r = run_aorl("simulate --scenario nosuch --out " + dir.string());
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.output, HasSubstr("nosuch"));
-  r = run("simulate --scenario vibrations --set loop.rate_hz=fast --out " + dir.string());
+  r = run_aorl("simulate --scenario vibrations --set loop.rate_hz=fast --out " + dir.string());
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.output, HasSubstr("loop.rate_hz"));
   EXPECT_THAT(r.output, HasSubstr("fast"));
-  r = run("calibrate --tilts 1,x --out " + dir.string());
+  r = run_aorl("calibrate --tilts 1,x --out " + dir.string());
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.output, HasSubstr("'x'"));
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "broken.toml") << "[loop]\nrate_hz = \n";
-  r = run("simulate --scenario " + (dir / "broken.toml").string() + " --out " + dir.string());
+  r = run_aorl("simulate --scenario " + (dir / "broken.toml").string() + " --out " + dir.string());
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.output, HasSubstr("broken.toml:2"));
 }
 
 TEST(Cli, ScenarioShowAndKeys) {
-  Result r = run("scenario show --scenario powerlaw --set disturbance.power_law.rms=0.5");
+  CommandResult r = run_aorl("scenario show --scenario powerlaw --set disturbance.power_law.rms=0.5");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("rms = 0.5"));
-  r = run("scenario keys");
+  r = run_aorl("scenario keys");
   ASSERT_EQ(r.status, 0);
   EXPECT_THAT(r.output, HasSubstr("loop.lag_frames = 3"));
-  r = run("scenario list");
+  r = run_aorl("scenario list");
   EXPECT_THAT(r.output, HasSubstr("varying-vibration"));
 }
 

@@ -3,9 +3,7 @@
 
 #ifdef AORL_HAVE_TORCH
 
-#include <array>
 #include <chrono>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -13,6 +11,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+
+#include "../support/command.hpp"
 
 #include "aorl/rl/checkpoint.hpp"
 #include "aorl/rl/networks.hpp"
@@ -22,22 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-struct Result {
-  int status = -1;
-  std::string output;
-};
-
-Result run(const std::string& args) {
-  const std::string command = std::string(AORL_BINARY) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buffer{};
-  while (std::fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using aorl::test_support::CommandResult;
+using aorl::test_support::run_aorl;
 
 nlohmann::json read_json(const fs::path& file) {
   std::ifstream in(file);
@@ -71,11 +57,11 @@ TEST(CliRuntime, SimulateWithBothRuntimesAgrees) {
   const auto dir = fresh_dir("simulate");
   const fs::path policy = make_policy(dir);
   // No policy.aorlrt yet: --runtime rt exports on the fly.
-  const Result rt = run("simulate --controller rl --runtime rt --policy " + policy.string() +
+  const CommandResult rt = run_aorl("simulate --controller rl --runtime rt --policy " + policy.string() +
                         " --seconds 1 --out " + (dir / "rt").string());
   ASSERT_EQ(rt.status, 0) << rt.output;
   EXPECT_FALSE(fs::exists(policy / "policy.aorlrt"));
-  const Result torch = run("simulate --controller rl --policy " + policy.string() + " --seconds 1 --out " +
+  const CommandResult torch = run_aorl("simulate --controller rl --policy " + policy.string() + " --seconds 1 --out " +
                            (dir / "torch").string());
   ASSERT_EQ(torch.status, 0) << torch.output;
   const auto a = read_json(dir / "rt" / "summary.json");
@@ -87,11 +73,11 @@ TEST(CliRuntime, SimulateWithBothRuntimesAgrees) {
   EXPECT_NEAR(a.at("rms").get<double>(), b.at("rms").get<double>(), 1e-4 * b.at("rms").get<double>());
 
   // After `aorl export` the file is used.
-  const Result exported = run("export --policy " + policy.string());
+  const CommandResult exported = run_aorl("export --policy " + policy.string());
   ASSERT_EQ(exported.status, 0) << exported.output;
   EXPECT_THAT(exported.output, HasSubstr("lstm=64 fc=64 gate=hard_sigmoid_keras"));
   ASSERT_TRUE(fs::exists(policy / "policy.aorlrt"));
-  const Result again = run("simulate --controller rl --runtime rt --policy " + policy.string() +
+  const CommandResult again = run_aorl("simulate --controller rl --runtime rt --policy " + policy.string() +
                            " --seconds 1 --out " + (dir / "rt2").string());
   ASSERT_EQ(again.status, 0) << again.output;
   const auto c = read_json(dir / "rt2" / "summary.json");
@@ -100,26 +86,26 @@ TEST(CliRuntime, SimulateWithBothRuntimesAgrees) {
 
   // A policy.pt newer than its runtime file (trained further) makes the file stale: exported on the fly again.
   fs::last_write_time(policy / "policy.pt", fs::last_write_time(policy / "policy.aorlrt") + std::chrono::seconds(5));
-  const Result stale = run("simulate --controller rl --runtime rt --policy " + policy.string() +
+  const CommandResult stale = run_aorl("simulate --controller rl --runtime rt --policy " + policy.string() +
                            " --seconds 0.2 --out " + (dir / "rt_stale").string());
   ASSERT_EQ(stale.status, 0) << stale.output;
   EXPECT_THAT(read_json(dir / "rt_stale" / "summary.json").at("policy_source").get<std::string>(),
               HasSubstr("exported on the fly"));
 
   // The runtime file alone is enough for --runtime rt.
-  const Result file_only = run("simulate --controller rl --runtime rt --policy " + (policy / "policy.aorlrt").string() +
+  const CommandResult file_only = run_aorl("simulate --controller rl --runtime rt --policy " + (policy / "policy.aorlrt").string() +
                                " --seconds 0.2 --out " + (dir / "rt3").string());
   EXPECT_EQ(file_only.status, 0) << file_only.output;
 }
 
 TEST(CliRuntime, EvaluateThroughTheRuntime) {
-  if (run("--help").output.find("evaluate") == std::string::npos) GTEST_SKIP() << "built without `aorl evaluate`";
+  if (run_aorl("--help").output.find("evaluate") == std::string::npos) GTEST_SKIP() << "built without `aorl evaluate`";
   const auto dir = fresh_dir("evaluate");
   const fs::path policy = make_policy(dir);
-  const Result rt = run("evaluate --runtime rt --policy " + policy.string() +
+  const CommandResult rt = run_aorl("evaluate --runtime rt --policy " + policy.string() +
                         " --seconds 0.5 --tune-seconds 0.2 --out " + (dir / "rt").string());
   ASSERT_EQ(rt.status, 0) << rt.output;
-  const Result torch = run("evaluate --policy " + policy.string() + " --seconds 0.5 --tune-seconds 0.2 --out " +
+  const CommandResult torch = run_aorl("evaluate --policy " + policy.string() + " --seconds 0.5 --tune-seconds 0.2 --out " +
                            (dir / "torch").string());
   ASSERT_EQ(torch.status, 0) << torch.output;
   const auto a = read_json(dir / "rt" / "summary.json");
@@ -133,7 +119,7 @@ TEST(CliRuntime, EvaluateThroughTheRuntime) {
 TEST(CliRuntime, LatencyWritesItsReport) {
   const auto dir = fresh_dir("latency");
   const fs::path policy = make_policy(dir);
-  const Result r = run("latency --policy " + policy.string() + " --steps 3000 --warmup 200 --out " +
+  const CommandResult r = run_aorl("latency --policy " + policy.string() + " --steps 3000 --warmup 200 --out " +
                        (dir / "lat").string());
   ASSERT_EQ(r.status, 0) << r.output;
   const auto j = read_json(dir / "lat" / "latency.json");
@@ -151,19 +137,19 @@ TEST(CliRuntime, LatencyWritesItsReport) {
 TEST(CliRuntime, BadInputsAreClearErrors) {
   const auto dir = fresh_dir("bad");
   const fs::path policy = make_policy(dir);
-  const Result no_policy = run("simulate --controller rl --out " + (dir / "x").string());
+  const CommandResult no_policy = run_aorl("simulate --controller rl --out " + (dir / "x").string());
   EXPECT_EQ(no_policy.status, 2) << no_policy.output;
   EXPECT_THAT(no_policy.output, HasSubstr("--policy"));
-  const Result bad_runtime = run("simulate --controller rl --runtime onnx --policy " + policy.string() + " --out " +
+  const CommandResult bad_runtime = run_aorl("simulate --controller rl --runtime onnx --policy " + policy.string() + " --out " +
                                  (dir / "x").string());
   EXPECT_NE(bad_runtime.status, 0);
   {
     std::ofstream(policy / "policy.aorlrt") << "not a runtime file";
   }
-  const Result corrupt = run("simulate --controller rl --runtime rt --policy " + (policy / "policy.aorlrt").string() +
+  const CommandResult corrupt = run_aorl("simulate --controller rl --runtime rt --policy " + (policy / "policy.aorlrt").string() +
                              " --out " + (dir / "x").string());
   EXPECT_EQ(corrupt.status, 2) << corrupt.output;
-  const Result missing = run("export --policy " + (dir / "nothing").string());
+  const CommandResult missing = run_aorl("export --policy " + (dir / "nothing").string());
   EXPECT_EQ(missing.status, 2) << missing.output;
 }
 

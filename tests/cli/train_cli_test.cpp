@@ -2,8 +2,10 @@
 // must be the one of an uninterrupted run, episode by episode.
 
 #include <signal.h>
+#include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <thread>
@@ -12,14 +14,13 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "../lab/lab_test_support.hpp"
+#include "../support/command.hpp"
+#include "aorl/lab/experiments.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using aorl::lab::testing::run_aorl;
-using aorl::lab::testing::spawn_aorl;
-using aorl::lab::testing::wait_child;
+using aorl::test_support::run_aorl;
 
 // A small training on the optics tip/tilt loop: 100-frame episodes, a few short training steps each.
 std::vector<std::string> train_args(int episodes, const fs::path& out) {
@@ -67,14 +68,13 @@ TEST(TrainCli, StoppedBySigtermThenResumedEqualsAnUninterruptedRun) {
 
   // Stop a long run once it has logged two episodes.
   const fs::path stopped = root / "stopped";
-  const pid_t pid = spawn_aorl(train_args(1000, stopped), root / "stopped.log");
+  aorl::lab::ChildProcess training(AORL_BINARY, train_args(1000, stopped), root / "stopped.log");
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
   while (log_rows(stopped) < 2 && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   ASSERT_GE(log_rows(stopped), 2u) << "no training progress in 120 s";
-  ::kill(pid, SIGTERM);
-  EXPECT_EQ(wait_child(pid, std::chrono::seconds(120)), 128 + SIGTERM);
+  EXPECT_EQ(training.stop(120.0), 128 + SIGTERM);  // SIGTERM, and up to 120 s to finish the episode
   const nlohmann::json s = read_json(stopped / "summary.json");
   EXPECT_FALSE(s.at("completed").get<bool>());
   const int k = s.at("episodes").get<int>();

@@ -17,13 +17,14 @@
 #include "aorl/lab/experiments.hpp"
 #include "aorl/lab/stream.hpp"
 #include "aorl/loop/closed_loop.hpp"
+#include "../support/command.hpp"
 #include "lab_test_support.hpp"
 
 namespace aorl::lab {
 namespace {
 
 using ::testing::HasSubstr;
-using testing::run_aorl;
+using test_support::run_aorl;
 
 class LabCli : public testing::StreamFolder {};
 

@@ -1,12 +1,10 @@
 #pragma once
-// Shared pieces of the lab tests: a private stream folder per test, unique stream names, running the aorl binary.
+// Shared pieces of the lab tests: a private stream folder per test, unique stream names, waiting for a forked child.
 
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <array>
 #include <chrono>
-#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -35,40 +33,6 @@ class StreamFolder : public ::testing::Test {
   std::string unique(const std::string& stem) const { return stem + std::to_string(::getpid()) + "_"; }
   std::filesystem::path dir_;
 };
-
-struct CommandResult {
-  int status = -1;
-  std::string output;
-};
-
-/// Runs the aorl binary with `args` (standard error merged) and returns its exit status and output.
-inline CommandResult run_aorl(const std::string& args) {
-  const std::string command = std::string(AORL_BINARY) + " " + args + " 2>&1";
-  CommandResult r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buffer{};
-  while (std::fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-/// Starts the aorl binary with `args` in a child process (output to `log`); returns its PID.
-inline pid_t spawn_aorl(const std::vector<std::string>& args, const std::filesystem::path& log) {
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    FILE* out = std::freopen(log.c_str(), "w", stdout);
-    if (out) ::dup2(::fileno(stdout), 2);
-    std::vector<char*> argv;
-    argv.push_back(const_cast<char*>(AORL_BINARY));
-    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(AORL_BINARY, argv.data());
-    ::_exit(127);
-  }
-  return pid;
-}
 
 /// Waits for a child to exit (up to `timeout`); returns its exit status, or -1 (the child is then killed).
 inline int wait_child(pid_t pid, std::chrono::milliseconds timeout) {

@@ -2,9 +2,7 @@
 
 #include "aorl/rt/aorl_rt.h"
 
-#include <array>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -13,6 +11,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "../support/command.hpp"
 #include "aorl/rt/model.hpp"
 #include "aorl/rt/policy.hpp"
 
@@ -147,21 +146,9 @@ TEST(RtCApi, NullHandlesAreHarmless) {
 }
 
 #ifdef AORL_RT_EMBED
-struct ProgramRun {
-  int status = -1;
-  std::string output;
-};
-
-ProgramRun run_example(const std::string& args) {
-  const std::string command = std::string(AORL_RT_EMBED) + " " + args + " 2>&1";
-  ProgramRun r;
-  FILE* pipe = popen(command.c_str(), "r");
-  if (!pipe) return r;
-  std::array<char, 4096> buffer{};
-  while (std::fgets(buffer.data(), buffer.size(), pipe)) r.output += buffer.data();
-  const int status = pclose(pipe);
-  r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+// Runs the example program built beside the tests.
+test_support::CommandResult run_example(const std::string& args) {
+  return test_support::run_command(AORL_RT_EMBED, args);
 }
 
 TEST(RtCApi, EmbeddingExampleRuns) {
@@ -169,14 +156,14 @@ TEST(RtCApi, EmbeddingExampleRuns) {
   m.description = "embedding example model";
   const auto file = temp_file("embed.aorlrt");
   save(m, file);
-  const ProgramRun r = run_example(file.string() + " 2000");
+  const test_support::CommandResult r = run_example(file.string() + " 2000");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("policy: embedding example model"));
   EXPECT_THAT(r.output, HasSubstr("sizes: obs=2 act=2 lstm=64 fc=64 limit=1"));
   EXPECT_THAT(r.output, HasSubstr("steps=2000 nonfinite_inputs=1 nonfinite_outputs=0"));
   EXPECT_THAT(r.output, HasSubstr("fallbacks_seen=1"));
 
-  const ProgramRun bad = run_example(temp_file("absent.aorlrt").string());
+  const test_support::CommandResult bad = run_example(temp_file("absent.aorlrt").string());
   EXPECT_EQ(bad.status, 1);
   EXPECT_THAT(bad.output, HasSubstr("cannot open"));
 }
