@@ -7,10 +7,13 @@
 // optics model's COG is linear anyway), loop.lag_frames = 2 (the nominal delay, used by the simulator and for the
 // bench's pseudo-open-loop estimate), commands up to 0.16 rad RMS (0.1 lambda/D, the whole range) per frame and a
 // corrector stroke of 0.32 rad RMS (0.2 lambda/D: enough to cancel a full-range disturbance), camera noise 0.002
-// lambda/D RMS per axis. The [rdpg] table converts the paper's exploration (sigma0 = 0.3 in SLM units, section 4: "the
-// same hyperparameters") into rad RMS; everything else is the simulation's.
+// lambda/D RMS per axis. The common [rdpg] table (kLabRdpg) converts the paper's exploration (sigma0 = 0.3 in SLM units,
+// section 4: "the same hyperparameters") into rad RMS and scales the networks' inputs; everything else is the
+// simulation's.
 
 #include "aorl/lab/lab_presets.hpp"
+
+#include <string>
 
 namespace aorl::lab {
 namespace {
@@ -65,14 +68,6 @@ amplitude = 0.02
 axis = "y"
 frequency_hz = 2.4
 amplitude = 0.01
-
-# The paper's exploration sigma0 = 0.3 is in its action units, 1 = the SLM's full range (0.1 lambda/D = 0.157 rad RMS).
-# The networks read observations in units of b (0.05 lambda/D) and actions in units of the SLM's range (0.16 rad), so
-# that their inputs are of order one as in the simulation.
-[rdpg]
-sigma0_rad = 0.047
-observation_scale = 0.05
-action_scale = 0.16
 )toml";
 
 // A new f^-8/3 realization per 500-frame episode (27.8 s at 18 Hz); only the mean is removed (f_min = one cycle per
@@ -99,14 +94,6 @@ scale = 0.05
 index = -2.6666666666666665
 f_min_hz = 0.036
 rms = 0.025
-
-# The paper's exploration sigma0 = 0.3 is in its action units, 1 = the SLM's full range (0.1 lambda/D = 0.157 rad RMS).
-# The networks read observations in units of b (0.05 lambda/D) and actions in units of the SLM's range (0.16 rad), so
-# that their inputs are of order one as in the simulation.
-[rdpg]
-sigma0_rad = 0.047
-observation_scale = 0.05
-action_scale = 0.16
 )toml";
 
 // The paper's amplitude "between 0 and 1" is in SLM units, 1 being the full range (0.1 lambda/D).
@@ -134,10 +121,12 @@ amplitude_max = 0.1
 frequency_min_hz = 0.0
 frequency_max_hz = 1.8
 redraw_every = 500
+)toml";
 
-# The paper's exploration sigma0 = 0.3 is in its action units, 1 = the SLM's full range (0.1 lambda/D = 0.157 rad RMS).
-# The networks read observations in units of b (0.05 lambda/D) and actions in units of the SLM's range (0.16 rad), so
-# that their inputs are of order one as in the simulation.
+// The [rdpg] table of every lab preset. The paper's exploration sigma0 = 0.3 is in its action units, 1 = the SLM's
+// full range (0.1 lambda/D = 0.157 rad RMS); the networks read observations in units of b (0.05 lambda/D) and actions
+// in units of the SLM's range (0.16 rad), so that their inputs are of order one as in the simulation.
+constexpr const char* kLabRdpg = R"toml(
 [rdpg]
 sigma0_rad = 0.047
 observation_scale = 0.05
@@ -147,10 +136,14 @@ action_scale = 0.16
 }  // namespace
 
 const std::vector<std::pair<std::string, const char*>>& lab_presets() {
+  // Each preset's own tables, then the common [rdpg] table (kept alive here for the returned pointers).
+  static const std::vector<std::string> texts{std::string(kLabVibrations) + kLabRdpg,
+                                               std::string(kLabPowerLaw) + kLabRdpg,
+                                               std::string(kLabVaryingVibration) + kLabRdpg};
   static const std::vector<std::pair<std::string, const char*>> presets{
-      {"lab-vibrations", kLabVibrations},
-      {"lab-powerlaw", kLabPowerLaw},
-      {"lab-varying-vibration", kLabVaryingVibration}};
+      {"lab-vibrations", texts[0].c_str()},
+      {"lab-powerlaw", texts[1].c_str()},
+      {"lab-varying-vibration", texts[2].c_str()}};
   return presets;
 }
 
