@@ -9,6 +9,8 @@
 #include "aorl/analysis/statistics.hpp"
 #include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/lab/experiments.hpp"
+#include "aorl/loop/tiptilt_env.hpp"
 #include "aorl/report/report.hpp"
 
 namespace aorl::cli {
@@ -85,6 +87,32 @@ void add_bench_option(CLI::App& app, std::string& prefix) {
   app.add_option("--bench", prefix,
                  "Run on a lab bench (or `aorl bench-emulator`) through ImageStreamIO streams with this prefix, "
                  "stream names from [bench] (docs/lab.md)");
+}
+
+RunEnvironment open_environment(const config::Scenario& scenario, const std::string& bench_prefix,
+                                const std::filesystem::path& out_dir) {
+  RunEnvironment run;
+  if (bench_prefix.empty()) {
+    run.env = std::make_unique<loop::TipTiltEnvironment>(scenario);
+  } else {
+    auto bench = lab::open_bench_for_run(scenario, bench_prefix, out_dir);
+    run.bench = bench.get();
+    run.env = std::move(bench);
+  }
+  return run;
+}
+
+control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
+                              std::uint64_t seed) {
+  return run.bench ? lab::tune_integrator_on(*run.env, frames_for(scenario, tune_seconds), seed)
+                   : control::tune_integrator(scenario, tune_seconds, seed);
+}
+
+nlohmann::json bench_summary(const lab::BenchEnvironment& bench, const std::string& prefix) {
+  nlohmann::json j = lab::faults_json(bench.faults());
+  j["prefix"] = prefix;
+  j["truth"] = bench.has_truth();
+  return j;
 }
 
 void add_no_report_option(CLI::App& app, bool& no_report) {

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -10,6 +11,8 @@
 #include <nlohmann/json.hpp>
 
 #include "aorl/config/scenario.hpp"
+#include "aorl/control/integrator.hpp"
+#include "aorl/lab/bench_env.hpp"
 #include "aorl/loop/closed_loop.hpp"
 
 namespace aorl::cli {
@@ -51,6 +54,23 @@ std::size_t frames_for(const config::Scenario& scenario, double seconds);
 /// --bench PREFIX, shared by simulate, train and evaluate: run on a lab bench (or `aorl bench-emulator`) through
 /// ImageStreamIO streams instead of the simulator.
 void add_bench_option(CLI::App& app, std::string& prefix);
+
+/// The environment of a run: the simulator of `scenario`, or with a --bench prefix the bench behind its streams
+/// (lab::open_bench_for_run: its telemetry in out_dir/bench_telemetry and its [bench] table in out_dir/bench.toml).
+struct RunEnvironment {
+  std::unique_ptr<loop::Environment> env;
+  lab::BenchEnvironment* bench = nullptr;  ///< The bench, when running on one.
+};
+RunEnvironment open_environment(const config::Scenario& scenario, const std::string& bench_prefix,
+                                const std::filesystem::path& out_dir);
+
+/// The optimal integrator gain for `run`: searched on the bench itself (lab::tune_integrator_on, `tune_seconds` of
+/// frames per gain, RMS of the measured COG), else in the simulator (control::tune_integrator).
+control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
+                              std::uint64_t seed);
+
+/// summary.json's "bench" object: the bench's fault counters, its stream prefix and whether it reports its truth.
+nlohmann::json bench_summary(const lab::BenchEnvironment& bench, const std::string& prefix);
 
 /// --no-report, for the commands that render their run folder's figures when they end.
 void add_no_report_option(CLI::App& app, bool& no_report);

@@ -10,8 +10,6 @@
 #include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/lab/bench_env.hpp"
-#include "aorl/lab/experiments.hpp"
-#include "aorl/loop/tiptilt_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "commands.hpp"
 #include "common.hpp"
@@ -52,26 +50,17 @@ void add_evaluate(CLI::App& app) {
     const std::size_t frames = frames_for(scenario, options->seconds);
     config::Scenario run = scenario;
     run.loop.episode_length = static_cast<int>(frames);
-    // The simulator (a bad policy is reported before DIR is made), or a bench through its streams.
-    std::unique_ptr<loop::Environment> environment;
-    lab::BenchEnvironment* bench = nullptr;
+    // The simulator (a bad policy is then reported before DIR is made), or a bench through its streams, which
+    // records into DIR.
     std::filesystem::path dir;
-    if (options->bench.empty()) {
-      environment = std::make_unique<loop::TipTiltEnvironment>(run);
-    } else {
-      dir = prepare_output(options->out, scenario);
-      auto opened = lab::open_bench_for_run(run, options->bench, dir);
-      bench = opened.get();
-      environment = std::move(opened);
-    }
-    loop::Environment& env = *environment;
+    if (!options->bench.empty()) dir = prepare_output(options->out, scenario);
+    const RunEnvironment environment = open_environment(run, options->bench, dir);
+    loop::Environment& env = *environment.env;
     RlController policy = load_rl_controller(options->policy, options->runtime, env);
     if (dir.empty()) dir = prepare_output(options->out, scenario);
 
     progress_line("tuning the integrator gain...");
-    const control::GainSearch search =
-        bench ? lab::tune_integrator_on(env, frames_for(scenario, options->tune_seconds), options->seed)
-              : control::tune_integrator(scenario, options->tune_seconds, options->seed);
+    const control::GainSearch search = tune_gain(environment, scenario, options->tune_seconds, options->seed);
     progress_done();
 
     control::OpenLoop open_loop;
@@ -116,11 +105,7 @@ void add_evaluate(CLI::App& app) {
         {"seconds", options->seconds},
         {"units", {{"rms", "lambda/D"}, {"ratio", "rms_integrator / rms_rl"}}}};
     summary.update(policy.describe());
-    if (bench) {
-      summary["bench"] = lab::faults_json(bench->faults());
-      summary["bench"]["prefix"] = options->bench;
-      summary["bench"]["truth"] = bench->has_truth();
-    }
+    if (environment.bench) summary["bench"] = bench_summary(*environment.bench, options->bench);
     analysis::write_json(dir / "summary.json", summary);
     std::printf("%s, %.1f s, seed %llu:\n", scenario.name.c_str(), options->seconds,
                 static_cast<unsigned long long>(options->seed));

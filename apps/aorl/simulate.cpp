@@ -6,8 +6,6 @@
 #include "aorl/control/predictive.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/lab/bench_env.hpp"
-#include "aorl/lab/experiments.hpp"
-#include "aorl/loop/tiptilt_env.hpp"
 #include "commands.hpp"
 #include "common.hpp"
 #include "rl_controller.hpp"
@@ -70,16 +68,8 @@ void add_simulate(CLI::App& app) {
 
     config::Scenario run = scenario;
     run.loop.episode_length = static_cast<int>(frames);
-    std::unique_ptr<loop::Environment> environment;
-    lab::BenchEnvironment* bench = nullptr;  // set when running on a bench
-    if (options->bench.empty()) {
-      environment = std::make_unique<loop::TipTiltEnvironment>(run);
-    } else {
-      auto opened = lab::open_bench_for_run(run, options->bench, dir);
-      bench = opened.get();
-      environment = std::move(opened);
-    }
-    loop::Environment& env = *environment;
+    const RunEnvironment environment = open_environment(run, options->bench, dir);
+    loop::Environment& env = *environment.env;
 
     std::unique_ptr<control::Controller> controller;
     RlController rl;
@@ -92,8 +82,7 @@ void add_simulate(CLI::App& app) {
       gain = options->gain;
       if (gain < 0.0) {
         progress_line("tuning the integrator gain...");
-        gain = bench ? lab::tune_integrator_on(env, frames_for(scenario, options->tune_seconds), options->seed).gain
-                     : control::tune_integrator(scenario, options->tune_seconds, options->seed).gain;
+        gain = tune_gain(environment, scenario, options->tune_seconds, options->seed).gain;
         progress_done();
       }
       controller = std::make_unique<control::Integrator>(gain, options->leak);
@@ -132,10 +121,8 @@ void add_simulate(CLI::App& app) {
     summary["runaway_frames"] = telemetry.runaway_frames;
     summary["units"] = {{"rms", "lambda/D"}, {"gain", "dimensionless loop gain"}};
     if (!identification.is_null()) summary["identification"] = identification;
-    if (bench) {
-      summary["bench"] = lab::faults_json(bench->faults());
-      summary["bench"]["prefix"] = options->bench;
-      summary["bench"]["truth"] = bench->has_truth();
+    if (environment.bench) {
+      summary["bench"] = bench_summary(*environment.bench, options->bench);
       summary["bench"]["rms_measured"] = rms_json(telemetry.observation);
     }
     if (options->controller == "rl") {

@@ -15,8 +15,6 @@
 #include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/lab/bench_env.hpp"
-#include "aorl/lab/experiments.hpp"
-#include "aorl/loop/tiptilt_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/rdpg.hpp"
 #include "commands.hpp"
@@ -109,25 +107,17 @@ void add_train(CLI::App& app) {
 
     // The simulator, or a bench through its streams: every episode's telemetry is then kept in DIR/bench_telemetry,
     // and a stalled bench pauses training inside env.step() until its frames come again (docs/lab.md).
-    std::unique_ptr<loop::Environment> environment;
-    lab::BenchEnvironment* bench = nullptr;
-    if (options->bench.empty()) {
-      environment = std::make_unique<loop::TipTiltEnvironment>(scenario);
-    } else {
-      auto opened = lab::open_bench_for_run(scenario, options->bench, dir);
-      bench = opened.get();
-      bench->on_stall([](const lab::BenchFaults& f) {
+    const RunEnvironment environment = open_environment(scenario, options->bench, dir);
+    if (environment.bench) {
+      environment.bench->on_stall([](const lab::BenchFaults& f) {
         std::fprintf(stderr, "bench: no frame (timeout %lld); training paused, corrector held\n",
                      static_cast<long long>(f.timeouts));
       });
-      environment = std::move(opened);
     }
-    loop::Environment& env = *environment;
+    loop::Environment& env = *environment.env;
 
     progress_line("tuning the integrator gain...");
-    const control::GainSearch search =
-        bench ? lab::tune_integrator_on(env, frames_for(scenario, options->tune_seconds), config.seed)
-              : control::tune_integrator(scenario, options->tune_seconds, config.seed);
+    const control::GainSearch search = tune_gain(environment, scenario, options->tune_seconds, config.seed);
     progress_done();
     if (!gain_given) config.integrator_gain = search.gain;
 
@@ -211,10 +201,7 @@ void add_train(CLI::App& app) {
         {"eval_episodes", config.eval_episodes},
         {"policy", (dir / "policy").string()},
         {"units", {{"rms", "lambda/D"}, {"ratio", "rms_integrator / rms_rl"}}}};
-    if (bench) {
-      summary["bench"] = lab::faults_json(bench->faults());
-      summary["bench"]["prefix"] = options->bench;
-    }
+    if (environment.bench) summary["bench"] = bench_summary(*environment.bench, options->bench);
     analysis::write_json(dir / "summary.json", summary);
     std::printf("final policy: RMS %.4f lambda/D, integrator %.4f (%.2fx) -> %s\n", final_rms, baseline,
                 baseline / final_rms, (dir / "policy").string().c_str());
