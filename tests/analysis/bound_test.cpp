@@ -12,6 +12,7 @@
 #include "aorl/analysis/statistics.hpp"
 #include "aorl/analysis/writers.hpp"
 #include "aorl/config/scenario.hpp"
+#include "../support/command.hpp"
 #include "aorl/core/error.hpp"
 
 namespace aorl::analysis {
@@ -154,11 +155,7 @@ TEST(Bound, SourcesWithoutAModelAreEstimated) {
 }
 
 /// Runs the aorl tool with `args`; returns its exit status.
-int run_aorl(const std::string& args) {
-  const std::string command = std::string(AORL_BINARY) + " " + args + " > /dev/null 2>&1";
-  const int status = std::system(command.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+int run_aorl(const std::string& args) { return test_support::run_aorl(args).status; }
 
 std::filesystem::path fresh_dir(const std::string& name) {
   const auto dir = std::filesystem::temp_directory_path() / ("aorl_peer_" + name);
