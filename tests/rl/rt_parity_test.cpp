@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <ostream>
 #include <random>
 
 #include <gmock/gmock.h>
@@ -18,8 +19,13 @@
 #include "aorl/rt/controller.hpp"
 #include "aorl/rt/model.hpp"
 #include "aorl/rt/policy.hpp"
+#include "../support/rt_print.hpp"
 
 namespace aorl::rl {
+
+// GoogleTest prints the gate of a parametrised test by its name.
+inline void PrintTo(GateActivation activation, std::ostream* os) { *os << to_string(activation); }
+
 namespace {
 
 namespace fs = std::filesystem;

@@ -18,6 +18,7 @@
 #include "aorl/rt/controller.hpp"
 #include "aorl/rt/model.hpp"
 #include "aorl/rt/policy.hpp"
+#include "../support/rt_print.hpp"
 
 extern "C" {
 void* __libc_malloc(std::size_t);

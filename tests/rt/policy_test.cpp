@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include "aorl/rt/controller.hpp"
+#include "../support/rt_print.hpp"
 
 namespace aorl::rt {
 namespace {
