@@ -200,11 +200,16 @@ void add_train(CLI::App& app) {
         {"scenario", scenario.name},
         {"eval_episodes", config.eval_episodes},
         {"policy", (dir / "policy").string()},
+        {"policy_best", best >= 0.0 ? (dir / "policy_best").string() : std::string{}},
         {"units", {{"rms", "lambda/D"}, {"ratio", "rms_integrator / rms_rl"}}}};
     if (environment.bench) summary["bench"] = bench_summary(*environment.bench, options->bench);
     analysis::write_json(dir / "summary.json", summary);
     std::printf("final policy: RMS %.4f lambda/D, integrator %.4f (%.2fx) -> %s\n", final_rms, baseline,
                 baseline / final_rms, (dir / "policy").string().c_str());
+    if (best >= 0.0) {
+      std::printf("best evaluated policy: RMS %.4f lambda/D at %lld iterations (%.2fx) -> %s\n", best,
+                  static_cast<long long>(best_iterations), baseline / best, (dir / "policy_best").string().c_str());
+    }
     if (!options->no_report) render_report(dir);
     if (!completed) {
       std::printf("stopped at episode %lld of %lld (%s): continue with the same command and --resume\n",

@@ -689,6 +689,13 @@ bool Rdpg::train(const TrainOptions& options) {
     csv.flush();
   }
 
+  // The policy of the lowest evaluation RMS so far is kept beside the final one (training can drift off a good
+  // policy); the best is recomputed from the log, so a resumed run continues the same comparison.
+  double best_eval = -1.0;
+  for (const auto& r : log) {
+    if (r.eval_rms_lambda_d >= 0.0 && (best_eval < 0.0 || r.eval_rms_lambda_d < best_eval)) best_eval = r.eval_rms_lambda_d;
+  }
+
   bool completed = true;
   while (counters.episode < config.episodes) {
     EpisodeLog row;
@@ -704,6 +711,10 @@ bool Rdpg::train(const TrainOptions& options) {
                  row.critic_loss, row.q_mean);
     if (csv.is_open()) csv << episode_log_row(row) << '\n' << std::flush;
     if (options.on_episode) options.on_episode(row);
+    if (!dir.empty() && row.eval_rms_lambda_d >= 0.0 && (best_eval < 0.0 || row.eval_rms_lambda_d < best_eval)) {
+      best_eval = row.eval_rms_lambda_d;
+      save_policy(dir / "policy_best");
+    }
     if (!checkpoint.empty() && config.checkpoint_every > 0 && counters.episode % config.checkpoint_every == 0) {
       save_checkpoint(checkpoint);
     }

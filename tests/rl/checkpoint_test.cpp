@@ -148,6 +148,28 @@ TEST(Checkpoint, ResumeGivesTheSameResultAsAnUninterruptedRun) {
   expect_same_parameters(*pa.actor(), *pc.actor());
 }
 
+// policy_best/ holds the actor of the lowest logged evaluation: evaluated again, it gives that RMS exactly.
+TEST(Checkpoint, BestPolicyIsTheBestEvaluatedOne) {
+  TempDir dir;
+  ToyEnvironment env(toy());
+  auto config = small(16);
+  config.eval_every = 1;
+  Rdpg learner(config, env);
+  learner.train({dir.path(), false, {}, {}});
+  double best = -1.0;
+  std::int64_t evaluations = 0;
+  for (const auto& row : learner.log) {
+    if (row.eval_rms_lambda_d < 0.0) continue;
+    ++evaluations;
+    if (best < 0.0 || row.eval_rms_lambda_d < best) best = row.eval_rms_lambda_d;
+  }
+  ASSERT_GE(evaluations, 2);
+  auto policy = RlPolicy::load(dir.path() / "policy_best");
+  const EvaluationRms again = evaluate(env, policy, learner.eval_seeds(), 0);
+  EXPECT_EQ(again.rms, best);
+  EXPECT_NE(learner.log.back().eval_rms_lambda_d, best) << "the last evaluation was the best: nothing is tested";
+}
+
 TEST(Checkpoint, BadFilesAreClearErrors) {
   TempDir dir;
   ToyEnvironment env(toy());

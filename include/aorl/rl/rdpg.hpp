@@ -163,7 +163,9 @@ std::string episode_log_row(const EpisodeLog& log);
 
 /// Where and how train() writes its files.
 struct TrainOptions {
-  std::filesystem::path output_dir;  ///< checkpoint.pt, policy/, train_log.csv, rdpg.toml; empty = write nothing.
+  /// checkpoint.pt, policy/ (final), policy_best/ (lowest evaluation RMS so far), train_log.csv, rdpg.toml; empty =
+  /// write nothing.
+  std::filesystem::path output_dir;
   bool resume = false;               ///< Continue from output_dir/checkpoint.pt when it exists.
   std::function<void(const EpisodeLog&)> on_episode;  ///< Called after every episode.
   /// Polled after every episode (e.g. a flag set by SIGINT/SIGTERM): true ends training there as at the end, with
@@ -195,8 +197,9 @@ class Rdpg {
   /// Builds networks, optimizers and buffers for `env` (which must outlive the learner).
   Rdpg(const RdpgConfig& config, loop::Environment& env);
 
-  /// Runs episodes until config.episodes have been collected, writing checkpoints, the log and the final policy
-  /// into options.output_dir. Returns false if options.stop_requested ended it earlier (checkpoint and policy
+  /// Runs episodes until config.episodes have been collected, writing checkpoints, the log, the final policy and
+  /// the best evaluated one (policy_best/, rewritten whenever an evaluation beats every earlier one) into
+  /// options.output_dir. Returns false if options.stop_requested ended it earlier (checkpoint and policy
   /// written all the same). Throws aorl::Error if a loss becomes NaN or infinite (the last checkpoint is kept).
   bool train(const TrainOptions& options = {});
 
