@@ -102,10 +102,21 @@ RunEnvironment open_environment(const config::Scenario& scenario, const std::str
   return run;
 }
 
+void add_tune_seconds_option(CLI::App& app, double& seconds, const std::string& help) {
+  app.add_option("--tune-seconds", seconds, help + ", s (default: 1 s or 500 frames, whichever is longer)")
+      ->check(CLI::NonNegativeNumber);
+}
+
+double tune_seconds_for(const config::Scenario& scenario, double requested) {
+  if (requested > 0.0) return requested;
+  return std::max(1.0, 500.0 / scenario.loop.rate_hz);
+}
+
 control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
                               std::uint64_t seed) {
-  return run.bench ? lab::tune_integrator_on(*run.env, frames_for(scenario, tune_seconds), seed)
-                   : control::tune_integrator(scenario, tune_seconds, seed);
+  const double seconds = tune_seconds_for(scenario, tune_seconds);
+  return run.bench ? lab::tune_integrator_on(*run.env, frames_for(scenario, seconds), seed)
+                   : control::tune_integrator(scenario, seconds, seed);
 }
 
 nlohmann::json bench_summary(const lab::BenchEnvironment& bench, const std::string& prefix) {

@@ -64,8 +64,15 @@ struct RunEnvironment {
 RunEnvironment open_environment(const config::Scenario& scenario, const std::string& bench_prefix,
                                 const std::filesystem::path& out_dir);
 
-/// The optimal integrator gain for `run`: searched on the bench itself (lab::tune_integrator_on, `tune_seconds` of
-/// frames per gain, RMS of the measured COG), else in the simulator (control::tune_integrator).
+/// Adds --tune-seconds (`help` says what the search is for). 0, the default, means 1 s or 500 frames, whichever is
+/// longer: a fixed 1 s would be 18 frames on the 18 Hz lab presets.
+void add_tune_seconds_option(CLI::App& app, double& seconds, const std::string& help);
+
+/// The length of each run of the gain search, s: `requested`, or the default above for 0.
+double tune_seconds_for(const config::Scenario& scenario, double requested);
+
+/// The optimal integrator gain for `run`: searched on the bench itself (lab::tune_integrator_on, tune_seconds_for()
+/// of frames per gain, RMS of the measured COG), else in the simulator (control::tune_integrator).
 control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
                               std::uint64_t seed);
 

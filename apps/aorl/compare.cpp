@@ -43,7 +43,7 @@ void add_compare(CLI::App& app) {
   struct Options {
     ScenarioOptions scenario;
     double seconds = 10.0;
-    double tune_seconds = 1.0;
+    double tune_seconds = 0.0;  // 0: tune_seconds_for()
     double id_seconds = 20.0;
     double settle_seconds = -1.0;
     std::uint64_t seed = 1;
@@ -66,8 +66,7 @@ void add_compare(CLI::App& app) {
   cmd->add_option("--id-seconds", options->id_seconds, "Duration of the identification run, s")->capture_default_str();
   cmd->add_option("--id-seed", options->id_seed,
                   "Seed of the identification run and of the integrator's gain search (default: seed + 1000)");
-  cmd->add_option("--tune-seconds", options->tune_seconds, "Duration of each run of the integrator's gain search, s")
-      ->capture_default_str();
+  add_tune_seconds_option(*cmd, options->tune_seconds, "Duration of each run of the integrator's gain search");
   cmd->add_option("--history", options->history, "Past frames used by the predictive controller")
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
@@ -113,7 +112,7 @@ void add_compare(CLI::App& app) {
 
     // fit: every controller's parameters from the identification seed.
     progress_line("tuning the integrator gain...");
-    const control::GainSearch search = control::tune_integrator(scenario, options->tune_seconds, id_seed);
+    const control::GainSearch search = control::tune_integrator(scenario, tune_seconds_for(scenario, options->tune_seconds), id_seed);
     progress_line("identification run...");
     const loop::Telemetry id = control::identification_run(scenario, options->id_seconds, id_seed, search.gain);
     const Eigen::MatrixXd pol = control::pseudo_open_loop(id);

@@ -23,7 +23,7 @@ void add_evaluate(CLI::App& app) {
     std::string policy;
     std::string runtime = "torch";
     double seconds = 10.0;
-    double tune_seconds = 1.0;
+    double tune_seconds = 0.0;  // 0: tune_seconds_for()
     std::uint64_t seed = 1;
     std::string bench;
     bool no_report = false;
@@ -38,8 +38,7 @@ void add_evaluate(CLI::App& app) {
       ->check(CLI::IsMember({"torch", "rt"}))
       ->capture_default_str();
   cmd->add_option("--seconds", options->seconds, "Closed-loop duration, s (one episode)")->capture_default_str();
-  cmd->add_option("--tune-seconds", options->tune_seconds, "Duration of each run of the integrator's gain search, s")
-      ->capture_default_str();
+  add_tune_seconds_option(*cmd, options->tune_seconds, "Duration of each run of the integrator's gain search");
   cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")->capture_default_str();
   add_bench_option(*cmd, options->bench);
   add_no_report_option(*cmd, options->no_report);

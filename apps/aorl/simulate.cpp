@@ -21,7 +21,7 @@ void add_simulate(CLI::App& app) {
     double gain = -1.0;
     double leak = 0.0;
     double seconds = 10.0;
-    double tune_seconds = 1.0;
+    double tune_seconds = 0.0;  // 0: tune_seconds_for()
     int history = 64;
     double id_seconds = 20.0;
     std::int64_t id_seed = -1;
@@ -46,8 +46,7 @@ void add_simulate(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   cmd->add_option("--seconds", options->seconds, "Closed-loop duration, s (one episode)")->capture_default_str();
-  cmd->add_option("--tune-seconds", options->tune_seconds, "Duration of each run of the gain search, s")
-      ->capture_default_str();
+  add_tune_seconds_option(*cmd, options->tune_seconds, "Duration of each run of the gain search");
   cmd->add_option("--seed", options->seed, "Seed of the disturbance and noise realization")->capture_default_str();
   cmd->add_option("--history", options->history, "Past frames used by --controller predictive")
       ->check(CLI::Range(1, 4096))

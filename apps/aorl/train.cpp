@@ -58,7 +58,7 @@ void add_train(CLI::App& app) {
     std::int64_t episodes = -1;
     double time_budget = 0.0;
     std::int64_t seed = -1;
-    double tune_seconds = 1.0;
+    double tune_seconds = 0.0;  // 0: tune_seconds_for()
     bool resume = false;
     std::string bench;
     bool no_report = false;
@@ -82,10 +82,9 @@ void add_train(CLI::App& app) {
                   "checkpoint and the policy written (--resume continues)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--seed", options->seed, "Seed of networks, exploration, replay and episodes (rdpg.seed)");
-  cmd->add_option("--tune-seconds", options->tune_seconds,
-                  "Duration of each run of the integrator's gain search (the baseline, and the pre-training gain "
-                  "unless rdpg.integrator_gain is set), s")
-      ->capture_default_str();
+  add_tune_seconds_option(*cmd, options->tune_seconds,
+                          "Duration of each run of the integrator's gain search (the baseline, and the pre-training "
+                          "gain unless rdpg.integrator_gain is set)");
   cmd->add_flag("--resume", options->resume, "Continue from DIR/checkpoint.pt if it exists");
   add_bench_option(*cmd, options->bench);
   add_no_report_option(*cmd, options->no_report);

@@ -87,6 +87,22 @@ TEST(Cli, TuneThenSimulateVibrations) {
   EXPECT_EQ(read_json(dir / "again" / "summary.json").at("rms"), s.at("rms"));
 }
 
+// By default the gain search runs 1 s or 500 frames, whichever is longer: on the 18 Hz lab presets 1 s would be 18
+// frames, too short to rank gains (it picks 0.2 instead of about 0.47 there).
+TEST(Cli, DefaultGainSearchLengthFollowsTheLoopRate) {
+  const auto dir = fresh_dir("tune_default");
+  const auto gain_of = [&dir](const std::string& name, const std::string& extra) {
+    const CommandResult r =
+        run_aorl("simulate --scenario lab-vibrations --seconds 27.8 " + extra + " --out " + (dir / name).string());
+    EXPECT_EQ(r.status, 0) << r.output;
+    return read_json(dir / name / "summary.json").at("gain").get<double>();
+  };
+  const double by_default = gain_of("default", "");
+  EXPECT_EQ(by_default, gain_of("frames500", "--tune-seconds 27.7778"));
+  EXPECT_NE(by_default, gain_of("one_second", "--tune-seconds 1"));
+  EXPECT_GT(by_default, 0.3);
+}
+
 TEST(Cli, CalibrateWritesTheSensorResponse) {
   const auto dir = fresh_dir("cal");
   const CommandResult r = run_aorl("calibrate --scenario vibrations --tilts 0,0.5,1,2 --out " + dir.string());
