@@ -634,7 +634,7 @@ EpisodeLog Rdpg::train_episode() {
     for (std::int64_t j = 0; j < config.pretrain_steps; ++j) mse = pretrain_step(sample(), optimizer);
     hard_update(*target_actor, *actor);
     counters.pretrained = true;
-    spdlog::info("rdpg: actor pre-trained to the integrator (g = {}) in {} steps, final MSE {:.3g} rad^2",
+    spdlog::info("rdpg: actor pre-trained to the integrator (g = {:.3g}) in {} steps, final MSE {:.3g} rad^2",
                  config.integrator_gain, config.pretrain_steps, mse);
   }
 
