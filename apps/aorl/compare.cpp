@@ -112,7 +112,8 @@ void add_compare(CLI::App& app) {
 
     // fit: every controller's parameters from the identification seed.
     progress_line("tuning the integrator gain...");
-    const control::GainSearch search = control::tune_integrator(scenario, tune_seconds_for(scenario, options->tune_seconds), id_seed);
+    const control::GainSearch search =
+        control::tune_integrator(scenario, tune_seconds_for(scenario, options->tune_seconds), id_seed);
     progress_line("identification run...");
     const loop::Telemetry id = control::identification_run(scenario, options->id_seconds, id_seed, search.gain);
     const Eigen::MatrixXd pol = control::pseudo_open_loop(id);

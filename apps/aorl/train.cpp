@@ -161,14 +161,9 @@ void add_train(CLI::App& app) {
     // Summary: the final policy beside the integrator on the same evaluation episodes, and the milestones.
     const rl::EvaluationRms final_eval = learner.evaluation();
     const double final_rms = final_eval.rms;
-    double best = -1.0;
-    std::int64_t best_iterations = 0;
-    for (const auto& row : learner.log) {
-      if (row.eval_rms_lambda_d >= 0.0 && (best < 0.0 || row.eval_rms_lambda_d < best)) {
-        best = row.eval_rms_lambda_d;
-        best_iterations = row.iterations;
-      }
-    }
+    const rl::EpisodeLog* best_row = rl::best_evaluated(learner.log);
+    const double best = best_row != nullptr ? best_row->eval_rms_lambda_d : -1.0;
+    const std::int64_t best_iterations = best_row != nullptr ? best_row->iterations : 0;
     const double ms_per_step = learner.counters.train_steps > 0
                                    ? 1e3 * learner.counters.wall_s / static_cast<double>(learner.counters.train_steps)
                                    : 0.0;

@@ -328,6 +328,14 @@ std::string episode_log_header() {
          "actor_loss,q_mean,eval_rms_lambda_d,eval_settled_rms_lambda_d,wall_s";
 }
 
+const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log) {
+  const EpisodeLog* best = nullptr;
+  for (const auto& r : log) {
+    if (r.eval_rms_lambda_d >= 0.0 && (best == nullptr || r.eval_rms_lambda_d < best->eval_rms_lambda_d)) best = &r;
+  }
+  return best;
+}
+
 std::string episode_log_row(const EpisodeLog& r) {
   // Shortest round-trip form of every number, so that the log restored from a checkpoint is exact.
   return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", r.episode, r.iterations, r.train_steps,
@@ -691,10 +699,8 @@ bool Rdpg::train(const TrainOptions& options) {
 
   // The policy of the lowest evaluation RMS so far is kept beside the final one (training can drift off a good
   // policy); the best is recomputed from the log, so a resumed run continues the same comparison.
-  double best_eval = -1.0;
-  for (const auto& r : log) {
-    if (r.eval_rms_lambda_d >= 0.0 && (best_eval < 0.0 || r.eval_rms_lambda_d < best_eval)) best_eval = r.eval_rms_lambda_d;
-  }
+  const EpisodeLog* best_so_far = best_evaluated(log);
+  double best_eval = best_so_far != nullptr ? best_so_far->eval_rms_lambda_d : -1.0;
 
   bool completed = true;
   while (counters.episode < config.episodes) {

@@ -161,6 +161,9 @@ struct EpisodeLog {
 std::string episode_log_header();
 std::string episode_log_row(const EpisodeLog& log);
 
+/// The episode of the lowest evaluation RMS in `log` (the first of equal ones); nullptr if none was evaluated.
+const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log);
+
 /// Where and how train() writes its files.
 struct TrainOptions {
   /// checkpoint.pt, policy/ (final), policy_best/ (lowest evaluation RMS so far), train_log.csv, rdpg.toml; empty =
