@@ -4,11 +4,13 @@
 #ifdef AORL_RL_COMMANDS
 
 #include <cstdio>
+#include <memory>
 
 #include <fmt/format.h>
 
 #include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
+#include "aorl/control/supervisor.hpp"
 #include "aorl/lab/bench_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "commands.hpp"
@@ -26,6 +28,8 @@ void add_evaluate(CLI::App& app) {
     double tune_seconds = 0.0;  // 0: tune_seconds_for()
     std::uint64_t seed = 1;
     std::string bench;
+    double supervise = 0.0;  // lambda/D; 0 = off
+    std::size_t supervise_frames = 10;
     bool no_report = false;
     std::string out;
   };
@@ -41,6 +45,15 @@ void add_evaluate(CLI::App& app) {
   add_tune_seconds_option(*cmd, options->tune_seconds, "Duration of each run of the integrator's gain search");
   cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")->capture_default_str();
   add_bench_option(*cmd, options->bench);
+  cmd->add_option("--supervise", options->supervise,
+                  "Hand the loop to the tuned integrator while any |observation| exceeds this, lambda/D, and back "
+                  "after --supervise-frames frames within it (docs/controllers.md, \"Supervisor\"); 0 = off")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--supervise-frames", options->supervise_frames,
+                  "In-range frames before the supervised policy gets the loop back")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   add_no_report_option(*cmd, options->no_report);
   cmd->add_option("--out", options->out, "Output folder")->required();
 
@@ -64,13 +77,22 @@ void add_evaluate(CLI::App& app) {
 
     control::OpenLoop open_loop;
     control::Integrator integrator(search.gain);
+    control::Integrator fallback(search.gain, 0.0, env.action_size());
+    std::unique_ptr<control::Supervisor> supervisor;
+    control::Controller* rl_controller = policy.controller.get();
+    if (options->supervise > 0.0) {
+      supervisor = std::make_unique<control::Supervisor>(
+          *rl_controller, fallback, control::SupervisorConfig{options->supervise, options->supervise_frames},
+          env.action_size());
+      rl_controller = supervisor.get();
+    }
     struct Row {
       const char* key;
       control::Controller* controller;
       loop::Telemetry telemetry;
     };
     std::vector<Row> rows{
-        {"open_loop", &open_loop, {}}, {"integrator", &integrator, {}}, {"rl", policy.controller.get(), {}}};
+        {"open_loop", &open_loop, {}}, {"integrator", &integrator, {}}, {"rl", rl_controller, {}}};
     for (Row& row : rows) {
       row.telemetry = loop::run_closed_loop(env, *row.controller, options->seed, frames, [&](std::size_t k) {
         progress_line(fmt::format("evaluate {}: {}/{} frames", row.key, k, frames));
@@ -104,14 +126,30 @@ void add_evaluate(CLI::App& app) {
         {"seconds", options->seconds},
         {"units", {{"rms", "lambda/D"}, {"ratio", "rms_integrator / rms_rl"}}}};
     summary.update(policy.describe());
+    if (supervisor) {
+      const auto& c = supervisor->counters();
+      summary["supervisor"] = {{"observation_limit_lambda_d", options->supervise},
+                               {"recover_frames", options->supervise_frames},
+                               {"fallback", "integrator"},
+                               {"takeovers", c.takeovers},
+                               {"fallback_frames", c.fallback_frames},
+                               {"frames", c.frames}};
+    }
     if (environment.bench) summary["bench"] = bench_summary(*environment.bench, options->bench);
     analysis::write_json(dir / "summary.json", summary);
     std::printf("%s, %.1f s, seed %llu:\n", scenario.name.c_str(), options->seconds,
                 static_cast<unsigned long long>(options->seed));
     std::printf("  open loop            RMS %.4f lambda/D\n", open["rms"].get<double>());
     std::printf("  integrator (g=%.3f)  RMS %.4f lambda/D\n", search.gain, rms_integrator);
-    std::printf("  RL                   RMS %.4f lambda/D   (%.2fx lower than the integrator)\n", rms_rl,
-                rms_integrator / rms_rl);
+    const double ratio = rms_integrator / rms_rl;
+    std::printf("  RL                   RMS %.4f lambda/D   (%.2fx %s than the integrator)\n", rms_rl,
+                ratio >= 1.0 ? ratio : 1.0 / ratio, ratio >= 1.0 ? "lower" : "higher");
+    if (supervisor) {
+      const auto& c = supervisor->counters();
+      std::printf("    supervised: the integrator took over %llu times, %llu of %llu frames (|o| > %.3g lambda/D)\n",
+                  static_cast<unsigned long long>(c.takeovers), static_cast<unsigned long long>(c.fallback_frames),
+                  static_cast<unsigned long long>(c.frames), options->supervise);
+    }
     std::printf("-> %s\n", dir.string().c_str());
     if (!options->no_report) render_report(dir);
   });

@@ -116,6 +116,34 @@ TEST(CliRuntime, EvaluateThroughTheRuntime) {
   EXPECT_EQ(a.at("rms_integrator"), b.at("rms_integrator"));
 }
 
+TEST(CliRuntime, EvaluateWithASupervisorHandsTheLoopToTheIntegrator) {
+  if (run_aorl("--help").output.find("evaluate") == std::string::npos) GTEST_SKIP() << "built without `aorl evaluate`";
+  const auto dir = fresh_dir("evaluate_supervised");
+  const fs::path policy = make_policy(dir);  // an untrained actor: nearly the open loop
+  const std::string common = " --policy " + policy.string() + " --seconds 0.5 --tune-seconds 0.2 --no-report";
+  const CommandResult plain = run_aorl("evaluate" + common + " --out " + (dir / "plain").string());
+  ASSERT_EQ(plain.status, 0) << plain.output;
+  const CommandResult supervised =
+      run_aorl("evaluate" + common + " --supervise 0.3 --supervise-frames 5 --out " + (dir / "sup").string());
+  ASSERT_EQ(supervised.status, 0) << supervised.output;
+  EXPECT_THAT(supervised.output, HasSubstr("supervised: the integrator took over"));
+  const auto a = read_json(dir / "plain" / "summary.json");
+  const auto b = read_json(dir / "sup" / "summary.json");
+  EXPECT_FALSE(a.contains("supervisor"));
+  const auto& s = b.at("supervisor");
+  EXPECT_EQ(s.at("frames"), 500);
+  EXPECT_GE(s.at("takeovers").get<int>(), 1);
+  EXPECT_GT(s.at("fallback_frames").get<int>(), 0);
+  EXPECT_LT(s.at("fallback_frames").get<int>(), 500);
+  EXPECT_EQ(s.at("observation_limit_lambda_d"), 0.3);
+  // The open and integrator rows are the same runs; the supervised RL row is much nearer the integrator.
+  EXPECT_EQ(a.at("rms_integrator"), b.at("rms_integrator"));
+  EXPECT_LT(b.at("rms_rl").get<double>(), 0.5 * a.at("rms_rl").get<double>());
+  const CommandResult bad = run_aorl("evaluate" + common + " --supervise -1 --out " + (dir / "bad").string());
+  EXPECT_NE(bad.status, 0);
+  EXPECT_THAT(bad.output, HasSubstr("--supervise"));
+}
+
 TEST(CliRuntime, LatencyWritesItsReport) {
   const auto dir = fresh_dir("latency");
   const fs::path policy = make_policy(dir);
