@@ -139,9 +139,12 @@ void add_train(CLI::App& app) {
                             baseline / row.eval_rms_lambda_d, row.eval_settled_rms_lambda_d,
                             settled_baseline / row.eval_settled_rms_lambda_d)
               : std::string{};
-      std::printf("episode %lld/%lld, %lld frames, %.0f s: rms %.4f lambda/D%s\n", static_cast<long long>(row.episode + 1),
-                  static_cast<long long>(config.episodes), static_cast<long long>(row.iterations), row.wall_s,
-                  row.rms_lambda_d, eval.c_str());
+      const std::string supervised =
+          row.supervised_frames > 0 ? fmt::format(" ({} frames by the integrator)", row.supervised_frames) : "";
+      std::printf("episode %lld/%lld, %lld frames, %.0f s: rms %.4f lambda/D%s%s\n",
+                  static_cast<long long>(row.episode + 1), static_cast<long long>(config.episodes),
+                  static_cast<long long>(row.iterations), row.wall_s, row.rms_lambda_d, supervised.c_str(),
+                  eval.c_str());
       std::fflush(stdout);
     };
     const auto started = std::chrono::steady_clock::now();
@@ -151,6 +154,8 @@ void add_train(CLI::App& app) {
              std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count() >= budget;
     };
     train.stop_requested = [over_budget] { return g_stop_signal != 0 || over_budget(); };
+    // A stop asked for while the bench is stalled ends the wait (the episode is cut there) instead of waiting on.
+    if (environment.bench) environment.bench->stop_waiting_if(train.stop_requested);
     g_stop_signal = 0;
     std::signal(SIGINT, on_stop_signal);
     std::signal(SIGTERM, on_stop_signal);

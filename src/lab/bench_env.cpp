@@ -122,6 +122,8 @@ void BenchEnvironment::on_stall(std::function<void(const BenchFaults&)> callback
   stall_callbacks_.push_back(std::move(callback));
 }
 
+void BenchEnvironment::stop_waiting_if(std::function<bool()> predicate) { stop_waiting_ = std::move(predicate); }
+
 void BenchEnvironment::send_command() {
   command_values_ = {position_[0] * command_units_per_rad_, position_[1] * command_units_per_rad_};
   command_->write(command_values_);
@@ -179,6 +181,13 @@ BenchEnvironment::Received BenchEnvironment::next_frame() {
       ++faults_.reconnects;
       r.outage = true;
       continue;
+    }
+    if (stop_waiting_ && stop_waiting_()) {
+      ++faults_.interrupted;
+      faults_.longest_outage_s = std::max(faults_.longest_outage_s, monotonic_s() - stall_start);
+      faults_.stalled = false;
+      r.outage = true;
+      return r;
     }
     if (params_.max_outage_s > 0.0 && monotonic_s() - stall_start >= params_.max_outage_s) {
       ++faults_.gave_up;

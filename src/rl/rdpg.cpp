@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <optional>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -13,6 +14,7 @@
 #include <spdlog/spdlog.h>
 #include <toml++/toml.h>
 
+#include "aorl/control/supervisor.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/units.hpp"
 #include "aorl/rl/policy.hpp"
@@ -96,6 +98,10 @@ void RdpgConfig::validate() const {
   positive("pretrain_lr", pretrain_lr);
   at_least("integrator_episodes", integrator_episodes, 0);
   at_least("critic_warmup_steps", critic_warmup_steps, 0);
+  if (!(supervise_lambda_d >= 0.0) || !std::isfinite(supervise_lambda_d)) {
+    fail("rdpg.supervise_lambda_d must be >= 0 (0 = off), got {}", supervise_lambda_d);
+  }
+  at_least("supervise_frames", supervise_frames, 1);
   at_least("eval_every", eval_every, 0);
   at_least("eval_episodes", eval_episodes, 1);
   at_least("eval_settle_frames", eval_settle_frames, 0);
@@ -163,6 +169,8 @@ std::string RdpgConfig::to_toml() const {
   d("integrator_gain", integrator_gain);
   i("integrator_episodes", integrator_episodes);
   i("critic_warmup_steps", critic_warmup_steps);
+  d("supervise_lambda_d", supervise_lambda_d);
+  i("supervise_frames", supervise_frames);
   i("eval_every", eval_every);
   i("eval_episodes", eval_episodes);
   i("eval_settle_frames", eval_settle_frames);
@@ -235,6 +243,8 @@ const std::map<std::string, Setter>& setters() {
       {"integrator_gain", real(&RdpgConfig::integrator_gain)},
       {"integrator_episodes", integer(&RdpgConfig::integrator_episodes)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
+      {"supervise_lambda_d", real(&RdpgConfig::supervise_lambda_d)},
+      {"supervise_frames", integer(&RdpgConfig::supervise_frames)},
       {"eval_every", integer(&RdpgConfig::eval_every)},
       {"eval_episodes", integer(&RdpgConfig::eval_episodes)},
       {"eval_settle_frames", integer(&RdpgConfig::eval_settle_frames)},
@@ -325,7 +335,7 @@ void configure_runtime(int threads) {
 
 std::string episode_log_header() {
   return "episode,iterations,train_steps,collector,sigma_rad,length,runaway,rms_lambda_d,return,critic_loss,"
-         "actor_loss,q_mean,eval_rms_lambda_d,eval_settled_rms_lambda_d,wall_s";
+         "actor_loss,q_mean,eval_rms_lambda_d,eval_settled_rms_lambda_d,wall_s,supervised_frames";
 }
 
 const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log) {
@@ -338,10 +348,10 @@ const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log) {
 
 std::string episode_log_row(const EpisodeLog& r) {
   // Shortest round-trip form of every number, so that the log restored from a checkpoint is exact.
-  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", r.episode, r.iterations, r.train_steps,
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", r.episode, r.iterations, r.train_steps,
                      r.collector, r.sigma_rad, r.length, r.runaway ? 1 : 0, r.rms_lambda_d, r.episode_return,
                      r.critic_loss, r.actor_loss, r.q_mean, r.eval_rms_lambda_d, r.eval_settled_rms_lambda_d,
-                     r.wall_s);
+                     r.wall_s, r.supervised_frames);
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -447,6 +457,11 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator)
   LstmState critic_state = critic->lstm->zero_state(1);
   double squared = 0.0;
   for (std::int64_t i = 0; i < O; ++i) e.observations.push_back(static_cast<float>(observation[i]));
+  std::optional<control::RangeGuard> guard;
+  if (config.supervise_lambda_d > 0.0 && !use_integrator) {
+    guard.emplace(control::SupervisorConfig{config.supervise_lambda_d,
+                                            static_cast<std::size_t>(config.supervise_frames)});
+  }
 
   for (std::int64_t t = 0; t < T; ++t) {
     // The state s_t = (o_t, a_{t-1}).
@@ -466,7 +481,9 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator)
       const float* p = pi.data_ptr<float>();
       for (std::int64_t i = 0; i < A; ++i) action[i] = p[i];
     }
-    if (use_integrator) action = config.integrator_gain * units::kRadPerLambdaD * observation.head(A);
+    const bool supervised = guard && guard->update(observation);
+    if (use_integrator || supervised) action = config.integrator_gain * units::kRadPerLambdaD * observation.head(A);
+    if (supervised) ++out.supervised_frames;
     noise.add(action, sigma_rad);
 
     const loop::Step& step = env.step(action);
@@ -627,6 +644,7 @@ EpisodeLog Rdpg::train_episode() {
   auto rollout = collect(streams.derive("episode", static_cast<std::uint64_t>(k)), row.sigma_rad, use_integrator);
   row.length = rollout.episode.length;
   row.runaway = rollout.runaway;
+  row.supervised_frames = rollout.supervised_frames;
   row.rms_lambda_d = rollout.rms_lambda_d;
   row.episode_return = rollout.episode_return;
   replay.add(std::move(rollout.episode));

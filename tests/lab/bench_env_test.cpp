@@ -261,6 +261,37 @@ TEST_F(BenchEnvTest, GivesUpAfterTheLongestOutageAndConnectingFailsWithTheStream
   EXPECT_EQ(bench.faults().gave_up, 1u);
 }
 
+TEST_F(BenchEnvTest, AStopRequestEndsTheWaitForAStalledBench) {
+  // No max_outage_s: without the predicate the step would wait for the bench forever.
+  const config::Scenario s = lab_scenario("[bench]\ntimeout_s = 0.05\n");
+  const BenchParams p = parse_bench_params(s);
+  const std::string prefix = unique("stop_");
+  EmulatorOptions o = lockstep(prefix);
+  o.frames = 12;
+  o.keep_streams = true;  // a frozen bench
+  EmulatorThread emulator(s, p, o);
+  BenchEnvironment bench(s, p, prefix);
+  int polls = 0;
+  bench.stop_waiting_if([&polls] { return ++polls >= 3; });
+  bench.reset(1);
+  std::size_t frames = 0;
+  bool done = false;
+  Eigen::VectorXd last;
+  for (int k = 0; k < 40 && !done; ++k) {
+    last = bench.current().observation;
+    const loop::Step& st = bench.step(Eigen::Vector2d::Zero());
+    done = st.done;
+    EXPECT_FALSE(st.runaway);
+    if (!done) ++frames;
+    else EXPECT_EQ(st.observation, last);  // the last observation again
+  }
+  EXPECT_TRUE(done);
+  EXPECT_GT(frames, 0u);
+  EXPECT_EQ(polls, 3);
+  EXPECT_EQ(bench.faults().interrupted, 1u);
+  EXPECT_EQ(bench.faults().gave_up, 0u);
+}
+
 TEST_F(BenchEnvTest, TelemetryHoldsEveryFrameAndReplaysAsTheDisturbance) {
   const std::filesystem::path telemetry = dir_ / "tel";
   const config::Scenario s =

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "aorl/control/supervisor.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/units.hpp"
 #include "aorl/rl/toy_environment.hpp"
@@ -243,6 +244,42 @@ TEST(Rdpg, PretrainingFitsTheIntegrator) {
   const double residual = (a - target).pow(2).mean().item<double>();
   const double variance = target.var().item<double>();
   EXPECT_LT(residual, 0.05 * variance) << residual << " " << variance;
+}
+
+TEST(Rdpg, SupervisedCollectionHandsOutOfRangeFramesToTheIntegrator) {
+  RdpgConfig c = small();
+  c.supervise_lambda_d = 0.2;
+  c.supervise_frames = 3;
+  c.integrator_gain = 0.3;
+  ToyEnvironment env(toy());
+  Rdpg learner(c, env);
+  const Rollout r = learner.collect(5, 0.0, false);
+  const Episode& e = r.episode;
+  // Replay the guard's decision on the stored observations: every frame it gives to the integrator carries the
+  // integrator's command for that observation (no noise here), the others the policy's.
+  control::RangeGuard guard({c.supervise_lambda_d, static_cast<std::size_t>(c.supervise_frames)});
+  std::int64_t by_integrator = 0, by_policy = 0;
+  for (std::int64_t t = 0; t < e.length; ++t) {
+    Eigen::Vector2d o(e.observations[static_cast<std::size_t>(2 * t)], e.observations[static_cast<std::size_t>(2 * t + 1)]);
+    const bool engaged = guard.update(o);
+    for (int j = 0; j < 2; ++j) {
+      const double integrator = c.integrator_gain * units::kRadPerLambdaD * o[j];
+      const double stored = e.actions[static_cast<std::size_t>(2 * t + j)];
+      if (engaged) {
+        EXPECT_NEAR(stored, integrator, 1e-6) << "frame " << t;
+      } else if (std::abs(integrator) > 1e-3) {
+        EXPECT_GT(std::abs(stored - integrator), 1e-6) << "frame " << t;
+      }
+    }
+    (engaged ? by_integrator : by_policy) += 1;
+  }
+  EXPECT_EQ(r.supervised_frames, by_integrator);
+  EXPECT_GT(by_integrator, 0);
+  EXPECT_GT(by_policy, 0);
+  // Off: the policy drives every frame.
+  RdpgConfig off = small();
+  Rdpg plain(off, env);
+  EXPECT_EQ(plain.collect(5, 0.0, false).supervised_frames, 0);
 }
 
 TEST(RdpgConfig, ValidatesAndSerialises) {

@@ -22,6 +22,28 @@ struct SupervisorConfig {
   std::size_t recover_frames = 10; ///< In-range frames before the primary gets the loop back; >= 1.
 };
 
+/// The supervisor's decision alone, for loops that are not a Controller (the RL data collection): update() once per
+/// frame says whether the fallback drives this frame.
+class RangeGuard {
+ public:
+  /// Throws aorl::Error on a bad configuration.
+  explicit RangeGuard(const SupervisorConfig& config);
+  /// Takes the observation of this frame; returns true while the fallback has the loop.
+  bool update(const Eigen::Ref<const Eigen::VectorXd>& observation);
+  /// Gives the loop to the primary.
+  void reset();
+  bool engaged() const { return engaged_; }
+  /// True if the last update() took the loop from the primary.
+  bool took_over() const { return took_over_; }
+  const SupervisorConfig& config() const { return config_; }
+
+ private:
+  SupervisorConfig config_;
+  bool engaged_ = false;
+  bool took_over_ = false;
+  std::size_t calm_frames_ = 0;  // consecutive in-range frames while engaged
+};
+
 /// Counts since construction (reset() keeps them).
 struct SupervisorCounters {
   std::uint64_t frames = 0;          ///< act() calls.
@@ -41,17 +63,15 @@ class Supervisor final : public Controller {
            Eigen::Ref<Eigen::VectorXd> action) override;
 
   /// True while the fallback has the loop (after the last act()).
-  bool engaged() const { return engaged_; }
+  bool engaged() const { return guard_.engaged(); }
   const SupervisorCounters& counters() const { return counters_; }
-  const SupervisorConfig& config() const { return config_; }
+  const SupervisorConfig& config() const { return guard_.config(); }
 
  private:
   Controller& primary_;
   Controller& fallback_;
-  SupervisorConfig config_;
+  RangeGuard guard_;
   Eigen::VectorXd primary_action_, fallback_action_;
-  bool engaged_ = false;
-  std::size_t calm_frames_ = 0;  // consecutive in-range frames while engaged
   SupervisorCounters counters_;
 };
 

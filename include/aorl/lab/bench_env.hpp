@@ -20,7 +20,7 @@
 // - When frames come again the step returns the first new frame with done = true: the episode is cut at the outage
 //   (the data before it are all kept) and the next reset() starts cleanly.
 // - With bench.max_outage_s > 0 the wait ends after that long: the step returns done = true, runaway = true and the
-//   last observation.
+//   last observation. A stop_waiting_if() predicate (a stop request) ends it too, with runaway = false.
 // Construction waits up to bench.connect_timeout_s for the COG and command streams, then throws aorl::Error naming
 // them and the stream folder.
 
@@ -50,6 +50,7 @@ struct BenchFaults {
   std::uint64_t outages = 0;           ///< Stalls (one or more timeouts in a row) that ended with the bench back.
   std::uint64_t reconnects = 0;        ///< Times the streams were reopened after the bench re-created them.
   std::uint64_t gave_up = 0;           ///< Waits abandoned after bench.max_outage_s.
+  std::uint64_t interrupted = 0;       ///< Waits abandoned because the stop_waiting_if() predicate said so.
   std::uint64_t missed_frames = 0;     ///< Frames the bench published that were never returned (late controller).
   std::uint64_t torn_reads = 0;        ///< Copies discarded because the bench wrote during them.
   std::uint64_t truth_mismatches = 0;  ///< Frames whose truth record was of another frame (estimate used instead).
@@ -84,6 +85,11 @@ class BenchEnvironment final : public loop::Environment {
 
   /// Adds a callback run at every timeout while the bench is stalled (e.g. to log, or to checkpoint a learner).
   void on_stall(std::function<void(const BenchFaults&)> callback);
+
+  /// A predicate polled at every timeout while the bench is stalled (e.g. "a stop was requested"): when it returns
+  /// true the wait ends and the step returns done = true with runaway = false and the last observation again (the
+  /// episode is cut as at an outage, nothing collected before is lost). Replaces any earlier predicate.
+  void stop_waiting_if(std::function<bool()> predicate);
 
   /// Whether the bench publishes its truth (the emulator does, a real bench does not).
   bool has_truth() const { return truth_.has_value(); }
@@ -138,6 +144,7 @@ class BenchEnvironment final : public loop::Environment {
   bool truth_valid_ = false;
   BenchFaults faults_;
   std::vector<std::function<void(const BenchFaults&)>> stall_callbacks_;
+  std::function<bool()> stop_waiting_;
   std::unique_ptr<EpisodeRecorder> recorder_;
   std::filesystem::path telemetry_dir_;
 };

@@ -86,6 +86,12 @@ struct RdpgConfig {
   std::int64_t integrator_episodes = 0;  ///< The first this many episodes are collected by the integrator plus
                                          ///< exploration noise instead of the policy (0 = never, the paper's).
   std::int64_t critic_warmup_steps = 0;  ///< Training steps that update only the critic before the actor learns.
+  /// Supervised collection: while some |o_j| exceeds this (lambda/D) the integrator (integrator_gain) plus the
+  /// exploration noise drives, until supervise_frames frames in range (control::RangeGuard); the policy still steps
+  /// its memory every frame and the data are stored as collected. 0 = off (the paper's). Evaluation is never
+  /// supervised.
+  double supervise_lambda_d = 0.0;
+  std::int64_t supervise_frames = 10;  ///< In-range frames before the policy drives again.
 
   // Evaluation and bookkeeping (not in the paper).
   std::int64_t eval_every = 0;     ///< Run noise-free evaluation episodes every this many episodes; 0 = never.
@@ -155,6 +161,7 @@ struct EpisodeLog {
   double eval_rms_lambda_d = -1.0;  ///< Noise-free evaluation RMS, lambda/D; negative when not evaluated.
   double eval_settled_rms_lambda_d = -1.0;  ///< The same after the first eval_settle_frames of each episode.
   double wall_s = 0.0;           ///< Wall time since the start of training (resumed runs continue the count).
+  std::int64_t supervised_frames = 0;  ///< Frames of this episode driven by the integrator (supervise_lambda_d).
 };
 
 /// CSV header and row of EpisodeLog.
@@ -182,6 +189,7 @@ struct Rollout {
   double rms_lambda_d = 0.0;    ///< Residual RMS over frames 1 .. T, lambda/D.
   double episode_return = 0.0;  ///< Sum of the stored (scaled) rewards.
   bool runaway = false;         ///< The environment reported runaway.
+  std::int64_t supervised_frames = 0;  ///< Frames driven by the integrator under supervise_lambda_d.
 };
 
 /// Counters that a checkpoint restores.
