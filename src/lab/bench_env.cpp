@@ -187,6 +187,7 @@ BenchEnvironment::Received BenchEnvironment::next_frame() {
       faults_.longest_outage_s = std::max(faults_.longest_outage_s, monotonic_s() - stall_start);
       faults_.stalled = false;
       r.outage = true;
+      r.interrupted = true;
       return r;
     }
     if (params_.max_outage_s > 0.0 && monotonic_s() - stall_start >= params_.max_outage_s) {
@@ -210,7 +211,7 @@ const Eigen::VectorXd& BenchEnvironment::reset(std::uint64_t seed) {
   for (int i = 0; i < params_.settle_frames; ++i) {
     last_cnt0_ = cog_->cnt0();
     send_command();
-    if (next_frame().gave_up) break;
+    if (next_frame().abandoned()) break;
   }
 
   // Ask the emulator for a new episode and take its first frame; a real bench just gives the next frame.
@@ -223,7 +224,7 @@ const Eigen::VectorXd& BenchEnvironment::reset(std::uint64_t seed) {
     send_command();
     for (int tries = 0; tries < params_.settle_frames + 20; ++tries) {
       r = next_frame();
-      if (r.gave_up || !truth_ || (truth_valid_ && truth_values_[kTruthEpisode] == static_cast<double>(request_id_))) {
+      if (r.abandoned() || !truth_ || (truth_valid_ && truth_values_[kTruthEpisode] == static_cast<double>(request_id_))) {
         break;
       }
       send_command();
@@ -379,6 +380,7 @@ nlohmann::json faults_json(const BenchFaults& f) {
           {"outages", f.outages},
           {"reconnects", f.reconnects},
           {"gave_up", f.gave_up},
+          {"interrupted", f.interrupted},
           {"missed_frames", f.missed_frames},
           {"torn_reads", f.torn_reads},
           {"truth_mismatches", f.truth_mismatches},

@@ -290,6 +290,11 @@ TEST_F(BenchEnvTest, AStopRequestEndsTheWaitForAStalledBench) {
   EXPECT_EQ(polls, 3);
   EXPECT_EQ(bench.faults().interrupted, 1u);
   EXPECT_EQ(bench.faults().gave_up, 0u);
+  // The next reset on the dead bench gives up its settling and its episode request at the first timeout each.
+  const auto timeouts = bench.faults().timeouts;
+  bench.reset(2);
+  EXPECT_LE(bench.faults().timeouts, timeouts + 2);
+  EXPECT_EQ(bench.faults().interrupted, 3u);
 }
 
 TEST_F(BenchEnvTest, TelemetryHoldsEveryFrameAndReplaysAsTheDisturbance) {

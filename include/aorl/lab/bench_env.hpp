@@ -108,6 +108,8 @@ class BenchEnvironment final : public loop::Environment {
     bool ok = false;
     bool outage = false;   // a stall or reconnection happened before this frame
     bool gave_up = false;
+    bool interrupted = false;  // the stop_waiting_if() predicate ended the wait
+    bool abandoned() const { return gave_up || interrupted; }
   };
 
   void connect(std::chrono::duration<double> timeout);
