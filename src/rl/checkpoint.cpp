@@ -171,8 +171,8 @@ std::vector<EpisodeLog> parse_log(const std::string& text, const std::filesystem
     std::stringstream cells(line);
     std::string cell;
     while (std::getline(cells, cell, ',')) f.push_back(cell);
-    // 16 fields; 15 in checkpoints written before the supervised-frames column (0), 14 before the settled
-    // evaluation column (-1, "not measured").
+    // 16 fields, wall_s last; 15 in checkpoints written before the supervised-frames column (0), 14 before the
+    // settled evaluation column (-1, "not measured").
     if (f.size() < 14 || f.size() > 16) fail("{}: corrupt training log in checkpoint", file.string());
     const bool settled = f.size() >= 15;
     EpisodeLog r;
@@ -191,8 +191,8 @@ std::vector<EpisodeLog> parse_log(const std::string& text, const std::filesystem
       r.q_mean = std::stod(f[11]);
       r.eval_rms_lambda_d = std::stod(f[12]);
       if (settled) r.eval_settled_rms_lambda_d = std::stod(f[13]);
-      r.wall_s = std::stod(f[settled ? 14 : 13]);
-      if (f.size() == 16) r.supervised_frames = std::stoll(f[15]);
+      if (f.size() == 16) r.supervised_frames = std::stoll(f[14]);
+      r.wall_s = std::stod(f.back());
     } catch (const std::exception&) {
       fail("{}: corrupt training log in checkpoint", file.string());
     }

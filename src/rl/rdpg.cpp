@@ -335,7 +335,7 @@ void configure_runtime(int threads) {
 
 std::string episode_log_header() {
   return "episode,iterations,train_steps,collector,sigma_rad,length,runaway,rms_lambda_d,return,critic_loss,"
-         "actor_loss,q_mean,eval_rms_lambda_d,eval_settled_rms_lambda_d,wall_s,supervised_frames";
+         "actor_loss,q_mean,eval_rms_lambda_d,eval_settled_rms_lambda_d,supervised_frames,wall_s";
 }
 
 const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log) {
@@ -351,7 +351,7 @@ std::string episode_log_row(const EpisodeLog& r) {
   return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", r.episode, r.iterations, r.train_steps,
                      r.collector, r.sigma_rad, r.length, r.runaway ? 1 : 0, r.rms_lambda_d, r.episode_return,
                      r.critic_loss, r.actor_loss, r.q_mean, r.eval_rms_lambda_d, r.eval_settled_rms_lambda_d,
-                     r.wall_s, r.supervised_frames);
+                     r.supervised_frames, r.wall_s);
 }
 
 // ---------------------------------------------------------------------------------------------------------------
