@@ -135,6 +135,13 @@ BenchEnvironment::Received BenchEnvironment::next_frame() {
   bool stalled = false;
   double stall_start = 0.0;
   double attempt_start = monotonic_s();
+  // The stall is over (the bench is back, or the wait is abandoned): counters, and the episode is cut here.
+  const auto end_stall = [&](std::uint64_t& counter) {
+    ++counter;
+    faults_.longest_outage_s = std::max(faults_.longest_outage_s, monotonic_s() - stall_start);
+    faults_.stalled = false;
+    r.outage = true;
+  };
   while (true) {
     bool timed_out = cog_->wait_for_update(last_cnt0_, timeout) == WaitStatus::timeout;
     if (!timed_out) {
@@ -152,12 +159,7 @@ BenchEnvironment::Received BenchEnvironment::next_frame() {
           truth_valid_ = t.ok && truth_values_[kTruthCogCnt0] == static_cast<double>(got.cnt0);
           if (!truth_valid_) ++faults_.truth_mismatches;
         }
-        if (stalled) {
-          ++faults_.outages;
-          faults_.longest_outage_s = std::max(faults_.longest_outage_s, monotonic_s() - stall_start);
-          faults_.stalled = false;
-          r.outage = true;
-        }
+        if (stalled) end_stall(faults_.outages);
         r.ok = true;
         return r;
       }
@@ -183,18 +185,12 @@ BenchEnvironment::Received BenchEnvironment::next_frame() {
       continue;
     }
     if (stop_waiting_ && stop_waiting_()) {
-      ++faults_.interrupted;
-      faults_.longest_outage_s = std::max(faults_.longest_outage_s, monotonic_s() - stall_start);
-      faults_.stalled = false;
-      r.outage = true;
+      end_stall(faults_.interrupted);
       r.interrupted = true;
       return r;
     }
     if (params_.max_outage_s > 0.0 && monotonic_s() - stall_start >= params_.max_outage_s) {
-      ++faults_.gave_up;
-      faults_.longest_outage_s = std::max(faults_.longest_outage_s, monotonic_s() - stall_start);
-      faults_.stalled = false;
-      r.outage = true;
+      end_stall(faults_.gave_up);
       r.gave_up = true;
       return r;
     }
