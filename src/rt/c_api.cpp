@@ -21,6 +21,7 @@ struct aorl_rt_policy {
 static_assert(static_cast<int>(aorl::rt::Status::kOk) == AORL_RT_OK);
 static_assert(static_cast<int>(aorl::rt::Status::kNonFiniteInput) == AORL_RT_NONFINITE_INPUT);
 static_assert(static_cast<int>(aorl::rt::Status::kNonFiniteOutput) == AORL_RT_NONFINITE_OUTPUT);
+static_assert(static_cast<int>(aorl::rt::Status::kSupervised) == AORL_RT_SUPERVISED);
 static_assert(static_cast<int>(aorl::rt::Fallback::kHoldLast) == AORL_RT_FALLBACK_HOLD_LAST);
 static_assert(static_cast<int>(aorl::rt::Fallback::kIntegrator) == AORL_RT_FALLBACK_INTEGRATOR);
 static_assert(static_cast<int>(aorl::rt::Fallback::kZero) == AORL_RT_FALLBACK_ZERO);
@@ -43,6 +44,8 @@ aorl::rt::Options to_options(const aorl_rt_options* o) {
   out.integrator_gain = o->integrator_gain;
   out.command_per_observation = o->command_per_observation;
   out.command_limit = o->command_limit;
+  out.supervise_limit = o->supervise_limit;
+  out.supervise_frames = o->supervise_frames;
   return out;
 }
 
@@ -72,6 +75,8 @@ void aorl_rt_default_options(aorl_rt_options* options) {
   options->integrator_gain = d.integrator_gain;
   options->command_per_observation = d.command_per_observation;
   options->command_limit = d.command_limit;
+  options->supervise_limit = d.supervise_limit;
+  options->supervise_frames = d.supervise_frames;
 }
 
 aorl_rt_policy* aorl_rt_open(const char* path, const aorl_rt_options* options, char* error, size_t error_size) {
@@ -116,6 +121,8 @@ void aorl_rt_get_counters(const aorl_rt_policy* policy, aorl_rt_counters* counte
   counters->nonfinite_outputs = c.nonfinite_outputs;
   counters->clamped = c.clamped;
   counters->consecutive_fallbacks = c.consecutive_fallbacks;
+  counters->supervised = c.supervised;
+  counters->takeovers = c.takeovers;
 }
 
 void aorl_rt_reset_counters(aorl_rt_policy* policy) {

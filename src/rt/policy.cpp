@@ -40,8 +40,15 @@ void check_options(const Options& o, const Model& m) {
     throw Error("runtime options: command_limit = " + std::to_string(o.command_limit) +
                 " must be finite and >= 0 (0 = the model's bound)");
   }
-  if (o.fallback == Fallback::kIntegrator && m.observation_size < m.action_size) {
-    throw Error("runtime options: the integrator fallback needs observation_size >= action_size (" +
+  if (!std::isfinite(o.supervise_limit) || o.supervise_limit < 0.0f) {
+    throw Error("runtime options: supervise_limit = " + std::to_string(o.supervise_limit) +
+                " must be finite and >= 0 (0 = no supervisor)");
+  }
+  if (o.supervise_limit > 0.0f && o.supervise_frames < 1) {
+    throw Error("runtime options: supervise_frames must be >= 1");
+  }
+  if ((o.fallback == Fallback::kIntegrator || o.supervise_limit > 0.0f) && m.observation_size < m.action_size) {
+    throw Error("runtime options: the integrator fallback and the supervisor need observation_size >= action_size (" +
                 std::to_string(m.observation_size) + " < " + std::to_string(m.action_size) + ")");
   }
 }
@@ -140,6 +147,8 @@ void Policy::reset() noexcept {
   std::fill_n(xh_, input_size_ + lstm_size_, 0.0f);
   std::fill_n(c_, lstm_size_, 0.0f);
   std::fill_n(last_, action_size_, 0.0f);
+  engaged_ = false;
+  calm_ = 0;
 }
 
 Status Policy::step(const float* observation, const float* previous_command, float* command) noexcept {
@@ -172,6 +181,24 @@ Status Policy::step(const float* observation, const float* previous_command, flo
   std::copy_n(h_next_, lstm_size_, xh_ + input_size_);
   std::swap(c_, c_next_);
   counters_.consecutive_fallbacks = 0;
+  if (options_.supervise_limit > 0.0f) {
+    bool in_range = true;
+    for (Index k = 0; k < O; ++k) in_range = in_range && std::abs(observation[k]) <= options_.supervise_limit;
+    if (!in_range) {
+      if (!engaged_) ++counters_.takeovers;
+      engaged_ = true;
+      calm_ = 0;
+    } else if (engaged_ && ++calm_ >= options_.supervise_frames) {
+      engaged_ = false;
+    }
+    if (engaged_) {
+      ++counters_.supervised;
+      const float k = options_.integrator_gain * options_.command_per_observation;
+      for (Index j = 0; j < A; ++j) u_[j] = k * observation[j];
+      emit(u_, command);
+      return Status::kSupervised;
+    }
+  }
   emit(u_, command);
   return Status::kOk;
 }

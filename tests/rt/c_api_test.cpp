@@ -96,6 +96,23 @@ TEST(RtCApi, OptionsReachThePolicy) {
   EXPECT_EQ(cmd[1], 0.0f);
   aorl_rt_close(p);
 
+  // The supervisor's options and counters.
+  aorl_rt_default_options(&o);
+  EXPECT_EQ(o.supervise_limit, 0.0f);
+  EXPECT_EQ(o.supervise_frames, 10u);
+  o.supervise_limit = 0.1f;
+  o.integrator_gain = 0.5f;
+  p = aorl_rt_open_memory(bytes.data(), bytes.size(), &o, nullptr, 0);
+  ASSERT_NE(p, nullptr);
+  const float far[2] = {0.3f, 0.0f};
+  EXPECT_EQ(aorl_rt_step(p, far, prev, cmd), AORL_RT_SUPERVISED);
+  EXPECT_FLOAT_EQ(cmd[0], 0.5f * o.command_per_observation * 0.3f);
+  aorl_rt_counters counters;
+  aorl_rt_get_counters(p, &counters);
+  EXPECT_EQ(counters.supervised, 1u);
+  EXPECT_EQ(counters.takeovers, 1u);
+  aorl_rt_close(p);
+
   o.fallback = 9;
   char error[256];
   EXPECT_EQ(aorl_rt_open_memory(bytes.data(), bytes.size(), &o, error, sizeof(error)), nullptr);

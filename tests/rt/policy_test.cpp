@@ -3,6 +3,7 @@
 #include "aorl/rt/policy.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -243,6 +244,37 @@ TEST(RtPolicy, IntegratorAndZeroFallbacks) {
   EXPECT_EQ(big.step(obs_nan, prev_ok, cmd), Status::kNonFiniteInput);
   EXPECT_EQ(cmd[1], 0.5f);
   EXPECT_EQ(big.counters().clamped, 1u);
+}
+
+TEST(RtPolicy, SupervisorReturnsTheIntegratorOutOfRangeWhileTheMemoryFollows) {
+  const Model m = random_model(2, 2, 8, 8, Gate::kHardSigmoidKeras, 1.0f, 5);
+  Options o;
+  o.integrator_gain = 0.4f;
+  o.supervise_limit = 0.5f;
+  o.supervise_frames = 2;
+  Policy supervised(m, o);
+  Policy plain(m);
+  const float prev[2] = {0.01f, -0.02f};
+  // |o| in, out (takeover), in, in (hand back on the second calm step), in.
+  const std::vector<std::array<float, 2>> frames{{0.1f, 0.2f}, {0.1f, -0.8f}, {0.3f, 0.0f}, {0.2f, 0.1f}, {0.0f, 0.4f}};
+  const std::vector<Status> expected{Status::kOk, Status::kSupervised, Status::kSupervised, Status::kOk, Status::kOk};
+  for (std::size_t t = 0; t < frames.size(); ++t) {
+    float a[2], b[2];
+    EXPECT_EQ(supervised.step(frames[t].data(), prev, a), expected[t]) << "step " << t;
+    plain.step(frames[t].data(), prev, b);
+    if (expected[t] == Status::kSupervised) {
+      for (int j = 0; j < 2; ++j) EXPECT_FLOAT_EQ(a[j], 0.4f * o.command_per_observation * frames[t][j]);
+    } else {
+      for (int j = 0; j < 2; ++j) EXPECT_EQ(a[j], b[j]);
+    }
+    // The network ran on every step: the same memory as without a supervisor.
+    EXPECT_EQ(Eigen::VectorXf(supervised.h()), Eigen::VectorXf(plain.h()));
+  }
+  EXPECT_EQ(supervised.counters().supervised, 2u);
+  EXPECT_EQ(supervised.counters().takeovers, 1u);
+  EXPECT_EQ(supervised.counters().consecutive_fallbacks, 0u);  // not a fault
+  o.supervise_limit = -1.0f;
+  EXPECT_THROW(Policy(m, o), Error);
 }
 
 TEST(RtPolicy, NonFiniteOutputFallsBackAndKeepsTheState) {

@@ -32,6 +32,7 @@ enum aorl_rt_status {
   AORL_RT_OK = 0,                /**< The network's command. */
   AORL_RT_NONFINITE_INPUT = 1,   /**< A NaN/inf observation or previous command: fallback command returned. */
   AORL_RT_NONFINITE_OUTPUT = 2,  /**< The network produced NaN/inf: fallback command returned, state kept. */
+  AORL_RT_SUPERVISED = 3,        /**< Observation out of supervise_limit: the integrator's command returned. */
   AORL_RT_BAD_ARGUMENT = -1      /**< A null pointer was passed; nothing was written. */
 };
 
@@ -48,6 +49,10 @@ typedef struct aorl_rt_options {
   float integrator_gain;          /**< Loop gain of the integrator fallback; default 0.3. */
   float command_per_observation;  /**< Command units per observation unit; default pi/2 (rad RMS per lambda/D). */
   float command_limit;            /**< Clamp of each command component; 0 (default) = the policy's own bound. */
+  float supervise_limit;          /**< While some |o_j| exceeds this, return the integrator's command (integrator_gain,
+                                       command_per_observation) until supervise_frames steps are back within it;
+                                       0 (default) = off. */
+  uint32_t supervise_frames;      /**< In-range steps before the network's command again; default 10. */
 } aorl_rt_options;
 
 /** Fault and step counts since opening or aorl_rt_reset_counters(). */
@@ -57,6 +62,8 @@ typedef struct aorl_rt_counters {
   uint64_t nonfinite_outputs;      /**< Steps that returned AORL_RT_NONFINITE_OUTPUT. */
   uint64_t clamped;                /**< Steps where a command component was clamped. */
   uint64_t consecutive_fallbacks;  /**< Fallback steps since the last AORL_RT_OK. */
+  uint64_t supervised;             /**< Steps that returned AORL_RT_SUPERVISED. */
+  uint64_t takeovers;              /**< Times the supervisor took the loop from the network. */
 } aorl_rt_counters;
 
 /** Fills *options with the defaults. */

@@ -50,6 +50,12 @@ struct Options {
   float command_per_observation = 1.57079633f;
   /// Each command component is clamped to +-this, action units; 0 = the model's own bound (Model::output_bound).
   float command_limit = 0.0f;
+  /// Supervisor (docs/runtime.md, "Supervisor"; the same rule as control::Supervisor): while some |o_j| exceeds this,
+  /// observation units, the step returns the integrator's command a_j = integrator_gain * command_per_observation *
+  /// o_j with kSupervised, and hands back after supervise_frames consecutive steps with every |o_j| within it. The
+  /// network still runs every step, so its memory follows the real history. 0 = off.
+  float supervise_limit = 0.0f;
+  std::uint32_t supervise_frames = 10;  ///< In-range steps before the network's command is returned again; >= 1.
 };
 
 /// What a step returned.
@@ -57,6 +63,7 @@ enum class Status : int {
   kOk = 0,               ///< The network's command.
   kNonFiniteInput = 1,   ///< An observation or previous-command component was NaN or infinite: fallback.
   kNonFiniteOutput = 2,  ///< The network produced a NaN or infinite cell state or command: fallback.
+  kSupervised = 3,       ///< The observation is out of the supervisor's range: the integrator's command.
 };
 
 /// Counts since construction or reset_counters(); reset() leaves them.
@@ -66,6 +73,8 @@ struct Counters {
   std::uint64_t nonfinite_outputs = 0;      ///< Steps that returned kNonFiniteOutput.
   std::uint64_t clamped = 0;                ///< Steps where at least one command component was clamped.
   std::uint64_t consecutive_fallbacks = 0;  ///< Fallback steps since the last kOk step (a supervisor's trigger).
+  std::uint64_t supervised = 0;             ///< Steps that returned kSupervised.
+  std::uint64_t takeovers = 0;              ///< Times the supervisor took the loop from the network.
 };
 
 class Policy {
@@ -84,7 +93,7 @@ class Policy {
   /// [action_size()] out (it may not alias the inputs). Never allocates or throws.
   Status step(const float* observation, const float* previous_command, float* command) noexcept;
 
-  /// Zeroes the LSTM state (h, c) and the held command: the start of an episode.
+  /// Zeroes the LSTM state (h, c) and the held command and gives the loop to the network: the start of an episode.
   void reset() noexcept;
 
   /// Zeroes the counters.
@@ -136,6 +145,8 @@ class Policy {
   float* xh_ = nullptr;    // [I + H]
   float* c_ = nullptr;     // [H]
   float* last_ = nullptr;  // [A], the last command returned
+  bool engaged_ = false;   // the supervisor has the loop
+  std::uint32_t calm_ = 0; // consecutive in-range steps while engaged
   Counters counters_;
 
   // Scratch.
