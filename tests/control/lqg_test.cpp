@@ -147,7 +147,9 @@ TEST(Lqg, IdentifiedOnOneSeedBeatsTheIntegratorOnAnother) {
     Integrator integrator(std::string(preset) == "vibrations" ? 0.286 : 0.387);
     const double int_rms = analysis::rms(loop::run_closed_loop(env, integrator, 7, 5000).residual).total;
     EXPECT_LT(lqg_rms, 0.9 * int_rms) << preset;
-    if (std::string(preset) == "vibrations") EXPECT_LT(lqg_rms, 0.2 * int_rms);
+    if (std::string(preset) == "vibrations") {
+      EXPECT_LT(lqg_rms, 0.2 * int_rms);
+    }
   }
 }
 
