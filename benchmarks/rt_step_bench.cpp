@@ -83,8 +83,8 @@ void label(benchmark::State& state) {
                  aorl::rt::detail::instruction_set());
 }
 
-void BM_RtStepLatency(benchmark::State& state) {
-  aorl::rt::Policy policy(model_for(state));
+void run_step_latency(benchmark::State& state, const aorl::rt::Options& options) {
+  aorl::rt::Policy policy(model_for(state), options);
   const std::vector<float>& in = closed_loop_inputs();
   std::vector<double> samples_us;
   samples_us.reserve(static_cast<std::size_t>(state.max_iterations));
@@ -104,6 +104,20 @@ void BM_RtStepLatency(benchmark::State& state) {
   }
   report(state, samples_us);
   label(state);
+  const auto& c = policy.counters();
+  if (options.supervise_limit > 0.0f) {
+    state.counters["supervised_fraction"] = static_cast<double>(c.supervised) / static_cast<double>(c.steps);
+  }
+}
+
+void BM_RtStepLatency(benchmark::State& state) { run_step_latency(state, {}); }
+
+// The same with the supervisor on, its limit inside the range of the closed-loop inputs so that both branches run.
+void BM_RtStepLatencySupervised(benchmark::State& state) {
+  aorl::rt::Options options;
+  options.supervise_limit = 0.5f;
+  options.supervise_frames = 10;
+  run_step_latency(state, options);
 }
 
 void BM_RtStep(benchmark::State& state) {
@@ -209,6 +223,7 @@ constexpr int kTimedSteps = 200000;  // per run: p99.9 rests on 200 samples
 }  // namespace
 
 BENCHMARK(BM_RtStepLatency)->Apply(paper_and_gates)->Iterations(kTimedSteps);
+BENCHMARK(BM_RtStepLatencySupervised)->Args({64, 64, 0})->ArgNames({"lstm", "fc", "gate"})->Iterations(kTimedSteps);
 BENCHMARK(BM_RtStepLatency)->Name("BM_RtStepLatencyWidth")->Apply(width_sweep)->Iterations(kTimedSteps);
 BENCHMARK(BM_RtStep)->Apply(width_sweep);
 BENCHMARK(BM_RtStepLatencyColdCache)->Args({64, 64, 0})->ArgNames({"lstm", "fc", "gate"})->Iterations(20000);
