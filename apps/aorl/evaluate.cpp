@@ -47,7 +47,7 @@ void add_evaluate(CLI::App& app) {
   add_bench_option(*cmd, options->bench);
   cmd->add_option("--supervise", options->supervise,
                   "Hand the loop to the tuned integrator while any |observation| exceeds this, lambda/D, and back "
-                  "after --supervise-frames frames within it (docs/controllers.md, \"Supervisor\"); 0 = off")
+                  "after --supervise-frames frames within it (docs/controllers.md, \"The supervisor\"); 0 = off")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   cmd->add_option("--supervise-frames", options->supervise_frames,
