@@ -16,7 +16,6 @@ RangeGuard::RangeGuard(const SupervisorConfig& config) : config_(config) {
 bool RangeGuard::update(const Eigen::Ref<const Eigen::VectorXd>& observation) {
   // A NaN observation counts as out of range.
   const bool in_range = (observation.array().abs() <= config_.observation_limit).all();
-  took_over_ = !in_range && !engaged_;
   if (!in_range) {
     engaged_ = true;
     calm_frames_ = 0;
@@ -28,7 +27,6 @@ bool RangeGuard::update(const Eigen::Ref<const Eigen::VectorXd>& observation) {
 
 void RangeGuard::reset() {
   engaged_ = false;
-  took_over_ = false;
   calm_frames_ = 0;
 }
 
@@ -50,9 +48,10 @@ void Supervisor::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
                      const Eigen::Ref<const Eigen::VectorXd>& previous, Eigen::Ref<Eigen::VectorXd> action) {
   primary_.act(observation, previous, primary_action_);
   fallback_.act(observation, previous, fallback_action_);
+  const bool was_engaged = guard_.engaged();
   const bool engaged = guard_.update(observation);
   ++counters_.frames;
-  if (guard_.took_over()) ++counters_.takeovers;
+  if (engaged && !was_engaged) ++counters_.takeovers;
   if (engaged) {
     ++counters_.fallback_frames;
     action = fallback_action_;

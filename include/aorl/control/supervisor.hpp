@@ -33,14 +33,11 @@ class RangeGuard {
   /// Gives the loop to the primary.
   void reset();
   bool engaged() const { return engaged_; }
-  /// True if the last update() took the loop from the primary.
-  bool took_over() const { return took_over_; }
   const SupervisorConfig& config() const { return config_; }
 
  private:
   SupervisorConfig config_;
   bool engaged_ = false;
-  bool took_over_ = false;
   std::size_t calm_frames_ = 0;  // consecutive in-range frames while engaged
 };
 
