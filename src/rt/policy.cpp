@@ -193,8 +193,7 @@ Status Policy::step(const float* observation, const float* previous_command, flo
     }
     if (engaged_) {
       ++counters_.supervised;
-      const float k = options_.integrator_gain * options_.command_per_observation;
-      for (Index j = 0; j < A; ++j) u_[j] = k * observation[j];
+      integrator_command(observation);
       emit(u_, command);
       return Status::kSupervised;
     }
@@ -210,18 +209,20 @@ Status Policy::fallback(const float* observation, float* command, Status status)
   } else {
     ++counters_.nonfinite_outputs;
   }
-  const Eigen::Index A = action_size_;
   switch (options_.fallback) {
     case Fallback::kHoldLast: std::copy_n(last_, action_size_, u_); break;
-    case Fallback::kIntegrator: {
-      const float k = options_.integrator_gain * options_.command_per_observation;
-      for (Eigen::Index j = 0; j < A; ++j) u_[j] = std::isfinite(observation[j]) ? k * observation[j] : 0.0f;
-      break;
-    }
+    case Fallback::kIntegrator: integrator_command(observation); break;
     case Fallback::kZero: std::fill_n(u_, action_size_, 0.0f); break;
   }
   emit(u_, command);
   return status;
+}
+
+void Policy::integrator_command(const float* observation) noexcept {
+  const float k = options_.integrator_gain * options_.command_per_observation;
+  for (Eigen::Index j = 0; j < static_cast<Eigen::Index>(action_size_); ++j) {
+    u_[j] = std::isfinite(observation[j]) ? k * observation[j] : 0.0f;
+  }
 }
 
 void Policy::emit(const float* raw, float* command) noexcept {

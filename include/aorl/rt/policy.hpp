@@ -116,6 +116,9 @@ class Policy {
  private:
   detail::Network network() const noexcept;
   Status fallback(const float* observation, float* command, Status status) noexcept;
+  // u_ = integrator_gain * command_per_observation * o (a non-finite o_j gives 0): the kIntegrator fallback and the
+  // supervisor's command.
+  void integrator_command(const float* observation) noexcept;
   void emit(const float* raw, float* command) noexcept;  // clamps into command, updates last_ and counters
 
   struct AlignedDelete {
