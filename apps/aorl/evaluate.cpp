@@ -76,13 +76,13 @@ void add_evaluate(CLI::App& app) {
     progress_done();
 
     control::OpenLoop open_loop;
-    control::Integrator integrator(search.gain);
-    control::Integrator fallback(search.gain, 0.0, env.action_size());
+    control::Integrator integrator(search.gain, 0.0, env.action_size());
+    // The supervisor's fallback is the integrator row's controller: the rows run one after the other, each reset.
     std::unique_ptr<control::Supervisor> supervisor;
     control::Controller* rl_controller = policy.controller.get();
     if (options->supervise > 0.0) {
       supervisor = std::make_unique<control::Supervisor>(
-          *rl_controller, fallback, control::SupervisorConfig{options->supervise, options->supervise_frames},
+          *rl_controller, integrator, control::SupervisorConfig{options->supervise, options->supervise_frames},
           env.action_size());
       rl_controller = supervisor.get();
     }
