@@ -104,8 +104,8 @@ void run_step_latency(benchmark::State& state, const aorl::rt::Options& options)
   }
   report(state, samples_us);
   label(state);
-  const auto& c = policy.counters();
   if (options.supervise_limit > 0.0f) {
+    const auto& c = policy.counters();
     state.counters["supervised_fraction"] = static_cast<double>(c.supervised) / static_cast<double>(c.steps);
   }
 }
