@@ -99,8 +99,10 @@ void add_train(CLI::App& app) {
     for (const auto& k : rl::apply_rdpg_overrides(config, options->rdpg)) keys.push_back(k);
     if (options->episodes >= 0) rl::set_rdpg_key(config, "episodes", std::to_string(options->episodes));
     if (options->seed >= 0) rl::set_rdpg_key(config, "seed", std::to_string(options->seed));
-    if (config.eval_every == 0) config.eval_every = 5;
-    const bool gain_given = std::find(keys.begin(), keys.end(), "integrator_gain") != keys.end();
+    // The paper preset has no evaluation episodes; train's curve needs them unless eval_every=0 is asked for.
+    const auto given = [&keys](const char* key) { return std::find(keys.begin(), keys.end(), key) != keys.end(); };
+    if (config.eval_every == 0 && !given("eval_every")) config.eval_every = 5;
+    const bool gain_given = given("integrator_gain");
 
     const std::filesystem::path dir = prepare_output(options->out, scenario);
 
@@ -133,12 +135,16 @@ void add_train(CLI::App& app) {
     train.output_dir = dir;
     train.resume = options->resume;
     train.on_episode = [&](const rl::EpisodeLog& row) {
-      const std::string eval =
-          row.eval_rms_lambda_d >= 0.0
-              ? fmt::format(", eval {:.4f} ({:.2f}x the integrator), settled {:.4f} ({:.2f}x)", row.eval_rms_lambda_d,
-                            baseline / row.eval_rms_lambda_d, row.eval_settled_rms_lambda_d,
+      // (No settled figure where the episodes are no longer than the settling frames.)
+      const std::string settled =
+          row.eval_settled_rms_lambda_d > 0.0
+              ? fmt::format(", settled {:.4f} ({:.2f}x)", row.eval_settled_rms_lambda_d,
                             settled_baseline / row.eval_settled_rms_lambda_d)
               : std::string{};
+      const std::string eval = row.eval_rms_lambda_d >= 0.0
+                                   ? fmt::format(", eval {:.4f} ({:.2f}x the integrator){}", row.eval_rms_lambda_d,
+                                                 baseline / row.eval_rms_lambda_d, settled)
+                                   : std::string{};
       const std::string supervised =
           row.supervised_frames > 0 ? fmt::format(" ({} frames by the integrator)", row.supervised_frames) : "";
       std::printf("episode %lld/%lld, %lld frames, %.0f s: rms %.4f lambda/D%s%s\n",
@@ -163,9 +169,12 @@ void add_train(CLI::App& app) {
     std::signal(SIGINT, SIG_DFL);
     std::signal(SIGTERM, SIG_DFL);
 
-    // Summary: the final policy beside the integrator on the same evaluation episodes, and the milestones.
-    const rl::EvaluationRms final_eval = learner.evaluation();
+    // Summary: the final policy beside the integrator on the same evaluation episodes, and the milestones. A stop that
+    // ended the wait for a stalled bench leaves no bench to evaluate on: the evaluation is skipped, not run on silence.
+    const bool bench_lost = environment.bench && environment.bench->faults().interrupted > 0;
+    const rl::EvaluationRms final_eval = bench_lost ? rl::EvaluationRms{} : learner.evaluation();
     const double final_rms = final_eval.rms;
+    const auto or_null = [bench_lost](double value) { return bench_lost ? nlohmann::json() : nlohmann::json(value); };
     const rl::EpisodeLog* best_row = rl::best_evaluated(learner.log);
     const double best = best_row != nullptr ? best_row->eval_rms_lambda_d : -1.0;
     const std::int64_t best_iterations = best_row != nullptr ? best_row->iterations : 0;
@@ -173,18 +182,18 @@ void add_train(CLI::App& app) {
                                    ? 1e3 * learner.counters.wall_s / static_cast<double>(learner.counters.train_steps)
                                    : 0.0;
     nlohmann::json summary{
-        {"rms_rl", final_rms},
+        {"rms_rl", or_null(final_rms)},
         {"rms_integrator", baseline},
         {"integrator_gain", search.gain},
-        {"ratio", baseline / final_rms},
+        {"ratio", or_null(baseline / final_rms)},
         {"best_eval_rms", best},
         {"best_eval_iterations", best_iterations},
         {"beats_integrator", first_below(learner.log, baseline)},
         {"reaches_6x", first_below(learner.log, baseline / 6.0)},
         {"reaches_10x", first_below(learner.log, baseline / 10.0)},
-        {"rms_rl_settled", final_eval.rms_settled},
+        {"rms_rl_settled", or_null(final_eval.rms_settled)},
         {"rms_integrator_settled", settled_baseline},
-        {"ratio_settled", settled_baseline / final_eval.rms_settled},
+        {"ratio_settled", or_null(settled_baseline / final_eval.rms_settled)},
         {"settle_frames", config.eval_settle_frames},
         {"reaches_6x_settled", first_below(learner.log, settled_baseline / 6.0, true)},
         {"reaches_10x_settled", first_below(learner.log, settled_baseline / 10.0, true)},
@@ -202,9 +211,16 @@ void add_train(CLI::App& app) {
         {"policy_best", best >= 0.0 ? (dir / "policy_best").string() : std::string{}},
         {"units", {{"rms", "lambda/D"}, {"ratio", "rms_integrator / rms_rl"}}}};
     if (environment.bench) summary["bench"] = bench_summary(*environment.bench, options->bench);
+    if (bench_lost) summary["final_evaluation"] = "skipped: the bench stopped answering";
     analysis::write_json(dir / "summary.json", summary);
-    std::printf("final policy: RMS %.4f lambda/D, integrator %.4f (%.2fx) -> %s\n", final_rms, baseline,
-                baseline / final_rms, (dir / "policy").string().c_str());
+    if (bench_lost) {
+      std::printf("final policy -> %s (not evaluated: the bench stopped answering; run aorl evaluate --bench when it "
+                  "is back)\n",
+                  (dir / "policy").string().c_str());
+    } else {
+      std::printf("final policy: RMS %.4f lambda/D, integrator %.4f (%.2fx) -> %s\n", final_rms, baseline,
+                  baseline / final_rms, (dir / "policy").string().c_str());
+    }
     if (best >= 0.0) {
       std::printf("best evaluated policy: RMS %.4f lambda/D at %lld iterations (%.2fx) -> %s\n", best,
                   static_cast<long long>(best_iterations), baseline / best, (dir / "policy_best").string().c_str());

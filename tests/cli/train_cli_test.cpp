@@ -118,4 +118,22 @@ TEST(TrainCli, TimeBudgetEndsTrainingWithAPolicy) {
   fs::remove_all(out);
 }
 
+// eval_every=0 asks for no evaluation episodes during training (a bench's time saved): none is run, no best policy is
+// kept, and the final policy is still evaluated for the summary.
+TEST(TrainCli, EvalEveryZeroRunsNoEvaluationDuringTraining) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path out = fs::temp_directory_path() / ("aorl_train_noeval_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const auto r = run_aorl(joined(train_args(4, out)) + "--rdpg eval_every=0");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.output.find(", eval "), std::string::npos) << r.output;
+  const nlohmann::json s = read_json(out / "summary.json");
+  EXPECT_EQ(s.at("best_eval_rms").get<double>(), -1.0);
+  EXPECT_EQ(s.at("policy_best"), "");
+  EXPECT_FALSE(fs::exists(out / "policy_best"));
+  EXPECT_GT(s.at("rms_rl").get<double>(), 0.0);
+  EXPECT_EQ(log_rows(out), 4u);
+  fs::remove_all(out);
+}
+
 }  // namespace

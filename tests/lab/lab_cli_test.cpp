@@ -160,6 +160,40 @@ TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
   EXPECT_EQ(emulator.stop(), 0);
 }
 
+// A stop that comes while the bench is stalled (here the time budget, reached during a 60 s stall that begins in the
+// first training episode, at emulator frame 2800 as above) ends the wait at the next timeout: the run writes its checkpoint and policy and does not evaluate the final policy on a silent bench.
+TEST_F(LabCli, TrainStoppedDuringABenchStallSkipsTheFinalEvaluation) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const std::string prefix = unique("lost_");
+  ChildProcess emulator(AORL_BINARY,
+                        {"bench-emulator", "--scenario", "lab-vibrations", "--prefix", prefix, "--lockstep",
+                         "--stall-after", "2800", "--stall-seconds", "60"},
+                        dir_ / "emulator.log");
+  const auto train = dir_ / "train";
+  const auto started = std::chrono::steady_clock::now();
+  const auto r = run_aorl("train --scenario lab-vibrations --set loop.episode_length=100 --set bench.timeout_s=0.2 "
+                          "--bench " + prefix +
+                          " --episodes 50 --tune-seconds 5 --time-budget 1 --rdpg warmup_episodes=1"
+                          " --rdpg train_steps_per_episode=4 --rdpg batch_size=4 --rdpg sequence_length=10"
+                          " --rdpg burn_in=5 --rdpg eval_every=0 --rdpg eval_episodes=1 --rdpg critic_warmup_steps=0"
+                          " --rdpg pretrain_steps=10"
+                          " --no-report --out " + train.string());
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_LT(elapsed, 40.0) << "waited for the stall to end";
+  std::ifstream in(train / "summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(in);
+  EXPECT_EQ(summary.at("stopped_by"), "time budget");
+  EXPECT_GE(summary.at("bench").at("interrupted").get<int>(), 1) << r.output;
+  EXPECT_TRUE(summary.at("rms_rl").is_null());
+  EXPECT_TRUE(summary.at("ratio").is_null());
+  EXPECT_EQ(summary.at("final_evaluation"), "skipped: the bench stopped answering");
+  EXPECT_THAT(r.output, HasSubstr("not evaluated: the bench stopped answering"));
+  EXPECT_TRUE(std::filesystem::exists(train / "checkpoint.pt"));
+  EXPECT_TRUE(std::filesystem::exists(train / "policy" / "policy.pt"));
+  EXPECT_EQ(emulator.stop(), 0);
+}
+
 TEST_F(LabCli, LabSweepWritesRmsAgainstFrequency) {
   const auto out = dir_ / "sweep";
   const auto r = run_aorl("lab-sweep --frequencies 0.3,1.6 --frames 400 --out " + out.string());
