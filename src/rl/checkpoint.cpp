@@ -311,4 +311,16 @@ void Rdpg::save_policy(const std::filesystem::path& dir) const {
   std::ofstream(dir / "rdpg.toml") << config.to_toml();
 }
 
+void Rdpg::start_from_policy(const std::filesystem::path& path) {
+  const auto file = std::filesystem::is_directory(path) ? path / kPolicyFile : path;
+  try {
+    auto archive = open_archive(file, kPolicyKind, kPolicyFormatVersion, network.describe());
+    load_module(archive, "actor", *actor, file);
+  } catch (const Error& e) {
+    fail("rdpg.init_policy = '{}': {}", path.string(), e.what());
+  }
+  hard_update(*target_actor, *actor);
+  counters.pretrained = true;  // the policy takes the place of the integrator pre-training
+}
+
 }  // namespace aorl::rl

@@ -166,6 +166,7 @@ std::string RdpgConfig::to_toml() const {
   b("terminate_on_runaway", terminate_on_runaway);
   i("pretrain_steps", pretrain_steps);
   d("pretrain_lr", pretrain_lr);
+  str("init_policy", init_policy);
   d("integrator_gain", integrator_gain);
   i("integrator_episodes", integrator_episodes);
   i("critic_warmup_steps", critic_warmup_steps);
@@ -240,6 +241,7 @@ const std::map<std::string, Setter>& setters() {
       {"terminate_on_runaway", boolean(&RdpgConfig::terminate_on_runaway)},
       {"pretrain_steps", integer(&RdpgConfig::pretrain_steps)},
       {"pretrain_lr", real(&RdpgConfig::pretrain_lr)},
+      {"init_policy", text(&RdpgConfig::init_policy)},
       {"integrator_gain", real(&RdpgConfig::integrator_gain)},
       {"integrator_episodes", integer(&RdpgConfig::integrator_episodes)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
@@ -422,6 +424,7 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   target_critic = Critic(network);
   hard_update(*target_actor, *actor);
   hard_update(*target_critic, *critic);
+  if (!config.init_policy.empty()) start_from_policy(config.init_policy);
   for (torch::nn::Module* m : {static_cast<torch::nn::Module*>(actor.get()), static_cast<torch::nn::Module*>(critic.get()),
                                static_cast<torch::nn::Module*>(target_actor.get()),
                                static_cast<torch::nn::Module*>(target_critic.get())}) {

@@ -233,6 +233,46 @@ TEST(Checkpoint, BadFilesAreClearErrors) {
   EXPECT_NO_THROW(b.load_checkpoint(good));
 }
 
+// rdpg.init_policy starts the actor and its target from a saved policy (e.g. trained in simulation, to be fine-tuned
+// on a bench) in place of the integrator pre-training; a policy of another architecture is a clear error.
+TEST(Checkpoint, InitPolicyStartsTheActorFromAPolicy) {
+  TempDir dir;
+  ToyEnvironment env(toy());
+  Rdpg a(small(3), env);
+  for (int k = 0; k < 3; ++k) a.train_episode();
+  a.save_policy(dir.path() / "p");
+
+  auto c = small(3);
+  c.seed = 99;                     // other initial networks: all the actor's come from the policy
+  c.critic_warmup_steps = 1000;    // the actor is not trained in these episodes ...
+  c.init_policy = (dir.path() / "p").string();
+  ToyEnvironment env_b(toy());
+  Rdpg b(c, env_b);
+  expect_same_parameters(*a.actor, *b.actor);
+  expect_same_parameters(*a.actor, *b.target_actor);
+  EXPECT_TRUE(b.counters.pretrained);
+  for (int k = 0; k < 3; ++k) b.train_episode();
+  expect_same_parameters(*a.actor, *b.actor);  // ... nor pre-trained to the integrator after the warm-up
+  EXPECT_NE(b.config.to_toml().find("init_policy = \"" + c.init_policy + "\""), std::string::npos);
+
+  auto expect_error = [&](RdpgConfig config, const std::string& needle) {
+    ToyEnvironment e(toy());
+    try {
+      Rdpg bad(config, e);
+      ADD_FAILURE() << "no error for " << config.init_policy;
+    } catch (const Error& err) {
+      EXPECT_NE(std::string(err.what()).find("rdpg.init_policy"), std::string::npos) << err.what();
+      EXPECT_NE(std::string(err.what()).find(needle), std::string::npos) << err.what();
+    }
+  };
+  auto wide = c;
+  wide.lstm_size = 16;
+  expect_error(wide, "architecture");
+  auto missing = c;
+  missing.init_policy = (dir.path() / "none").string();
+  expect_error(missing, "no such file");
+}
+
 TEST(Policy, LoadedPolicyActsLikeTheActor) {
   TempDir dir;
   ToyEnvironment env(toy());

@@ -82,6 +82,10 @@ struct RdpgConfig {
   std::int64_t pretrain_steps = 0;    ///< Supervised steps after the warm-up that fit the actor to the integrator
                                       ///< a_t = g (pi/2) o_t (0 = no pre-training, the paper's default).
   double pretrain_lr = 1e-3;          ///< Adam learning rate of the actor pre-training.
+  /// Start the actor (and its target) from this policy (a policy directory or its policy.pt, of the same
+  /// architecture) instead of the integrator pre-training: e.g. a policy trained in simulation, fine-tuned on a
+  /// bench. The critic starts afresh. "" = off (the paper's).
+  std::string init_policy;
   double integrator_gain = 0.3;       ///< Loop gain g of the integrator used for pre-training and collection.
   std::int64_t integrator_episodes = 0;  ///< The first this many episodes are collected by the integrator plus
                                          ///< exploration noise instead of the policy (0 = never, the paper's).
@@ -262,6 +266,9 @@ class Rdpg {
 
   /// Writes the actor as a policy directory (policy.pt + rdpg.toml), loadable by RlPolicy.
   void save_policy(const std::filesystem::path& dir) const;
+  /// Sets the actor and its target to the policy at `path` (RdpgConfig::init_policy) and marks the pre-training
+  /// done; a missing file, another kind or format version or another architecture is an aorl::Error.
+  void start_from_policy(const std::filesystem::path& path);
 
   RdpgConfig config;
   NetworkConfig network;
