@@ -84,6 +84,7 @@ void RdpgConfig::validate() const {
   if (!(tau > 0.0 && tau <= 1.0)) fail("rdpg.tau must be in (0, 1], got {}", tau);
   if (!(gamma >= 0.0 && gamma < 1.0)) fail("rdpg.gamma must be in [0, 1), got {}", gamma);
   at_least("batch_size", batch_size, 1);
+  at_least("n_step", n_step, 1);
   at_least("sequence_length", sequence_length, 1);
   if (max_grad_norm < 0.0) fail("rdpg.max_grad_norm must be >= 0, got {}", max_grad_norm);
   at_least("episodes", episodes, 0);
@@ -151,6 +152,7 @@ std::string RdpgConfig::to_toml() const {
   d("critic_lr", critic_lr);
   d("tau", tau);
   d("gamma", gamma);
+  i("n_step", n_step);
   i("batch_size", batch_size);
   i("sequence_length", sequence_length);
   d("max_grad_norm", max_grad_norm);
@@ -223,6 +225,7 @@ const std::map<std::string, Setter>& setters() {
       {"critic_lr", real(&RdpgConfig::critic_lr)},
       {"tau", real(&RdpgConfig::tau)},
       {"gamma", real(&RdpgConfig::gamma)},
+      {"n_step", integer(&RdpgConfig::n_step)},
       {"batch_size", integer(&RdpgConfig::batch_size)},
       {"sequence_length", integer(&RdpgConfig::sequence_length)},
       {"max_grad_norm", real(&RdpgConfig::max_grad_norm)},
@@ -543,6 +546,8 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   Losses out;
 
   // targets: y_t = r_{t+1} + gamma Q'(h_{t+1}, pi'(h_{t+1})); a terminal transition is absorbing at its reward.
+  // With n_step = n: y^(k)_t = r_{t+1} + gamma (c_t y^(k-1)_{t+1} + (1 - c_t) B_t), k = 2 .. n, where B_t is the
+  // one-step bootstrap above and c_t = 1 where transition t + 1 is in the window and the episode and t is not terminal.
   {
     torch::InferenceMode inference;
     auto next_actions = target_actor->forward(batch.inputs, states.target_actor).narrow(0, 1, l);
@@ -551,6 +556,15 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
     auto absorbing = batch.rewards / (1.0 - config.gamma);
     auto bootstrap = q_next * (1.0 - batch.terminal) + absorbing * batch.terminal;
     out.y = batch.rewards + config.gamma * bootstrap;
+    if (config.n_step > 1 && l > 1) {
+      auto go_on = torch::zeros_like(batch.mask);
+      go_on.narrow(0, 0, l - 1).copy_(batch.mask.narrow(0, 1, l - 1) * (1.0 - batch.terminal.narrow(0, 0, l - 1)));
+      for (std::int64_t k = 1; k < config.n_step; ++k) {
+        auto later = torch::zeros_like(out.y);
+        later.narrow(0, 0, l - 1).copy_(out.y.narrow(0, 1, l - 1));
+        out.y = batch.rewards + config.gamma * (go_on * later + (1.0 - go_on) * bootstrap);
+      }
+    }
   }
   out.y = out.y.clone();  // a normal tensor again, outside inference mode
 

@@ -87,6 +87,59 @@ TEST(Rdpg, BellmanTargetsMatchAHandComputation) {
   EXPECT_EQ(batch.mask[4][2][0].item<float>(), 0.0F);
 }
 
+// n-step targets by a plain loop over the one-step bootstraps: sum_k gamma^k r_{t+k} + gamma^m B_{t+m-1}, m at most
+// n_step, fewer at the window's end, the episode's end (the last transition bootstraps from o_T) and a terminal one.
+TEST(Rdpg, NStepTargetsMatchAHandComputation) {
+  auto c = small();
+  c.n_step = 3;
+  Fixture f(c);
+  auto& L = f.learner;
+  auto batch = L.replay.make_batch({{0, 10}, {1, 34}, {3, 5}}, 6, 0);
+  auto y = L.losses(batch).y;
+  const double gamma = L.config.gamma;
+  torch::NoGradGuard no_grad;
+  int shortened = 0;
+  for (int n = 0; n < 3; ++n) {
+    auto sa = L.target_actor->lstm->zero_state(1);
+    auto sc = L.target_critic->lstm->zero_state(1);
+    std::vector<double> q_next(7);
+    for (int t = 0; t <= 6; ++t) {
+      auto x = batch.inputs[t].slice(0, n, n + 1);
+      auto a = L.target_actor->step(x, sa);
+      sc = L.target_critic->lstm->step(x, sc);
+      q_next[static_cast<std::size_t>(t)] = L.target_critic->head(sc.h, a).item<double>();
+    }
+    const auto valid = [&](int k) { return k < 6 && batch.mask[k][n][0].item<float>() > 0.5F; };
+    for (int t = 0; t < 6; ++t) {
+      if (!valid(t)) continue;
+      double expected = 0.0, discount = 1.0;
+      for (int k = t;; ++k) {
+        const double r = batch.rewards[k][n][0].item<double>();
+        const bool terminal = batch.terminal[k][n][0].item<float>() > 0.5F;
+        expected += discount * r;
+        discount *= gamma;
+        if (terminal) {
+          expected += discount * r / (1.0 - gamma);
+          shortened += k - t + 1 < 3;
+          break;
+        }
+        if (k - t + 1 == 3 || !valid(k + 1)) {
+          expected += discount * q_next[static_cast<std::size_t>(k + 1)];
+          shortened += k - t + 1 < 3;
+          break;
+        }
+      }
+      EXPECT_NEAR(y[t][n][0].item<double>(), expected, 1e-6 + 1e-5 * std::abs(expected)) << n << " " << t;
+    }
+  }
+  EXPECT_EQ(shortened, 6);  // the last two frames of each window (the second ends with its episode), or before the terminal
+  // One step differs from three (rewards are not all zero).
+  auto one = small();
+  Fixture g(one);
+  EXPECT_FALSE(torch::allclose(g.learner.losses(g.learner.replay.make_batch({{0, 10}}, 6, 0)).y,
+                               L.losses(L.replay.make_batch({{0, 10}}, 6, 0)).y));
+}
+
 TEST(Rdpg, CriticLossIsHalfTheMaskedMeanSquaredError) {
   Fixture f;
   auto batch = f.learner.replay.make_batch({{0, 3}, {3, 5}}, 6, 0);

@@ -57,6 +57,10 @@ struct RdpgConfig {
   double critic_lr = 1e-3;         ///< Adam learning rate of the critic.
   double tau = 1e-3;               ///< Soft target update rate, after every training step.
   double gamma = 0.99;             ///< Discount factor.
+  /// Bellman targets over n rewards: y_t = r_{t+1} + ... + gamma^(n-1) r_{t+n} + gamma^n Q'(h_{t+n}, pi'(h_{t+n})),
+  /// shortened at the window's end, the episode's end and a terminal transition. 1 = the paper's one-step target.
+  /// The rewards are those of the collecting (exploring) policy, uncorrected, as in R2D2 and D4PG.
+  std::int64_t n_step = 1;
   std::int64_t batch_size = 64;    ///< N, windows per training step.
   std::int64_t sequence_length = 50;  ///< l, frames per window (truncated BPTT length).
   double max_grad_norm = 0.0;      ///< Clip each network's gradient to this global norm; 0 = no clipping (paper).
