@@ -56,6 +56,21 @@ struct Fixture {
   Rdpg learner;
 };
 
+// Q'(h_t, pi'(h_t)) for t = 0 .. l of window n, the target networks run one frame at a time from a zero state.
+std::vector<double> target_values(Rdpg& L, const SequenceBatch& batch, int n) {
+  torch::NoGradGuard no_grad;
+  auto sa = L.target_actor->lstm->zero_state(1);
+  auto sc = L.target_critic->lstm->zero_state(1);
+  std::vector<double> q(static_cast<std::size_t>(batch.inputs.size(0)));
+  for (std::size_t t = 0; t < q.size(); ++t) {
+    auto x = batch.inputs[static_cast<std::int64_t>(t)].slice(0, n, n + 1);
+    auto a = L.target_actor->step(x, sa);
+    sc = L.target_critic->lstm->step(x, sc);
+    q[t] = L.target_critic->head(sc.h, a).item<double>();
+  }
+  return q;
+}
+
 TEST(Rdpg, BellmanTargetsMatchAHandComputation) {
   Fixture f;
   auto& L = f.learner;
@@ -65,15 +80,7 @@ TEST(Rdpg, BellmanTargetsMatchAHandComputation) {
   const double gamma = L.config.gamma;
   torch::NoGradGuard no_grad;
   for (int n = 0; n < 3; ++n) {
-    auto sa = L.target_actor->lstm->zero_state(1);
-    auto sc = L.target_critic->lstm->zero_state(1);
-    std::vector<double> q_next(7);
-    for (int t = 0; t <= 6; ++t) {
-      auto x = batch.inputs[t].slice(0, n, n + 1);
-      auto a = L.target_actor->step(x, sa);
-      sc = L.target_critic->lstm->step(x, sc);
-      q_next[static_cast<std::size_t>(t)] = L.target_critic->head(sc.h, a).item<double>();
-    }
+    const std::vector<double> q_next = target_values(L, batch, n);
     for (int k = 0; k < 6; ++k) {
       if (batch.mask[k][n][0].item<float>() == 0.0F) continue;
       const double r = batch.rewards[k][n][0].item<double>();
@@ -100,15 +107,7 @@ TEST(Rdpg, NStepTargetsMatchAHandComputation) {
   torch::NoGradGuard no_grad;
   int shortened = 0;
   for (int n = 0; n < 3; ++n) {
-    auto sa = L.target_actor->lstm->zero_state(1);
-    auto sc = L.target_critic->lstm->zero_state(1);
-    std::vector<double> q_next(7);
-    for (int t = 0; t <= 6; ++t) {
-      auto x = batch.inputs[t].slice(0, n, n + 1);
-      auto a = L.target_actor->step(x, sa);
-      sc = L.target_critic->lstm->step(x, sc);
-      q_next[static_cast<std::size_t>(t)] = L.target_critic->head(sc.h, a).item<double>();
-    }
+    const std::vector<double> q_next = target_values(L, batch, n);
     const auto valid = [&](int k) { return k < 6 && batch.mask[k][n][0].item<float>() > 0.5F; };
     for (int t = 0; t < 6; ++t) {
       if (!valid(t)) continue;
