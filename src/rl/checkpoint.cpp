@@ -84,6 +84,10 @@ ArchiveHeader read_header(const std::filesystem::path& file) {
   return header_of(archive, file);
 }
 
+std::filesystem::path policy_file(const std::filesystem::path& policy) {
+  return std::filesystem::is_directory(policy) ? policy / kPolicyFile : policy;
+}
+
 torch::serialize::InputArchive open_archive(const std::filesystem::path& file, const std::string& expected_kind,
                                             std::int64_t expected_version, const std::string& expected_architecture,
                                             ArchiveHeader* header) {
@@ -312,7 +316,7 @@ void Rdpg::save_policy(const std::filesystem::path& dir) const {
 }
 
 void Rdpg::start_from_policy(const std::filesystem::path& path) {
-  const auto file = std::filesystem::is_directory(path) ? path / kPolicyFile : path;
+  const auto file = policy_file(path);
   try {
     auto archive = open_archive(file, kPolicyKind, kPolicyFormatVersion, network.describe());
     load_module(archive, "actor", *actor, file);

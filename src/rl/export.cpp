@@ -71,14 +71,6 @@ rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   return m;
 }
 
-namespace {
-
-std::filesystem::path policy_file(const std::filesystem::path& policy) {
-  return std::filesystem::is_directory(policy) ? policy / kPolicyFile : policy;
-}
-
-}  // namespace
-
 rt::Model runtime_model_of_policy(const std::filesystem::path& policy) {
   RlPolicy loaded = RlPolicy::load(policy);
   return to_runtime_model(loaded.actor(), "exported from " + std::filesystem::absolute(policy_file(policy)).string());

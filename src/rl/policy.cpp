@@ -15,7 +15,7 @@ RlPolicy::RlPolicy(Actor actor, std::string name)
 }
 
 RlPolicy RlPolicy::load(const std::filesystem::path& path, const torch::Device& device) {
-  const auto file = std::filesystem::is_directory(path) ? path / kPolicyFile : path;
+  const auto file = policy_file(path);
   ArchiveHeader header;
   auto archive = open_archive(file, kPolicyKind, kPolicyFormatVersion, "", &header);
   const auto network = NetworkConfig::parse(header.architecture);

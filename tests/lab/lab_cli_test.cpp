@@ -161,7 +161,8 @@ TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
 }
 
 // A stop that comes while the bench is stalled (here the time budget, reached during a 60 s stall that begins in the
-// first training episode, at emulator frame 2800 as above) ends the wait at the next timeout: the run writes its checkpoint and policy and does not evaluate the final policy on a silent bench.
+// first training episode, at emulator frame 2800 as above) ends the wait at the next timeout: the run writes its
+// checkpoint and policy and does not evaluate the final policy on a silent bench.
 TEST_F(LabCli, TrainStoppedDuringABenchStallSkipsTheFinalEvaluation) {
   if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
   const std::string prefix = unique("lost_");

@@ -53,6 +53,9 @@ torch::serialize::InputArchive open_archive(const std::filesystem::path& file, c
 /// Reads the header of `file` without checking it (for tools that print what a file holds).
 ArchiveHeader read_header(const std::filesystem::path& file);
 
+/// The policy file a user's path names: `policy` itself, or `policy`/kPolicyFile for a policy directory.
+std::filesystem::path policy_file(const std::filesystem::path& policy);
+
 /// Loads a module saved under `key` of `archive`; a shape or name mismatch becomes an aorl::Error naming `file`.
 void load_module(torch::serialize::InputArchive& archive, const std::string& key, torch::nn::Module& module,
                  const std::filesystem::path& file);
