@@ -134,6 +134,22 @@ std::string toml_float(double v) {
   return s;
 }
 
+// A TOML basic string: quoted, with backslashes, quotes and control characters escaped (e.g. in a path).
+std::string toml_string(const std::string& v) {
+  std::string s = "\"";
+  for (const char ch : v) {
+    if (ch == '"' || ch == '\\') {
+      s += '\\';
+      s += ch;
+    } else if (static_cast<unsigned char>(ch) < 0x20 || ch == 0x7f) {
+      s += fmt::format("\\u{:04X}", static_cast<unsigned char>(ch));
+    } else {
+      s += ch;
+    }
+  }
+  return s + '"';
+}
+
 }  // namespace
 
 std::string RdpgConfig::to_toml() const {
@@ -141,7 +157,7 @@ std::string RdpgConfig::to_toml() const {
   auto i = [&s](const char* k, std::int64_t v) { s += fmt::format("{} = {}\n", k, v); };
   auto d = [&s](const char* k, double v) { s += fmt::format("{} = {}\n", k, toml_float(v)); };
   auto b = [&s](const char* k, bool v) { s += fmt::format("{} = {}\n", k, v ? "true" : "false"); };
-  auto str = [&s](const char* k, const std::string& v) { s += fmt::format("{} = \"{}\"\n", k, v); };
+  auto str = [&s](const char* k, const std::string& v) { s += fmt::format("{} = {}\n", k, toml_string(v)); };
   i("lstm_size", lstm_size);
   i("hidden_size", hidden_size);
   str("gate_activation", rl::to_string(gate_activation));

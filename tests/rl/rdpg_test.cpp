@@ -369,10 +369,12 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_EQ(c.gamma, 0.95);
   EXPECT_EQ(c.gate_activation, GateActivation::kSigmoid);
   EXPECT_EQ(c.critic_lr, 1.0);  // an integer is accepted for a real
-  // A round trip through to_toml gives the same configuration.
+  // A round trip through to_toml gives the same configuration, a path with quotes and backslashes included.
+  c.init_policy = R"(runs/a "quoted" dir\policy)";
   RdpgConfig d;
   apply_rdpg_table(d, "[rdpg]\n" + c.to_toml(), "resolved");
   EXPECT_EQ(d.to_toml(), c.to_toml());
+  EXPECT_EQ(d.init_policy, c.init_policy);
   // Errors name the key.
   auto message = [&](auto&& f) {
     try {
