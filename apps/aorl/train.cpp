@@ -123,6 +123,9 @@ void add_train(CLI::App& app) {
     if (!gain_given) config.integrator_gain = search.gain;
 
     rl::Rdpg learner(config, env);
+    // A bad init_policy fails here, before the baseline episodes; a resumed run takes the actor from its checkpoint.
+    const bool resuming = options->resume && std::filesystem::exists(dir / "checkpoint.pt");
+    if (!config.init_policy.empty() && !resuming) learner.start_from_policy(config.init_policy);
     control::Integrator integrator(search.gain);
     const rl::EvaluationRms reference = rl::evaluate(env, integrator, learner.eval_seeds(),
                                                      static_cast<std::size_t>(config.eval_settle_frames));

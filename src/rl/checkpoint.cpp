@@ -323,6 +323,7 @@ void Rdpg::start_from_policy(const std::filesystem::path& path) {
   } catch (const Error& e) {
     fail("rdpg.init_policy = '{}': {}", path.string(), e.what());
   }
+  actor->to(device);
   hard_update(*target_actor, *actor);
   counters.pretrained = true;  // the policy takes the place of the integrator pre-training
 }

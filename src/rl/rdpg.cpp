@@ -443,7 +443,6 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   target_critic = Critic(network);
   hard_update(*target_actor, *actor);
   hard_update(*target_critic, *critic);
-  if (!config.init_policy.empty()) start_from_policy(config.init_policy);
   for (torch::nn::Module* m : {static_cast<torch::nn::Module*>(actor.get()), static_cast<torch::nn::Module*>(critic.get()),
                                static_cast<torch::nn::Module*>(target_actor.get()),
                                static_cast<torch::nn::Module*>(target_critic.get())}) {
@@ -669,6 +668,11 @@ EpisodeLog Rdpg::train_episode() {
   const auto k = counters.episode;
   EpisodeLog row;
   row.episode = k;
+
+  // A fresh run starts the actor from init_policy, if set (a resumed one has it in its checkpoint already).
+  if (counters.episode == 0 && !counters.pretrained && !config.init_policy.empty()) {
+    start_from_policy(config.init_policy);
+  }
 
   // collect
   const bool use_integrator = k < config.integrator_episodes;

@@ -234,7 +234,8 @@ TEST(Checkpoint, BadFilesAreClearErrors) {
 }
 
 // rdpg.init_policy starts the actor and its target from a saved policy (e.g. trained in simulation, to be fine-tuned
-// on a bench) in place of the integrator pre-training; a policy of another architecture is a clear error.
+// on a bench) in place of the integrator pre-training; a policy of another architecture is a clear error, and a resumed
+// run does not read the file again.
 TEST(Checkpoint, InitPolicyStartsTheActorFromAPolicy) {
   TempDir dir;
   ToyEnvironment env(toy());
@@ -248,10 +249,11 @@ TEST(Checkpoint, InitPolicyStartsTheActorFromAPolicy) {
   c.init_policy = (dir.path() / "p").string();
   ToyEnvironment env_b(toy());
   Rdpg b(c, env_b);
+  b.train_episode();  // the first episode loads the policy, before collecting
   expect_same_parameters(*a.actor, *b.actor);
   expect_same_parameters(*a.actor, *b.target_actor);
   EXPECT_TRUE(b.counters.pretrained);
-  for (int k = 0; k < 3; ++k) b.train_episode();
+  for (int k = 0; k < 2; ++k) b.train_episode();
   expect_same_parameters(*a.actor, *b.actor);  // ... nor pre-trained to the integrator after the warm-up
   EXPECT_NE(b.config.to_toml().find("init_policy = \"" + c.init_policy + "\""), std::string::npos);
 
@@ -259,6 +261,7 @@ TEST(Checkpoint, InitPolicyStartsTheActorFromAPolicy) {
     ToyEnvironment e(toy());
     try {
       Rdpg bad(config, e);
+      bad.train_episode();
       ADD_FAILURE() << "no error for " << config.init_policy;
     } catch (const Error& err) {
       EXPECT_NE(std::string(err.what()).find("rdpg.init_policy"), std::string::npos) << err.what();
@@ -271,6 +274,20 @@ TEST(Checkpoint, InitPolicyStartsTheActorFromAPolicy) {
   auto missing = c;
   missing.init_policy = (dir.path() / "none").string();
   expect_error(missing, "no such file");
+
+  // A resumed run takes the actor from its checkpoint: the init policy may be gone by then.
+  {
+    auto first = c;
+    first.episodes = 2;
+    ToyEnvironment e(toy());
+    Rdpg run(first, e);
+    run.train({dir.path() / "fine-tune", false, {}, {}});
+  }
+  std::filesystem::remove_all(dir.path() / "p");
+  ToyEnvironment env_r(toy());
+  Rdpg resumed(c, env_r);
+  EXPECT_NO_THROW(resumed.train({dir.path() / "fine-tune", true, {}, {}}));
+  EXPECT_EQ(resumed.counters.episode, 3);
 }
 
 TEST(Policy, LoadedPolicyActsLikeTheActor) {

@@ -271,7 +271,10 @@ class Rdpg {
   /// Writes the actor as a policy directory (policy.pt + rdpg.toml), loadable by RlPolicy.
   void save_policy(const std::filesystem::path& dir) const;
   /// Sets the actor and its target to the policy at `path` (RdpgConfig::init_policy) and marks the pre-training
-  /// done; a missing file, another kind or format version or another architecture is an aorl::Error.
+  /// done; a missing file, another kind or format version or another architecture is an aorl::Error. The first
+  /// train_episode() of a fresh learner calls it for config.init_policy unless it has run already (call it first
+  /// to see a bad file before anything else runs); a resumed learner has the actor in its checkpoint and does not
+  /// read the file again.
   void start_from_policy(const std::filesystem::path& path);
 
   RdpgConfig config;
