@@ -112,6 +112,18 @@ double tune_seconds_for(const config::Scenario& scenario, double requested) {
   return std::max(1.0, 500.0 / scenario.loop.rate_hz);
 }
 
+void add_id_seconds_option(CLI::App& app, double& seconds) {
+  app.add_option("--id-seconds", seconds,
+                 "Identification run of LQG and the predictive controller, s (default: 20 s or 8192 frames, "
+                 "whichever is longer)")
+      ->check(CLI::NonNegativeNumber);
+}
+
+double id_seconds_for(const config::Scenario& scenario, double requested) {
+  if (requested > 0.0) return requested;
+  return std::max(20.0, 8192.0 / scenario.loop.rate_hz);
+}
+
 control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
                               std::uint64_t seed) {
   const double seconds = tune_seconds_for(scenario, tune_seconds);

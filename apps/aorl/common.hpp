@@ -71,6 +71,14 @@ void add_tune_seconds_option(CLI::App& app, double& seconds, const std::string& 
 /// The length of each run of the gain search, s: `requested`, or the default above for 0.
 double tune_seconds_for(const config::Scenario& scenario, double requested);
 
+/// Adds --id-seconds, the identification run of LQG and the predictive controller. 0, the default, means 20 s or 8192
+/// frames, whichever is longer: 20 s would be 360 frames on the 18 Hz lab presets, too few to resolve their vibrations
+/// (LQG found none there and was 4.6x worse than with 8192 frames).
+void add_id_seconds_option(CLI::App& app, double& seconds);
+
+/// The length of the identification run, s: `requested`, or the default above for 0.
+double id_seconds_for(const config::Scenario& scenario, double requested);
+
 /// The optimal integrator gain for `run`: searched on the bench itself (lab::tune_integrator_on, tune_seconds_for()
 /// of frames per gain, RMS of the measured COG), else in the simulator (control::tune_integrator).
 control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,

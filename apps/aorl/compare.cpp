@@ -44,7 +44,7 @@ void add_compare(CLI::App& app) {
     ScenarioOptions scenario;
     double seconds = 10.0;
     double tune_seconds = 0.0;  // 0: tune_seconds_for()
-    double id_seconds = 20.0;
+    double id_seconds = 0.0;  // 0: id_seconds_for()
     double settle_seconds = -1.0;
     std::uint64_t seed = 1;
     std::int64_t id_seed = -1;
@@ -63,7 +63,7 @@ void add_compare(CLI::App& app) {
   options->scenario.add_to(*cmd);
   cmd->add_option("--seconds", options->seconds, "Evaluation duration, s (one episode)")->capture_default_str();
   cmd->add_option("--seed", options->seed, "Seed of the evaluation realization")->capture_default_str();
-  cmd->add_option("--id-seconds", options->id_seconds, "Duration of the identification run, s")->capture_default_str();
+  add_id_seconds_option(*cmd, options->id_seconds);
   cmd->add_option("--id-seed", options->id_seed,
                   "Seed of the identification run and of the integrator's gain search (default: seed + 1000)");
   add_tune_seconds_option(*cmd, options->tune_seconds, "Duration of each run of the integrator's gain search");
@@ -115,7 +115,8 @@ void add_compare(CLI::App& app) {
     const control::GainSearch search =
         control::tune_integrator(scenario, tune_seconds_for(scenario, options->tune_seconds), id_seed);
     progress_line("identification run...");
-    const loop::Telemetry id = control::identification_run(scenario, options->id_seconds, id_seed, search.gain);
+    const double id_seconds = id_seconds_for(scenario, options->id_seconds);
+    const loop::Telemetry id = control::identification_run(scenario, id_seconds, id_seed, search.gain);
     const Eigen::MatrixXd pol = control::pseudo_open_loop(id);
     control::IdentificationOptions id_options;
     id_options.turbulence_order = options->turbulence_order;
@@ -214,7 +215,7 @@ void add_compare(CLI::App& app) {
         {"seconds", options->seconds},
         {"frames", frames},
         {"settle_seconds", settle_seconds},
-        {"identification", {{"seed", id_seed}, {"seconds", options->id_seconds}, {"gain", search.gain}}},
+        {"identification", {{"seed", id_seed}, {"seconds", id_seconds}, {"gain", search.gain}}},
         {"units", {{"rms", "lambda/D"}, {"psd", "(lambda/D)^2/Hz, x + y, one-sided"}}}};
     for (const Row& row : rows) summary[row.key] = row.json;
     analysis::write_json(dir / "summary.json", summary);

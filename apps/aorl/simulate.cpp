@@ -1,5 +1,7 @@
 // aorl simulate: run one controller in closed loop and write its residuals, commands, PSD and summary.
 
+#include <fmt/format.h>
+
 #include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/control/lqg.hpp"
@@ -23,7 +25,7 @@ void add_simulate(CLI::App& app) {
     double seconds = 10.0;
     double tune_seconds = 0.0;  // 0: tune_seconds_for()
     int history = 64;
-    double id_seconds = 20.0;
+    double id_seconds = 0.0;  // 0: id_seconds_for()
     std::int64_t id_seed = -1;
     std::uint64_t seed = 1;
     std::string bench;
@@ -51,8 +53,7 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--history", options->history, "Past frames used by --controller predictive")
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
-  cmd->add_option("--id-seconds", options->id_seconds, "Identification run of lqg and predictive, s")
-      ->capture_default_str();
+  add_id_seconds_option(*cmd, options->id_seconds);
   cmd->add_option("--id-seed", options->id_seed, "Seed of that identification run (default: seed + 1000)");
   add_bench_option(*cmd, options->bench);
   cmd->add_option("--out", options->out, "Output folder")->required();
@@ -89,13 +90,14 @@ void add_simulate(CLI::App& app) {
       // Fitted on an identification run with another seed than the evaluation (see docs/controllers.md).
       const std::uint64_t id_seed =
           options->id_seed >= 0 ? static_cast<std::uint64_t>(options->id_seed) : options->seed + 1000;
-      identification = {{"seed", id_seed}, {"seconds", options->id_seconds}};
+      const double id_seconds = id_seconds_for(scenario, options->id_seconds);
+      identification = {{"seed", id_seed}, {"seconds", id_seconds}};
       progress_line("identification run...");
       if (options->controller == "lqg") {
-        controller = std::make_unique<control::Lqg>(control::fit_lqg(scenario, options->id_seconds, id_seed));
+        controller = std::make_unique<control::Lqg>(control::fit_lqg(scenario, id_seconds, id_seed));
       } else {
         controller = std::make_unique<control::PredictiveController>(
-            control::fit_predictive(scenario, options->id_seconds, id_seed, {options->history, 1e-6}));
+            control::fit_predictive(scenario, id_seconds, id_seed, {options->history, 1e-6}));
       }
       progress_done();
     } else {
@@ -129,9 +131,10 @@ void add_simulate(CLI::App& app) {
       summary.update(rl.describe());
     }
     analysis::write_json(dir / "summary.json", summary);
-    std::printf("%s on %s: RMS %.4f lambda/D (x %.4f, y %.4f), gain %.3f -> %s\n", options->controller.c_str(),
+    const std::string with_gain = options->controller == "integrator" ? fmt::format(", gain {:.3f}", gain) : "";
+    std::printf("%s on %s: RMS %.4f lambda/D (x %.4f, y %.4f)%s -> %s\n", options->controller.c_str(),
                 scenario.name.c_str(), summary["rms"].get<double>(), summary["rms_x"].get<double>(),
-                summary["rms_y"].get<double>(), gain, dir.string().c_str());
+                summary["rms_y"].get<double>(), with_gain.c_str(), dir.string().c_str());
   });
 }
 

@@ -103,6 +103,22 @@ TEST(Cli, DefaultGainSearchLengthFollowsTheLoopRate) {
   EXPECT_GT(by_default, 0.3);
 }
 
+// The identification run of LQG and the predictive controller is 20 s or 8192 frames, whichever is longer: on the 18
+// Hz lab presets 20 s are 360 frames, in which the identification finds none of the vibrations.
+TEST(Cli, DefaultIdentificationLengthFollowsTheLoopRate) {
+  const auto dir = fresh_dir("id_default");
+  const auto run = [&dir](const std::string& name, const std::string& extra) {
+    const CommandResult r = run_aorl("simulate --scenario lab-vibrations --controller lqg --seconds 27.8 " + extra +
+                                     " --out " + (dir / name).string());
+    EXPECT_EQ(r.status, 0) << r.output;
+    return read_json(dir / name / "summary.json");
+  };
+  const auto by_default = run("default", "");
+  const auto short_run = run("twenty", "--id-seconds 20");
+  EXPECT_NEAR(by_default.at("identification").at("seconds").get<double>(), 8192.0 / 18.0, 1e-9);
+  EXPECT_LT(by_default.at("rms").get<double>(), 0.5 * short_run.at("rms").get<double>());  // 0.0090 against 0.0190
+}
+
 TEST(Cli, CalibrateWritesTheSensorResponse) {
   const auto dir = fresh_dir("cal");
   const CommandResult r = run_aorl("calibrate --scenario vibrations --tilts 0,0.5,1,2 --out " + dir.string());
