@@ -113,7 +113,7 @@ void add_simulate(CLI::App& app) {
     write_residual_psd(dir, "residual_psd", telemetry);
     nlohmann::json summary = rms_json(telemetry.residual);
     summary["controller"] = options->controller;
-    summary["gain"] = gain;
+    summary["gain"] = options->controller == "integrator" ? nlohmann::json(gain) : nlohmann::json();  // null: none
     summary["leak"] = options->leak;
     summary["seed"] = options->seed;
     summary["seconds"] = options->seconds;

@@ -116,6 +116,7 @@ TEST(Cli, DefaultIdentificationLengthFollowsTheLoopRate) {
   const auto by_default = run("default", "");
   const auto short_run = run("twenty", "--id-seconds 20");
   EXPECT_NEAR(by_default.at("identification").at("seconds").get<double>(), 8192.0 / 18.0, 1e-9);
+  EXPECT_TRUE(by_default.at("gain").is_null());  // LQG has no loop gain
   EXPECT_LT(by_default.at("rms").get<double>(), 0.5 * short_run.at("rms").get<double>());  // 0.0090 against 0.0190
 }
 
