@@ -113,7 +113,8 @@ void add_simulate(CLI::App& app) {
     write_residual_psd(dir, "residual_psd", telemetry);
     nlohmann::json summary = rms_json(telemetry.residual);
     summary["controller"] = options->controller;
-    summary["gain"] = options->controller == "integrator" ? nlohmann::json(gain) : nlohmann::json();  // null: none
+    const bool integrator = options->controller == "integrator";  // the one controller with a loop gain
+    summary["gain"] = integrator ? nlohmann::json(gain) : nlohmann::json();
     summary["leak"] = options->leak;
     summary["seed"] = options->seed;
     summary["seconds"] = options->seconds;
@@ -131,7 +132,7 @@ void add_simulate(CLI::App& app) {
       summary.update(rl.describe());
     }
     analysis::write_json(dir / "summary.json", summary);
-    const std::string with_gain = options->controller == "integrator" ? fmt::format(", gain {:.3f}", gain) : "";
+    const std::string with_gain = integrator ? fmt::format(", gain {:.3f}", gain) : "";
     std::printf("%s on %s: RMS %.4f lambda/D (x %.4f, y %.4f)%s -> %s\n", options->controller.c_str(),
                 scenario.name.c_str(), summary["rms"].get<double>(), summary["rms_x"].get<double>(),
                 summary["rms_y"].get<double>(), with_gain.c_str(), dir.string().c_str());

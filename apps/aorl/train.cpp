@@ -122,10 +122,12 @@ void add_train(CLI::App& app) {
     progress_done();
     if (!gain_given) config.integrator_gain = search.gain;
 
+    rl::TrainOptions train;
+    train.output_dir = dir;
+    train.resume = options->resume;
     rl::Rdpg learner(config, env);
     // A bad init_policy fails here, before the baseline episodes; a resumed run takes the actor from its checkpoint.
-    const bool resuming = options->resume && std::filesystem::exists(dir / "checkpoint.pt");
-    if (!config.init_policy.empty() && !resuming) learner.start_from_policy(config.init_policy);
+    if (!config.init_policy.empty() && !train.resumes()) learner.start_from_policy(config.init_policy);
     control::Integrator integrator(search.gain);
     const rl::EvaluationRms reference = rl::evaluate(env, integrator, learner.eval_seeds(),
                                                      static_cast<std::size_t>(config.eval_settle_frames));
@@ -134,9 +136,6 @@ void add_train(CLI::App& app) {
                 search.gain, static_cast<long long>(config.eval_episodes), baseline, settled_baseline,
                 static_cast<long long>(config.eval_settle_frames));
 
-    rl::TrainOptions train;
-    train.output_dir = dir;
-    train.resume = options->resume;
     train.on_episode = [&](const rl::EpisodeLog& row) {
       // (No settled figure where the episodes are no longer than the settling frames.)
       const std::string settled =

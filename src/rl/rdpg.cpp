@@ -733,13 +733,19 @@ EpisodeLog Rdpg::train_episode() {
   return row;
 }
 
+std::filesystem::path TrainOptions::checkpoint() const {
+  return output_dir.empty() ? std::filesystem::path{} : output_dir / "checkpoint.pt";
+}
+
+bool TrainOptions::resumes() const { return resume && !output_dir.empty() && std::filesystem::exists(checkpoint()); }
+
 bool Rdpg::train(const TrainOptions& options) {
   const auto& dir = options.output_dir;
-  const auto checkpoint = dir.empty() ? std::filesystem::path{} : dir / "checkpoint.pt";
+  const auto checkpoint = options.checkpoint();
   std::ofstream csv;
   if (!dir.empty()) {
     std::filesystem::create_directories(dir);
-    if (options.resume && std::filesystem::exists(checkpoint)) {
+    if (options.resumes()) {
       load_checkpoint(checkpoint);
       spdlog::info("rdpg: resumed from {} at episode {}", checkpoint.string(), counters.episode);
     }

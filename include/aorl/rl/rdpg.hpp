@@ -189,6 +189,11 @@ struct TrainOptions {
   /// Polled after every episode (e.g. a flag set by SIGINT/SIGTERM): true ends training there as at the end, with
   /// the checkpoint and the policy written, so that `resume` continues exactly.
   std::function<bool()> stop_requested;
+
+  /// output_dir/checkpoint.pt, or empty when output_dir is.
+  std::filesystem::path checkpoint() const;
+  /// Whether train() continues from the checkpoint: `resume` is set and the file exists.
+  bool resumes() const;
 };
 
 /// A collected episode and what it measured.
