@@ -1,5 +1,6 @@
 #include "aorl/core/random.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -26,6 +27,11 @@ double uniform(Rng& rng, double lo, double hi) {
   // 53 random bits -> [0, 1).
   const double u = static_cast<double>(rng() >> 11) * 0x1.0p-53;
   return lo + (hi - lo) * u;
+}
+
+int uniform_int(Rng& rng, int lo, int hi) {
+  const double span = hi - lo;
+  return lo + static_cast<int>(std::min(span, std::floor(uniform(rng, 0.0, span + 1.0))));
 }
 
 double standard_normal(Rng& rng) {

@@ -101,9 +101,7 @@ const BenchFrame& BenchPhysics::advance(const Eigen::Vector2d& command_lambda_d,
   // 1. Queue a new command: computed from the previous frame, it is displayed from now - 1 + d on.
   frame_.delay_frames = 0;
   if (fresh) {
-    const int lo = params_.delay.min_frames;
-    const int hi = params_.delay.max_frames;
-    const int d = lo + static_cast<int>(std::min<double>(hi - lo, std::floor(uniform(delay_rng_, 0.0, hi - lo + 1.0))));
+    const int d = uniform_int(delay_rng_, params_.delay.min_frames, params_.delay.max_frames);
     frame_.delay_frames = d;
     const std::uint64_t due = now + static_cast<std::uint64_t>(d) - 1;
     // A free slot (the queue holds at most max_frames + 1 live entries).

@@ -20,7 +20,10 @@ disturbance::Sum make_disturbance(const config::DisturbanceParams& params) {
 TipTiltEnvironment::TipTiltEnvironment(const config::Scenario& scenario)
     : scenario_(scenario), disturbance_(make_disturbance(scenario.disturbance)) {
   if (scenario_.sensor.model == "optics") imager_ = std::make_unique<optics::TipTiltImager>(scenario_.optics);
-  pending_ = Eigen::MatrixXd::Zero(2, scenario_.loop.lag_frames);
+  const auto slots = static_cast<std::size_t>(scenario_.loop.lag_frames + scenario_.loop.lag_jitter_frames + 1);
+  positions_ = Eigen::MatrixXd::Zero(2, static_cast<Eigen::Index>(slots));
+  lags_.assign(slots, scenario_.loop.lag_frames);
+  clipped_.assign(slots, false);
   for (Eigen::VectorXd* v : {&step_.observation, &step_.residual, &step_.disturbance, &step_.correction,
                              &step_.applied}) {
     *v = Eigen::VectorXd::Zero(2);
@@ -31,7 +34,11 @@ const Eigen::VectorXd& TipTiltEnvironment::reset(std::uint64_t seed) {
   const RandomStreams streams(seed);
   disturbance_.reset(streams, episode_length(), rate_hz());
   noise_rng_ = streams.stream("sensor_noise");
-  pending_.setZero();
+  delay_rng_ = streams.stream("bench_delay");
+  positions_.setZero();
+  std::fill(lags_.begin(), lags_.end(), scenario_.loop.lag_frames);
+  std::fill(clipped_.begin(), clipped_.end(), false);
+  shown_ = -1;
   frame_ = 0;
   step_.correction.setZero();
   step_.applied.setZero();
@@ -44,29 +51,47 @@ const Eigen::VectorXd& TipTiltEnvironment::reset(std::uint64_t seed) {
 const Step& TipTiltEnvironment::step(const Eigen::Ref<const Eigen::VectorXd>& action) {
   const double limit = scenario_.loop.action_limit_rad;
   const int lag = scenario_.loop.lag_frames;
+  const int jitter = scenario_.loop.lag_jitter_frames;
+  const auto slots = static_cast<std::int64_t>(lags_.size());
+  const auto slot = [slots](std::int64_t k) { return static_cast<std::size_t>(k % slots); };
 
-  // apply: queue a_t, and move the corrector by the command computed tau - 1 frames before it (a_{t+1-tau}).
+  // queue: a_t (clipped) moves the commanded position, P_t = clip(P_{t-1} + a_t, +-stroke), shown from t + d_t on.
   for (Eigen::Index i = 0; i < 2; ++i) {
     const double a = std::isfinite(action[i]) ? action[i] : 0.0;
     step_.applied[i] = std::clamp(a, -limit, limit);
   }
-  pending_.col(static_cast<Eigen::Index>(frame_ % lag)) = step_.applied;
-  ++frame_;
-  step_.correction += pending_.col(static_cast<Eigen::Index>(frame_ % lag));
+  const auto t = static_cast<std::int64_t>(frame_);
+  const auto now = static_cast<Eigen::Index>(slot(t));
+  positions_.col(now) = positions_.col(static_cast<Eigen::Index>(slot(t + slots - 1))) + step_.applied;
   bool clipped = false;
   if (const double stroke = scenario_.loop.stroke_limit_rad; stroke > 0.0) {
     for (Eigen::Index i = 0; i < 2; ++i) {
-      if (std::abs(step_.correction[i]) > stroke) {
-        step_.correction[i] = std::clamp(step_.correction[i], -stroke, stroke);
+      if (std::abs(positions_(i, now)) > stroke) {
+        positions_(i, now) = std::clamp(positions_(i, now), -stroke, stroke);
         clipped = true;
       }
     }
+  }
+  clipped_[slot(t)] = clipped;
+  lags_[slot(t)] = jitter > 0 ? lag + uniform_int(delay_rng_, 0, jitter) : lag;
+  ++frame_;
+
+  // apply: the corrector shows the newest position whose time has come (a_k = 0, P_k = 0 for k < 0).
+  const auto next = t + 1;
+  std::int64_t k = next - lag;
+  while (k >= 0 && k + lags_[slot(k)] > next) --k;
+  const bool fresh = k != shown_;
+  shown_ = k;
+  if (k >= 0) {
+    step_.correction = positions_.col(static_cast<Eigen::Index>(slot(k)));
+  } else {
+    step_.correction.setZero();
   }
 
   // sense: the disturbance of the new frame against the moved corrector.
   disturbance_.value(frame_, step_.disturbance);
   sense();
-  step_.runaway = step_.runaway || clipped;
+  step_.runaway = step_.runaway || (fresh && k >= 0 && clipped_[slot(k)]);
   step_.done = frame_ >= episode_length();
   return step_;
 }

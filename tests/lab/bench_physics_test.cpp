@@ -115,6 +115,30 @@ TEST(BenchPhysics, DelayIsDrawnBetweenTwoAndThreeFrames) {
   EXPECT_GT(seen[3], 150);
 }
 
+TEST(BenchPhysics, SimulatorWithLagJitterShowsTheSameCommandsAsTheBench) {
+  // loop.lag_jitter_frames = 1 on a lag of 2 is the bench's 2-3 frame delay: with one seed, the same delays and so
+  // the same command on display every frame. Commanded positions 1, 2, 3, ... tell which command is shown.
+  config::Scenario s = quiet_scenario();
+  s.loop.lag_jitter_frames = 1;
+  s.loop.action_limit_rad = 10.0;
+  BenchParams p;
+  BenchPhysics bench(s, p);
+  loop::TipTiltEnvironment sim(s);
+  bench.reset(5);
+  sim.reset(5);
+  bench.advance({0.0, 0.0}, false);  // frame 0: no command computed yet
+  int long_delays = 0;
+  for (int k = 1; k < 400; ++k) {
+    // The command computed from frame k - 1 is position k; the simulator integrates increments of 1.
+    const BenchFrame& f = bench.advance({static_cast<double>(k), 0.0}, true);
+    const loop::Step& step = sim.step(Eigen::Vector2d(1.0, 0.0));
+    ASSERT_EQ(step.correction[0], f.correction[0]) << "frame " << k;
+    long_delays += f.delay_frames == 3;
+  }
+  EXPECT_GT(long_delays, 150);
+  EXPECT_LT(long_delays, 250);
+}
+
 TEST(BenchPhysics, DisturbanceIsTheSimulatorsRealizationAndNoiseHasItsRms) {
   const config::Scenario s = quiet_scenario();  // no sensor noise
   config::Scenario noisy = s;

@@ -1,6 +1,9 @@
 #include "aorl/loop/tiptilt_env.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <map>
+#include <utility>
 #include <numbers>
 
 #include <fmt/format.h>
@@ -49,6 +52,64 @@ TEST(TipTiltEnvironment, CommandReachesTheCorrectorAfterTheLag) {
       EXPECT_DOUBLE_EQ(step.residual[0], 1.0 - (moved ? units::rad_to_lambda_d(0.5) : 0.0));
     }
   }
+}
+
+TEST(TipTiltEnvironment, LagJitterDrawsEachCommandsLagAndNeverGoesBack) {
+  // Increments of 1 each frame make the commanded position P_k = k + 1, so the corrector tells which command it shows.
+  for (const auto& [lag, jitter] : {std::pair{2, 1}, std::pair{3, 2}}) {
+    config::Scenario s = step_scenario(lag, 3000);
+    s.loop.lag_jitter_frames = jitter;
+    TipTiltEnvironment env(s);
+    env.reset(3);
+    std::map<int, int> ages;
+    double last = 0.0;
+    const Eigen::VectorXd one = Eigen::VectorXd::Ones(2);
+    for (int t = 1; t <= 3000; ++t) {
+      const double shown = env.step(one).correction[0];  // P_k with k = shown - 1, 0 before the first command
+      EXPECT_GE(shown, last) << "frame " << t;
+      last = shown;
+      if (t > lag + jitter) ++ages[t - static_cast<int>(shown - 1.0)];
+    }
+    // Every age from tau to tau + J occurs, none other. Age tau has probability 1/(J+1) (the newest command came early).
+    ASSERT_EQ(ages.size(), static_cast<std::size_t>(jitter + 1)) << "lag " << lag;
+    EXPECT_EQ(ages.begin()->first, lag);
+    EXPECT_EQ(ages.rbegin()->first, lag + jitter);
+    EXPECT_NEAR(ages[lag] / 3000.0, 1.0 / (jitter + 1), 0.04) << "lag " << lag;
+  }
+}
+
+TEST(TipTiltEnvironment, WithoutJitterTheCorrectorFollowsTheFixedLagRecursion) {
+  // DM_t = clip(DM_{t-1} + a_{t-tau}, +-stroke), computed here on its own, with the stroke limit hit now and then; a
+  // jitter of 1 on the same seed is another loop.
+  config::Scenario s = linear_scenario(3, {"loop.stroke_limit_rad=0.9"});
+  config::Scenario jittered = s;
+  jittered.loop.lag_jitter_frames = 1;
+  TipTiltEnvironment env(s), other(jittered);
+  env.reset(9);
+  other.reset(9);
+  const double g = 0.5 * units::kRadPerLambdaD;
+  std::vector<Eigen::VectorXd> sent;
+  Eigen::VectorXd dm = Eigen::VectorXd::Zero(2);
+  int clipped_frames = 0;
+  double differs = 0.0;
+  for (int t = 0; t < 500; ++t) {
+    sent.push_back(g * env.current().observation);
+    const Step& step = env.step(sent.back());
+    bool clipped = false;
+    if (t + 1 >= 3) {
+      dm += sent[static_cast<std::size_t>(t + 1 - 3)];
+      for (Eigen::Index i = 0; i < 2; ++i) {
+        clipped = clipped || std::abs(dm[i]) > 0.9;
+        dm[i] = std::clamp(dm[i], -0.9, 0.9);
+      }
+    }
+    ASSERT_EQ(step.correction, dm) << "frame " << t + 1;
+    EXPECT_EQ(step.runaway, clipped) << "frame " << t + 1;
+    clipped_frames += clipped;
+    differs = std::max(differs, std::abs(other.step(g * other.current().observation).residual[0] - step.residual[0]));
+  }
+  EXPECT_GT(clipped_frames, 0);
+  EXPECT_GT(differs, 1e-3);
 }
 
 TEST(TipTiltEnvironment, ActionsAreClippedAndStrokeLimited) {

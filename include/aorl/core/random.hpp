@@ -39,4 +39,7 @@ double standard_normal(Rng& rng);
 /// A uniform deviate in [lo, hi) from `rng`, identical on every standard library.
 double uniform(Rng& rng, double lo, double hi);
 
+/// A uniform integer in [lo, hi] (both included) from `rng`, identical on every standard library.
+int uniform_int(Rng& rng, int lo, int hi);
+
 }  // namespace aorl

@@ -2,6 +2,7 @@
 // The paper's closed tip/tilt loop (section 3): disturbance -> residual -> focal image -> centre of gravity, with a
 // corrector that integrates incremental commands after a servo lag. See docs/loop.md for the timing diagram.
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -25,6 +26,11 @@ disturbance::Sum make_disturbance(const config::DisturbanceParams& params);
 ///   o_t  = COG(image(r_t)) + n_t                   (or r_t + n_t for the linear sensor)
 ///   reward r_t = -|o_t|^2 / b^2
 /// reset(seed) returns o_0 with DM_0 = 0; step(a_t) queues a_t (clipped to +-action_limit) and returns frame t+1.
+///
+/// With loop.lag_jitter_frames = J > 0 the commanded positions P_k = clip(P_{k-1} + a_k, +-stroke) each get their own
+/// lag d_k = tau + U{0..J}, and DM_t = P_k of the newest k with k + d_k <= t: a command overtaken by a newer one is
+/// never shown. This is the bench emulator's delay (lab::BenchPhysics with delay tau..tau + J), drawn from the same
+/// "bench_delay" stream, so one seed gives both the same delays. J = 0 is the fixed lag.
 class TipTiltEnvironment final : public Environment {
  public:
   explicit TipTiltEnvironment(const config::Scenario& scenario);
@@ -52,7 +58,13 @@ class TipTiltEnvironment final : public Environment {
   std::unique_ptr<optics::TipTiltImager> imager_;  // null for the linear sensor
   disturbance::Sum disturbance_;
   Rng noise_rng_;
-  Eigen::MatrixXd pending_;  // ring of the last lag_frames actions, one column each
+  Rng delay_rng_;
+  // Rings over the last tau + J + 1 frames k (column k mod size): commanded position P_k, its lag d_k, and whether
+  // the stroke limit clipped it.
+  Eigen::MatrixXd positions_;
+  std::vector<int> lags_;
+  std::vector<bool> clipped_;
+  std::int64_t shown_ = -1;  // k of the position on the corrector (-1: none yet, DM = 0)
   std::size_t frame_ = 0;
   Step step_;
   Eigen::VectorXd reset_observation_;
