@@ -219,6 +219,10 @@ void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
   write_module("critic", *critic);
   write_module("target_actor", *target_actor);
   write_module("target_critic", *target_critic);
+  if (twin) {
+    write_module("twin", *twin);
+    write_module("target_twin", *target_twin);
+  }
   auto write_optimizer = [&archive](const std::string& key, const torch::optim::Optimizer& o) {
     torch::serialize::OutputArchive sub;
     o.save(sub);
@@ -226,6 +230,7 @@ void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
   };
   write_optimizer("actor_optimizer", *actor_optimizer);
   write_optimizer("critic_optimizer", *critic_optimizer);
+  if (twin) write_optimizer("twin_optimizer", *twin_optimizer);
   replay.save(archive, "replay/");
   archive.write("rng.exploration", c10::IValue(rng_state(noise.rng())));
   archive.write("rng.replay", c10::IValue(rng_state(replay_rng)));
@@ -247,10 +252,23 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   load_module(archive, "critic", *new_critic, file);
   load_module(archive, "target_actor", *new_target_actor, file);
   load_module(archive, "target_critic", *new_target_critic, file);
+  torch::serialize::InputArchive probe;
+  if (archive.try_read("twin", probe) != static_cast<bool>(twin)) {
+    fail("{}: the checkpoint has {} critic(s) and this run asks for {} (rdpg.twin_critics must be as in the run that "
+         "wrote it)",
+         file.string(), twin ? 1 : 2, twin ? 2 : 1);
+  }
+  Critic new_twin{nullptr}, new_target_twin{nullptr};
+  if (twin) {
+    new_twin = Critic(network);
+    new_target_twin = Critic(network);
+    load_module(archive, "twin", *new_twin, file);
+    load_module(archive, "target_twin", *new_target_twin, file);
+  }
   ReplayBuffer new_replay(network.observation_size, network.action_size, replay.capacity());
   torch::Tensor counts, wall, torch_rng;
   std::string exploration_rng, replay_rng_state, log_text;
-  torch::serialize::InputArchive actor_opt, critic_opt;
+  torch::serialize::InputArchive actor_opt, critic_opt, twin_opt;
   try {
     new_replay.load(archive, "replay/");
     archive.read("counters", counts);
@@ -258,6 +276,7 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
     archive.read("rng.torch", torch_rng);
     archive.read("actor_optimizer", actor_opt);
     archive.read("critic_optimizer", critic_opt);
+    if (twin) archive.read("twin_optimizer", twin_opt);
     c10::IValue v;
     archive.read("rng.exploration", v);
     exploration_rng = v.toStringRef();
@@ -273,6 +292,7 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
     // Validate the optimizer states on throw-away optimizers before touching the live ones.
     torch::optim::Adam(new_actor->parameters(), torch::optim::AdamOptions(config.actor_lr)).load(actor_opt);
     torch::optim::Adam(new_critic->parameters(), torch::optim::AdamOptions(config.critic_lr)).load(critic_opt);
+    if (twin) torch::optim::Adam(new_twin->parameters(), torch::optim::AdamOptions(config.critic_lr)).load(twin_opt);
   } catch (const c10::Error& e) {
     fail("{}: cannot load the optimizer states: {}", file.string(), e.what_without_backtrace());
   }
@@ -282,9 +302,14 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   hard_update(*critic, *new_critic);
   hard_update(*target_actor, *new_target_actor);
   hard_update(*target_critic, *new_target_critic);
+  if (twin) {
+    hard_update(*twin, *new_twin);
+    hard_update(*target_twin, *new_target_twin);
+  }
   try {
     actor_optimizer->load(actor_opt);
     critic_optimizer->load(critic_opt);
+    if (twin) twin_optimizer->load(twin_opt);
   } catch (const c10::Error& e) {
     fail("{}: cannot load the optimizer states: {}", file.string(), e.what_without_backtrace());
   }

@@ -87,6 +87,12 @@ void RdpgConfig::validate() const {
   at_least("n_step", n_step, 1);
   at_least("sequence_length", sequence_length, 1);
   if (max_grad_norm < 0.0) fail("rdpg.max_grad_norm must be >= 0, got {}", max_grad_norm);
+  if (twin_critics && initial_state == InitialState::kStored) {
+    fail("rdpg.twin_critics needs rdpg.initial_state zero or burn_in (collection stores the first critic's states only)");
+  }
+  if (!(target_noise_rad >= 0.0)) fail("rdpg.target_noise_rad must be >= 0, got {}", target_noise_rad);
+  if (!(target_noise_clip_rad >= 0.0)) fail("rdpg.target_noise_clip_rad must be >= 0, got {}", target_noise_clip_rad);
+  at_least("actor_delay", actor_delay, 1);
   at_least("episodes", episodes, 0);
   at_least("warmup_episodes", warmup_episodes, 1);
   at_least("train_steps_per_episode", train_steps_per_episode, 0);
@@ -172,6 +178,10 @@ std::string RdpgConfig::to_toml() const {
   i("batch_size", batch_size);
   i("sequence_length", sequence_length);
   d("max_grad_norm", max_grad_norm);
+  b("twin_critics", twin_critics);
+  d("target_noise_rad", target_noise_rad);
+  d("target_noise_clip_rad", target_noise_clip_rad);
+  i("actor_delay", actor_delay);
   i("episodes", episodes);
   i("warmup_episodes", warmup_episodes);
   i("train_steps_per_episode", train_steps_per_episode);
@@ -245,6 +255,10 @@ const std::map<std::string, Setter>& setters() {
       {"batch_size", integer(&RdpgConfig::batch_size)},
       {"sequence_length", integer(&RdpgConfig::sequence_length)},
       {"max_grad_norm", real(&RdpgConfig::max_grad_norm)},
+      {"twin_critics", boolean(&RdpgConfig::twin_critics)},
+      {"target_noise_rad", real(&RdpgConfig::target_noise_rad)},
+      {"target_noise_clip_rad", real(&RdpgConfig::target_noise_clip_rad)},
+      {"actor_delay", integer(&RdpgConfig::actor_delay)},
       {"episodes", integer(&RdpgConfig::episodes)},
       {"warmup_episodes", integer(&RdpgConfig::warmup_episodes)},
       {"train_steps_per_episode", integer(&RdpgConfig::train_steps_per_episode)},
@@ -441,18 +455,29 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   critic = Critic(network);
   target_actor = Actor(network);
   target_critic = Critic(network);
+  if (config.twin_critics) {
+    twin = Critic(network);  // drawn after the others, so that the first critic is the same with and without it
+    target_twin = Critic(network);
+  }
   hard_update(*target_actor, *actor);
   hard_update(*target_critic, *critic);
-  for (torch::nn::Module* m : {static_cast<torch::nn::Module*>(actor.get()), static_cast<torch::nn::Module*>(critic.get()),
-                               static_cast<torch::nn::Module*>(target_actor.get()),
-                               static_cast<torch::nn::Module*>(target_critic.get())}) {
-    m->to(device);
+  if (twin) hard_update(*target_twin, *twin);
+  std::vector<torch::nn::Module*> modules{actor.get(), critic.get(), target_actor.get(), target_critic.get()};
+  std::vector<torch::nn::Module*> targets{target_actor.get(), target_critic.get()};
+  if (twin) {
+    modules.insert(modules.end(), {twin.get(), target_twin.get()});
+    targets.push_back(target_twin.get());
   }
-  for (auto& p : target_actor->parameters()) p.set_requires_grad(false);
-  for (auto& p : target_critic->parameters()) p.set_requires_grad(false);
+  for (torch::nn::Module* m : modules) m->to(device);
+  for (torch::nn::Module* m : targets) {
+    for (auto& p : m->parameters()) p.set_requires_grad(false);
+  }
   actor_optimizer = std::make_unique<torch::optim::Adam>(actor->parameters(), torch::optim::AdamOptions(config.actor_lr));
   critic_optimizer =
       std::make_unique<torch::optim::Adam>(critic->parameters(), torch::optim::AdamOptions(config.critic_lr));
+  if (twin) {
+    twin_optimizer = std::make_unique<torch::optim::Adam>(twin->parameters(), torch::optim::AdamOptions(config.critic_lr));
+  }
 }
 
 Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator) {
@@ -547,10 +572,17 @@ SequenceBatch Rdpg::sample() {
 Rdpg::WindowStates Rdpg::window_states(const SequenceBatch& batch) {
   const auto mode = config.initial_state;
   // With stored states the target networks start from the online networks' stored states (as in R2D2).
-  return {initial_state(actor->lstm, batch, mode, batch.actor_state),
-          initial_state(critic->lstm, batch, mode, batch.critic_state),
-          initial_state(target_actor->lstm, batch, mode, batch.actor_state),
-          initial_state(target_critic->lstm, batch, mode, batch.critic_state)};
+  WindowStates states{initial_state(actor->lstm, batch, mode, batch.actor_state),
+                      initial_state(critic->lstm, batch, mode, batch.critic_state),
+                      initial_state(target_actor->lstm, batch, mode, batch.actor_state),
+                      initial_state(target_critic->lstm, batch, mode, batch.critic_state),
+                      {},
+                      {}};
+  if (twin) {  // never stored (validate())
+    states.twin = initial_state(twin->lstm, batch, mode, batch.critic_state);
+    states.target_twin = initial_state(target_twin->lstm, batch, mode, batch.critic_state);
+  }
+  return states;
 }
 
 Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
@@ -563,11 +595,21 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   // targets: y_t = r_{t+1} + gamma Q'(h_{t+1}, pi'(h_{t+1})); a terminal transition is absorbing at its reward.
   // With n_step = n: y^(k)_t = r_{t+1} + gamma (c_t y^(k-1)_{t+1} + (1 - c_t) B_t), k = 2 .. n, where B_t is the
   // one-step bootstrap above and c_t = 1 where transition t + 1 is in the window and the episode and t is not terminal.
+  // TD3's options: pi' plus clipped noise (target policy smoothing), and min(Q1', Q2') with twin critics.
   {
     torch::InferenceMode inference;
     auto next_actions = target_actor->forward(batch.inputs, states.target_actor).narrow(0, 1, l);
-    auto next_features = target_critic->features(batch.inputs, states.target_critic).narrow(0, 1, l);
-    auto q_next = target_critic->head(next_features, next_actions);
+    if (config.target_noise_rad > 0.0) {
+      const double clip = config.target_noise_clip_rad > 0.0 ? config.target_noise_clip_rad : 2.5 * config.target_noise_rad;
+      const double limit = network.action_limit;
+      next_actions = (next_actions + (torch::randn_like(next_actions) * config.target_noise_rad).clamp(-clip, clip))
+                         .clamp(-limit, limit);
+    }
+    auto target_q = [&](Critic& target, LstmState& state) {
+      return target->head(target->features(batch.inputs, state).narrow(0, 1, l), next_actions);
+    };
+    auto q_next = target_q(target_critic, states.target_critic);
+    if (twin) q_next = torch::min(q_next, target_q(target_twin, states.target_twin));
     auto absorbing = batch.rewards / (1.0 - config.gamma);
     auto bootstrap = q_next * (1.0 - batch.terminal) + absorbing * batch.terminal;
     out.y = batch.rewards + config.gamma * bootstrap;
@@ -587,6 +629,10 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   auto features = critic->features(inputs, states.critic);
   out.q = critic->head(features, batch.actions);
   out.critic_loss = 0.5 * ((out.y - out.q).pow(2) * batch.mask).sum() / count;
+  if (twin) {
+    auto q_twin = twin->head(twin->features(inputs, states.twin), batch.actions);
+    out.critic_loss = out.critic_loss + 0.5 * ((out.y - q_twin).pow(2) * batch.mask).sum() / count;
+  }
 
   // actor loss: -E[Q(h_t, pi(h_t))] through the critic's head only (its LSTM features do not depend on a_t).
   auto pi = actor->forward(inputs, states.actor);
@@ -611,11 +657,16 @@ TrainStepStats Rdpg::update(const SequenceBatch& batch, bool update_actor) {
   std::vector<torch::Tensor> actor_gradients;
   if (update_actor) actor_gradients = torch::autograd::grad({L.actor_loss}, actor->parameters());
 
-  // critic update
+  // critic update (both critics with twin_critics: each gets the gradient of its own half of the loss)
   critic_optimizer->zero_grad();
+  if (twin) twin_optimizer->zero_grad();
   L.critic_loss.backward();
   clip_gradients(*critic, config.max_grad_norm);
   critic_optimizer->step();
+  if (twin) {
+    clip_gradients(*twin, config.max_grad_norm);
+    twin_optimizer->step();
+  }
 
   // actor update
   if (update_actor) {
@@ -628,7 +679,13 @@ TrainStepStats Rdpg::update(const SequenceBatch& batch, bool update_actor) {
   // target update
   soft_update(*target_actor, *actor, config.tau);
   soft_update(*target_critic, *critic, config.tau);
+  if (twin) soft_update(*target_twin, *twin, config.tau);
   return stats;
+}
+
+bool Rdpg::actor_learns_at(std::int64_t train_step) const {
+  const std::int64_t after_warmup = train_step - config.critic_warmup_steps;
+  return after_warmup >= 0 && after_warmup % config.actor_delay == 0;
 }
 
 double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& optimizer) {
@@ -705,8 +762,7 @@ EpisodeLog Rdpg::train_episode() {
   if (warm) {
     double critic_loss = 0.0, actor_loss = 0.0, q_mean = 0.0;
     for (std::int64_t j = 0; j < config.train_steps_per_episode; ++j) {
-      const bool update_actor = counters.train_steps >= config.critic_warmup_steps;
-      const auto stats = update(sample(), update_actor);
+      const auto stats = update(sample(), actor_learns_at(counters.train_steps));
       counters.train_steps += 1;
       critic_loss += stats.critic_loss;
       actor_loss += stats.actor_loss;

@@ -61,10 +61,10 @@ class TempDir {
   fs::path path_;
 };
 
-void expect_same_parameters(torch::nn::Module& a, torch::nn::Module& b) {
+void expect_same_parameters(torch::nn::Module& a, torch::nn::Module& b, int line = 0) {
   auto pa = a.parameters(), pb = b.parameters();
   ASSERT_EQ(pa.size(), pb.size());
-  for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << i;
+  for (std::size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i])) << i << " line " << line;
 }
 
 TEST(Checkpoint, RoundTripRestoresEverything) {
@@ -99,6 +99,50 @@ TEST(Checkpoint, RoundTripRestoresEverything) {
   b.update(batch_b);
   expect_same_parameters(*a.actor, *b.actor);
   expect_same_parameters(*a.critic, *b.critic);
+}
+
+TEST(Checkpoint, TwinCriticsRoundTripAndMustMatchTheRun) {
+  TempDir dir;
+  auto c = small(3);
+  c.twin_critics = true;
+  c.target_noise_rad = 0.05;
+  ToyEnvironment env(toy());
+  Rdpg a(c, env);
+  for (int k = 0; k < 3; ++k) a.train_episode();
+  a.save_checkpoint(dir.path() / "twin.pt");
+  auto other = c;
+  other.seed = 99;
+  ToyEnvironment env_b(toy());
+  Rdpg b(other, env_b);
+  b.load_checkpoint(dir.path() / "twin.pt");
+  expect_same_parameters(*a.twin, *b.twin, __LINE__);
+  expect_same_parameters(*a.target_twin, *b.target_twin, __LINE__);
+  // The next step is the same: optimizer moments, and the torch generator that draws the target noise (global to
+  // the process, so b loads again after a's step, as a resumed run would).
+  a.update(a.sample());
+  b.load_checkpoint(dir.path() / "twin.pt");
+  b.update(b.sample());
+  expect_same_parameters(*a.twin, *b.twin, __LINE__);
+  expect_same_parameters(*a.critic, *b.critic, __LINE__);
+  expect_same_parameters(*a.actor, *b.actor, __LINE__);
+
+  // One critic in the file and two asked for, or the other way round: an error naming the file and the key.
+  ToyEnvironment env_c(toy());
+  Rdpg single(small(3), env_c);
+  single.save_checkpoint(dir.path() / "single.pt");
+  for (const auto& [learner_twin, file] : {std::pair{true, "single.pt"}, std::pair{false, "twin.pt"}}) {
+    auto cfg = small(3);
+    cfg.twin_critics = learner_twin;
+    ToyEnvironment e(toy());
+    Rdpg r(cfg, e);
+    try {
+      r.load_checkpoint(dir.path() / file);
+      ADD_FAILURE() << "no error for " << file;
+    } catch (const Error& err) {
+      EXPECT_NE(std::string(err.what()).find(file), std::string::npos) << err.what();
+      EXPECT_NE(std::string(err.what()).find("rdpg.twin_critics"), std::string::npos) << err.what();
+    }
+  }
 }
 
 TEST(Checkpoint, SameSeedGivesABitIdenticalPolicy) {

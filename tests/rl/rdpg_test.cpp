@@ -56,17 +56,25 @@ struct Fixture {
   Rdpg learner;
 };
 
-// Q'(h_t, pi'(h_t)) for t = 0 .. l of window n, the target networks run one frame at a time from a zero state.
-std::vector<double> target_values(Rdpg& L, const SequenceBatch& batch, int n) {
+// Q'(h_t, pi'(h_t) + noise_t) for t = 0 .. l of window n, the target networks run one frame at a time from a zero
+// state; `critic` is the target critic to use (default: target_critic), `noise` [l, N, A] is added to the actions
+// of t = 1 .. l (none if undefined) and the sum clipped to the action limit.
+std::vector<double> target_values(Rdpg& L, const SequenceBatch& batch, int n, Critic critic = nullptr,
+                                  torch::Tensor noise = {}) {
   torch::NoGradGuard no_grad;
+  if (!critic) critic = L.target_critic;
   auto sa = L.target_actor->lstm->zero_state(1);
-  auto sc = L.target_critic->lstm->zero_state(1);
+  auto sc = critic->lstm->zero_state(1);
   std::vector<double> q(static_cast<std::size_t>(batch.inputs.size(0)));
   for (std::size_t t = 0; t < q.size(); ++t) {
     auto x = batch.inputs[static_cast<std::int64_t>(t)].slice(0, n, n + 1);
     auto a = L.target_actor->step(x, sa);
-    sc = L.target_critic->lstm->step(x, sc);
-    q[t] = L.target_critic->head(sc.h, a).item<double>();
+    if (noise.defined() && t > 0) {
+      a = (a + noise[static_cast<std::int64_t>(t) - 1].slice(0, n, n + 1)).clamp(-L.network.action_limit,
+                                                                                  L.network.action_limit);
+    }
+    sc = critic->lstm->step(x, sc);
+    q[t] = critic->head(sc.h, a).item<double>();
   }
   return q;
 }
@@ -92,6 +100,89 @@ TEST(Rdpg, BellmanTargetsMatchAHandComputation) {
   // The terminal window really has a terminal transition and padding after it.
   EXPECT_EQ(batch.terminal[3][2][0].item<float>(), 1.0F);
   EXPECT_EQ(batch.mask[4][2][0].item<float>(), 0.0F);
+}
+
+TEST(Rdpg, TwinCriticTargetsTakeTheSmallerOfBothTargetCritics) {
+  auto c = small();
+  c.twin_critics = true;
+  Fixture f(c);
+  auto& L = f.learner;
+  ASSERT_TRUE(L.twin && L.target_twin && L.twin_optimizer);
+  auto batch = L.replay.make_batch({{0, 10}, {3, 2}}, 6, 0);
+  // Shifting the target twin's output down, then up, makes it the smaller of the two, then the larger.
+  for (const double shift : {-1.0, 0.0, 2.0}) {
+    {
+      torch::NoGradGuard no_grad;
+      L.target_twin->out->bias.add_(shift);
+    }
+    auto y = L.losses(batch).y;
+    torch::NoGradGuard no_grad;
+    int twin_chosen = 0, checked = 0;
+    for (int n = 0; n < 2; ++n) {
+      const std::vector<double> q1 = target_values(L, batch, n), q2 = target_values(L, batch, n, L.target_twin);
+      for (int k = 0; k < 6; ++k) {
+        if (batch.mask[k][n][0].item<float>() == 0.0F || batch.terminal[k][n][0].item<float>() > 0.5F) continue;
+        const auto next = static_cast<std::size_t>(k + 1);
+        const double expected = batch.rewards[k][n][0].item<double>() + L.config.gamma * std::min(q1[next], q2[next]);
+        EXPECT_NEAR(y[k][n][0].item<double>(), expected, 1e-6 + 1e-5 * std::abs(expected)) << n << " " << k;
+        twin_chosen += q2[next] < q1[next];
+        ++checked;
+      }
+    }
+    if (shift < 0.0) EXPECT_EQ(twin_chosen, checked);
+    if (shift > 0.0) EXPECT_EQ(twin_chosen, 0);
+  }
+  auto losses = L.losses(batch);
+  // The critic loss is the sum of both critics' halves of the mean squared error.
+  auto window = L.window_states(batch);
+  const auto l = batch.actions.size(0);
+  auto q2 = L.twin->head(L.twin->features(batch.inputs.narrow(0, 0, l), window.twin), batch.actions);
+  const auto count = batch.mask.sum();
+  const double expected = (0.5 * ((losses.y - losses.q).pow(2) * batch.mask).sum() / count +
+                           0.5 * ((losses.y - q2).pow(2) * batch.mask).sum() / count)
+                              .item<double>();
+  EXPECT_NEAR(losses.critic_loss.item<double>(), expected, 1e-7 + 1e-5 * expected);
+}
+
+TEST(Rdpg, TargetPolicySmoothingAddsClippedNoiseToTheTargetAction) {
+  auto c = small();
+  c.target_noise_rad = 0.3;
+  c.target_noise_clip_rad = 0.2;
+  Fixture f(c);
+  auto& L = f.learner;
+  auto batch = L.replay.make_batch({{0, 10}, {1, 20}}, 6, 0);
+  torch::manual_seed(77);
+  auto y = L.losses(batch).y;
+  torch::manual_seed(77);
+  auto noise = (torch::randn({6, 2, 2}) * 0.3).clamp(-0.2, 0.2);
+  EXPECT_GT(noise.abs().eq(0.2).sum().item<int>(), 0);  // some draws were clipped
+  torch::NoGradGuard no_grad;
+  for (int n = 0; n < 2; ++n) {
+    const std::vector<double> q = target_values(L, batch, n, nullptr, noise);
+    const std::vector<double> q_clean = target_values(L, batch, n);
+    for (int k = 0; k < 6; ++k) {
+      const auto next = static_cast<std::size_t>(k + 1);
+      const double expected = batch.rewards[k][n][0].item<double>() + L.config.gamma * q[next];
+      EXPECT_NEAR(y[k][n][0].item<double>(), expected, 1e-6 + 1e-5 * std::abs(expected)) << n << " " << k;
+      EXPECT_NE(q[next], q_clean[next]);
+    }
+  }
+}
+
+TEST(Rdpg, ActorDelayUpdatesTheActorOnEveryDthStepAfterTheCriticWarmUp) {
+  auto c = small();
+  c.critic_warmup_steps = 3;
+  c.actor_delay = 2;
+  Fixture f(c);
+  std::vector<bool> learns;
+  for (std::int64_t step = 0; step < 8; ++step) learns.push_back(f.learner.actor_learns_at(step));
+  EXPECT_EQ(learns, (std::vector<bool>{false, false, false, true, false, true, false, true}));
+  // A step that does not update the actor leaves it as it was and still moves the critic.
+  const auto before = f.learner.actor->parameters()[0].clone();
+  const auto critic_before = f.learner.critic->parameters()[0].clone();
+  f.learner.update(f.learner.sample(), f.learner.actor_learns_at(4));
+  EXPECT_TRUE(torch::equal(before, f.learner.actor->parameters()[0]));
+  EXPECT_FALSE(torch::equal(critic_before, f.learner.critic->parameters()[0]));
 }
 
 // n-step targets by a plain loop over the one-step bootstraps: sum_k gamma^k r_{t+k} + gamma^m B_{t+m-1}, m at most
@@ -348,6 +439,15 @@ TEST(RdpgConfig, ValidatesAndSerialises) {
   EXPECT_THROW(RdpgConfig::preset("fast"), Error);
   EXPECT_EQ(parse_initial_state("stored"), InitialState::kStored);
   EXPECT_THROW(parse_initial_state("warm"), Error);
+  // Twin critics cannot start windows from stored states (only the first critic's are stored).
+  c = RdpgConfig{};
+  c.twin_critics = true;
+  EXPECT_NO_THROW(c.validate());
+  c.initial_state = InitialState::kStored;
+  EXPECT_THROW(c.validate(), Error);
+  c = RdpgConfig{};
+  c.actor_delay = 0;
+  EXPECT_THROW(c.validate(), Error);
 }
 
 }  // namespace
@@ -371,6 +471,10 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_EQ(c.critic_lr, 1.0);  // an integer is accepted for a real
   // A round trip through to_toml gives the same configuration, a path with quotes and backslashes included.
   c.init_policy = R"(runs/a "quoted" dir\policy)";
+  c.twin_critics = true;
+  c.initial_state = InitialState::kBurnIn;
+  c.target_noise_rad = 0.05;
+  c.actor_delay = 2;
   RdpgConfig d;
   apply_rdpg_table(d, "[rdpg]\n" + c.to_toml(), "resolved");
   EXPECT_EQ(d.to_toml(), c.to_toml());

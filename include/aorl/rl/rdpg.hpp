@@ -65,6 +65,14 @@ struct RdpgConfig {
   std::int64_t sequence_length = 50;  ///< l, frames per window (truncated BPTT length).
   double max_grad_norm = 0.0;      ///< Clip each network's gradient to this global norm; 0 = no clipping (paper).
 
+  // TD3's three changes to the deterministic policy gradient (Fujimoto et al. 2018), all off by default (the paper's).
+  /// Clipped double Q: a second critic ("twin", its own target and optimizer) learns from the same targets
+  /// y = r + gamma min(Q1', Q2'); the actor follows the first critic. Needs initial_state zero or burn_in.
+  bool twin_critics = false;
+  double target_noise_rad = 0.0;   ///< Target policy smoothing: pi'(h) + clip(N(0, this), +-target_noise_clip_rad).
+  double target_noise_clip_rad = 0.0;  ///< Clip of that noise, rad RMS; 0 = 2.5 target_noise_rad.
+  std::int64_t actor_delay = 1;    ///< The actor is updated on every this-th training step only (the critics on all).
+
   // Episodes.
   std::int64_t episodes = 200;     ///< Episodes to collect in total (training stops after the last one). Not in paper.
   std::int64_t warmup_episodes = 5;   ///< Episodes collected before the first training step.
@@ -238,6 +246,10 @@ class Rdpg {
   /// update. Throws aorl::Error on a non-finite loss before any parameter changes.
   TrainStepStats update(const SequenceBatch& batch, bool update_actor = true);
 
+  /// Whether training step `train_step` (counted from 0) updates the actor: after config.critic_warmup_steps, on
+  /// every config.actor_delay-th step.
+  bool actor_learns_at(std::int64_t train_step) const;
+
   /// One supervised step fitting the actor to the integrator a_t = g (pi/2) o_t on `batch`; returns the MSE, rad^2.
   double pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& optimizer);
 
@@ -252,7 +264,7 @@ class Rdpg {
 
   /// The losses of one step, with their graphs (for update() and for tests).
   struct Losses {
-    torch::Tensor critic_loss;  ///< Scalar, graph into the critic only.
+    torch::Tensor critic_loss;  ///< Scalar, graph into the critic only (with twin critics: the sum of both losses).
     torch::Tensor actor_loss;   ///< Scalar, graph into the actor and the critic's head (features detached).
     torch::Tensor q;            ///< Q(h_t, a_t), [l, N, 1].
     torch::Tensor y;            ///< Targets, [l, N, 1], no graph.
@@ -262,6 +274,7 @@ class Rdpg {
   /// The LSTM states at the first frame of each window, for each network, by config.initial_state.
   struct WindowStates {
     LstmState actor, critic, target_actor, target_critic;
+    LstmState twin, target_twin;  ///< Only with config.twin_critics.
   };
   WindowStates window_states(const SequenceBatch& batch);
 
@@ -294,6 +307,9 @@ class Rdpg {
   Critic target_critic{nullptr};
   std::unique_ptr<torch::optim::Adam> actor_optimizer;
   std::unique_ptr<torch::optim::Adam> critic_optimizer;
+  Critic twin{nullptr};         ///< The second critic with config.twin_critics, else null.
+  Critic target_twin{nullptr};  ///< Its target.
+  std::unique_ptr<torch::optim::Adam> twin_optimizer;
 
   ReplayBuffer replay;
   ExplorationSchedule exploration;
