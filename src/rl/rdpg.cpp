@@ -101,6 +101,7 @@ void RdpgConfig::validate() const {
   if (exploration_decay < 0.0) fail("rdpg.exploration_decay must be >= 0, got {}", exploration_decay);
   at_least("burn_in", burn_in, 0);
   positive("reward_scale", reward_scale);
+  at_least("reward_shift", reward_shift, 0);
   at_least("pretrain_steps", pretrain_steps, 0);
   positive("pretrain_lr", pretrain_lr);
   at_least("integrator_episodes", integrator_episodes, 0);
@@ -191,6 +192,7 @@ std::string RdpgConfig::to_toml() const {
   str("initial_state", rl::to_string(initial_state));
   i("burn_in", burn_in);
   d("reward_scale", reward_scale);
+  i("reward_shift", reward_shift);
   b("terminate_on_runaway", terminate_on_runaway);
   i("pretrain_steps", pretrain_steps);
   d("pretrain_lr", pretrain_lr);
@@ -271,6 +273,7 @@ const std::map<std::string, Setter>& setters() {
        }},
       {"burn_in", integer(&RdpgConfig::burn_in)},
       {"reward_scale", real(&RdpgConfig::reward_scale)},
+      {"reward_shift", integer(&RdpgConfig::reward_shift)},
       {"terminate_on_runaway", boolean(&RdpgConfig::terminate_on_runaway)},
       {"pretrain_steps", integer(&RdpgConfig::pretrain_steps)},
       {"pretrain_lr", real(&RdpgConfig::pretrain_lr)},
@@ -741,7 +744,8 @@ EpisodeLog Rdpg::train_episode() {
   row.supervised_frames = rollout.supervised_frames;
   row.rms_lambda_d = rollout.rms_lambda_d;
   row.episode_return = rollout.episode_return;
-  replay.add(std::move(rollout.episode));
+  if (config.reward_shift > 0) rollout.episode = shift_rewards(rollout.episode, config.reward_shift);
+  if (rollout.episode.length > 0) replay.add(std::move(rollout.episode));
   counters.iterations += row.length;
   counters.episode += 1;
 

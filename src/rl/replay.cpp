@@ -25,6 +25,29 @@ void Episode::validate(std::int64_t observation_size, std::int64_t action_size, 
   }
 }
 
+Episode shift_rewards(const Episode& episode, std::int64_t frames) {
+  if (frames < 0) fail("shift_rewards: the shift must be >= 0 frames, got {}", frames);
+  const std::int64_t T = episode.length;
+  const std::int64_t kept = std::max<std::int64_t>(0, T - frames);
+  // Rows per frame of each array, from its size (T + 1 rows for frame arrays, T for actions).
+  auto first_rows = [](const std::vector<float>& v, std::int64_t rows_in, std::int64_t rows_out) {
+    if (v.empty() || rows_in == 0) return std::vector<float>{};
+    const auto width = static_cast<std::ptrdiff_t>(v.size() / static_cast<std::size_t>(rows_in));
+    return std::vector<float>(v.begin(), v.begin() + width * rows_out);
+  };
+  Episode out;
+  out.length = kept;
+  out.terminal = episode.terminal && kept > 0;
+  out.observations = first_rows(episode.observations, T + 1, kept + 1);
+  out.actions = first_rows(episode.actions, T, kept);
+  out.rewards.assign(episode.rewards.begin() + (T - kept), episode.rewards.end());
+  out.actor_h = first_rows(episode.actor_h, T + 1, kept + 1);
+  out.actor_c = first_rows(episode.actor_c, T + 1, kept + 1);
+  out.critic_h = first_rows(episode.critic_h, T + 1, kept + 1);
+  out.critic_c = first_rows(episode.critic_c, T + 1, kept + 1);
+  return out;
+}
+
 ReplayBuffer::ReplayBuffer(std::int64_t observation_size, std::int64_t action_size, std::size_t capacity)
     : observation_size_(observation_size), action_size_(action_size), capacity_(capacity) {
   if (observation_size < 1 || action_size < 1) fail("replay buffer sizes must be positive");

@@ -89,6 +89,28 @@ TEST(ReplayBuffer, ShortAndTerminalEpisodesAreMasked) {
   EXPECT_EQ(b.inputs[4][0].abs().sum().item<float>(), 0.0F);
 }
 
+TEST(ShiftRewards, EachTransitionCarriesTheRewardFramesLater) {
+  // make_episode's action size is 1 and its observation size 2; two stored LSTM units.
+  const Episode e = make_episode(0, 6, /*terminal=*/true, /*lstm=*/2);
+  const Episode s = shift_rewards(e, 2);
+  EXPECT_NO_THROW(s.validate(2, 1, 2));
+  ASSERT_EQ(s.length, 4);
+  EXPECT_TRUE(s.terminal);
+  EXPECT_EQ(s.rewards, (std::vector<float>{-3, -4, -5, -6}));  // r_{t+3} for t = 0..3; the last one terminal's
+  EXPECT_EQ(s.actions, (std::vector<float>{0, 1, 2, 3}));
+  EXPECT_EQ(s.observations, std::vector<float>(e.observations.begin(), e.observations.begin() + 2 * 5));
+  EXPECT_EQ(s.critic_c, std::vector<float>(e.critic_c.begin(), e.critic_c.begin() + 2 * 5));
+  // No shift is the episode itself; an episode not longer than the shift leaves nothing.
+  const Episode same = shift_rewards(e, 0);
+  EXPECT_EQ(same.rewards, e.rewards);
+  EXPECT_EQ(same.observations, e.observations);
+  const Episode none = shift_rewards(e, 6);
+  EXPECT_EQ(none.length, 0);
+  EXPECT_FALSE(none.terminal);
+  EXPECT_NO_THROW(none.validate(2, 1, 2));
+  EXPECT_THROW(shift_rewards(e, -1), Error);
+}
+
 TEST(ReplayBuffer, SamplingIsUniformOverValidStartsAndSeeded) {
   ReplayBuffer buffer(2, 1, 10);
   buffer.add(make_episode(0, 12));  // 12 - 4 + 1 = 9 starts

@@ -89,6 +89,10 @@ struct RdpgConfig {
 
   // Stabilisers (all off by default; see docs/rl.md and RdpgConfig::stabilised()).
   double reward_scale = 1.0;       ///< Rewards are multiplied by this before they are stored.
+  /// Credit transition t with the reward k frames later, r_{t+1+k}, instead of r_{t+1} (shift_rewards(), as episodes
+  /// enter the replay). With k <= lag - 1 the skipped rewards do not depend on a_t, so the best policy is the same,
+  /// and the critic needs no bootstrap through the frames where the command is still in flight. 0 = the paper's.
+  std::int64_t reward_shift = 0;
   bool terminate_on_runaway = false;  ///< End an episode when the environment reports runaway; the last state is
                                       ///< then absorbing with its reward forever: y = r / (1 - gamma).
   std::int64_t pretrain_steps = 0;    ///< Supervised steps after the warm-up that fit the actor to the integrator

@@ -36,6 +36,12 @@ struct Episode {
   void validate(std::int64_t observation_size, std::int64_t action_size, std::int64_t lstm_size) const;
 };
 
+/// The episode with each transition credited the reward `frames` frames later: transition t of the result carries
+/// r_{t+1+frames}, and the last `frames` transitions (whose later reward was not observed) are dropped, with their
+/// observations, actions and stored states; a terminal episode stays terminal, its last transition carrying the
+/// terminal reward. Of length 0 if the episode is not longer than `frames`. RdpgConfig::reward_shift.
+Episode shift_rewards(const Episode& episode, std::int64_t frames);
+
 /// N windows of l frames, time-major. All tensors are float32 on the requested device.
 struct SequenceBatch {
   torch::Tensor inputs;       ///< [l + 1, N, obs + act]: x_t = (o_t, a_{t-1}) for t = s .. s+l.
