@@ -61,19 +61,20 @@ const Step& TipTiltEnvironment::step(const Eigen::Ref<const Eigen::VectorXd>& ac
     step_.applied[i] = std::clamp(a, -limit, limit);
   }
   const auto t = static_cast<std::int64_t>(frame_);
-  const auto now = static_cast<Eigen::Index>(slot(t));
-  positions_.col(now) = positions_.col(static_cast<Eigen::Index>(slot(t + slots - 1))) + step_.applied;
+  const std::size_t now = slot(t);
+  auto position = positions_.col(static_cast<Eigen::Index>(now));
+  position = positions_.col(static_cast<Eigen::Index>(slot(t + slots - 1))) + step_.applied;
   bool clipped = false;
   if (const double stroke = scenario_.loop.stroke_limit_rad; stroke > 0.0) {
     for (Eigen::Index i = 0; i < 2; ++i) {
-      if (std::abs(positions_(i, now)) > stroke) {
-        positions_(i, now) = std::clamp(positions_(i, now), -stroke, stroke);
+      if (std::abs(position[i]) > stroke) {
+        position[i] = std::clamp(position[i], -stroke, stroke);
         clipped = true;
       }
     }
   }
-  clipped_[slot(t)] = clipped;
-  lags_[slot(t)] = jitter > 0 ? lag + uniform_int(delay_rng_, 0, jitter) : lag;
+  clipped_[now] = clipped;
+  lags_[now] = jitter > 0 ? lag + uniform_int(delay_rng_, 0, jitter) : lag;
   ++frame_;
 
   // apply: the corrector shows the newest position whose time has come (a_k = 0, P_k = 0 for k < 0).

@@ -88,7 +88,8 @@ void RdpgConfig::validate() const {
   at_least("sequence_length", sequence_length, 1);
   if (max_grad_norm < 0.0) fail("rdpg.max_grad_norm must be >= 0, got {}", max_grad_norm);
   if (twin_critics && initial_state == InitialState::kStored) {
-    fail("rdpg.twin_critics needs rdpg.initial_state zero or burn_in (collection stores the first critic's states only)");
+    fail("rdpg.twin_critics needs rdpg.initial_state zero or burn_in (collection stores the first critic's states "
+         "only)");
   }
   if (!(target_noise_rad >= 0.0)) fail("rdpg.target_noise_rad must be >= 0, got {}", target_noise_rad);
   if (!(target_noise_clip_rad >= 0.0)) fail("rdpg.target_noise_clip_rad must be >= 0, got {}", target_noise_clip_rad);
@@ -479,7 +480,8 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   critic_optimizer =
       std::make_unique<torch::optim::Adam>(critic->parameters(), torch::optim::AdamOptions(config.critic_lr));
   if (twin) {
-    twin_optimizer = std::make_unique<torch::optim::Adam>(twin->parameters(), torch::optim::AdamOptions(config.critic_lr));
+    twin_optimizer =
+        std::make_unique<torch::optim::Adam>(twin->parameters(), torch::optim::AdamOptions(config.critic_lr));
   }
 }
 
@@ -603,7 +605,8 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
     torch::InferenceMode inference;
     auto next_actions = target_actor->forward(batch.inputs, states.target_actor).narrow(0, 1, l);
     if (config.target_noise_rad > 0.0) {
-      const double clip = config.target_noise_clip_rad > 0.0 ? config.target_noise_clip_rad : 2.5 * config.target_noise_rad;
+      const double clip =
+          config.target_noise_clip_rad > 0.0 ? config.target_noise_clip_rad : 2.5 * config.target_noise_rad;
       const double limit = network.action_limit;
       next_actions = (next_actions + (torch::randn_like(next_actions) * config.target_noise_rad).clamp(-clip, clip))
                          .clamp(-limit, limit);
@@ -631,10 +634,10 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   // critic loss: 1/2 E[(y - Q(h_t, a_t))^2] over the frames inside the episodes.
   auto features = critic->features(inputs, states.critic);
   out.q = critic->head(features, batch.actions);
-  out.critic_loss = 0.5 * ((out.y - out.q).pow(2) * batch.mask).sum() / count;
+  auto half_mse = [&](const torch::Tensor& q) { return 0.5 * ((out.y - q).pow(2) * batch.mask).sum() / count; };
+  out.critic_loss = half_mse(out.q);
   if (twin) {
-    auto q_twin = twin->head(twin->features(inputs, states.twin), batch.actions);
-    out.critic_loss = out.critic_loss + 0.5 * ((out.y - q_twin).pow(2) * batch.mask).sum() / count;
+    out.critic_loss = out.critic_loss + half_mse(twin->head(twin->features(inputs, states.twin), batch.actions));
   }
 
   // actor loss: -E[Q(h_t, pi(h_t))] through the critic's head only (its LSTM features do not depend on a_t).
