@@ -39,6 +39,10 @@ std::vector<float> values(const torch::Tensor& t, std::initializer_list<std::int
 rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   torch::NoGradGuard no_grad;
   const NetworkConfig& n = actor->config();
+  if (n.command_history != 1) {
+    fail("export: the policy's state holds the last {} commands (rdpg.command_history = {}); the runtime's state is "
+         "(o_t, a_{{t-1}}) only: train with rdpg.command_history = 1 to export", n.command_history, n.command_history);
+  }
   const std::int64_t I = n.input_size(), H = n.lstm_size, F = n.hidden_size, A = n.action_size;
   rt::Model m;
   m.observation_size = static_cast<std::uint32_t>(n.observation_size);

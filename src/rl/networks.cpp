@@ -36,6 +36,7 @@ std::string NetworkConfig::describe() const {
   std::string s = fmt::format("obs={} act={} lstm={} fc={} gate={} limit={}", observation_size, action_size,
                               lstm_size, hidden_size, to_string(gate_activation), action_limit);
   if (scales_inputs()) s += fmt::format(" obs_scale={} act_scale={}", observation_scale, action_scale);
+  if (command_history != 1) s += fmt::format(" hist={}", command_history);
   return s;
 }
 
@@ -61,13 +62,15 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
       else if (key == "limit") c.action_limit = std::stod(value);
       else if (key == "obs_scale") c.observation_scale = std::stod(value);
       else if (key == "act_scale") c.action_scale = std::stod(value);
+      else if (key == "hist") c.command_history = std::stoll(value);
       else fail("");
       ++seen;
     }
   } catch (const std::exception&) {
     seen = -1;
   }
-  if ((seen != 6 && seen != 8) || c.describe() != text) fail("malformed network architecture '{}'", text);
+  // describe() puts each key once, in its order, the optional ones only when they differ from the defaults.
+  if (seen < 6 || seen > 9 || c.describe() != text) fail("malformed network architecture '{}'", text);
   return c;
 }
 
@@ -166,7 +169,7 @@ void output_init(torch::nn::Linear& layer, double bound) {
 }
 
 void check(const NetworkConfig& c) {
-  if (c.observation_size < 1 || c.action_size < 1 || c.lstm_size < 1 || c.hidden_size < 1) {
+  if (c.observation_size < 1 || c.action_size < 1 || c.lstm_size < 1 || c.hidden_size < 1 || c.command_history < 1) {
     fail("invalid network sizes ({})", c.describe());
   }
   if (!(c.action_limit > 0.0)) fail("network action_limit must be > 0, got {}", c.action_limit);
@@ -180,7 +183,7 @@ void check(const NetworkConfig& c) {
 std::vector<double> lstm_input_scale(const NetworkConfig& c) {
   if (!c.scales_inputs()) return {};
   std::vector<double> s(static_cast<std::size_t>(c.observation_size), 1.0 / c.observation_scale);
-  s.insert(s.end(), static_cast<std::size_t>(c.action_size), 1.0 / c.action_scale);
+  s.insert(s.end(), static_cast<std::size_t>(c.command_history * c.action_size), 1.0 / c.action_scale);
   return s;
 }
 

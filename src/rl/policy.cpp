@@ -9,7 +9,9 @@
 namespace aorl::rl {
 
 RlPolicy::RlPolicy(Actor actor, std::string name)
-    : actor_(std::move(actor)), name_(std::move(name)) {
+    : actor_(std::move(actor)),
+      name_(std::move(name)),
+      history_(actor_->config().action_size, actor_->config().command_history) {
   input_ = torch::zeros({1, actor_->config().input_size()}, torch::kFloat32);
   reset();
 }
@@ -30,6 +32,7 @@ RlPolicy RlPolicy::load(const std::filesystem::path& path, const torch::Device& 
 void RlPolicy::reset() {
   torch::InferenceMode inference;
   state_ = actor_->lstm->zero_state(1);
+  history_.clear();
 }
 
 void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
@@ -39,7 +42,8 @@ void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
   const auto A = actor_->config().action_size;
   float* in = input_.data_ptr<float>();
   for (std::int64_t i = 0; i < O; ++i) in[i] = static_cast<float>(observation[i]);
-  for (std::int64_t i = 0; i < A; ++i) in[O + i] = static_cast<float>(previous_action[i]);
+  history_.push(previous_action);
+  history_.write(in + O);
   auto out = actor_->step(input_.to(state_.h.device()), state_).to(torch::kCPU);
   const float* p = out.data_ptr<float>();
   for (std::int64_t i = 0; i < A; ++i) action[i] = p[i];

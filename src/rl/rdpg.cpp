@@ -76,6 +76,7 @@ void RdpgConfig::validate() const {
   };
   at_least("lstm_size", lstm_size, 1);
   at_least("hidden_size", hidden_size, 1);
+  at_least("command_history", command_history, 1);
   if (output_init < 0.0) fail("rdpg.output_init must be >= 0, got {}", output_init);
   positive("observation_scale", observation_scale);
   positive("action_scale", action_scale);
@@ -130,6 +131,7 @@ NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
   n.output_init = output_init;
   n.observation_scale = observation_scale;
   n.action_scale = action_scale;
+  n.command_history = command_history;
   return n;
 }
 
@@ -172,6 +174,7 @@ std::string RdpgConfig::to_toml() const {
   d("output_init", output_init);
   d("observation_scale", observation_scale);
   d("action_scale", action_scale);
+  i("command_history", command_history);
   d("actor_lr", actor_lr);
   d("critic_lr", critic_lr);
   d("tau", tau);
@@ -250,6 +253,7 @@ const std::map<std::string, Setter>& setters() {
       {"output_init", real(&RdpgConfig::output_init)},
       {"observation_scale", real(&RdpgConfig::observation_scale)},
       {"action_scale", real(&RdpgConfig::action_scale)},
+      {"command_history", integer(&RdpgConfig::command_history)},
       {"actor_lr", real(&RdpgConfig::actor_lr)},
       {"critic_lr", real(&RdpgConfig::critic_lr)},
       {"tau", real(&RdpgConfig::tau)},
@@ -448,7 +452,8 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
       env(environment),
       device(parse_device(cfg.device)),
       streams(cfg.seed),
-      replay(network.observation_size, network.action_size, static_cast<std::size_t>(cfg.replay_capacity)),
+      replay(network.observation_size, network.action_size, static_cast<std::size_t>(cfg.replay_capacity),
+             network.command_history),
       exploration{cfg.sigma0_rad, cfg.exploration_decay},
       noise(streams.stream("exploration")),
       replay_rng(streams.stream("replay")) {
@@ -502,7 +507,8 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator)
   Eigen::VectorXd observation = env.reset(seed);
   Eigen::VectorXd previous = Eigen::VectorXd::Zero(A);
   Eigen::VectorXd action(A);
-  auto input = torch::zeros({1, O + A}, torch::kFloat32);
+  CommandHistory history(A, network.command_history);
+  auto input = torch::zeros({1, network.input_size()}, torch::kFloat32);
   float* in = input.data_ptr<float>();
   LstmState actor_state = actor->lstm->zero_state(1);
   LstmState critic_state = critic->lstm->zero_state(1);
@@ -515,9 +521,9 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator)
   }
 
   for (std::int64_t t = 0; t < T; ++t) {
-    // The state s_t = (o_t, a_{t-1}).
+    // The state s_t = (o_t, a_{t-1}, ..., a_{t-k}).
     for (std::int64_t i = 0; i < O; ++i) in[i] = static_cast<float>(observation[i]);
-    for (std::int64_t i = 0; i < A; ++i) in[O + i] = static_cast<float>(previous[i]);
+    history.write(in + O);
     if (stored) {
       append_row(e.actor_h, actor_state.h);
       append_row(e.actor_c, actor_state.c);
@@ -543,6 +549,7 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator)
       previous[i] = has_applied ? step.applied[i] : std::fmax(-limit, std::fmin(limit, action[i]));
       e.actions.push_back(static_cast<float>(previous[i]));
     }
+    history.push(previous);
     observation = step.observation;
     for (std::int64_t i = 0; i < O; ++i) e.observations.push_back(static_cast<float>(observation[i]));
     const double reward = config.reward_scale * step.reward;

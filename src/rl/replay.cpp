@@ -48,9 +48,11 @@ Episode shift_rewards(const Episode& episode, std::int64_t frames) {
   return out;
 }
 
-ReplayBuffer::ReplayBuffer(std::int64_t observation_size, std::int64_t action_size, std::size_t capacity)
-    : observation_size_(observation_size), action_size_(action_size), capacity_(capacity) {
-  if (observation_size < 1 || action_size < 1) fail("replay buffer sizes must be positive");
+ReplayBuffer::ReplayBuffer(std::int64_t observation_size, std::int64_t action_size, std::size_t capacity,
+                           std::int64_t command_history)
+    : observation_size_(observation_size), action_size_(action_size), capacity_(capacity),
+      command_history_(command_history) {
+  if (observation_size < 1 || action_size < 1 || command_history < 1) fail("replay buffer sizes must be positive");
   if (capacity < 1) fail("replay buffer capacity must be at least 1 episode");
 }
 
@@ -113,7 +115,7 @@ SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, st
   const auto N = static_cast<std::int64_t>(windows.size());
   const auto O = observation_size_;
   const auto A = action_size_;
-  const auto F = O + A;
+  const auto F = O + command_history_ * A;
   const bool stored = has_stored_states();
   const auto H = stored ? stored_lstm_size(episodes_.front()) : 0;
 
@@ -147,10 +149,12 @@ SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, st
     const auto s = w.start;
     if (s < 0 || s >= T) fail("window start {} out of range for an episode of {} transitions", s, T);
 
-    // x_t = (o_t, a_{t-1}) into row `dst` ([F] floats), for 0 <= t <= T.
+    // x_t = (o_t, a_{t-1}, ..., a_{t-k}) into row `dst` ([F] floats, zeros before frame 0), for 0 <= t <= T.
     auto put_input = [&](std::int64_t t, float* dst) {
       std::memcpy(dst, e.observations.data() + t * O, sizeof(float) * static_cast<std::size_t>(O));
-      if (t > 0) std::memcpy(dst + O, e.actions.data() + (t - 1) * A, sizeof(float) * static_cast<std::size_t>(A));
+      for (std::int64_t j = 1; j <= command_history_ && t - j >= 0; ++j) {
+        std::memcpy(dst + O + (j - 1) * A, e.actions.data() + (t - j) * A, sizeof(float) * static_cast<std::size_t>(A));
+      }
     };
     for (std::int64_t k = 0; k <= length; ++k) {
       const auto t = s + k;

@@ -164,5 +164,47 @@ TEST(NetworkConfig, DescribeParsesBack) {
   EXPECT_THROW(NetworkConfig::parse("obs=x act=2 lstm=64 fc=64 gate=sigmoid limit=1"), Error);
 }
 
+TEST(NetworkConfig, CommandHistoryWidensTheInputAndIsPartOfTheArchitecture) {
+  auto c = small(2, 3);
+  const std::string paper = c.describe();
+  EXPECT_EQ(paper.find("hist"), std::string::npos);  // files of the paper's state read as before
+  EXPECT_EQ(c.input_size(), 2 + 3);
+  c.command_history = 4;
+  c.observation_scale = 0.05;
+  c.action_scale = 0.2;
+  EXPECT_EQ(c.input_size(), 2 + 4 * 3);
+  EXPECT_NE(c.describe(), paper);
+  const auto p = NetworkConfig::parse(c.describe());
+  EXPECT_EQ(p.command_history, 4);
+  EXPECT_EQ(p.describe(), c.describe());
+  EXPECT_THROW(NetworkConfig::parse(paper + " hist=1"), Error);  // not the canonical form
+  // Every past command is scaled as an action.
+  Actor actor(c);
+  const auto scale = actor->lstm->input_scale;
+  ASSERT_EQ(scale.numel(), 14);
+  EXPECT_FLOAT_EQ(scale[1].item<float>(), 20.0F);
+  for (int k = 2; k < 14; ++k) EXPECT_FLOAT_EQ(scale[k].item<float>(), 5.0F) << k;
+  c.command_history = 0;
+  EXPECT_THROW(Actor{c}, Error);
+}
+
+TEST(CommandHistory, HoldsTheLastCommandsNewestFirst) {
+  CommandHistory h(2, 3);
+  std::vector<float> out(6, -1.0F);
+  h.write(out.data());
+  EXPECT_EQ(out, std::vector<float>(6, 0.0F));
+  h.push(std::vector<double>{1, 2});
+  h.push(std::vector<double>{3, 4});
+  h.write(out.data());
+  EXPECT_EQ(out, (std::vector<float>{3, 4, 1, 2, 0, 0}));
+  h.push(std::vector<double>{5, 6});
+  h.push(std::vector<double>{7, 8});
+  h.write(out.data());
+  EXPECT_EQ(out, (std::vector<float>{7, 8, 5, 6, 3, 4}));
+  h.clear();
+  h.write(out.data());
+  EXPECT_EQ(out, std::vector<float>(6, 0.0F));
+}
+
 }  // namespace
 }  // namespace aorl::rl

@@ -8,6 +8,7 @@
 #include "aorl/control/supervisor.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/units.hpp"
+#include "aorl/rl/policy.hpp"
 #include "aorl/rl/toy_environment.hpp"
 
 namespace aorl::rl {
@@ -294,6 +295,45 @@ TEST(Rdpg, StoredStatesAreThoseOfCollection) {
   }
 }
 
+TEST(Rdpg, ACommandHistoryReachesTheActorAlikeInCollectionReplayAndThePolicy) {
+  RdpgConfig c = small();
+  c.command_history = 3;
+  c.output_init = 0.3;  // commands large enough to matter in the inputs
+  ToyEnvironment env(toy());
+  Rdpg L(c, env);
+  ASSERT_EQ(L.network.input_size(), 2 + 3 * 2);
+  const Episode e = L.collect(5, 0.0, false).episode;
+  ASSERT_EQ(e.length, 40);
+  // Training sees the episode's inputs: the actor run over them from a zero state gives the collected commands.
+  L.replay.add(e);
+  const auto batch = L.replay.make_batch({{0, 0}}, e.length, 0);
+  torch::NoGradGuard no_grad;
+  auto state = L.actor->lstm->zero_state(1);
+  const auto replayed = L.actor->forward(batch.inputs, state);
+  // The deployed policy, fed only (o_t, a_{t-1}) each frame, keeps the older commands itself.
+  RlPolicy policy(L.actor);
+  policy.reset();
+  Eigen::VectorXd observation = env.reset(5), previous = Eigen::VectorXd::Zero(2), action(2);
+  double largest = 0.0;
+  for (std::int64_t t = 0; t < e.length; ++t) {
+    policy.act(observation, previous, action);
+    for (int i = 0; i < 2; ++i) {
+      const double collected = e.actions[static_cast<std::size_t>(2 * t + i)];
+      EXPECT_NEAR(replayed[t][0][i].item<double>(), collected, 1e-5) << t;
+      EXPECT_NEAR(action[i], collected, 1e-5) << t;
+      largest = std::max(largest, std::abs(collected));
+    }
+    previous = action;
+    observation = env.step(action).observation;
+  }
+  EXPECT_GT(largest, 1e-3);
+  // Without the older commands the same weights act differently: they are inputs, not ignored.
+  auto paper_inputs = batch.inputs.clone();
+  paper_inputs.slice(2, 4).zero_();
+  state = L.actor->lstm->zero_state(1);
+  EXPECT_GT((L.actor->forward(paper_inputs, state) - replayed).abs().max().item<double>(), 1e-4);
+}
+
 TEST(Rdpg, ActorGradientFlowsOnlyThroughTheCritic) {
   Fixture f(small(InitialState::kBurnIn));
   auto& L = f.learner;
@@ -448,6 +488,9 @@ TEST(RdpgConfig, ValidatesAndSerialises) {
   c = RdpgConfig{};
   c.actor_delay = 0;
   EXPECT_THROW(c.validate(), Error);
+  c = RdpgConfig{};
+  c.command_history = 0;
+  EXPECT_THROW(c.validate(), Error);
 }
 
 }  // namespace
@@ -475,6 +518,7 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   c.initial_state = InitialState::kBurnIn;
   c.target_noise_rad = 0.05;
   c.actor_delay = 2;
+  c.command_history = 3;
   RdpgConfig d;
   apply_rdpg_table(d, "[rdpg]\n" + c.to_toml(), "resolved");
   EXPECT_EQ(d.to_toml(), c.to_toml());

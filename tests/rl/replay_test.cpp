@@ -64,6 +64,26 @@ TEST(ReplayBuffer, WindowHoldsTheRightFrames) {
   EXPECT_FALSE(b.actor_state.h.defined());
 }
 
+TEST(ReplayBuffer, InputsHoldTheLastCommandsWithACommandHistory) {
+  ReplayBuffer buffer(2, 1, 10, 3);
+  buffer.add(make_episode(1, 30));
+  auto b = buffer.make_batch({{0, 1}}, 4, 2);
+  ASSERT_EQ(b.inputs.sizes(), (std::vector<std::int64_t>{5, 1, 5}));
+  ASSERT_EQ(b.burn_in.sizes(), (std::vector<std::int64_t>{2, 1, 5}));
+  // x_t = (o_t, a_{t-1}, a_{t-2}, a_{t-3}), with zeros for commands before frame 0.
+  auto command = [](int t) { return t < 0 ? 0.0F : static_cast<float>(1000 + t); };
+  for (int k = 0; k <= 4; ++k) {
+    const int t = 1 + k;
+    EXPECT_EQ(b.inputs[k][0][0].item<float>(), 100 + t);
+    for (int j = 1; j <= 3; ++j) EXPECT_EQ(b.inputs[k][0][1 + j].item<float>(), command(t - j)) << t << " " << j;
+  }
+  // Burn-in: the window starts at frame 1, so its first burn-in row is padding and the second is x_0 = (o_0, 0, 0, 0).
+  EXPECT_EQ(b.burn_in[0][0].abs().sum().item<float>(), 0.0F);
+  EXPECT_EQ(b.burn_in[1][0][0].item<float>(), 100.0F);
+  EXPECT_EQ(b.burn_in[1][0].slice(0, 2).abs().sum().item<float>(), 0.0F);
+  EXPECT_THROW(ReplayBuffer(2, 1, 10, 0), Error);
+}
+
 TEST(ReplayBuffer, BurnInIsLeftPaddedNearTheEpisodeStart) {
   ReplayBuffer buffer(2, 1, 10);
   buffer.add(make_episode(0, 20));

@@ -175,6 +175,18 @@ TEST(RtExport, ModelMatchesTheActorsArchitecture) {
   }
 }
 
+TEST(RtExport, RefusesAPolicyWithACommandHistory) {
+  NetworkConfig n;
+  n.command_history = 3;
+  Actor actor(n);
+  try {
+    to_runtime_model(actor);
+    FAIL() << "exported";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("rdpg.command_history = 3"));
+  }
+}
+
 TEST(RtExport, PolicyDirectoryToRuntimeFile) {
   const fs::path dir = fs::temp_directory_path() / ("aorl_rt_export_" + std::to_string(std::random_device{}()));
   fs::create_directories(dir / "policy");

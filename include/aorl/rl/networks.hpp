@@ -1,7 +1,8 @@
 #pragma once
 // The recurrent actor and critic of the paper (section 3.1.1), in LibTorch.
 //
-// Both networks read the state s_t = (o_t, a_{t-1}) through an LSTM cell:
+// Both networks read the state s_t = (o_t, a_{t-1}) through an LSTM cell (with command_history = k > 1, the state
+// holds the last k commands, s_t = (o_t, a_{t-1}, ..., a_{t-k}), a_{<0} = 0):
 //   actor:  LSTM(lstm_size) -> FC(hidden_size), ReLU -> action_size outputs, tanh, scaled to +-action_limit
 //   critic: LSTM(lstm_size), its output concatenated with a_t -> FC(hidden_size), ReLU -> 1 linear output Q(h_t, a_t)
 // The critic's LSTM does not see a_t, so its features can be computed once per sequence and reused for any action
@@ -10,6 +11,7 @@
 // Tensors are time-major: a sequence is [T, B, features]; one step is [B, features]. Observations are in lambda/D,
 // actions in rad RMS. Nothing here assumes the observation or action size.
 
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -51,19 +53,49 @@ struct NetworkConfig {
   /// order one. 1 and 1 (the paper's, and the default) use them as they are.
   double observation_scale = 1.0;
   double action_scale = 1.0;
+  /// Past commands in the state: s_t = (o_t, a_{t-1}, ..., a_{t-k}) for k = command_history (1, the paper's: a_{t-1}
+  /// only). Commands before the episode start are zero. With k >= the servo lag, the commands not yet seen in o_t
+  /// are inputs instead of something the LSTM must remember.
+  std::int64_t command_history = 1;
 
   /// Whether observation_scale or action_scale is not 1.
   bool scales_inputs() const { return observation_scale != 1.0 || action_scale != 1.0; }
 
-  /// Inputs of the LSTMs: observation_size + action_size.
-  std::int64_t input_size() const { return observation_size + action_size; }
+  /// Inputs of the LSTMs: observation_size + command_history * action_size.
+  std::int64_t input_size() const { return observation_size + command_history * action_size; }
 
   /// One line, e.g. "obs=2 act=2 lstm=64 fc=64 gate=hard_sigmoid_keras limit=1", followed by
-  /// " obs_scale=.. act_scale=.." when inputs are scaled; equal strings mean compatible files.
+  /// " obs_scale=.. act_scale=.." when inputs are scaled and " hist=k" when command_history is not 1; equal strings
+  /// mean compatible files.
   std::string describe() const;
 
   /// Inverse of describe() (output_init is not part of it and is left 0); throws aorl::Error on a malformed string.
   static NetworkConfig parse(std::string_view description);
+};
+
+/// The commands of the state, newest first: after push(a_{t-1}), write() gives (a_{t-1}, ..., a_{t-k}) with zeros
+/// for commands before the last clear(). What an acting controller keeps between frames.
+class CommandHistory {
+ public:
+  CommandHistory(std::int64_t action_size, std::int64_t length)
+      : action_size_(action_size), values_(static_cast<std::size_t>(action_size * length), 0.0F) {}
+
+  /// Shifts every command one place older and puts `command` [action_size] first.
+  template <class Vector>
+  void push(const Vector& command) {
+    std::copy_backward(values_.begin(), values_.end() - action_size_, values_.end());
+    for (std::int64_t i = 0; i < action_size_; ++i) {
+      values_[static_cast<std::size_t>(i)] = static_cast<float>(command[i]);
+    }
+  }
+  /// All commands zero (the episode start).
+  void clear() { std::fill(values_.begin(), values_.end(), 0.0F); }
+  /// Copies the length * action_size values to `dst`.
+  void write(float* dst) const { std::copy(values_.begin(), values_.end(), dst); }
+
+ private:
+  std::int64_t action_size_;
+  std::vector<float> values_;
 };
 
 /// The recurrent state of an LSTM: h and c, each [B, lstm_size].

@@ -1,6 +1,7 @@
 #pragma once
 // A trained RL policy as an aorl::control::Controller, so that it runs and is evaluated exactly like the integrator.
-// act() runs the actor's LSTM one step on (o_t, a_{t-1}); reset() zeroes its memory. This LibTorch implementation
+// act() runs the actor's LSTM one step on (o_t, a_{t-1}) (and the older commands it keeps, with a command history
+// k > 1); reset() zeroes its memory and those commands. This LibTorch implementation
 // allocates small tensors on every call (about 20 us per step on one core); the torch-free runtime is the one for
 // real-time use.
 
@@ -38,7 +39,8 @@ class RlPolicy final : public control::Controller {
   Actor actor_;
   std::string name_;
   LstmState state_;
-  torch::Tensor input_;  // [1, obs + act], CPU float
+  CommandHistory history_;
+  torch::Tensor input_;  // [1, obs + k act], CPU float
 };
 
 /// Residual RMS of evaluation episodes, lambda/D.

@@ -51,6 +51,9 @@ struct RdpgConfig {
   double output_init = 0.0;        ///< U(+-this) init of the output layers; 0 = Keras default (the paper's).
   double observation_scale = 1.0;  ///< Networks read o_t / this (lambda/D); 1 = as is (the paper's).
   double action_scale = 1.0;       ///< Networks read actions / this (rad RMS); 1 = as is (the paper's).
+  /// k past commands in the state, s_t = (o_t, a_{t-1}, ..., a_{t-k}) (NetworkConfig::command_history); 1 = the
+  /// paper's (o_t, a_{t-1}). Not in the paper.
+  std::int64_t command_history = 1;
 
   // Optimisation (Table 2).
   double actor_lr = 1e-5;          ///< Adam learning rate of the actor.

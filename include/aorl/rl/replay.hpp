@@ -5,7 +5,7 @@
 // Indexing (one episode of T transitions; the environment's step(a_t) returns o_{t+1} and r_{t+1}):
 //   observations o_0 .. o_T,  actions a_0 .. a_{T-1} (as applied, after clipping),  rewards r_1 .. r_T.
 // The network input at frame t is x_t = (o_t, a_{t-1}) with a_{-1} = 0 (the controller's memory is reset at each
-// episode start). A window of length l starting at frame s holds the transitions t = s .. s+l-1 and the inputs
+// episode start); with a command history of k, x_t = (o_t, a_{t-1}, ..., a_{t-k}), a_{<0} = 0. A window of length l starting at frame s holds the transitions t = s .. s+l-1 and the inputs
 // x_s .. x_{s+l}: the last input is the next state h_{t+1} of the last transition.
 
 #include <cstddef>
@@ -44,12 +44,12 @@ Episode shift_rewards(const Episode& episode, std::int64_t frames);
 
 /// N windows of l frames, time-major. All tensors are float32 on the requested device.
 struct SequenceBatch {
-  torch::Tensor inputs;       ///< [l + 1, N, obs + act]: x_t = (o_t, a_{t-1}) for t = s .. s+l.
+  torch::Tensor inputs;       ///< [l + 1, N, obs + k act]: x_t = (o_t, a_{t-1}, .., a_{t-k}) for t = s .. s+l.
   torch::Tensor actions;      ///< [l, N, act]: a_t for t = s .. s+l-1, rad RMS.
   torch::Tensor rewards;      ///< [l, N, 1]: r_{t+1}.
   torch::Tensor terminal;     ///< [l, N, 1]: 1 where the transition ended the episode in a terminal state.
   torch::Tensor mask;         ///< [l, N, 1]: 1 for transitions inside the episode, 0 for right padding.
-  torch::Tensor burn_in;      ///< [b, N, obs + act]: x_{s-b} .. x_{s-1}, left-padded with zeros before frame 0.
+  torch::Tensor burn_in;      ///< [b, N, obs + k act]: x_{s-b} .. x_{s-1}, left-padded with zeros before frame 0.
   torch::Tensor burn_in_keep; ///< [b, N, 1]: 0 on the left padding (the LSTM state stays zero there), else 1.
   LstmState actor_state;      ///< Stored actor state before x_s ([N, lstm]); undefined unless states are stored.
   LstmState critic_state;     ///< Stored critic state before x_s; undefined unless states are stored.
@@ -66,8 +66,10 @@ struct WindowRef {
 /// A first-in first-out buffer of whole episodes.
 class ReplayBuffer {
  public:
-  /// `capacity` in episodes; the oldest episode is dropped when a new one exceeds it.
-  ReplayBuffer(std::int64_t observation_size, std::int64_t action_size, std::size_t capacity);
+  /// `capacity` in episodes; the oldest episode is dropped when a new one exceeds it. Batches hold the last
+  /// `command_history` commands in each input (NetworkConfig::command_history); the episodes do not depend on it.
+  ReplayBuffer(std::int64_t observation_size, std::int64_t action_size, std::size_t capacity,
+               std::int64_t command_history = 1);
 
   /// Adds an episode (validated against the buffer's sizes); episodes of length 0 are ignored.
   void add(Episode episode);
@@ -100,6 +102,7 @@ class ReplayBuffer {
   std::int64_t observation_size_;
   std::int64_t action_size_;
   std::size_t capacity_;
+  std::int64_t command_history_;
   std::deque<Episode> episodes_;
 };
 
