@@ -156,21 +156,31 @@ TEST(Checkpoint, SameSeedGivesABitIdenticalPolicy) {
   EXPECT_EQ(a.log.back().critic_loss, b.log.back().critic_loss);
 }
 
-TEST(Checkpoint, ResumeGivesTheSameResultAsAnUninterruptedRun) {
+// With the paper's state and with a command history (whose replay windows are wider than the paper's).
+class Resume : public ::testing::TestWithParam<std::int64_t> {
+ protected:
+  RdpgConfig config(std::int64_t episodes) const {
+    RdpgConfig c = small(episodes);
+    c.command_history = GetParam();
+    return c;
+  }
+};
+
+TEST_P(Resume, GivesTheSameResultAsAnUninterruptedRun) {
   TempDir dir;
   ToyEnvironment env_a(toy());
-  Rdpg a(small(5), env_a);
+  Rdpg a(config(5), env_a);
   a.train({dir.path() / "straight", false, {}, {}});
 
   {
     ToyEnvironment env(toy());
-    auto interrupted = small(5);
+    auto interrupted = config(5);
     interrupted.episodes = 3;  // stops after episode 3, as a killed run would after its last checkpoint
     Rdpg first(interrupted, env);
     first.train({dir.path() / "resumed", false, {}, {}});
   }
   ToyEnvironment env_c(toy());
-  Rdpg c(small(5), env_c);
+  Rdpg c(config(5), env_c);
   c.train({dir.path() / "resumed", true, {}, {}});
   EXPECT_EQ(c.counters.episode, 5);
   expect_same_parameters(*a.actor, *c.actor);
@@ -191,6 +201,8 @@ TEST(Checkpoint, ResumeGivesTheSameResultAsAnUninterruptedRun) {
   auto pc = RlPolicy::load(dir.path() / "resumed" / "policy");
   expect_same_parameters(*pa.actor(), *pc.actor());
 }
+
+INSTANTIATE_TEST_SUITE_P(Checkpoint, Resume, ::testing::Values(1, 3));
 
 // policy_best/ holds the actor of the lowest logged evaluation: evaluated again, it gives that RMS exactly.
 TEST(Checkpoint, BestPolicyIsTheBestEvaluatedOne) {
