@@ -8,6 +8,7 @@
 #include <ATen/CPUGeneratorImpl.h>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
+#include <toml++/toml.h>
 
 #include "aorl/core/error.hpp"
 #include "aorl/rl/rdpg.hpp"
@@ -244,7 +245,21 @@ void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
 }
 
 void Rdpg::load_checkpoint(const std::filesystem::path& file) {
-  auto archive = open_archive(file, kCheckpointKind, kCheckpointFormatVersion, network.describe());
+  ArchiveHeader header;
+  auto archive = open_archive(file, kCheckpointKind, kCheckpointFormatVersion, network.describe(), &header);
+  // The replay holds rewards as they were stored: shifted ones cannot be mixed with others (a checkpoint written
+  // before the key existed has none, i.e. 0).
+  std::int64_t stored_shift = 0;
+  try {
+    stored_shift = toml::parse(header.config_toml)["reward_shift"].value_or(std::int64_t{0});
+  } catch (const toml::parse_error& e) {
+    fail("{}: corrupt configuration in the checkpoint header: {}", file.string(), e.description());
+  }
+  if (stored_shift != config.reward_shift) {
+    fail("{}: its replay holds rewards stored with rdpg.reward_shift = {} and this run asks for {} (resume with the "
+         "value of the run that wrote it)",
+         file.string(), stored_shift, config.reward_shift);
+  }
   // Read everything into temporaries first, so that a failure leaves this learner unchanged.
   Actor new_actor(network), new_target_actor(network);
   Critic new_critic(network), new_target_critic(network);

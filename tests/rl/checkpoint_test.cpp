@@ -145,6 +145,37 @@ TEST(Checkpoint, TwinCriticsRoundTripAndMustMatchTheRun) {
   }
 }
 
+// The replay's rewards were stored with the run's reward_shift; another value on resume is an error naming the key,
+// and neither a command history nor another shift is read into a learner that does not match.
+TEST(Checkpoint, ResumeMustKeepTheRewardShiftAndTheCommandHistory) {
+  TempDir dir;
+  auto c = small(3);
+  c.reward_shift = 1;
+  ToyEnvironment env(toy());
+  Rdpg a(c, env);
+  for (int k = 0; k < 2; ++k) a.train_episode();
+  a.save_checkpoint(dir.path() / "shift1.pt");
+  auto message = [&](const RdpgConfig& cfg) {
+    ToyEnvironment e(toy());
+    Rdpg r(cfg, e);
+    try {
+      r.load_checkpoint(dir.path() / "shift1.pt");
+    } catch (const Error& err) {
+      return std::string(err.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message(c), "no error");
+  auto unshifted = c;
+  unshifted.reward_shift = 0;
+  const auto shift_error = message(unshifted);
+  EXPECT_NE(shift_error.find("shift1.pt"), std::string::npos) << shift_error;
+  EXPECT_NE(shift_error.find("rdpg.reward_shift = 1"), std::string::npos) << shift_error;
+  auto history = c;
+  history.command_history = 2;
+  EXPECT_NE(message(history).find("hist=2"), std::string::npos) << message(history);
+}
+
 TEST(Checkpoint, SameSeedGivesABitIdenticalPolicy) {
   ToyEnvironment env_a(toy()), env_b(toy());
   Rdpg a(small(4), env_a), b(small(4), env_b);
