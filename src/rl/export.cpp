@@ -39,20 +39,17 @@ std::vector<float> values(const torch::Tensor& t, std::initializer_list<std::int
 rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   torch::NoGradGuard no_grad;
   const NetworkConfig& n = actor->config();
-  if (n.command_history != 1) {
-    fail("export: the policy's state holds the last {} commands (rdpg.command_history = {}); the runtime's state is "
-         "(o_t, a_{{t-1}}) only: train with rdpg.command_history = 1 to export", n.command_history, n.command_history);
-  }
   const std::int64_t I = n.input_size(), H = n.lstm_size, F = n.hidden_size, A = n.action_size;
   rt::Model m;
   m.observation_size = static_cast<std::uint32_t>(n.observation_size);
   m.action_size = static_cast<std::uint32_t>(n.action_size);
   m.lstm_size = static_cast<std::uint32_t>(n.lstm_size);
   m.hidden_size = static_cast<std::uint32_t>(n.hidden_size);
+  m.command_history = static_cast<std::uint32_t>(n.command_history);
   m.gate = to_runtime_gate(n.gate_activation);
   m.description = n.describe();
   if (!provenance.empty()) m.description += "\n" + provenance;
-  // ActorImpl::step feeds (o_t, a_{t-1}) to the LSTM without an offset.
+  // ActorImpl::step feeds (o_t, a_{t-1}, ..., a_{t-k}) to the LSTM without an offset.
   m.input_offset.assign(static_cast<std::size_t>(I), 0.0f);
   // The actor's input scaling (NetworkConfig::observation_scale, action_scale), as multipliers.
   m.input_scale.assign(static_cast<std::size_t>(n.observation_size), static_cast<float>(1.0 / n.observation_scale));

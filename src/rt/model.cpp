@@ -39,8 +39,9 @@ struct ArrayRef {
   std::size_t length;
 };
 
-std::array<ArrayRef, 11> array_layout(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc) {
-  const std::size_t I = std::size_t{obs} + act, H = lstm, F = fc, A = act;
+std::array<ArrayRef, 11> array_layout(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc,
+                                      std::uint32_t history) {
+  const std::size_t I = std::size_t{obs} + std::size_t{history} * act, H = lstm, F = fc, A = act;
   return {{{"input_offset", I},
            {"input_scale", I},
            {"w_input", 4 * H * I},
@@ -62,21 +63,28 @@ auto arrays_of(M& m) {
 
 std::string where(std::string_view source) { return std::string(source) + ": "; }
 
-void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc, std::string_view source) {
-  const std::pair<const char*, std::uint32_t> sizes[] = {
-      {"observation_size", obs}, {"action_size", act}, {"lstm_size", lstm}, {"hidden_size", fc}};
+void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc, std::uint32_t history,
+                 std::string_view source) {
+  const std::pair<const char*, std::uint32_t> sizes[] = {{"observation_size", obs}, {"action_size", act},
+                                                         {"lstm_size", lstm},       {"hidden_size", fc},
+                                                         {"command_history", history}};
   for (const auto& [name, value] : sizes) {
     if (value < 1 || value > kMaxSize) {
       throw Error(where(source) + name + " = " + std::to_string(value) + " is out of range (1.." +
                   std::to_string(kMaxSize) + ")");
     }
   }
+  if (std::size_t{obs} + std::size_t{history} * act > kMaxSize) {
+    throw Error(where(source) + "input size " + std::to_string(std::size_t{obs} + std::size_t{history} * act) +
+                " (observation_size + command_history * action_size) is out of range (1.." +
+                std::to_string(kMaxSize) + ")");
+  }
 }
 
 std::size_t file_size(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc,
-                      std::size_t description) {
+                      std::uint32_t history, std::size_t description) {
   std::size_t floats = 0;
-  for (const auto& a : array_layout(obs, act, lstm, fc)) floats += a.length;
+  for (const auto& a : array_layout(obs, act, lstm, fc, history)) floats += a.length;
   return kHeaderBytes + padded(description) + 4 * floats + kChecksumBytes;
 }
 
@@ -131,11 +139,11 @@ std::uint32_t crc32(std::span<const std::uint8_t> bytes) {
 }
 
 void Model::validate() const {
-  check_sizes(observation_size, action_size, lstm_size, hidden_size, "model");
+  check_sizes(observation_size, action_size, lstm_size, hidden_size, command_history, "model");
   if (gate != Gate::kHardSigmoidKeras && gate != Gate::kHardSigmoidTorch && gate != Gate::kSigmoid) {
     throw Error("model: unknown gate activation " + std::to_string(static_cast<std::uint32_t>(gate)));
   }
-  const auto layout = array_layout(observation_size, action_size, lstm_size, hidden_size);
+  const auto layout = array_layout(observation_size, action_size, lstm_size, hidden_size, command_history);
   const auto arrays = arrays_of(*this);
   for (std::size_t k = 0; k < layout.size(); ++k) {
     if (arrays[k]->size() != layout[k].length) {
@@ -153,11 +161,12 @@ void Model::validate() const {
 std::vector<std::uint8_t> encode(const Model& model) {
   model.validate();
   const std::size_t total = file_size(model.observation_size, model.action_size, model.lstm_size,
-                                      model.hidden_size, model.description.size());
+                                      model.hidden_size, model.command_history, model.description.size());
+  const bool paper_state = model.command_history == 1;
   std::vector<std::uint8_t> out;
   out.reserve(total);
   put_bytes(out, kMagic, sizeof(kMagic));
-  put32(out, kFormatVersion);
+  put32(out, paper_state ? 1 : 2);
   put32(out, 0);  // flags
   put64(out, total);
   put32(out, kArchitectureLstmFcTanh);
@@ -167,7 +176,7 @@ std::vector<std::uint8_t> encode(const Model& model) {
   put32(out, model.lstm_size);
   put32(out, model.hidden_size);
   put32(out, static_cast<std::uint32_t>(model.description.size()));
-  put32(out, 0);  // reserved
+  put32(out, paper_state ? 0 : model.command_history);  // version 1: reserved (0)
   put_bytes(out, model.description.data(), model.description.size());
   out.resize(out.size() + padded(model.description.size()) - model.description.size(), 0);
   for (const std::vector<float>* a : arrays_of(model)) put_bytes(out, a->data(), 4 * a->size());
@@ -182,8 +191,9 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
     throw Error(at + "not an aorl runtime policy file (wrong magic number; export one with `aorl export`)");
   }
   const std::uint8_t* p = bytes.data();
+  std::uint32_t version = 0;
   if (bytes.size() >= 12) {
-    const std::uint32_t version = get32(p + 8);
+    version = get32(p + 8);
     if (version > kFormatVersion) {
       throw Error(at + "format version " + std::to_string(version) + " is newer than this build reads (up to " +
                   std::to_string(kFormatVersion) + "); update aorl, or export the policy with this version");
@@ -204,8 +214,9 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
   m.lstm_size = get32(p + 40);
   m.hidden_size = get32(p + 44);
   const std::uint32_t description = get32(p + 48);
-  const std::uint32_t reserved = get32(p + 52);
-  if (flags != 0 || reserved != 0) throw Error(at + "unknown flags in the header (a newer writer?)");
+  const std::uint32_t history = get32(p + 52);  // reserved (0) in version 1
+  if (flags != 0 || (version == 1 && history != 0)) throw Error(at + "unknown flags in the header (a newer writer?)");
+  m.command_history = version == 1 ? 1 : history;
   if (architecture != kArchitectureLstmFcTanh) {
     throw Error(at + "unknown architecture " + std::to_string(architecture) + " (this build knows 1 = lstm_fc_tanh)");
   }
@@ -213,9 +224,10 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
     throw Error(at + "unknown gate activation " + std::to_string(gate));
   }
   m.gate = static_cast<Gate>(gate);
-  check_sizes(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, source);
+  check_sizes(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, m.command_history, source);
   if (description > kMaxSize) throw Error(at + "description length " + std::to_string(description) + " is too large");
-  const std::size_t expected = file_size(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, description);
+  const std::size_t expected =
+      file_size(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, m.command_history, description);
   if (total != expected) {
     throw Error(at + "corrupt header: declares " + std::to_string(total) + " bytes, its sizes need " +
                 std::to_string(expected));
@@ -234,7 +246,7 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
   std::size_t offset = kHeaderBytes;
   m.description.assign(reinterpret_cast<const char*>(p + offset), description);
   offset += padded(description);
-  const auto layout = array_layout(m.observation_size, m.action_size, m.lstm_size, m.hidden_size);
+  const auto layout = array_layout(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, m.command_history);
   const auto arrays = arrays_of(m);
   for (std::size_t k = 0; k < layout.size(); ++k) {
     arrays[k]->resize(layout[k].length);
@@ -274,10 +286,12 @@ Model load(const std::filesystem::path& file) {
 }
 
 Model random_model(std::uint32_t observation_size, std::uint32_t action_size, std::uint32_t lstm_size,
-                   std::uint32_t hidden_size, Gate gate, float action_limit, std::uint64_t seed) {
+                   std::uint32_t hidden_size, Gate gate, float action_limit, std::uint64_t seed,
+                   std::uint32_t command_history) {
   Model m;
   m.observation_size = observation_size;
   m.action_size = action_size;
+  m.command_history = command_history;
   m.lstm_size = lstm_size;
   m.hidden_size = hidden_size;
   m.gate = gate;

@@ -68,6 +68,7 @@ std::size_t round_up(std::size_t n) { return (n + kAlignFloats - 1) / kAlignFloa
 Policy::Policy(const Model& model, const Options& options)
     : observation_size_((model.validate(), model.observation_size)),
       action_size_(model.action_size),
+      command_history_(model.command_history),
       input_size_(model.input_size()),
       lstm_size_(model.lstm_size),
       hidden_size_(model.hidden_size),
@@ -81,9 +82,11 @@ Policy::Policy(const Model& model, const Options& options)
   // One zeroed, 64-byte-aligned arena; every array starts on a 64-byte boundary.
   float** arrays[] = {&input_offset_, &input_scale_, &w_,    &bias_,  &fc_weight_, &fc_bias_, &out_weight_,
                       &out_bias_,     &output_scale_, &output_offset_, &limit_,     &xh_,      &c_,
-                      &last_,         &z_,            &h_next_,        &c_next_,    &y_,       &u_};
+                      &last_,         &older_,        &z_,             &h_next_,    &c_next_,  &y_,
+                      &u_};
+  const std::size_t older = std::size_t{command_history_ - 1} * A;
   const std::size_t sizes[] = {I, I, std::size_t{w_stride_} * (I + H), 4 * H, std::size_t{fc_stride_} * H, F, A * F,
-                               A, A, A, A, I + H, H, A, 4 * H, H, H, F, A};
+                               A, A, A, A, I + H, H, A, older, 4 * H, H, H, F, A};
   static_assert(std::size(arrays) == std::size(sizes));
   std::size_t total = 0;
   for (const std::size_t n : sizes) total += round_up(n);
@@ -147,6 +150,7 @@ void Policy::reset() noexcept {
   std::fill_n(xh_, input_size_ + lstm_size_, 0.0f);
   std::fill_n(c_, lstm_size_, 0.0f);
   std::fill_n(last_, action_size_, 0.0f);
+  std::fill_n(older_, std::size_t{command_history_ - 1} * action_size_, 0.0f);
   engaged_ = false;
   calm_ = 0;
 }
@@ -170,6 +174,8 @@ Status Policy::step(const float* observation, const float* previous_command, flo
     finite = finite && std::isfinite(previous_command[j]);
     x[O + j] = (previous_command[j] - offset[O + j]) * scale[O + j];
   }
+  const Index older = static_cast<Index>(command_history_ - 1) * A;  // a_{t-2} .. a_{t-k}, kept from earlier steps
+  for (Index k = O + A; k < O + A + older; ++k) x[k] = (older_[k - O - A] - offset[k]) * scale[k];
   if (!finite) return fallback(observation, command, Status::kNonFiniteInput);
 
   // The network (kernel.cpp): LSTM cell, FC + ReLU, output layer, into c_next_, h_next_ and u_.
@@ -180,6 +186,10 @@ Status Policy::step(const float* observation, const float* previous_command, flo
   // Commit the new state (h copied next to x'; c by swapping buffers) and emit the command.
   std::copy_n(h_next_, lstm_size_, xh_ + input_size_);
   std::swap(c_, c_next_);
+  if (older > 0) {
+    std::copy_backward(older_, older_ + older - A, older_ + older);
+    std::copy_n(previous_command, A, older_);
+  }
   counters_.consecutive_fallbacks = 0;
   if (options_.supervise_limit > 0.0f) {
     bool in_range = true;

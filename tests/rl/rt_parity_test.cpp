@@ -175,16 +175,39 @@ TEST(RtExport, ModelMatchesTheActorsArchitecture) {
   }
 }
 
-TEST(RtExport, RefusesAPolicyWithACommandHistory) {
+// A command history travels in the file (format version 2) and the runtime keeps the older commands as the torch
+// policy does, input scaling included.
+TEST(RtExport, CommandHistoryMatchesTheTorchPolicy) {
+  torch::manual_seed(4);
   NetworkConfig n;
+  n.lstm_size = 16;
+  n.hidden_size = 8;
+  n.action_limit = 0.5;
   n.command_history = 3;
+  n.action_scale = 0.2;
+  n.output_init = 0.5;  // commands large enough for the history to matter
   Actor actor(n);
-  try {
-    to_runtime_model(actor);
-    FAIL() << "exported";
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("rdpg.command_history = 3"));
+  const rt::Model m = rt::decode(rt::encode(to_runtime_model(actor)));
+  EXPECT_EQ(m.command_history, 3u);
+  EXPECT_EQ(m.input_size(), 2u + 3u * 2u);
+  RlPolicy torch_policy(actor);
+  rt::PolicyController runtime(m);
+  Eigen::VectorXd o(2), prev = Eigen::VectorXd::Zero(2), a(2), b(2);
+  double largest = 0.0;
+  for (int episode = 0; episode < 2; ++episode) {
+    torch_policy.reset();
+    runtime.reset();
+    prev.setZero();
+    for (int t = 0; t < 150; ++t) {
+      o << 0.3 * std::sin(0.1 * t + episode), 0.2 * std::cos(0.07 * t);
+      torch_policy.act(o, prev, a);
+      runtime.act(o, prev, b);
+      EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-5) << episode << " " << t;
+      largest = std::max(largest, a.cwiseAbs().maxCoeff());
+      prev = a;
+    }
   }
+  EXPECT_GT(largest, 1e-2);
 }
 
 TEST(RtExport, PolicyDirectoryToRuntimeFile) {

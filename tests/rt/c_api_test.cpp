@@ -131,7 +131,7 @@ TEST(RtCApi, BadFilesGiveAMessageNotACrash) {
   EXPECT_THAT(error, HasSubstr("truncated"));
 
   auto newer = bytes;
-  newer[8] = 2;
+  newer[8] = 3;
   EXPECT_EQ(aorl_rt_open_memory(newer.data(), newer.size(), nullptr, error, sizeof(error)), nullptr);
   EXPECT_THAT(error, HasSubstr("newer"));
 

@@ -100,6 +100,42 @@ TEST(RtModel, AnotherFileIsRejected) {
   EXPECT_THAT(error_of({}), HasSubstr("not an aorl runtime policy file"));
 }
 
+// The paper's state, k = 1, is written as version 1 (byte 52 reserved, 0), which readers of version 1 read; a
+// command history k > 1 as version 2 with k at byte 52 and k previous commands in the inputs.
+TEST(RtModel, CommandHistoryIsFormatVersion2) {
+  auto get32 = [](const std::vector<std::uint8_t>& b, std::size_t at) {
+    return std::uint32_t{b[at]} | std::uint32_t{b[at + 1]} << 8 | std::uint32_t{b[at + 2]} << 16 |
+           std::uint32_t{b[at + 3]} << 24;
+  };
+  const auto paper = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
+  EXPECT_EQ(get32(paper, 8), 1u);
+  EXPECT_EQ(get32(paper, 52), 0u);
+  EXPECT_EQ(decode(paper).command_history, 1u);
+
+  const Model m = random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1, 3);
+  EXPECT_EQ(m.input_size(), 8u);
+  EXPECT_EQ(m.w_input.size(), 4u * 4u * 8u);
+  auto bytes = encode(m);
+  EXPECT_EQ(get32(bytes, 8), 2u);
+  EXPECT_EQ(get32(bytes, 52), 3u);
+  EXPECT_EQ(bytes.size(), paper.size() + 4 * (2 + 4 * 4) * 4);  // input_offset, input_scale, w_input: 4 more inputs
+  const Model back = decode(bytes);
+  EXPECT_EQ(back.command_history, 3u);
+  EXPECT_EQ(back.w_input, m.w_input);
+  EXPECT_EQ(back.input_scale, m.input_scale);
+  // A history of 0 in version 2, or any value in version 1's reserved field, is an error.
+  put32(bytes, 52, 0);
+  reseal(bytes);
+  EXPECT_THAT(error_of(bytes), HasSubstr("command_history = 0 is out of range"));
+  auto v1 = paper;
+  put32(v1, 52, 3);
+  reseal(v1);
+  EXPECT_THAT(error_of(v1), HasSubstr("unknown flags"));
+  Model wrong = m;
+  wrong.input_scale.resize(4);
+  EXPECT_THROW(encode(wrong), Error);
+}
+
 TEST(RtModel, EveryTruncationIsRejected) {
   const auto bytes = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
   for (std::size_t n = 8; n < bytes.size(); ++n) {
@@ -116,7 +152,7 @@ TEST(RtModel, NewerVersionIsRejectedByName) {
   auto bytes = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
   put32(bytes, 8, kFormatVersion + 1);
   reseal(bytes);
-  EXPECT_THAT(error_of(bytes), HasSubstr("format version 2 is newer than this build reads"));
+  EXPECT_THAT(error_of(bytes), HasSubstr("format version 3 is newer than this build reads (up to 2)"));
   // Even a newer file that is also truncated reports the version first: that is what the user must fix.
   EXPECT_THAT(error_of(std::span(bytes).first(20)), HasSubstr("newer"));
   put32(bytes, 8, 0);

@@ -23,13 +23,17 @@ constexpr float kInf = std::numeric_limits<float>::infinity();
 // The model's equations, plainly, in double.
 class Reference {
  public:
-  explicit Reference(const Model& m) : m_(m), h_(m.lstm_size, 0.0), c_(m.lstm_size, 0.0) {}
+  explicit Reference(const Model& m)
+      : m_(m), h_(m.lstm_size, 0.0), c_(m.lstm_size, 0.0), commands_(m.command_history * m.action_size, 0.0f) {}
 
+  // x = (o_t, a_{t-1}, ..., a_{t-k}): `prev` is a_{t-1}, the older commands are the earlier calls' `prev`.
   std::vector<double> step(const std::vector<float>& obs, const std::vector<float>& prev) {
     const std::size_t I = m_.input_size(), H = m_.lstm_size, F = m_.hidden_size, A = m_.action_size;
+    commands_.insert(commands_.begin(), prev.begin(), prev.end());
+    commands_.resize(m_.command_history * A);
     std::vector<double> x(I);
     for (std::size_t k = 0; k < I; ++k) {
-      const double v = k < m_.observation_size ? obs[k] : prev[k - m_.observation_size];
+      const double v = k < m_.observation_size ? obs[k] : commands_[k - m_.observation_size];
       x[k] = (v - m_.input_offset[k]) * m_.input_scale[k];
     }
     std::vector<double> z(4 * H);
@@ -70,6 +74,7 @@ class Reference {
  private:
   const Model& m_;
   std::vector<double> h_, c_;
+  std::vector<float> commands_;  // a_{t-1} .. a_{t-k}, newest first
 };
 
 // A reproducible input sequence: observations that wander like a residual, previous commands fed back.
@@ -114,6 +119,63 @@ INSTANTIATE_TEST_SUITE_P(Gates, PolicyMatchesReference,
                          ::testing::Combine(::testing::Values(Gate::kHardSigmoidKeras, Gate::kHardSigmoidTorch,
                                                               Gate::kSigmoid),
                                             ::testing::Values(1, 7, 64, 256)));
+
+// A command history of k: the policy is given a_{t-1} only and keeps a_{t-2} .. a_{t-k} of its own steps; a reset
+// clears them, and a fallback step leaves them as they were (the clean run without that frame continues alike).
+TEST(RtPolicy, CommandHistoryFeedsTheOlderCommands) {
+  for (const std::uint32_t k : {2u, 4u}) {
+    Model m = random_model(2, 2, 12, 10, Gate::kHardSigmoidKeras, 0.8f, 9, k);
+    for (std::size_t i = 2; i < m.input_size(); ++i) m.input_scale[i] = 1.0f + 0.25f * static_cast<float>(i);
+    Policy policy(m);
+    Reference ref(m);
+    Inputs in(2, 2);
+    std::vector<float> cmd(2);
+    double max_diff = 0.0;
+    for (std::size_t t = 0; t < 300; ++t) {
+      in.next(t);
+      ASSERT_EQ(policy.step(in.obs.data(), in.prev.data(), cmd.data()), Status::kOk);
+      const auto a = ref.step(in.obs, in.prev);
+      for (std::size_t j = 0; j < 2; ++j) max_diff = std::max(max_diff, std::abs(a[j] - double{cmd[j]}));
+      in.prev = cmd;
+    }
+    EXPECT_LT(max_diff, 1e-5) << "k " << k;
+
+    // After reset, the same inputs give the same commands as a fresh policy.
+    auto run = [](Policy& p, std::size_t bad) {
+      Inputs inputs(2, 2);
+      std::vector<float> out(2), all;
+      for (std::size_t t = 0; t < 30; ++t) {
+        inputs.next(t);
+        std::vector<float> prev = inputs.prev;
+        if (t == bad) prev[0] = kNaN;
+        const Status s = p.step(inputs.obs.data(), prev.data(), out.data());
+        if (s == Status::kOk) inputs.prev = out;
+        if (t != bad) all.insert(all.end(), out.begin(), out.end());
+      }
+      return all;
+    };
+    policy.reset();
+    Policy fresh(m);
+    const auto clean = run(fresh, 1000);
+    EXPECT_EQ(run(policy, 1000), clean) << "k " << k;
+    // A NaN previous command at frame 12: skipped whole, memory and history alike. The following frames are those of
+    // a run that never saw frame 12 with its inputs; compare with such a run by stepping a policy on the same
+    // inputs minus that frame.
+    Policy faulty(m), skipping(m);
+    const auto with_fault = run(faulty, 12);
+    Inputs inputs(2, 2);
+    std::vector<float> out(2), skipped;
+    for (std::size_t t = 0; t < 30; ++t) {
+      inputs.next(t);
+      if (t == 12) continue;
+      ASSERT_EQ(skipping.step(inputs.obs.data(), inputs.prev.data(), out.data()), Status::kOk);
+      inputs.prev = out;
+      skipped.insert(skipped.end(), out.begin(), out.end());
+    }
+    EXPECT_EQ(with_fault, skipped) << "k " << k;
+    EXPECT_NE(with_fault, clean) << "k " << k;
+  }
+}
 
 TEST(RtPolicy, ResetRestartsTheSequence) {
   const Model m = random_model(2, 2, 16, 16, Gate::kHardSigmoidKeras, 1.0f, 2);

@@ -21,8 +21,9 @@
 extern "C" {
 #endif
 
-/** The file format version this library writes and the newest it reads. */
-#define AORL_RT_FORMAT_VERSION 1
+/** The newest file format version this library reads and writes (2: policies with a command history; those
+ *  without are still written as version 1). */
+#define AORL_RT_FORMAT_VERSION 2
 
 /** An opened policy (opaque). */
 typedef struct aorl_rt_policy aorl_rt_policy;
@@ -83,7 +84,7 @@ void aorl_rt_close(aorl_rt_policy* policy);
 
 /** One frame: observation [observation_size], previous_command [action_size] (the command applied at the previous
  *  frame, zero at the first), command [action_size] out, clamped to +-aorl_rt_command_limit(). Returns an
- *  enum aorl_rt_status. */
+ *  enum aorl_rt_status. A policy with a command history (format version 2) keeps the older commands itself. */
 int aorl_rt_step(aorl_rt_policy* policy, const float* observation, const float* previous_command, float* command);
 
 /** Zeroes the LSTM state and the held command (counters are kept). */

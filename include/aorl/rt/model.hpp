@@ -4,7 +4,8 @@
 //
 //   magic "\x89AORLRT\n" (8 bytes), u32 format version, u32 flags (0), u64 total file size,
 //   u32 architecture (1 = LSTM -> FC + ReLU -> linear -> tanh), u32 gate activation, u32 observation_size,
-//   u32 action_size, u32 lstm_size, u32 hidden_size, u32 description length, u32 reserved (0),
+//   u32 action_size, u32 lstm_size, u32 hidden_size, u32 description length, u32 command history (version 2; 0 in
+//   version 1, which means 1),
 //   the description (UTF-8, zero-padded to a multiple of 8 bytes), the float32 arrays in the order of the Model
 //   fields below, and a CRC-32 (IEEE 802.3, as zlib's crc32) of every byte before it.
 //
@@ -22,8 +23,9 @@
 
 namespace aorl::rt {
 
-/// The format version this build writes, and the newest it reads.
-inline constexpr std::uint32_t kFormatVersion = 1;
+/// The newest format version this build reads and writes. A model with command_history = 1 is written as version 1
+/// (the field at byte 52 then 0, bytes as before), so that older readers still read it; version 2 adds the history.
+inline constexpr std::uint32_t kFormatVersion = 2;
 
 /// The 8 bytes every runtime policy file starts with (PNG-style: a high-bit byte, then a newline, so that 7-bit or
 /// line-ending conversions are detected).
@@ -52,7 +54,8 @@ enum class Gate : std::uint32_t {
 /// "hard_sigmoid_keras", "hard_sigmoid_torch" or "sigmoid".
 std::string to_string(Gate gate);
 
-/// A trained actor, everything the runtime needs. With x = (o_t, a_{t-1}) of input_size() components:
+/// A trained actor, everything the runtime needs. With x = (o_t, a_{t-1}, ..., a_{t-k}) of input_size() components
+/// (k = command_history; 1 is the paper's (o_t, a_{t-1})):
 ///   x'_k  = (x_k - input_offset_k) * input_scale_k
 ///   z     = w_input x' + w_recurrent h + bias              blocks of lstm_size rows in the order i, f, o, g
 ///   i,f,o = gate(z_i, z_f, z_o);  g = tanh(z_g);  c' = f c + i g;  h' = o tanh(c')
@@ -64,6 +67,7 @@ struct Model {
   std::uint32_t action_size = 0;       ///< Components of a_t (and of the previous command a_{t-1}).
   std::uint32_t lstm_size = 0;         ///< H, LSTM units.
   std::uint32_t hidden_size = 0;       ///< F, units of the fully connected layer.
+  std::uint32_t command_history = 1;   ///< k, commands in x: the policy keeps a_{t-2} .. a_{t-k} itself.
   Gate gate = Gate::kHardSigmoidKeras;  ///< Recurrent gate activation.
   std::string description;             ///< Free text: architecture line and provenance (not interpreted).
 
@@ -79,8 +83,8 @@ struct Model {
   std::vector<float> output_scale;   ///< [action_size], the tanh's scale (the actor's action limit), action units.
   std::vector<float> output_offset;  ///< [action_size], added last, action units.
 
-  /// observation_size + action_size.
-  std::uint32_t input_size() const { return observation_size + action_size; }
+  /// observation_size + command_history * action_size.
+  std::uint32_t input_size() const { return observation_size + command_history * action_size; }
 
   /// Largest |a_j| the network can produce: |output_scale_j| + |output_offset_j|, action units.
   float output_bound(std::size_t j) const;
@@ -108,7 +112,8 @@ Model load(const std::filesystem::path& file);
 /// A model with weights drawn uniformly in +-sqrt(6 / (fan_in + fan_out)) (Glorot), forget-gate bias 1, unit input
 /// scaling and output_scale = action_limit, from a fixed generator seeded with `seed`: for tests and benchmarks.
 Model random_model(std::uint32_t observation_size, std::uint32_t action_size, std::uint32_t lstm_size,
-                   std::uint32_t hidden_size, Gate gate, float action_limit, std::uint64_t seed);
+                   std::uint32_t hidden_size, Gate gate, float action_limit, std::uint64_t seed,
+                   std::uint32_t command_history = 1);
 
 /// CRC-32 (IEEE 802.3 polynomial, reflected, as zlib's crc32) of `bytes`.
 std::uint32_t crc32(std::span<const std::uint8_t> bytes);

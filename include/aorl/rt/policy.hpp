@@ -7,11 +7,13 @@
 //
 // A step, with the ordering of the aorl loop (docs/loop.md): at frame t the caller passes the observation o_t and
 // the command a_{t-1} that was actually applied at the previous frame (after any clipping; zero at the first frame),
-// and gets a_t. The LSTM state advances by one frame per successful step.
+// and gets a_t. The LSTM state advances by one frame per successful step. A model with a command history k > 1 also
+// reads a_{t-2} .. a_{t-k}: the policy keeps the previous commands of its successful steps itself (zero after reset).
 //
 // Faults are counted, never thrown (docs/runtime.md, "Fallback"): a non-finite input component, or a non-finite
 // network output (cell state or command), makes the step return a fallback command chosen by Options::fallback; the
-// LSTM state is then left as it was before the step, so one bad frame does not poison the memory. Every command,
+// LSTM state (and the command history) is then left as it was before the step, so one bad frame does not poison
+// the memory. Every command,
 // fallback included, is clamped to +-command_limit per component.
 
 #include <cstdint>
@@ -105,6 +107,7 @@ class Policy {
   std::uint32_t action_size() const noexcept { return action_size_; }
   std::uint32_t lstm_size() const noexcept { return lstm_size_; }
   std::uint32_t hidden_size() const noexcept { return hidden_size_; }
+  std::uint32_t command_history() const noexcept { return command_history_; }
   Gate gate() const noexcept { return gate_; }
   /// The clamp of command component j, action units.
   float command_limit(std::uint32_t j) const noexcept { return limit_[j]; }
@@ -126,7 +129,7 @@ class Policy {
   };
 
   // Constant after construction.
-  std::uint32_t observation_size_, action_size_, input_size_, lstm_size_, hidden_size_;
+  std::uint32_t observation_size_, action_size_, command_history_, input_size_, lstm_size_, hidden_size_;
   Gate gate_;
   Options options_;
   // Every array below lives in arena_, each starting on a 64-byte boundary (a cache line, and one AVX-512 load).
@@ -148,6 +151,7 @@ class Policy {
   float* xh_ = nullptr;    // [I + H]
   float* c_ = nullptr;     // [H]
   float* last_ = nullptr;  // [A], the last command returned
+  float* older_ = nullptr; // [(k - 1) A], the previous commands a_{t-2} .. a_{t-k}, unscaled, newest first
   bool engaged_ = false;   // the supervisor has the loop
   std::uint32_t calm_ = 0; // consecutive in-range steps while engaged
   Counters counters_;
