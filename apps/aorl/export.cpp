@@ -25,10 +25,12 @@ void add_export(CLI::App& app) {
   cmd->callback([options] {
     const std::filesystem::path file = rl::export_policy(options->policy, options->out);
     const rt::Model model = rt::load(file);
-    std::printf("%s (format version %u, %zu bytes): obs=%u act=%u lstm=%u fc=%u gate=%s\n", file.string().c_str(),
-                rt::kFormatVersion, static_cast<std::size_t>(std::filesystem::file_size(file)),
+    std::printf("%s (format version %u, %zu bytes): obs=%u act=%u lstm=%u fc=%u gate=%s", file.string().c_str(),
+                rt::format_version(model), static_cast<std::size_t>(std::filesystem::file_size(file)),
                 model.observation_size, model.action_size, model.lstm_size, model.hidden_size,
                 rt::to_string(model.gate).c_str());
+    if (model.command_history != 1) std::printf(" hist=%u", model.command_history);
+    std::printf("\n");
   });
 }
 

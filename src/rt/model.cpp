@@ -158,15 +158,17 @@ void Model::validate() const {
   }
 }
 
+std::uint32_t format_version(const Model& model) { return model.command_history == 1 ? 1 : 2; }
+
 std::vector<std::uint8_t> encode(const Model& model) {
   model.validate();
   const std::size_t total = file_size(model.observation_size, model.action_size, model.lstm_size,
                                       model.hidden_size, model.command_history, model.description.size());
-  const bool paper_state = model.command_history == 1;
+  const std::uint32_t version = format_version(model);
   std::vector<std::uint8_t> out;
   out.reserve(total);
   put_bytes(out, kMagic, sizeof(kMagic));
-  put32(out, paper_state ? 1 : 2);
+  put32(out, version);
   put32(out, 0);  // flags
   put64(out, total);
   put32(out, kArchitectureLstmFcTanh);
@@ -176,7 +178,7 @@ std::vector<std::uint8_t> encode(const Model& model) {
   put32(out, model.lstm_size);
   put32(out, model.hidden_size);
   put32(out, static_cast<std::uint32_t>(model.description.size()));
-  put32(out, paper_state ? 0 : model.command_history);  // version 1: reserved (0)
+  put32(out, version == 1 ? 0 : model.command_history);  // version 1: reserved (0)
   put_bytes(out, model.description.data(), model.description.size());
   out.resize(out.size() + padded(model.description.size()) - model.description.size(), 0);
   for (const std::vector<float>* a : arrays_of(model)) put_bytes(out, a->data(), 4 * a->size());

@@ -117,6 +117,7 @@ TEST(RtModel, CommandHistoryIsFormatVersion2) {
   EXPECT_EQ(m.w_input.size(), 4u * 4u * 8u);
   auto bytes = encode(m);
   EXPECT_EQ(get32(bytes, 8), 2u);
+  EXPECT_EQ(format_version(m), 2u);
   EXPECT_EQ(get32(bytes, 52), 3u);
   EXPECT_EQ(bytes.size(), paper.size() + 4 * (2 + 4 * 4) * 4);  // input_offset, input_scale, w_input: 4 more inputs
   const Model back = decode(bytes);

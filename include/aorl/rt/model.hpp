@@ -94,6 +94,9 @@ struct Model {
   void validate() const;
 };
 
+/// The format version `model` is written in: 1 for command_history = 1, else 2.
+std::uint32_t format_version(const Model& model);
+
 /// The file bytes of `model` (validated first).
 std::vector<std::uint8_t> encode(const Model& model);
 
