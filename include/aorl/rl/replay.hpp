@@ -5,8 +5,9 @@
 // Indexing (one episode of T transitions; the environment's step(a_t) returns o_{t+1} and r_{t+1}):
 //   observations o_0 .. o_T,  actions a_0 .. a_{T-1} (as applied, after clipping),  rewards r_1 .. r_T.
 // The network input at frame t is x_t = (o_t, a_{t-1}) with a_{-1} = 0 (the controller's memory is reset at each
-// episode start); with a command history of k, x_t = (o_t, a_{t-1}, ..., a_{t-k}), a_{<0} = 0. A window of length l starting at frame s holds the transitions t = s .. s+l-1 and the inputs
-// x_s .. x_{s+l}: the last input is the next state h_{t+1} of the last transition.
+// episode start); with a command history of k, x_t = (o_t, a_{t-1}, ..., a_{t-k}), a_{<0} = 0. A window of length l
+// starting at frame s holds the transitions t = s .. s+l-1 and the inputs x_s .. x_{s+l}: the last input is the next
+// state h_{t+1} of the last transition.
 
 #include <cstddef>
 #include <cstdint>
