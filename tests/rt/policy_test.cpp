@@ -90,6 +90,25 @@ struct Inputs {
   }
 };
 
+// The largest |a_j| difference between the policy and Reference over `steps` frames of Inputs (2 observations, 2
+// commands), each command fed back as the next previous command; infinity if a step does not return kOk.
+double difference_to_reference(Policy& policy, const Model& m, std::size_t steps) {
+  Reference ref(m);
+  Inputs in(2, 2);
+  std::vector<float> cmd(2);
+  double max_diff = 0.0;
+  for (std::size_t t = 0; t < steps; ++t) {
+    in.next(t);
+    if (policy.step(in.obs.data(), in.prev.data(), cmd.data()) != Status::kOk) {
+      return std::numeric_limits<double>::infinity();
+    }
+    const auto a = ref.step(in.obs, in.prev);
+    for (std::size_t j = 0; j < 2; ++j) max_diff = std::max(max_diff, std::abs(a[j] - double{cmd[j]}));
+    in.prev = cmd;
+  }
+  return max_diff;
+}
+
 class PolicyMatchesReference : public ::testing::TestWithParam<std::tuple<Gate, int>> {};
 
 TEST_P(PolicyMatchesReference, OverAThousandSteps) {
@@ -99,18 +118,7 @@ TEST_P(PolicyMatchesReference, OverAThousandSteps) {
   m.input_scale = {2.0f, 0.5f, 1.5f, 1.0f};
   m.output_offset = {0.01f, -0.02f};
   Policy policy(m);
-  Reference ref(m);
-  Inputs in(2, 2);
-  std::vector<float> cmd(2);
-  double max_diff = 0.0;
-  for (std::size_t t = 0; t < 1000; ++t) {
-    in.next(t);
-    ASSERT_EQ(policy.step(in.obs.data(), in.prev.data(), cmd.data()), Status::kOk);
-    const auto a = ref.step(in.obs, in.prev);
-    for (std::size_t j = 0; j < 2; ++j) max_diff = std::max(max_diff, std::abs(a[j] - double{cmd[j]}));
-    in.prev = cmd;
-  }
-  EXPECT_LT(max_diff, 1e-5) << to_string(gate) << " lstm " << lstm;
+  EXPECT_LT(difference_to_reference(policy, m, 1000), 1e-5) << to_string(gate) << " lstm " << lstm;
   EXPECT_EQ(policy.counters().steps, 1000u);
   EXPECT_EQ(policy.counters().nonfinite_inputs + policy.counters().nonfinite_outputs, 0u);
 }
@@ -127,18 +135,7 @@ TEST(RtPolicy, CommandHistoryFeedsTheOlderCommands) {
     Model m = random_model(2, 2, 12, 10, Gate::kHardSigmoidKeras, 0.8f, 9, k);
     for (std::size_t i = 2; i < m.input_size(); ++i) m.input_scale[i] = 1.0f + 0.25f * static_cast<float>(i);
     Policy policy(m);
-    Reference ref(m);
-    Inputs in(2, 2);
-    std::vector<float> cmd(2);
-    double max_diff = 0.0;
-    for (std::size_t t = 0; t < 300; ++t) {
-      in.next(t);
-      ASSERT_EQ(policy.step(in.obs.data(), in.prev.data(), cmd.data()), Status::kOk);
-      const auto a = ref.step(in.obs, in.prev);
-      for (std::size_t j = 0; j < 2; ++j) max_diff = std::max(max_diff, std::abs(a[j] - double{cmd[j]}));
-      in.prev = cmd;
-    }
-    EXPECT_LT(max_diff, 1e-5) << "k " << k;
+    EXPECT_LT(difference_to_reference(policy, m, 300), 1e-5) << "k " << k;
 
     // After reset, the same inputs give the same commands as a fresh policy.
     auto run = [](Policy& p, std::size_t bad) {
