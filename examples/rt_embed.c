@@ -43,8 +43,8 @@ int main(int argc, char** argv) {
   }
   printf("policy: %s\n", aorl_rt_description(policy));
   printf("instructions: %s\n", aorl_rt_instruction_set());
-  printf("sizes: obs=%d act=%d lstm=%d fc=%d limit=%g\n", n_obs, n_act, aorl_rt_lstm_size(policy),
-         aorl_rt_hidden_size(policy), (double)aorl_rt_command_limit(policy, 0));
+  printf("sizes: obs=%d act=%d hist=%d lstm=%d fc=%d limit=%g\n", n_obs, n_act, aorl_rt_command_history(policy),
+         aorl_rt_lstm_size(policy), aorl_rt_hidden_size(policy), (double)aorl_rt_command_limit(policy, 0));
 
   /* The real-time loop: a 13 Hz / 11 Hz vibration at 1 kHz, corrector in rad RMS, residual in lambda/D. */
   float observation[2], previous[2] = {0.0f, 0.0f}, command[2] = {0.0f, 0.0f};

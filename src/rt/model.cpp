@@ -74,8 +74,8 @@ void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::
                   std::to_string(kMaxSize) + ")");
     }
   }
-  if (std::size_t{obs} + std::size_t{history} * act > kMaxSize) {
-    throw Error(where(source) + "input size " + std::to_string(std::size_t{obs} + std::size_t{history} * act) +
+  if (const std::size_t input = std::size_t{obs} + std::size_t{history} * act; input > kMaxSize) {
+    throw Error(where(source) + "input size " + std::to_string(input) +
                 " (observation_size + command_history * action_size) is out of range (1.." +
                 std::to_string(kMaxSize) + ")");
   }

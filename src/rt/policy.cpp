@@ -69,6 +69,7 @@ Policy::Policy(const Model& model, const Options& options)
     : observation_size_((model.validate(), model.observation_size)),
       action_size_(model.action_size),
       command_history_(model.command_history),
+      older_size_((command_history_ - 1) * action_size_),
       input_size_(model.input_size()),
       lstm_size_(model.lstm_size),
       hidden_size_(model.hidden_size),
@@ -84,9 +85,8 @@ Policy::Policy(const Model& model, const Options& options)
                       &out_bias_,     &output_scale_, &output_offset_, &limit_,     &xh_,      &c_,
                       &last_,         &older_,        &z_,             &h_next_,    &c_next_,  &y_,
                       &u_};
-  const std::size_t older = std::size_t{command_history_ - 1} * A;
   const std::size_t sizes[] = {I, I, std::size_t{w_stride_} * (I + H), 4 * H, std::size_t{fc_stride_} * H, F, A * F,
-                               A, A, A, A, I + H, H, A, older, 4 * H, H, H, F, A};
+                               A, A, A, A, I + H, H, A, older_size_, 4 * H, H, H, F, A};
   static_assert(std::size(arrays) == std::size(sizes));
   std::size_t total = 0;
   for (const std::size_t n : sizes) total += round_up(n);
@@ -150,7 +150,7 @@ void Policy::reset() noexcept {
   std::fill_n(xh_, input_size_ + lstm_size_, 0.0f);
   std::fill_n(c_, lstm_size_, 0.0f);
   std::fill_n(last_, action_size_, 0.0f);
-  std::fill_n(older_, std::size_t{command_history_ - 1} * action_size_, 0.0f);
+  std::fill_n(older_, older_size_, 0.0f);
   engaged_ = false;
   calm_ = 0;
 }
@@ -174,7 +174,7 @@ Status Policy::step(const float* observation, const float* previous_command, flo
     finite = finite && std::isfinite(previous_command[j]);
     x[O + j] = (previous_command[j] - offset[O + j]) * scale[O + j];
   }
-  const Index older = static_cast<Index>(command_history_ - 1) * A;  // a_{t-2} .. a_{t-k}, kept from earlier steps
+  const Index older = older_size_;  // a_{t-2} .. a_{t-k}, kept from earlier steps
   for (Index k = O + A; k < O + A + older; ++k) x[k] = (older_[k - O - A] - offset[k]) * scale[k];
   if (!finite) return fallback(observation, command, Status::kNonFiniteInput);
 

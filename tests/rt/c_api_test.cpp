@@ -44,6 +44,7 @@ TEST(RtCApi, OpenStepMatchesTheCppPolicy) {
   EXPECT_EQ(aorl_rt_action_size(p), 2);
   EXPECT_EQ(aorl_rt_lstm_size(p), 32);
   EXPECT_EQ(aorl_rt_hidden_size(p), 16);
+  EXPECT_EQ(aorl_rt_command_history(p), 1);
   EXPECT_FLOAT_EQ(aorl_rt_command_limit(p, 1), 0.9f);
   EXPECT_EQ(aorl_rt_command_limit(p, 2), 0.0f);
   EXPECT_STREQ(aorl_rt_description(p), "c api test");
@@ -154,11 +155,22 @@ TEST(RtCApi, NullHandlesAreHarmless) {
   aorl_rt_get_counters(nullptr, &c);
   EXPECT_EQ(c.steps, 0u);
   EXPECT_EQ(aorl_rt_action_size(nullptr), 0);
+  EXPECT_EQ(aorl_rt_command_history(nullptr), 0);
   EXPECT_STREQ(aorl_rt_description(nullptr), "");
   const auto bytes = encode(random_model(2, 2, 8, 8, Gate::kHardSigmoidKeras, 1.0f, 3));
   aorl_rt_policy* p = aorl_rt_open_memory(bytes.data(), bytes.size(), nullptr, nullptr, 0);
   ASSERT_NE(p, nullptr);
   EXPECT_EQ(aorl_rt_step(p, nullptr, v, v), AORL_RT_BAD_ARGUMENT);
+  aorl_rt_close(p);
+}
+
+TEST(RtCApi, ReportsTheCommandHistoryOfAVersion2File) {
+  const auto bytes = encode(random_model(2, 2, 8, 8, Gate::kHardSigmoidKeras, 1.0f, 3, 3));
+  aorl_rt_policy* p = aorl_rt_open_memory(bytes.data(), bytes.size(), nullptr, nullptr, 0);
+  ASSERT_NE(p, nullptr);
+  EXPECT_EQ(aorl_rt_command_history(p), 3);
+  EXPECT_EQ(aorl_rt_observation_size(p), 2);  // the caller's sizes are those of the paper's state
+  EXPECT_EQ(aorl_rt_action_size(p), 2);
   aorl_rt_close(p);
 }
 
@@ -176,7 +188,7 @@ TEST(RtCApi, EmbeddingExampleRuns) {
   const test_support::CommandResult r = run_example(file.string() + " 2000");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("policy: embedding example model"));
-  EXPECT_THAT(r.output, HasSubstr("sizes: obs=2 act=2 lstm=64 fc=64 limit=1"));
+  EXPECT_THAT(r.output, HasSubstr("sizes: obs=2 act=2 hist=1 lstm=64 fc=64 limit=1"));
   EXPECT_THAT(r.output, HasSubstr("steps=2000 nonfinite_inputs=1 nonfinite_outputs=0"));
   EXPECT_THAT(r.output, HasSubstr("fallbacks_seen=1"));
 

@@ -101,6 +101,9 @@ int aorl_rt_observation_size(const aorl_rt_policy* policy);
 int aorl_rt_action_size(const aorl_rt_policy* policy);
 int aorl_rt_lstm_size(const aorl_rt_policy* policy);
 int aorl_rt_hidden_size(const aorl_rt_policy* policy);
+/** How many past commands the policy's state holds, k (1 for the paper's state and every format version 1 file; the
+ *  caller passes only a_{t-1} either way). 0 for NULL. */
+int aorl_rt_command_history(const aorl_rt_policy* policy);
 
 /** The clamp of command component j, command units (0 for NULL or j out of range). */
 float aorl_rt_command_limit(const aorl_rt_policy* policy, int j);

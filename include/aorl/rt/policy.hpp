@@ -129,7 +129,9 @@ class Policy {
   };
 
   // Constant after construction.
-  std::uint32_t observation_size_, action_size_, command_history_, input_size_, lstm_size_, hidden_size_;
+  std::uint32_t observation_size_, action_size_, command_history_;
+  std::uint32_t older_size_;  // (command_history_ - 1) * action_size_: the older commands kept in older_
+  std::uint32_t input_size_, lstm_size_, hidden_size_;
   Gate gate_;
   Options options_;
   // Every array below lives in arena_, each starting on a 64-byte boundary (a cache line, and one AVX-512 load).
