@@ -71,6 +71,8 @@ void visit_scenario(V& v, Scenario& s) {
     v.integer("lag_frames", s.loop.lag_frames, 1, 1000, "Servo lag tau: DM_t = DM_{t-1} + a_{t-tau}, frames.");
     v.integer("lag_jitter_frames", s.loop.lag_jitter_frames, 0, 1000,
               "Extra lag drawn per command, uniform in [0, this]: a bench's varying delay; 0 = fixed lag, frames.");
+    v.number("lag_jitter_dwell_frames", s.loop.lag_jitter_dwell_frames, 1.0, 1e9,
+             "Mean number of commands a drawn lag holds before the next draw (1 = every command draws), frames.");
     v.integer("episode_length", s.loop.episode_length, 1, 100000000,
               "Frames per episode; disturbance and corrector reset at each start.");
     v.number("action_limit_rad", s.loop.action_limit_rad, 0.0, kInf,

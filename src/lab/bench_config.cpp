@@ -53,6 +53,8 @@ void visit_bench(V& v, BenchParams& p) {
   v.table("delay", [&] {
     v.integer("min_frames", p.delay.min_frames, 1, 16, "Shortest loop delay, frames.");
     v.integer("max_frames", p.delay.max_frames, 1, 16, "Longest loop delay, frames (uniform in [min, max]).");
+    v.number("dwell_frames", p.delay.dwell_frames, 1.0, 1e9,
+             "Mean number of commands a drawn delay holds before the next draw (1 = every command draws), frames.");
   });
   v.table("camera", [&] {
     v.flag("image", p.camera.image, "Also write a camera image stream (the PSF core, for display only).");

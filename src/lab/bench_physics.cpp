@@ -81,6 +81,7 @@ BenchPhysics::BenchPhysics(const config::Scenario& scenario, const BenchParams& 
       params_(params),
       slm_(params.slm),
       disturbance_(loop::make_disturbance(scenario.disturbance)),
+      delay_(params.delay.min_frames, params.delay.max_frames, params.delay.dwell_frames),
       scratch_(Eigen::VectorXd::Zero(2)) {
   reset(1);
 }
@@ -90,6 +91,7 @@ void BenchPhysics::reset(std::uint64_t seed) {
   disturbance_.reset(streams, static_cast<std::size_t>(scenario_.loop.episode_length), scenario_.loop.rate_hz);
   noise_rng_ = streams.stream("sensor_noise");
   delay_rng_ = streams.stream("bench_delay");
+  delay_.restart();
   frame_ = BenchFrame{};
   frame_.frame = static_cast<std::uint64_t>(-1);  // advance() makes frame 0 next
 }
@@ -101,7 +103,7 @@ const BenchFrame& BenchPhysics::advance(const Eigen::Vector2d& command_lambda_d,
   // 1. Queue a new command: computed from the previous frame, it is displayed from now - 1 + d on.
   frame_.delay_frames = 0;
   if (fresh) {
-    const int d = uniform_int(delay_rng_, params_.delay.min_frames, params_.delay.max_frames);
+    const int d = delay_.next(delay_rng_);
     frame_.delay_frames = d;
     const std::uint64_t due = now + static_cast<std::uint64_t>(d) - 1;
     // A free slot (the queue holds at most max_frames + 1 live entries).

@@ -18,7 +18,10 @@ disturbance::Sum make_disturbance(const config::DisturbanceParams& params) {
 }
 
 TipTiltEnvironment::TipTiltEnvironment(const config::Scenario& scenario)
-    : scenario_(scenario), disturbance_(make_disturbance(scenario.disturbance)) {
+    : scenario_(scenario),
+      disturbance_(make_disturbance(scenario.disturbance)),
+      delay_(scenario.loop.lag_frames, scenario.loop.lag_frames + scenario.loop.lag_jitter_frames,
+             scenario.loop.lag_jitter_dwell_frames) {
   if (scenario_.sensor.model == "optics") imager_ = std::make_unique<optics::TipTiltImager>(scenario_.optics);
   const auto slots = static_cast<std::size_t>(scenario_.loop.lag_frames + scenario_.loop.lag_jitter_frames + 1);
   positions_ = Eigen::MatrixXd::Zero(2, static_cast<Eigen::Index>(slots));
@@ -35,6 +38,7 @@ const Eigen::VectorXd& TipTiltEnvironment::reset(std::uint64_t seed) {
   disturbance_.reset(streams, episode_length(), rate_hz());
   noise_rng_ = streams.stream("sensor_noise");
   delay_rng_ = streams.stream("bench_delay");
+  delay_.restart();
   positions_.setZero();
   std::fill(lags_.begin(), lags_.end(), scenario_.loop.lag_frames);
   std::fill(clipped_.begin(), clipped_.end(), false);
@@ -74,7 +78,7 @@ const Step& TipTiltEnvironment::step(const Eigen::Ref<const Eigen::VectorXd>& ac
     }
   }
   clipped_[now] = clipped;
-  lags_[now] = jitter > 0 ? lag + uniform_int(delay_rng_, 0, jitter) : lag;
+  lags_[now] = jitter > 0 ? delay_.next(delay_rng_) : lag;
   ++frame_;
 
   // apply: the corrector shows the newest position whose time has come (a_k = 0, P_k = 0 for k < 0).

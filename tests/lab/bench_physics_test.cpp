@@ -115,29 +115,71 @@ TEST(BenchPhysics, DelayIsDrawnBetweenTwoAndThreeFrames) {
   EXPECT_GT(seen[3], 150);
 }
 
-TEST(BenchPhysics, SimulatorWithLagJitterShowsTheSameCommandsAsTheBench) {
-  // loop.lag_jitter_frames = 1 on a lag of 2 is the bench's 2-3 frame delay: with one seed, the same delays and so
-  // the same command on display every frame. Commanded positions 1, 2, 3, ... tell which command is shown.
+TEST(VaryingDelay, DrawsEveryCommandOrHoldsADelayForTheMeanDwell) {
+  // Dwell 1: one uniform_int per command, exactly.
+  Rng a(11), b(11);
+  VaryingDelay every(2, 3, 1.0);
+  for (int k = 0; k < 1000; ++k) ASSERT_EQ(every.next(a), uniform_int(b, 2, 3)) << k;
+  EXPECT_EQ(a(), b());
+  // Dwell M: a new draw with probability 1/M, which repeats the delay half the time on [2, 3], so runs of one delay
+  // last 2M commands on average; both delays equally often.
+  Rng rng(12);
+  VaryingDelay held(2, 3, 10.0);
+  constexpr int kCommands = 200000;
+  int changes = 0, long_delays = 0, previous = held.next(rng);
+  for (int k = 1; k < kCommands; ++k) {
+    const int d = held.next(rng);
+    ASSERT_TRUE(d == 2 || d == 3) << d;
+    changes += d != previous;
+    long_delays += d == 3;
+    previous = d;
+  }
+  EXPECT_NEAR(static_cast<double>(kCommands) / changes, 20.0, 1.0);
+  EXPECT_NEAR(static_cast<double>(long_delays) / kCommands, 0.5, 0.03);
+  // restart(): the next command draws without the keep-or-draw number.
+  Rng c(13), d(13);
+  held.restart();
+  EXPECT_EQ(held.next(c), uniform_int(d, 2, 3));
+  EXPECT_EQ(c(), d());
+}
+
+// loop.lag_jitter_frames = 1 on a lag of 2 is the bench's 2-3 frame delay: with one seed, the same delays and so the
+// same command on display every frame, for delays drawn at every command (dwell 1) or held (dwell 8, the simulator's
+// loop.lag_jitter_dwell_frames and the bench's delay.dwell_frames). Commanded positions 1, 2, 3, ... tell which
+// command is shown.
+class SameDelays : public ::testing::TestWithParam<double> {};
+
+TEST_P(SameDelays, SimulatorWithLagJitterShowsTheSameCommandsAsTheBench) {
+  const double dwell = GetParam();
   config::Scenario s = quiet_scenario();
   s.loop.lag_jitter_frames = 1;
+  s.loop.lag_jitter_dwell_frames = dwell;
   s.loop.action_limit_rad = 10.0;
+  constexpr int kFrames = 2000;
+  s.loop.episode_length = kFrames;
   BenchParams p;
+  p.delay.dwell_frames = dwell;
   BenchPhysics bench(s, p);
   loop::TipTiltEnvironment sim(s);
   bench.reset(5);
   sim.reset(5);
   bench.advance({0.0, 0.0}, false);  // frame 0: no command computed yet
-  int long_delays = 0;
-  for (int k = 1; k < 400; ++k) {
+  int long_delays = 0, changes = 0, previous = 0;
+  for (int k = 1; k < kFrames; ++k) {
     // The command computed from frame k - 1 is position k; the simulator integrates increments of 1.
     const BenchFrame& f = bench.advance({static_cast<double>(k), 0.0}, true);
     const loop::Step& step = sim.step(Eigen::Vector2d(1.0, 0.0));
     ASSERT_EQ(step.correction[0], f.correction[0]) << "frame " << k;
     long_delays += f.delay_frames == 3;
+    changes += k > 1 && f.delay_frames != previous;
+    previous = f.delay_frames;
   }
-  EXPECT_GT(long_delays, 150);
-  EXPECT_LT(long_delays, 250);
+  EXPECT_NEAR(long_delays, kFrames / 2, kFrames / 10);
+  // The delay changes at half the draws: every other command with dwell 1, every 16th on average with dwell 8.
+  EXPECT_NEAR(changes, kFrames / (2.0 * dwell), kFrames / (6.0 * dwell));
 }
+
+INSTANTIATE_TEST_SUITE_P(Dwell, SameDelays, ::testing::Values(1.0, 8.0));
 
 TEST(BenchPhysics, DisturbanceIsTheSimulatorsRealizationAndNoiseHasItsRms) {
   const config::Scenario s = quiet_scenario();  // no sensor noise
@@ -184,14 +226,17 @@ TEST(BenchConfig, UnknownKeysAndBadValuesNameTheKey) {
     return parse_bench_params(config::parse_scenario(bench, "bench.toml", "."));
   };
   EXPECT_EQ(load("").slm.window_min, 25);
-  const BenchParams p = load("[bench]\ntimeout_s = 0.5\n[bench.delay]\nmin_frames = 1\nmax_frames = 4\n");
+  const BenchParams p =
+      load("[bench]\ntimeout_s = 0.5\n[bench.delay]\nmin_frames = 1\nmax_frames = 4\ndwell_frames = 30\n");
   EXPECT_EQ(p.timeout_s, 0.5);
   EXPECT_EQ(p.delay.max_frames, 4);
+  EXPECT_EQ(p.delay.dwell_frames, 30.0);
   for (const auto& [text, key] : std::vector<std::pair<std::string, std::string>>{
            {"[bench]\ntimeuot_s = 1.0\n", "bench.timeuot_s"},
            {"[bench.slm]\nlevels = 1\n", "bench.slm.levels"},
            {"[bench.slm]\nwindow_min = 230\n", "bench.slm.window_max"},
            {"[bench.delay]\nmin_frames = 3\nmax_frames = 2\n", "bench.delay.max_frames"},
+           {"[bench.delay]\ndwell_frames = 0.5\n", "bench.delay.dwell_frames"},
            {"[bench]\ncog_stream = 3\n", "bench.cog_stream"},
            {"[bench.camera]\nfoo = 1\n", "bench.camera.foo"}}) {
     try {
@@ -205,6 +250,7 @@ TEST(BenchConfig, UnknownKeysAndBadValuesNameTheKey) {
   const std::string toml = bench_params_toml(p);
   const BenchParams again = load(toml);
   EXPECT_EQ(again.delay.min_frames, 1);
+  EXPECT_EQ(again.delay.dwell_frames, 30.0);
   EXPECT_EQ(again.timeout_s, 0.5);
   EXPECT_NE(describe_bench_keys().find("bench.slm.window_min = 25"), std::string::npos);
   EXPECT_EQ(stream_name("{prefix}cog", "lab_"), "lab_cog");

@@ -20,6 +20,7 @@ struct LoopParams {
   double rate_hz = 1000.0;          ///< Loop rate, Hz.
   int lag_frames = 3;               ///< Servo lag tau: DM_t = DM_{t-1} + a_{t-tau}, frames.
   int lag_jitter_frames = 0;        ///< Each command's lag is tau + U{0..this}, drawn per command; 0 = fixed lag.
+  double lag_jitter_dwell_frames = 1.0;  ///< Mean commands a drawn lag holds (1 = a new draw for every command).
   int episode_length = 500;         ///< Frames per episode; the disturbance and the corrector reset at each start.
   double action_limit_rad = 1.0;    ///< Each incremental command component is clipped to +-this, rad RMS.
   double stroke_limit_rad = 0.0;    ///< The corrector position is clipped to +-this, rad RMS; 0 = unlimited.

@@ -37,6 +37,7 @@ struct SlmParams {
 struct DelayParams {
   int min_frames = 2;               ///< Shortest delay d, frames.
   int max_frames = 3;               ///< Longest delay d, frames; each command draws d uniformly in [min, max].
+  double dwell_frames = 1.0;        ///< Mean commands a drawn d holds (1 = every command draws; VaryingDelay).
 };
 
 /// The camera.

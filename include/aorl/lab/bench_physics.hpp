@@ -5,7 +5,8 @@
 //
 // Frame k, in order:
 //   1. a command read at the start of frame k (computed by the controller from frame k - 1) is queued for display
-//      from frame k - 1 + d, d drawn uniformly in [delay.min_frames, delay.max_frames] ("bench_delay" stream);
+//      from frame k - 1 + d, d drawn uniformly in [delay.min_frames, delay.max_frames] ("bench_delay" stream),
+//      anew for every command or, with delay.dwell_frames = M > 1, kept for M commands on average (VaryingDelay);
 //   2. the SLM displays the newest command whose time has come, C_k (lambda/D), and the disturbance d_k (lambda/D):
 //      the target ramp coefficient is w = (d_k - C_k) / range (1 = the steepest ramp inside the gray-level window);
 //      the liquid crystal moves a fraction `response` of the way to it;
@@ -105,6 +106,7 @@ class BenchPhysics {
   SlmModel slm_;
   disturbance::Sum disturbance_;
   Rng delay_rng_;
+  VaryingDelay delay_;
   Rng noise_rng_;
   std::array<Pending, 32> pending_{};
   std::uint64_t absolute_frame_ = 0;  // frames since construction (the queue's clock)

@@ -30,7 +30,9 @@ disturbance::Sum make_disturbance(const config::DisturbanceParams& params);
 /// With loop.lag_jitter_frames = J > 0 the commanded positions P_k = clip(P_{k-1} + a_k, +-stroke) each get their own
 /// lag d_k = tau + U{0..J}, and DM_t = P_k of the newest k with k + d_k <= t: a command overtaken by a newer one is
 /// never shown. This is the bench emulator's delay (lab::BenchPhysics with delay tau..tau + J), drawn from the same
-/// "bench_delay" stream, so one seed gives both the same delays. J = 0 is the fixed lag.
+/// "bench_delay" stream, so one seed gives both the same delays. J = 0 is the fixed lag. With
+/// loop.lag_jitter_dwell_frames = M > 1 a drawn lag holds for M commands on average (VaryingDelay), as the emulator's
+/// bench.delay.dwell_frames.
 class TipTiltEnvironment final : public Environment {
  public:
   explicit TipTiltEnvironment(const config::Scenario& scenario);
@@ -59,6 +61,7 @@ class TipTiltEnvironment final : public Environment {
   disturbance::Sum disturbance_;
   Rng noise_rng_;
   Rng delay_rng_;
+  VaryingDelay delay_;  // d_k in [tau, tau + J] (used when J > 0)
   // Rings over the last tau + J + 1 frames k (column k mod size): commanded position P_k, its lag d_k, and whether
   // the stroke limit clipped it.
   Eigen::MatrixXd positions_;
