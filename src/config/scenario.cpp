@@ -500,10 +500,20 @@ Scenario parse_scenario(const std::string& toml_text, const std::string& source,
 
   Scenario scenario;
   scenario.name = std::filesystem::path(source).stem().string();
-  Reader reader(root, source, base_dir);
-  visit_scenario(reader, scenario);
-  reader.finish_root();
-  check_consistency(scenario, source);
+  try {
+    Reader reader(root, source, base_dir);
+    visit_scenario(reader, scenario);
+    reader.finish_root();
+    check_consistency(scenario, source);
+  } catch (const Error& e) {
+    // A bad value given on the command line: say so, since the file or preset named first is not where it is.
+    const std::string message = e.what();
+    for (const auto& assignment : overrides) {
+      const std::string key = assignment.substr(0, assignment.find('='));
+      if (message.find("'" + key + "'") != std::string::npos) fail("{} (given by --set {})", message, assignment);
+    }
+    throw;
+  }
 
   toml::table extra;
   for (const auto& name : kModuleTables) {

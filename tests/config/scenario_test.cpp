@@ -12,6 +12,7 @@ namespace aorl::config {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 std::string error_of(const std::string& text, const std::vector<std::string>& overrides = {}) {
   try {
@@ -87,6 +88,11 @@ TEST(Scenario, SetOverridesAnyKey) {
   EXPECT_EQ(s.disturbance.power_law->f_min_hz, 2.0);
   EXPECT_THAT(error_of("", {"loop.lagframes=2"}), HasSubstr("'loop.lagframes'"));
   EXPECT_THAT(error_of("", {"loop.lag_frames"}), HasSubstr("key=value"));
+  // A bad value from the command line names the file, the key, the value and the --set that gave it.
+  const std::string bad = error_of("", {"loop.rate_hz=500", "loop.lag_jitter_dwell_frames=0.5"});
+  EXPECT_THAT(bad, HasSubstr("test.toml: key 'loop.lag_jitter_dwell_frames' = 0.5 is out of range"));
+  EXPECT_THAT(bad, HasSubstr("(given by --set loop.lag_jitter_dwell_frames=0.5)"));
+  EXPECT_THAT(error_of("[loop]\nlag_frames = 0\n", {"loop.rate_hz=500"}), Not(HasSubstr("--set")));
 }
 
 TEST(Scenario, ResolvedDumpRoundTrips) {
