@@ -34,9 +34,9 @@ int uniform_int(Rng& rng, int lo, int hi) {
   return lo + static_cast<int>(std::min(span, std::floor(uniform(rng, 0.0, span + 1.0))));
 }
 
-int VaryingDelay::next(Rng& rng) {
-  const bool keep = current_ >= 0 && dwell_ > 1.0 && uniform(rng, 0.0, 1.0) >= 1.0 / dwell_;
-  if (!keep) current_ = uniform_int(rng, lo_, hi_);
+int VaryingDelay::next() {
+  const bool keep = current_ >= 0 && dwell_ > 1.0 && uniform(rng_, 0.0, 1.0) >= 1.0 / dwell_;
+  if (!keep) current_ = uniform_int(rng_, lo_, hi_);
   return current_;
 }
 

@@ -90,8 +90,7 @@ void BenchPhysics::reset(std::uint64_t seed) {
   const RandomStreams streams(seed);
   disturbance_.reset(streams, static_cast<std::size_t>(scenario_.loop.episode_length), scenario_.loop.rate_hz);
   noise_rng_ = streams.stream("sensor_noise");
-  delay_rng_ = streams.stream("bench_delay");
-  delay_.restart();
+  delay_.restart(streams.stream("bench_delay"));
   frame_ = BenchFrame{};
   frame_.frame = static_cast<std::uint64_t>(-1);  // advance() makes frame 0 next
 }
@@ -103,7 +102,7 @@ const BenchFrame& BenchPhysics::advance(const Eigen::Vector2d& command_lambda_d,
   // 1. Queue a new command: computed from the previous frame, it is displayed from now - 1 + d on.
   frame_.delay_frames = 0;
   if (fresh) {
-    const int d = delay_.next(delay_rng_);
+    const int d = delay_.next();
     frame_.delay_frames = d;
     const std::uint64_t due = now + static_cast<std::uint64_t>(d) - 1;
     // A free slot (the queue holds at most max_frames + 1 live entries).

@@ -37,8 +37,7 @@ const Eigen::VectorXd& TipTiltEnvironment::reset(std::uint64_t seed) {
   const RandomStreams streams(seed);
   disturbance_.reset(streams, episode_length(), rate_hz());
   noise_rng_ = streams.stream("sensor_noise");
-  delay_rng_ = streams.stream("bench_delay");
-  delay_.restart();
+  delay_.restart(streams.stream("bench_delay"));
   positions_.setZero();
   std::fill(lags_.begin(), lags_.end(), scenario_.loop.lag_frames);
   std::fill(clipped_.begin(), clipped_.end(), false);
@@ -78,7 +77,7 @@ const Step& TipTiltEnvironment::step(const Eigen::Ref<const Eigen::VectorXd>& ac
     }
   }
   clipped_[now] = clipped;
-  lags_[now] = jitter > 0 ? delay_.next(delay_rng_) : lag;
+  lags_[now] = jitter > 0 ? delay_.next() : lag;
   ++frame_;
 
   // apply: the corrector shows the newest position whose time has come (a_k = 0, P_k = 0 for k < 0).

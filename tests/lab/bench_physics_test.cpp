@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <map>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -116,19 +117,19 @@ TEST(BenchPhysics, DelayIsDrawnBetweenTwoAndThreeFrames) {
 }
 
 TEST(VaryingDelay, DrawsEveryCommandOrHoldsADelayForTheMeanDwell) {
-  // Dwell 1: one uniform_int per command, exactly.
-  Rng a(11), b(11);
+  // Dwell 1: one uniform_int per command, exactly: the same numbers as drawing from the stream directly.
+  Rng b(11);
   VaryingDelay every(2, 3, 1.0);
-  for (int k = 0; k < 1000; ++k) ASSERT_EQ(every.next(a), uniform_int(b, 2, 3)) << k;
-  EXPECT_EQ(a(), b());
+  every.restart(Rng(11));
+  for (int k = 0; k < 1000; ++k) ASSERT_EQ(every.next(), uniform_int(b, 2, 3)) << k;
   // Dwell M: a new draw with probability 1/M, which repeats the delay half the time on [2, 3], so runs of one delay
   // last 2M commands on average; both delays equally often.
-  Rng rng(12);
   VaryingDelay held(2, 3, 10.0);
+  held.restart(Rng(12));
   constexpr int kCommands = 200000;
-  int changes = 0, long_delays = 0, previous = held.next(rng);
+  int changes = 0, long_delays = 0, previous = held.next();
   for (int k = 1; k < kCommands; ++k) {
-    const int d = held.next(rng);
+    const int d = held.next();
     ASSERT_TRUE(d == 2 || d == 3) << d;
     changes += d != previous;
     long_delays += d == 3;
@@ -136,11 +137,22 @@ TEST(VaryingDelay, DrawsEveryCommandOrHoldsADelayForTheMeanDwell) {
   }
   EXPECT_NEAR(static_cast<double>(kCommands) / changes, 20.0, 1.0);
   EXPECT_NEAR(static_cast<double>(long_delays) / kCommands, 0.5, 0.03);
-  // restart(): the next command draws without the keep-or-draw number.
-  Rng c(13), d(13);
-  held.restart();
-  EXPECT_EQ(held.next(c), uniform_int(d, 2, 3));
-  EXPECT_EQ(c(), d());
+  // restart(): the next command draws from the new stream without the keep-or-draw number, and the one after it takes
+  // the keep-or-draw number next.
+  Rng d(13);
+  held.restart(Rng(13));
+  const int first = held.next();
+  EXPECT_EQ(first, uniform_int(d, 2, 3));
+  const bool keep = uniform(d, 0.0, 1.0) >= 0.1;
+  const int expected_second = keep ? first : uniform_int(d, 2, 3);
+  EXPECT_EQ(held.next(), expected_second);
+  // The same stream gives the same delays again.
+  held.restart(Rng(14));
+  std::vector<int> first_run(100), second_run(100);
+  for (int& v : first_run) v = held.next();
+  held.restart(Rng(14));
+  for (int& v : second_run) v = held.next();
+  EXPECT_EQ(first_run, second_run);
 }
 
 // loop.lag_jitter_frames = 1 on a lag of 2 is the bench's 2-3 frame delay: with one seed, the same delays and so the

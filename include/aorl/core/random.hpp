@@ -45,19 +45,24 @@ int uniform_int(Rng& rng, int lo, int hi);
 /// A loop delay that varies from command to command, uniform in [lo, hi] frames. With a mean dwell of M commands
 /// (M >= 1), each command keeps the previous command's delay with probability 1 - 1/M and draws a new one otherwise:
 /// a pipeline whose speed changes now and then rather than at every frame. M = 1 draws every command, one number of
-/// the stream each; M > 1 takes one more number per command, for the keep-or-draw decision.
+/// the stream each; M > 1 takes one more number per command, for the keep-or-draw decision. The delay owns the stream
+/// it draws from.
 class VaryingDelay {
  public:
   VaryingDelay(int lo, int hi, double dwell) : lo_(lo), hi_(hi), dwell_(dwell) {}
 
   /// The delay of the next command, frames.
-  int next(Rng& rng);
-  /// The next command draws anew (the episode start).
-  void restart() { current_ = -1; }
+  int next();
+  /// Starts over (the episode start) on the stream `rng`: the next command draws anew.
+  void restart(Rng rng) {
+    rng_ = rng;
+    current_ = -1;
+  }
 
  private:
   int lo_, hi_;
   double dwell_;
+  Rng rng_;
   int current_ = -1;
 };
 

@@ -105,7 +105,6 @@ class BenchPhysics {
   BenchParams params_;
   SlmModel slm_;
   disturbance::Sum disturbance_;
-  Rng delay_rng_;
   VaryingDelay delay_;
   Rng noise_rng_;
   std::array<Pending, 32> pending_{};

@@ -60,7 +60,6 @@ class TipTiltEnvironment final : public Environment {
   std::unique_ptr<optics::TipTiltImager> imager_;  // null for the linear sensor
   disturbance::Sum disturbance_;
   Rng noise_rng_;
-  Rng delay_rng_;
   VaryingDelay delay_;  // d_k in [tau, tau + J] (used when J > 0)
   // Rings over the last tau + J + 1 frames k (column k mod size): commanded position P_k, its lag d_k, and whether
   // the stroke limit clipped it.
