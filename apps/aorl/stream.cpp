@@ -130,10 +130,8 @@ void add_stream(CLI::App& app) {
     std::printf("semaphores    %d, readers%s\n", in.semaphores, readers.empty() ? " none" : readers.c_str());
     if (in.cb_frames > 0) std::printf("fast buffer   %u frames\n", in.cb_frames);
     for (const lab::StreamKeyword& k : in.keyword_list) {
-      const std::string value = k.type == 'L'   ? fmt::format("{}", k.integer)
-                                : k.type == 'D' ? fmt::format("{:.10g}", k.number)
-                                                : "'" + k.text + "'";
-      std::printf("keyword       %-16s = %s  / %s\n", k.name.c_str(), value.c_str(), k.comment.c_str());
+      std::printf("keyword       %-16s = %s  / %s\n", k.name.c_str(), lab::keyword_value_text(k).c_str(),
+                  k.comment.c_str());
     }
   });
 

@@ -363,11 +363,19 @@ std::unique_ptr<BenchEnvironment> open_bench_for_run(const config::Scenario& sce
                                                      const std::filesystem::path& out_dir) {
   BenchParams params = parse_bench_params(scenario);
   if (params.telemetry_dir.empty()) params.telemetry_dir = (out_dir / "bench_telemetry").string();
+  auto bench = std::make_unique<BenchEnvironment>(scenario, params, prefix);
   std::ofstream file(out_dir / "bench.toml");
   if (!file) fail("{}: cannot write", (out_dir / "bench.toml").string());
-  file << "# The [bench] table of this run, every key resolved; prefix " << prefix << "\n"
+  file << "# The [bench] table of this run, every key resolved; prefix " << prefix << ".\n"
+       << "# Streams, timeouts, settling and scales are what this run used; slm, delay and camera describe a bench only\n"
+       << "# to an emulator started from this table: the bench's own keywords are at the end.\n"
        << bench_params_toml(params) << "\n";
-  return std::make_unique<BenchEnvironment>(scenario, params, prefix);
+  const std::vector<StreamKeyword> keywords = bench->bench_keywords();
+  file << "# The keywords of the bench's COG stream (" << keywords.size() << "):\n";
+  for (const StreamKeyword& k : keywords) {
+    file << fmt::format("#   {:<15} = {}  / {}\n", k.name, keyword_value_text(k), k.comment);
+  }
+  return bench;
 }
 
 nlohmann::json faults_json(const BenchFaults& f) {

@@ -80,11 +80,24 @@ EmulatorReport run_emulator(const config::Scenario& scenario, const BenchParams&
   }
   Stream command = make(name(params.streams.command), {2, 1}, DataType::f32, 1);
   command.set_keyword(0, {"LDPERUNI", 'D', 0, params.command_scale(), "", "PSF shift per command unit, lambda/D"});
-  Stream cog = make(name(params.streams.cog), {2, 1}, DataType::f32, 3);
-  cog.set_keyword(0, {"UNITS", 'S', 0, 0.0, params.cog_lambda_d_per_unit == 1.0 ? "lambda/D" : "scaled",
-                      "COG units; lambda/D per unit in LDPERUNI"});
-  cog.set_keyword(1, {"LDPERUNI", 'D', 0, params.cog_lambda_d_per_unit, "", "lambda/D per COG unit"});
-  cog.set_keyword(2, {"RATE_HZ", 'D', 0, rate_hz, "", "frame rate of the emulated bench, Hz"});
+  // The COG stream's keywords say what the emulator runs (a client records them: lab::open_bench_for_run), whatever
+  // the client's own [bench] table says about the delay and the SLM.
+  const std::vector<StreamKeyword> cog_keywords{
+      {"UNITS", 'S', 0, 0.0, params.cog_lambda_d_per_unit == 1.0 ? "lambda/D" : "scaled",
+       "COG units; lambda/D per unit in LDPERUNI"},
+      {"LDPERUNI", 'D', 0, params.cog_lambda_d_per_unit, "", "lambda/D per COG unit"},
+      {"RATE_HZ", 'D', 0, rate_hz, "", "frame rate of the emulated bench, Hz"},
+      {"SCENARIO", 'S', 0, 0.0, scenario.name.substr(0, 15), "scenario of the emulated disturbance"},
+      {"DLYMIN", 'L', params.delay.min_frames, 0.0, "", "shortest delay, frames"},
+      {"DLYMAX", 'L', params.delay.max_frames, 0.0, "", "longest delay, frames"},
+      {"DLYDWELL", 'D', 0, params.delay.dwell_frames, "", "mean commands a drawn delay holds"},
+      {"SLMWMIN", 'L', params.slm.window_min, 0.0, "", "lowest SLM gray level used"},
+      {"SLMWMAX", 'L', params.slm.window_max, 0.0, "", "highest SLM gray level used"},
+      {"SLMRANGE", 'D', 0, params.slm.range_lambda_d, "", "PSF shift of one SLM unit, lambda/D"},
+      {"SLMNONLIN", 'D', 0, params.slm.nonlinearity, "", "cubic bend of the SLM response"},
+      {"SLMRESP", 'D', 0, params.slm.response, "", "fraction of a change the SLM completes per frame"}};
+  Stream cog = make(name(params.streams.cog), {2, 1}, DataType::f32, static_cast<int>(cog_keywords.size()));
+  for (std::size_t k = 0; k < cog_keywords.size(); ++k) cog.set_keyword(static_cast<int>(k), cog_keywords[k]);
 
   // The physics, and the camera image model if asked for.
   BenchPhysics physics(scenario, params);

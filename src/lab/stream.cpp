@@ -637,6 +637,12 @@ StreamInfo Stream::info() const {
   return i;
 }
 
+std::string keyword_value_text(const StreamKeyword& keyword) {
+  if (keyword.type == 'L') return fmt::format("{}", keyword.integer);
+  if (keyword.type == 'D') return fmt::format("{:.10g}", keyword.number);
+  return "'" + keyword.text + "'";
+}
+
 void Stream::set_keyword(int index, const StreamKeyword& keyword) {
   if (index < 0 || index >= keywords_) fail("stream {}: keyword slot {} of {}", name_, index, keywords_);
   if (keyword.name.size() > 15) fail("stream {}: keyword name '{}' is longer than 15 characters", name_, keyword.name);

@@ -5,6 +5,8 @@
 
 #include <chrono>
 #include <fstream>
+#include <iterator>
+#include <string>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -88,7 +90,11 @@ TEST_F(LabCli, EnvironmentSurvivesAKilledAndRestartedEmulatorProcess) {
 
 TEST_F(LabCli, SimulateOnTheEmulatorRecordsTheBenchAndItsTelemetry) {
   const std::string prefix = unique("sim_");
-  ChildProcess emulator(AORL_BINARY, {"bench-emulator", "--scenario", "lab-powerlaw", "--prefix", prefix, "--lockstep"},
+  // The emulator runs a delay that holds 7 commands; the client's [bench] table keeps the default 1: bench.toml records
+  // both, the bench's from its COG keywords.
+  ChildProcess emulator(AORL_BINARY,
+                        {"bench-emulator", "--scenario", "lab-powerlaw", "--prefix", prefix, "--lockstep", "--set",
+                         "bench.delay.dwell_frames=7"},
                         dir_ / "emulator.log");
   const auto out = dir_ / "sim";
   const auto r = run_aorl("simulate --scenario lab-powerlaw --bench " + prefix +
@@ -100,7 +106,11 @@ TEST_F(LabCli, SimulateOnTheEmulatorRecordsTheBenchAndItsTelemetry) {
   EXPECT_EQ(summary.at("bench").at("timeouts"), 0);
   EXPECT_TRUE(summary.at("bench").at("truth").get<bool>());
   EXPECT_GT(summary.at("bench").at("rms_measured").at("rms").get<double>(), 0.0);
-  EXPECT_TRUE(std::filesystem::exists(out / "bench.toml"));
+  std::ifstream toml_file(out / "bench.toml");
+  const std::string toml((std::istreambuf_iterator<char>(toml_file)), std::istreambuf_iterator<char>());
+  EXPECT_NE(toml.find("dwell_frames = 1.0"), std::string::npos) << toml;
+  EXPECT_NE(toml.find("#   DLYDWELL        = 7  / mean commands a drawn delay holds"), std::string::npos) << toml;
+  EXPECT_NE(toml.find("#   SCENARIO        = 'lab-powerlaw'"), std::string::npos) << toml;
   const analysis::CsvTable t = analysis::read_fits(out / "bench_telemetry" / "episode_000001.fits");
   EXPECT_EQ(t.data.rows(), 541);  // 30 s at 18 Hz, and frame 0
   EXPECT_EQ(emulator.stop(), 0);

@@ -101,6 +101,8 @@ class BenchEnvironment final : public loop::Environment {
   std::size_t frame() const { return frame_; }
 
   const BenchParams& params() const { return params_; }
+  /// The keywords of the bench's COG stream: the emulator's scenario, delay and SLM; a real bench's own choice.
+  std::vector<StreamKeyword> bench_keywords() const { return cog_->info().keyword_list; }
   const std::string& prefix() const { return prefix_; }
 
  private:

@@ -103,6 +103,9 @@ struct StreamKeyword {
   std::string comment;
 };
 
+/// A keyword's value as text: the integer, the number (10 significant digits) or the quoted string.
+std::string keyword_value_text(const StreamKeyword& keyword);
+
 /// A copy of a stream's metadata, for display and checks.
 struct StreamInfo {
   std::string name;
