@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <vector>
 
 #include "aorl/analysis/statistics.hpp"
 #include "aorl/analysis/writers.hpp"
@@ -129,6 +130,50 @@ control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario&
   const double seconds = tune_seconds_for(scenario, tune_seconds);
   return run.bench ? lab::tune_integrator_on(*run.env, frames_for(scenario, seconds), seed)
                    : control::tune_integrator(scenario, seconds, seed);
+}
+
+control::GainSearch tune_gain_of_run(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
+                                     std::uint64_t seed, const std::string& bench_prefix,
+                                     const std::filesystem::path& dir, bool resume) {
+  const std::filesystem::path file = dir / "gain_search.json";
+  const nlohmann::json inputs{{"scenario", config::to_toml(scenario)},
+                              {"bench", bench_prefix},
+                              {"seconds_per_gain", tune_seconds_for(scenario, tune_seconds)},
+                              {"seed", seed}};
+  if (resume && std::filesystem::exists(file)) {
+    nlohmann::json record;
+    try {
+      std::ifstream in(file);
+      record = nlohmann::json::parse(in);
+      if (record.at("inputs") == inputs) {
+        control::GainSearch search;
+        search.gain = record.at("gain").get<double>();
+        search.rms = record.at("rms").get<double>();
+        search.gains = record.at("gains").get<std::vector<double>>();
+        search.rms_values = record.at("rms_values").get<std::vector<double>>();
+        std::printf("integrator gain %.3f from %s (the search this run started with)\n", search.gain,
+                    file.string().c_str());
+        return search;
+      }
+      std::printf("%s is of another search (scenario, bench, --tune-seconds or seed changed): searching again\n",
+                  file.string().c_str());
+    } catch (const std::exception& e) {
+      std::printf("%s unreadable (%s): searching again\n", file.string().c_str(), e.what());
+    }
+  }
+  progress_line("tuning the integrator gain...");
+  const control::GainSearch search = tune_gain(run, scenario, tune_seconds, seed);
+  progress_done();
+  const nlohmann::json record{{"gain", search.gain},
+                              {"rms", search.rms},
+                              {"gains", search.gains},
+                              {"rms_values", search.rms_values},
+                              {"inputs", inputs},
+                              {"units", {{"rms", "lambda/D"}, {"seconds_per_gain", "s"}}}};
+  std::ofstream out(file);
+  if (!out) fail("{}: cannot write", file.string());
+  out << record.dump(1) << "\n";
+  return search;
 }
 
 nlohmann::json bench_summary(const lab::BenchEnvironment& bench, const std::string& prefix) {

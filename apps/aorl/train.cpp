@@ -117,14 +117,12 @@ void add_train(CLI::App& app) {
     }
     loop::Environment& env = *environment.env;
 
-    progress_line("tuning the integrator gain...");
-    const control::GainSearch search = tune_gain(environment, scenario, options->tune_seconds, config.seed);
-    progress_done();
-    if (!gain_given) config.integrator_gain = search.gain;
-
     rl::TrainOptions train;
     train.output_dir = dir;
     train.resume = options->resume;
+    const control::GainSearch search = tune_gain_of_run(environment, scenario, options->tune_seconds, config.seed,
+                                                        options->bench, dir, train.resumes());
+    if (!gain_given) config.integrator_gain = search.gain;
     rl::Rdpg learner(config, env);
     // A bad init_policy fails here, before the baseline episodes; a resumed run takes the actor from its checkpoint.
     if (!config.init_policy.empty() && !train.resumes()) learner.start_from_policy(config.init_policy);

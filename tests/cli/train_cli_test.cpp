@@ -4,6 +4,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -99,6 +100,45 @@ TEST(TrainCli, StoppedBySigtermThenResumedEqualsAnUninterruptedRun) {
   EXPECT_EQ(a, b);
   EXPECT_EQ(read_json(stopped / "summary.json").at("rms_rl"), read_json(straight / "summary.json").at("rms_rl"));
   fs::remove_all(root);
+}
+
+// The gain search runs once per run: recorded in DIR/gain_search.json and read back by --resume (on a bench a search is
+// minutes of real time and noisy, so a resumed run keeps its reference); a changed search runs again.
+TEST(TrainCli, ResumeKeepsTheGainSearchTheRunStartedWith) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path out = fs::temp_directory_path() / ("aorl_train_gain_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const auto first = run_aorl(joined(train_args(2, out)));
+  ASSERT_EQ(first.status, 0) << first.output;
+  nlohmann::json record = read_json(out / "gain_search.json");
+  const double searched = record.at("gain").get<double>();
+  EXPECT_EQ(read_json(out / "summary.json").at("integrator_gain").get<double>(), searched);
+  EXPECT_GT(record.at("gains").size(), 10u);
+  EXPECT_EQ(record.at("gains").size(), record.at("rms_values").size());
+  EXPECT_EQ(record.at("inputs").at("seconds_per_gain").get<double>(), 0.2);
+
+  // A recorded gain (changed by hand here, so that reading it shows) is the resumed run's reference.
+  record["gain"] = 0.123;
+  std::ofstream(out / "gain_search.json") << record.dump();
+  const auto resumed = run_aorl(joined(train_args(3, out)) + "--resume");
+  ASSERT_EQ(resumed.status, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find("integrator gain 0.123 from"), std::string::npos) << resumed.output;
+  EXPECT_EQ(read_json(out / "summary.json").at("integrator_gain").get<double>(), 0.123);
+  EXPECT_EQ(read_json(out / "summary.json").at("episodes").get<int>(), 3);
+
+  // Another --tune-seconds is another search: it runs again and is recorded.
+  std::vector<std::string> args = train_args(4, out);
+  const auto tune = std::find(args.begin(), args.end(), "--tune-seconds");
+  ASSERT_NE(tune, args.end());
+  *(tune + 1) = "0.3";
+  const auto changed = run_aorl(joined(args) + "--resume");
+  ASSERT_EQ(changed.status, 0) << changed.output;
+  EXPECT_NE(changed.output.find("searching again"), std::string::npos) << changed.output;
+  const double again = read_json(out / "summary.json").at("integrator_gain").get<double>();
+  EXPECT_NE(again, 0.123);
+  EXPECT_EQ(read_json(out / "gain_search.json").at("gain").get<double>(), again);
+  EXPECT_EQ(read_json(out / "gain_search.json").at("inputs").at("seconds_per_gain").get<double>(), 0.3);
+  fs::remove_all(out);
 }
 
 TEST(TrainCli, TimeBudgetEndsTrainingWithAPolicy) {
