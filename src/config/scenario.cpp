@@ -374,7 +374,7 @@ class KeyLister {
     line(key, fmt::format("\"{}\"", value), doc);
   }
   void flag(const char* key, bool& value, const char* doc) { line(key, value ? "true" : "false", doc); }
-  void axis(const char* key, int& value, const char* doc) { line(key, "\"" + axis_name(value) + "\"", doc); }
+  void axis(const char* key, int& value, const char* doc) { line(key, fmt::format("\"{}\"", axis_name(value)), doc); }
   void axes(const char* key, std::vector<int>&, const char* doc) { line(key, "[\"x\", \"y\"]", doc); }
   void path(const char* key, std::filesystem::path&, const char* doc) { line(key, "(required)", doc); }
 

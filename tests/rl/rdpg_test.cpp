@@ -130,8 +130,12 @@ TEST(Rdpg, TwinCriticTargetsTakeTheSmallerOfBothTargetCritics) {
         ++checked;
       }
     }
-    if (shift < 0.0) EXPECT_EQ(twin_chosen, checked);
-    if (shift > 0.0) EXPECT_EQ(twin_chosen, 0);
+    if (shift < 0.0) {
+      EXPECT_EQ(twin_chosen, checked);
+    }
+    if (shift > 0.0) {
+      EXPECT_EQ(twin_chosen, 0);
+    }
   }
   auto losses = L.losses(batch);
   // The critic loss is the sum of both critics' halves of the mean squared error.
