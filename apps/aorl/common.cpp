@@ -136,8 +136,16 @@ control::GainSearch tune_gain_of_run(const RunEnvironment& run, const config::Sc
                                      std::uint64_t seed, const std::string& bench_prefix,
                                      const std::filesystem::path& dir, bool resume) {
   const std::filesystem::path file = dir / "gain_search.json";
+  // A bench is named by its prefix and described by its COG keywords (an emulator's delay and SLM).
+  nlohmann::json bench_keywords = nlohmann::json::array();
+  if (run.bench) {
+    for (const lab::StreamKeyword& k : run.bench->bench_keywords()) {
+      bench_keywords.push_back(k.name + " = " + lab::keyword_value_text(k));
+    }
+  }
   const nlohmann::json inputs{{"scenario", config::to_toml(scenario)},
                               {"bench", bench_prefix},
+                              {"bench_keywords", bench_keywords},
                               {"seconds_per_gain", tune_seconds_for(scenario, tune_seconds)},
                               {"seed", seed}};
   if (resume && std::filesystem::exists(file)) {
@@ -155,7 +163,8 @@ control::GainSearch tune_gain_of_run(const RunEnvironment& run, const config::Sc
                     file.string().c_str());
         return search;
       }
-      std::printf("%s is of another search (scenario, bench, --tune-seconds or seed changed): searching again\n",
+      std::printf("%s is of another search (the scenario, the bench, --tune-seconds or the seed changed): searching "
+                  "again\n",
                   file.string().c_str());
     } catch (const std::exception& e) {
       std::printf("%s unreadable (%s): searching again\n", file.string().c_str(), e.what());

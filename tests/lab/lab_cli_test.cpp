@@ -152,6 +152,12 @@ TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
   EXPECT_TRUE(std::filesystem::exists(train / "policy" / "policy.pt"));
   EXPECT_TRUE(std::filesystem::exists(train / "index.html"));
   EXPECT_TRUE(std::filesystem::exists(train / "figures" / "training_curve.png"));
+  // The search is recorded with the bench it ran on: its prefix and the emulator's keywords.
+  std::ifstream gin(train / "gain_search.json");
+  const nlohmann::json gain = nlohmann::json::parse(gin);
+  EXPECT_EQ(gain.at("gain"), summary.at("integrator_gain"));
+  EXPECT_EQ(gain.at("inputs").at("bench"), prefix);
+  EXPECT_THAT(gain.at("inputs").at("bench_keywords").dump(), HasSubstr("DLYDWELL = 1"));
 
   const auto eval = dir_ / "eval";
   const auto e = run_aorl("evaluate --scenario lab-vibrations --bench " + prefix + " --policy " +
