@@ -26,6 +26,7 @@ void add_evaluate(CLI::App& app) {
     std::string runtime = "torch";
     double seconds = 10.0;
     double tune_seconds = 0.0;  // 0: tune_seconds_for()
+    double gain = -1.0;         // < 0: the optimal gain, searched first
     std::uint64_t seed = 1;
     std::string bench;
     double supervise = 0.0;  // lambda/D; 0 = off
@@ -43,6 +44,10 @@ void add_evaluate(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--seconds", options->seconds, "Closed-loop duration, s (one episode)")->capture_default_str();
   add_tune_seconds_option(*cmd, options->tune_seconds, "Duration of each run of the integrator's gain search");
+  cmd->add_option("--gain", options->gain,
+                  "Gain of the reference integrator, e.g. DIR/gain_search.json's of the training (on a bench a search "
+                  "takes 28 runs of --tune-seconds); default: the optimal gain, searched first")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")->capture_default_str();
   add_bench_option(*cmd, options->bench);
   cmd->add_option("--supervise", options->supervise,
@@ -71,12 +76,16 @@ void add_evaluate(CLI::App& app) {
     RlController policy = load_rl_controller(options->policy, options->runtime, env);
     if (dir.empty()) dir = prepare_output(options->out, scenario);
 
-    progress_line("tuning the integrator gain...");
-    const control::GainSearch search = tune_gain(environment, scenario, options->tune_seconds, options->seed);
-    progress_done();
+    double gain = options->gain;
+    const bool searched = gain <= 0.0;
+    if (searched) {
+      progress_line("tuning the integrator gain...");
+      gain = tune_gain(environment, scenario, options->tune_seconds, options->seed).gain;
+      progress_done();
+    }
 
     control::OpenLoop open_loop;
-    control::Integrator integrator(search.gain, 0.0, env.action_size());
+    control::Integrator integrator(gain, 0.0, env.action_size());
     // The supervisor's fallback is the integrator row's controller: the rows run one after the other, each reset.
     std::unique_ptr<control::Supervisor> supervisor;
     control::Controller* rl_controller = policy.controller.get();
@@ -117,7 +126,8 @@ void add_evaluate(CLI::App& app) {
         {"rms_open_loop", open["rms"]},
         {"rms_open_loop_x", open["rms_x"]},
         {"rms_open_loop_y", open["rms_y"]},
-        {"integrator_gain", search.gain},
+        {"integrator_gain", gain},
+        {"integrator_gain_searched", searched},
         {"ratio", rms_integrator / rms_rl},
         {"rl_runaway_frames", rows[2].telemetry.runaway_frames},
         {"policy", std::filesystem::absolute(options->policy).string()},
@@ -140,7 +150,7 @@ void add_evaluate(CLI::App& app) {
     std::printf("%s, %.1f s, seed %llu:\n", scenario.name.c_str(), options->seconds,
                 static_cast<unsigned long long>(options->seed));
     std::printf("  open loop            RMS %.4f lambda/D\n", open["rms"].get<double>());
-    std::printf("  integrator (g=%.3f)  RMS %.4f lambda/D\n", search.gain, rms_integrator);
+    std::printf("  integrator (g=%.3f)  RMS %.4f lambda/D\n", gain, rms_integrator);
     const double ratio = rms_integrator / rms_rl;
     std::printf("  RL                   RMS %.4f lambda/D   (%.2fx %s than the integrator)\n", rms_rl,
                 ratio >= 1.0 ? ratio : 1.0 / ratio, ratio >= 1.0 ? "lower" : "higher");

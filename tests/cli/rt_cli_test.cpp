@@ -10,6 +10,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "../support/command.hpp"
@@ -114,6 +115,20 @@ TEST(CliRuntime, EvaluateThroughTheRuntime) {
   EXPECT_EQ(b.at("runtime"), "torch");  // the default
   EXPECT_NEAR(a.at("rms_rl").get<double>(), b.at("rms_rl").get<double>(), 1e-4 * b.at("rms_rl").get<double>());
   EXPECT_EQ(a.at("rms_integrator"), b.at("rms_integrator"));
+  EXPECT_TRUE(a.at("integrator_gain_searched").get<bool>());
+  // --gain skips the search: the reference integrator is the given one, and with the searched gain the same runs.
+  const double searched = a.at("integrator_gain").get<double>();
+  const CommandResult given = run_aorl("evaluate --policy " + policy.string() + " --seconds 0.5 --gain " +
+                                       fmt::format("{:.17g}", searched) + " --no-report --out " +
+                                       (dir / "given").string());
+  ASSERT_EQ(given.status, 0) << given.output;
+  EXPECT_EQ(given.output.find("tuning the integrator gain"), std::string::npos) << given.output;
+  const auto c = read_json(dir / "given" / "summary.json");
+  EXPECT_FALSE(c.at("integrator_gain_searched").get<bool>());
+  EXPECT_EQ(c.at("integrator_gain").get<double>(), searched);
+  EXPECT_EQ(c.at("rms_integrator"), b.at("rms_integrator"));
+  EXPECT_EQ(c.at("rms_rl"), b.at("rms_rl"));
+  EXPECT_NE(run_aorl("evaluate --policy " + policy.string() + " --gain 0 --out " + (dir / "bad").string()).status, 0);
 }
 
 TEST(CliRuntime, EvaluateWithASupervisorHandsTheLoopToTheIntegrator) {
