@@ -367,8 +367,8 @@ std::unique_ptr<BenchEnvironment> open_bench_for_run(const config::Scenario& sce
   std::ofstream file(out_dir / "bench.toml");
   if (!file) fail("{}: cannot write", (out_dir / "bench.toml").string());
   file << "# The [bench] table of this run, every key resolved; prefix " << prefix << ".\n"
-       << "# Streams, timeouts, settling and scales are what this run used; slm, delay and camera describe a bench only\n"
-       << "# to an emulator started from this table: the bench's own keywords are at the end.\n"
+       << "# Streams, timeouts, settling and scales are what this run used; slm, delay and camera describe a\n"
+       << "# bench only to an emulator started from this table: the bench's own keywords are at the end.\n"
        << bench_params_toml(params) << "\n";
   const std::vector<StreamKeyword> keywords = bench->bench_keywords();
   file << "# The keywords of the bench's COG stream (" << keywords.size() << "):\n";
