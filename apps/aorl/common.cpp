@@ -133,8 +133,7 @@ control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario&
 }
 
 control::GainSearch tune_gain_of_run(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
-                                     std::uint64_t seed, const std::string& bench_prefix,
-                                     const std::filesystem::path& dir, bool resume) {
+                                     std::uint64_t seed, const std::filesystem::path& dir, bool resume) {
   const std::filesystem::path file = dir / "gain_search.json";
   // A bench is named by its prefix and described by its COG keywords (an emulator's delay and SLM).
   nlohmann::json bench_keywords = nlohmann::json::array();
@@ -144,15 +143,14 @@ control::GainSearch tune_gain_of_run(const RunEnvironment& run, const config::Sc
     }
   }
   const nlohmann::json inputs{{"scenario", config::to_toml(scenario)},
-                              {"bench", bench_prefix},
+                              {"bench", run.bench ? run.bench->prefix() : std::string{}},
                               {"bench_keywords", bench_keywords},
                               {"seconds_per_gain", tune_seconds_for(scenario, tune_seconds)},
                               {"seed", seed}};
   if (resume && std::filesystem::exists(file)) {
-    nlohmann::json record;
     try {
       std::ifstream in(file);
-      record = nlohmann::json::parse(in);
+      const nlohmann::json record = nlohmann::json::parse(in);
       if (record.at("inputs") == inputs) {
         control::GainSearch search;
         search.gain = record.at("gain").get<double>();

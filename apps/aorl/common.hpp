@@ -85,14 +85,12 @@ control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario&
                               std::uint64_t seed);
 
 /// The gain search of a training run in `dir`, recorded in dir/gain_search.json (the gain, its RMS, every gain tried,
-/// and what the search ran on: the scenario, the bench prefix or "" for the simulator and the bench's COG keywords,
-/// seconds per gain, seed). With
-/// `resume`, a record of the same search is read instead of searching again: a resumed run keeps the reference
-/// integrator it started with (on a bench a search takes 28 runs of real time, and its result is noisy).
-/// Prints which it did.
+/// and what the search ran on: the scenario, the bench's prefix and COG keywords ("" and none for the simulator),
+/// seconds per gain, seed). With `resume`, a record of the same search is read instead of searching again: a resumed
+/// run keeps the reference integrator it started with (on a bench a search takes 28 runs of real time, and its result
+/// is noisy). Prints which it did.
 control::GainSearch tune_gain_of_run(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
-                                     std::uint64_t seed, const std::string& bench_prefix,
-                                     const std::filesystem::path& dir, bool resume);
+                                     std::uint64_t seed, const std::filesystem::path& dir, bool resume);
 
 /// summary.json's "bench" object: the bench's fault counters, its stream prefix and whether it reports its truth.
 nlohmann::json bench_summary(const lab::BenchEnvironment& bench, const std::string& prefix);
