@@ -132,9 +132,9 @@ control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario&
                    : control::tune_integrator(scenario, seconds, seed);
 }
 
-control::GainSearch tune_gain_of_run(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
-                                     std::uint64_t seed, const std::filesystem::path& dir, bool resume) {
-  const std::filesystem::path file = dir / "gain_search.json";
+control::GainSearch recorded_gain_search(const RunEnvironment& run, const config::Scenario& scenario,
+                                         double tune_seconds, std::uint64_t seed, const std::filesystem::path& record,
+                                         const std::filesystem::path& earlier) {
   // A bench is named by its prefix and described by its COG keywords (an emulator's delay and SLM).
   nlohmann::json bench_keywords = nlohmann::json::array();
   if (run.bench) {
@@ -147,39 +147,47 @@ control::GainSearch tune_gain_of_run(const RunEnvironment& run, const config::Sc
                               {"bench_keywords", bench_keywords},
                               {"seconds_per_gain", tune_seconds_for(scenario, tune_seconds)},
                               {"seed", seed}};
-  if (resume && std::filesystem::exists(file)) {
+  if (!earlier.empty() && std::filesystem::exists(earlier)) {
     try {
-      std::ifstream in(file);
-      const nlohmann::json record = nlohmann::json::parse(in);
-      if (record.at("inputs") == inputs) {
+      std::ifstream in(earlier);
+      const nlohmann::json found = nlohmann::json::parse(in);
+      const nlohmann::json& found_inputs = found.at("inputs");
+      if (found_inputs == inputs) {
         control::GainSearch search;
-        search.gain = record.at("gain").get<double>();
-        search.rms = record.at("rms").get<double>();
-        search.gains = record.at("gains").get<std::vector<double>>();
-        search.rms_values = record.at("rms_values").get<std::vector<double>>();
-        std::printf("integrator gain %.3f from %s (the search this run started with)\n", search.gain,
-                    file.string().c_str());
+        search.gain = found.at("gain").get<double>();
+        search.rms = found.at("rms").get<double>();
+        search.gains = found.at("gains").get<std::vector<double>>();
+        search.rms_values = found.at("rms_values").get<std::vector<double>>();
+        std::printf("integrator gain %.3f from %s (the same search, recorded)\n", search.gain, earlier.string().c_str());
+        if (record != earlier) {
+          std::ofstream out(record);
+          if (!out) fail("{}: cannot write", record.string());
+          out << found.dump(1) << "\n";
+        }
         return search;
       }
-      std::printf("%s is of another search (the scenario, the bench, --tune-seconds or the seed changed): searching "
-                  "again\n",
-                  file.string().c_str());
+      std::string differ;
+      for (const auto& [key, value] : inputs.items()) {
+        if (!found_inputs.contains(key) || found_inputs.at(key) != value) differ += (differ.empty() ? "" : ", ") + key;
+      }
+      std::printf("%s is of another search (%s differ): searching again\n", earlier.string().c_str(),
+                  differ.c_str());
     } catch (const std::exception& e) {
-      std::printf("%s unreadable (%s): searching again\n", file.string().c_str(), e.what());
+      std::printf("%s unreadable (%s): searching again\n", earlier.string().c_str(), e.what());
     }
   }
   progress_line("tuning the integrator gain...");
   const control::GainSearch search = tune_gain(run, scenario, tune_seconds, seed);
   progress_done();
-  const nlohmann::json record{{"gain", search.gain},
-                              {"rms", search.rms},
-                              {"gains", search.gains},
-                              {"rms_values", search.rms_values},
-                              {"inputs", inputs},
-                              {"units", {{"rms", "lambda/D"}, {"seconds_per_gain", "s"}}}};
-  std::ofstream out(file);
-  if (!out) fail("{}: cannot write", file.string());
-  out << record.dump(1) << "\n";
+  const nlohmann::json written{{"gain", search.gain},
+                               {"rms", search.rms},
+                               {"gains", search.gains},
+                               {"rms_values", search.rms_values},
+                               {"inputs", inputs},
+                               {"units", {{"rms", "lambda/D"}, {"seconds_per_gain", "s"}}}};
+  std::ofstream out(record);
+  if (!out) fail("{}: cannot write", record.string());
+  out << written.dump(1) << "\n";
   return search;
 }
 

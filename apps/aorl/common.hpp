@@ -84,13 +84,18 @@ double id_seconds_for(const config::Scenario& scenario, double requested);
 control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
                               std::uint64_t seed);
 
-/// The gain search of a training run in `dir`, recorded in dir/gain_search.json (the gain, its RMS, every gain tried,
-/// and what the search ran on: the scenario, the bench's prefix and COG keywords ("" and none for the simulator),
-/// seconds per gain, seed). With `resume`, a record of the same search is read instead of searching again: a resumed
-/// run keeps the reference integrator it started with (on a bench a search takes 28 runs of real time, and its result
-/// is noisy). Prints which it did.
-control::GainSearch tune_gain_of_run(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
-                                     std::uint64_t seed, const std::filesystem::path& dir, bool resume);
+/// The file a gain search is recorded in, in a run's folder.
+inline constexpr const char* kGainSearchFile = "gain_search.json";
+
+/// tune_gain(), recorded in `record` (kGainSearchFile: the gain, its RMS, every gain tried, and what the search ran on:
+/// the scenario, the bench's prefix and COG keywords ("" and none for the simulator), seconds per gain, seed). A record
+/// `earlier` ("" for none) of the same search, with the same inputs, is read instead of searching again: a resumed
+/// training keeps the reference integrator it started with, and `aorl evaluate` takes its policy's training's search
+/// when it would run the same one (on a bench a search takes 28 runs of real time, and its result is noisy). Prints
+/// which it did and, for a record of another search, which inputs differ.
+control::GainSearch recorded_gain_search(const RunEnvironment& run, const config::Scenario& scenario,
+                                         double tune_seconds, std::uint64_t seed, const std::filesystem::path& record,
+                                         const std::filesystem::path& earlier);
 
 /// summary.json's "bench" object: the bench's fault counters, its stream prefix and whether it reports its truth.
 nlohmann::json bench_summary(const lab::BenchEnvironment& bench, const std::string& prefix);

@@ -45,8 +45,9 @@ void add_evaluate(CLI::App& app) {
   cmd->add_option("--seconds", options->seconds, "Closed-loop duration, s (one episode)")->capture_default_str();
   add_tune_seconds_option(*cmd, options->tune_seconds, "Duration of each run of the integrator's gain search");
   cmd->add_option("--gain", options->gain,
-                  "Gain of the reference integrator, e.g. DIR/gain_search.json's of the training (on a bench a search "
-                  "takes 28 runs of --tune-seconds); default: the optimal gain, searched first")
+                  "Gain of the reference integrator (on a bench a search takes 28 runs of --tune-seconds); default: "
+                  "the optimal gain, from the training's DIR/gain_search.json when it is of the same search "
+                  "(scenario, bench, --tune-seconds, --seed), else searched first")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")->capture_default_str();
   add_bench_option(*cmd, options->bench);
@@ -76,12 +77,16 @@ void add_evaluate(CLI::App& app) {
     RlController policy = load_rl_controller(options->policy, options->runtime, env);
     if (dir.empty()) dir = prepare_output(options->out, scenario);
 
+    // The search, unless the policy's training recorded the same one (its folder holds DIR/policy, DIR/policy_best).
     double gain = options->gain;
     const bool searched = gain <= 0.0;
+    std::filesystem::path training_dir = std::filesystem::absolute(options->policy);
+    if (std::filesystem::is_regular_file(training_dir)) training_dir = training_dir.parent_path();
+    training_dir = training_dir.parent_path();
     if (searched) {
-      progress_line("tuning the integrator gain...");
-      gain = tune_gain(environment, scenario, options->tune_seconds, options->seed).gain;
-      progress_done();
+      gain = recorded_gain_search(environment, scenario, options->tune_seconds, options->seed, dir / kGainSearchFile,
+                                  training_dir / kGainSearchFile)
+                 .gain;
     }
 
     control::OpenLoop open_loop;

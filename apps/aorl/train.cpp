@@ -120,8 +120,10 @@ void add_train(CLI::App& app) {
     rl::TrainOptions train;
     train.output_dir = dir;
     train.resume = options->resume;
+    const std::filesystem::path gain_record = dir / kGainSearchFile;
     const control::GainSearch search =
-        tune_gain_of_run(environment, scenario, options->tune_seconds, config.seed, dir, train.resumes());
+        recorded_gain_search(environment, scenario, options->tune_seconds, config.seed, gain_record,
+                             train.resumes() ? gain_record : std::filesystem::path{});
     if (!gain_given) config.integrator_gain = search.gain;
     rl::Rdpg learner(config, env);
     // A bad init_policy fails here, before the baseline episodes; a resumed run takes the actor from its checkpoint.

@@ -129,6 +129,30 @@ TEST(CliRuntime, EvaluateThroughTheRuntime) {
   EXPECT_EQ(c.at("rms_integrator"), b.at("rms_integrator"));
   EXPECT_EQ(c.at("rms_rl"), b.at("rms_rl"));
   EXPECT_NE(run_aorl("evaluate --policy " + policy.string() + " --gain 0 --out " + (dir / "bad").string()).status, 0);
+
+  // The search is recorded in DIR/gain_search.json; one beside the policy's folder (a training's) is read instead of
+  // searching when it is of the same search. Its gain edited, to see that it is the one used.
+  auto record = read_json(dir / "torch" / "gain_search.json");
+  EXPECT_EQ(record.at("gain").get<double>(), searched);
+  record["gain"] = 0.123;
+  std::ofstream(dir / "gain_search.json") << record.dump();
+  const CommandResult reused = run_aorl("evaluate --policy " + policy.string() +
+                                        " --seconds 0.5 --tune-seconds 0.2 --no-report --out " +
+                                        (dir / "reused").string());
+  ASSERT_EQ(reused.status, 0) << reused.output;
+  EXPECT_THAT(reused.output, HasSubstr("integrator gain 0.123 from"));
+  EXPECT_EQ(reused.output.find("tuning the integrator gain"), std::string::npos) << reused.output;
+  const auto d = read_json(dir / "reused" / "summary.json");
+  EXPECT_EQ(d.at("integrator_gain").get<double>(), 0.123);
+  EXPECT_TRUE(d.at("integrator_gain_searched").get<bool>());
+  EXPECT_EQ(read_json(dir / "reused" / "gain_search.json").at("gain").get<double>(), 0.123);
+  // Another --tune-seconds is another search: run again, and the differing input named.
+  const CommandResult other = run_aorl("evaluate --policy " + policy.string() +
+                                       " --seconds 0.5 --tune-seconds 0.3 --no-report --out " +
+                                       (dir / "other").string());
+  ASSERT_EQ(other.status, 0) << other.output;
+  EXPECT_THAT(other.output, HasSubstr("(seconds_per_gain differ): searching again"));
+  EXPECT_NE(read_json(dir / "other" / "summary.json").at("integrator_gain").get<double>(), 0.123);
 }
 
 TEST(CliRuntime, EvaluateWithASupervisorHandsTheLoopToTheIntegrator) {
