@@ -6,6 +6,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 
@@ -131,16 +132,31 @@ void add_lab_sweep(CLI::App& app) {
     for (const Row& r : controllers) columns.push_back(std::string("rms_") + r.key);
     analysis::write_csv(dir / "rms_vs_frequency.csv", columns, measured);
     analysis::write_csv(dir / "rms_vs_frequency_true.csv", columns, truth);
-    analysis::write_json(dir / "summary.json",
-                         {{"experiment", "varying vibration, residual RMS vs frequency (paper section 4.3)"},
-                          {"scenario", base.name},
-                          {"gain", options->gain},
-                          {"amplitude_lambda_d", options->amplitude},
-                          {"frames", options->frames},
-                          {"seed", options->seed},
-                          {"lockstep", !options->real_time},
-                          {"points", points},
-                          {"units", {{"rms", "lambda/D, of the measured COG (rms_true: of the true residual)"}}}});
+    nlohmann::json summary{{"experiment", "varying vibration, residual RMS vs frequency (paper section 4.3)"},
+                           {"scenario", base.name},
+                           {"gain", options->gain},
+                           {"amplitude_lambda_d", options->amplitude},
+                           {"frames", options->frames},
+                           {"seed", options->seed},
+                           {"lockstep", !options->real_time},
+                           {"points", points},
+                           {"units", {{"rms", "lambda/D, of the measured COG (rms_true: of the true residual)"}}}};
+    // The paper's claim (section 4.3): the learned controller lowers the RMS at every frequency.
+    const auto rl =
+        std::find_if(controllers.begin(), controllers.end(), [](const Row& r) { return std::string(r.key) == "rl"; });
+    if (rl != controllers.end()) {
+      const auto column = static_cast<Eigen::Index>(rl - controllers.begin()) + 1;
+      std::vector<double> not_below;
+      for (Eigen::Index row = 0; row < measured.rows(); ++row) {
+        if (!(measured(row, column) < measured(row, 1))) not_below.push_back(measured(row, 0));
+      }
+      const std::size_t below = frequencies.size() - not_below.size();
+      std::printf("RL below the integrator at %zu of %zu frequencies%s%s\n", below, frequencies.size(),
+                  not_below.empty() ? "" : "; not at (Hz): ", fmt::format("{:g}", fmt::join(not_below, ", ")).c_str());
+      summary["rl_below_integrator"] = {
+          {"frequencies", below}, {"of", frequencies.size()}, {"not_below_hz", not_below}};
+    }
+    analysis::write_json(dir / "summary.json", summary);
     std::printf("-> %s\n", (dir / "rms_vs_frequency.csv").c_str());
     if (!options->no_report) render_report(dir);
   });

@@ -8,7 +8,9 @@
 #include <iterator>
 #include <string>
 #include <thread>
+#include <vector>
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -174,6 +176,25 @@ TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
               1e-12);
   EXPECT_FALSE(std::filesystem::exists(eval / "index.html"));
   EXPECT_EQ(emulator.stop(), 0);
+
+  // The sweep with the policy: an rl column, and the frequencies where it is not below the integrator are counted
+  // from that column.
+  const auto sweep = dir_ / "sweep_rl";
+  const auto s = run_aorl("lab-sweep --frequencies 0,0.3,1.6 --frames 200 --policy " + (train / "policy").string() +
+                          " --no-report --out " + sweep.string());
+  ASSERT_EQ(s.status, 0) << s.output;
+  const analysis::CsvTable t = analysis::read_csv(sweep / "rms_vs_frequency.csv");
+  ASSERT_EQ(t.columns, (std::vector<std::string>{"frequency_hz", "rms_integrator", "rms_rl", "rms_open_loop"}));
+  std::vector<double> not_below;
+  for (Eigen::Index row = 0; row < t.data.rows(); ++row) {
+    if (!(t.data(row, 2) < t.data(row, 1))) not_below.push_back(t.data(row, 0));
+  }
+  std::ifstream sin(sweep / "summary.json");
+  const nlohmann::json ss = nlohmann::json::parse(sin);
+  EXPECT_EQ(ss.at("rl_below_integrator").at("of"), 3);
+  EXPECT_EQ(ss.at("rl_below_integrator").at("frequencies").get<std::size_t>(), 3 - not_below.size());
+  EXPECT_EQ(ss.at("rl_below_integrator").at("not_below_hz").get<std::vector<double>>(), not_below);
+  EXPECT_THAT(s.output, HasSubstr(fmt::format("RL below the integrator at {} of 3 frequencies", 3 - not_below.size())));
 }
 
 // A stop that comes while the bench is stalled (here the time budget, reached during a 60 s stall that begins in the
