@@ -104,13 +104,18 @@ RunEnvironment open_environment(const config::Scenario& scenario, const std::str
 }
 
 void add_tune_seconds_option(CLI::App& app, double& seconds, const std::string& help) {
-  app.add_option("--tune-seconds", seconds, help + ", s (default: 1 s or 500 frames, whichever is longer)")
+  app.add_option("--tune-seconds", seconds,
+                 help + ", s (default: 1 s or 500 frames, whichever is longer; in the simulator at least 20 draws of a "
+                        "varying vibration)")
       ->check(CLI::NonNegativeNumber);
 }
 
-double tune_seconds_for(const config::Scenario& scenario, double requested) {
+double tune_seconds_for(const config::Scenario& scenario, double requested, bool on_bench) {
   if (requested > 0.0) return requested;
-  return std::max(1.0, 500.0 / scenario.loop.rate_hz);
+  const double seconds = std::max(1.0, 500.0 / scenario.loop.rate_hz);
+  const auto& varying = scenario.disturbance.varying_vibration;
+  if (!varying || on_bench) return seconds;
+  return std::max(seconds, 20.0 * varying->redraw_every / scenario.loop.rate_hz);
 }
 
 void add_id_seconds_option(CLI::App& app, double& seconds) {
@@ -127,8 +132,17 @@ double id_seconds_for(const config::Scenario& scenario, double requested) {
 
 control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
                               std::uint64_t seed) {
-  const double seconds = tune_seconds_for(scenario, tune_seconds);
-  return run.bench ? lab::tune_integrator_on(*run.env, frames_for(scenario, seconds), seed)
+  const double seconds = tune_seconds_for(scenario, tune_seconds, run.bench != nullptr);
+  const auto& varying = scenario.disturbance.varying_vibration;
+  const std::size_t frames = frames_for(scenario, seconds);
+  if (varying && frames < 20 * static_cast<std::size_t>(varying->redraw_every)) {
+    const std::size_t every = static_cast<std::size_t>(varying->redraw_every);
+    std::fprintf(stderr,
+                 "warning: each run of the gain search is %zu frames, %zu draw(s) of the varying vibration (redrawn "
+                 "every %zu frames), so the gain is tuned to those draws; give a longer --tune-seconds, or --gain G\n",
+                 frames, (frames + every - 1) / every, every);
+  }
+  return run.bench ? lab::tune_integrator_on(*run.env, frames, seed)
                    : control::tune_integrator(scenario, seconds, seed);
 }
 
@@ -145,7 +159,7 @@ control::GainSearch recorded_gain_search(const RunEnvironment& run, const config
   const nlohmann::json inputs{{"scenario", config::to_toml(scenario)},
                               {"bench", run.bench ? run.bench->prefix() : std::string{}},
                               {"bench_keywords", bench_keywords},
-                              {"seconds_per_gain", tune_seconds_for(scenario, tune_seconds)},
+                              {"seconds_per_gain", tune_seconds_for(scenario, tune_seconds, run.bench != nullptr)},
                               {"seed", seed}};
   if (!earlier.empty() && std::filesystem::exists(earlier)) {
     try {
@@ -170,7 +184,7 @@ control::GainSearch recorded_gain_search(const RunEnvironment& run, const config
       for (const auto& [key, value] : inputs.items()) {
         if (!found_inputs.contains(key) || found_inputs.at(key) != value) differ += (differ.empty() ? "" : ", ") + key;
       }
-      std::printf("%s is of another search (%s differ): searching again\n", earlier.string().c_str(),
+      std::printf("%s is of another search (inputs that differ: %s): searching again\n", earlier.string().c_str(),
                   differ.c_str());
     } catch (const std::exception& e) {
       std::printf("%s unreadable (%s): searching again\n", earlier.string().c_str(), e.what());

@@ -65,11 +65,14 @@ RunEnvironment open_environment(const config::Scenario& scenario, const std::str
                                 const std::filesystem::path& out_dir);
 
 /// Adds --tune-seconds (`help` says what the search is for). 0, the default, means 1 s or 500 frames, whichever is
-/// longer: a fixed 1 s would be 18 frames on the 18 Hz lab presets.
+/// longer (a fixed 1 s would be 18 frames on the 18 Hz lab presets), and in the simulator at least 20 draws of a
+/// varying vibration (one draw would tune the gain to that draw's amplitude and frequency alone).
 void add_tune_seconds_option(CLI::App& app, double& seconds, const std::string& help);
 
-/// The length of each run of the gain search, s: `requested`, or the default above for 0.
-double tune_seconds_for(const config::Scenario& scenario, double requested);
+/// The length of each run of the gain search, s: `requested`, or the default above for 0. A bench keeps the 500-frame
+/// default (20 draws would be 28 runs of 10,000 frames, over 4 hours at 18 Hz); tune_gain() warns when a run covers
+/// fewer than 20 draws.
+double tune_seconds_for(const config::Scenario& scenario, double requested, bool on_bench);
 
 /// Adds --id-seconds, the identification run of LQG and the predictive controller. 0, the default, means 20 s or 8192
 /// frames, whichever is longer: 20 s would be 360 frames on the 18 Hz lab presets, too few to resolve their vibrations

@@ -113,7 +113,7 @@ void add_compare(CLI::App& app) {
     // fit: every controller's parameters from the identification seed.
     progress_line("tuning the integrator gain...");
     const control::GainSearch search =
-        control::tune_integrator(scenario, tune_seconds_for(scenario, options->tune_seconds), id_seed);
+        control::tune_integrator(scenario, tune_seconds_for(scenario, options->tune_seconds, false), id_seed);
     progress_line("identification run...");
     const double id_seconds = id_seconds_for(scenario, options->id_seconds);
     const loop::Telemetry id = control::identification_run(scenario, id_seconds, id_seed, search.gain);

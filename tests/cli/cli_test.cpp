@@ -14,6 +14,7 @@
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 using aorl::test_support::CommandResult;
 using aorl::test_support::run_aorl;
@@ -103,6 +104,26 @@ TEST(Cli, DefaultGainSearchLengthFollowsTheLoopRate) {
   EXPECT_GT(by_default, 0.3);
 }
 
+
+// A varying vibration is redrawn every 500 frames: in the simulator the default search covers 20 draws (one draw tunes
+// the gain to that draw alone: with seed 1 a draw of small amplitude, where the noise makes the lowest gain best), and
+// a search over fewer draws says so.
+TEST(Cli, DefaultGainSearchCoversDrawsOfAVaryingVibration) {
+  const auto dir = fresh_dir("tune_varying");
+  const auto run = [&dir](const std::string& name, const std::string& extra) {
+    const CommandResult r = run_aorl("simulate --scenario lab-varying-vibration --seconds 27.8 " + extra + " --out " +
+                                     (dir / name).string());
+    EXPECT_EQ(r.status, 0) << r.output;
+    return std::make_pair(read_json(dir / name / "summary.json").at("gain").get<double>(), r.output);
+  };
+  const auto [by_default, default_output] = run("default", "");
+  const auto [one_draw, one_draw_output] = run("one_draw", "--tune-seconds 27.7778");
+  EXPECT_EQ(by_default, run("draws20", "--tune-seconds 555.5556").first);
+  EXPECT_THAT(default_output, Not(HasSubstr("warning")));
+  EXPECT_THAT(one_draw_output, HasSubstr("warning: each run of the gain search is 500 frames, 1 draw(s)"));
+  EXPECT_GT(by_default, 0.5);
+  EXPECT_LT(one_draw, 0.5 * by_default);
+}
 // The identification run of LQG and the predictive controller is 20 s or 8192 frames, whichever is longer: on the 18
 // Hz lab presets 20 s are 360 frames, in which the identification finds none of the vibrations.
 TEST(Cli, DefaultIdentificationLengthFollowsTheLoopRate) {

@@ -151,7 +151,7 @@ TEST(CliRuntime, EvaluateThroughTheRuntime) {
                                        " --seconds 0.5 --tune-seconds 0.3 --no-report --out " +
                                        (dir / "other").string());
   ASSERT_EQ(other.status, 0) << other.output;
-  EXPECT_THAT(other.output, HasSubstr("(seconds_per_gain differ): searching again"));
+  EXPECT_THAT(other.output, HasSubstr("(inputs that differ: seconds_per_gain): searching again"));
   EXPECT_NE(read_json(dir / "other" / "summary.json").at("integrator_gain").get<double>(), 0.123);
 }
 
