@@ -80,10 +80,10 @@ void add_evaluate(CLI::App& app) {
     // The search, unless the policy's training recorded the same one (its folder holds DIR/policy, DIR/policy_best).
     double gain = options->gain;
     const bool searched = gain <= 0.0;
-    std::filesystem::path training_dir = std::filesystem::absolute(options->policy);
-    if (std::filesystem::is_regular_file(training_dir)) training_dir = training_dir.parent_path();
-    training_dir = training_dir.parent_path();
     if (searched) {
+      std::filesystem::path training_dir = std::filesystem::absolute(options->policy);
+      if (std::filesystem::is_regular_file(training_dir)) training_dir = training_dir.parent_path();
+      training_dir = training_dir.parent_path();
       gain = recorded_gain_search(environment, scenario, options->tune_seconds, options->seed, dir / kGainSearchFile,
                                   training_dir / kGainSearchFile)
                  .gain;
