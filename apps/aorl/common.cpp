@@ -161,6 +161,11 @@ control::GainSearch recorded_gain_search(const RunEnvironment& run, const config
                               {"bench_keywords", bench_keywords},
                               {"seconds_per_gain", tune_seconds_for(scenario, tune_seconds, run.bench != nullptr)},
                               {"seed", seed}};
+  const auto write_record = [&record](const nlohmann::json& content) {
+    std::ofstream out(record);
+    if (!out) fail("{}: cannot write", record.string());
+    out << content.dump(1) << "\n";
+  };
   if (!earlier.empty() && std::filesystem::exists(earlier)) {
     try {
       std::ifstream in(earlier);
@@ -172,12 +177,9 @@ control::GainSearch recorded_gain_search(const RunEnvironment& run, const config
         search.rms = found.at("rms").get<double>();
         search.gains = found.at("gains").get<std::vector<double>>();
         search.rms_values = found.at("rms_values").get<std::vector<double>>();
-        std::printf("integrator gain %.3f from %s (the same search, recorded)\n", search.gain, earlier.string().c_str());
-        if (record != earlier) {
-          std::ofstream out(record);
-          if (!out) fail("{}: cannot write", record.string());
-          out << found.dump(1) << "\n";
-        }
+        std::printf("integrator gain %.3f from %s (the same search, recorded)\n", search.gain,
+                    earlier.string().c_str());
+        if (record != earlier) write_record(found);
         return search;
       }
       std::string differ;
@@ -193,15 +195,12 @@ control::GainSearch recorded_gain_search(const RunEnvironment& run, const config
   progress_line("tuning the integrator gain...");
   const control::GainSearch search = tune_gain(run, scenario, tune_seconds, seed);
   progress_done();
-  const nlohmann::json written{{"gain", search.gain},
-                               {"rms", search.rms},
-                               {"gains", search.gains},
-                               {"rms_values", search.rms_values},
-                               {"inputs", inputs},
-                               {"units", {{"rms", "lambda/D"}, {"seconds_per_gain", "s"}}}};
-  std::ofstream out(record);
-  if (!out) fail("{}: cannot write", record.string());
-  out << written.dump(1) << "\n";
+  write_record({{"gain", search.gain},
+                {"rms", search.rms},
+                {"gains", search.gains},
+                {"rms_values", search.rms_values},
+                {"inputs", inputs},
+                {"units", {{"rms", "lambda/D"}, {"seconds_per_gain", "s"}}}});
   return search;
 }
 
