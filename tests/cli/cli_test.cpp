@@ -104,7 +104,6 @@ TEST(Cli, DefaultGainSearchLengthFollowsTheLoopRate) {
   EXPECT_GT(by_default, 0.3);
 }
 
-
 // A varying vibration is redrawn every 500 frames: in the simulator the default search covers 20 draws (one draw tunes
 // the gain to that draw alone: with seed 1 a draw of small amplitude, where the noise makes the lowest gain best), and
 // a search over fewer draws says so.
@@ -124,6 +123,7 @@ TEST(Cli, DefaultGainSearchCoversDrawsOfAVaryingVibration) {
   EXPECT_GT(by_default, 0.5);
   EXPECT_LT(one_draw, 0.5 * by_default);
 }
+
 // The identification run of LQG and the predictive controller is 20 s or 8192 frames, whichever is longer: on the 18
 // Hz lab presets 20 s are 360 frames, in which the identification finds none of the vibrations.
 TEST(Cli, DefaultIdentificationLengthFollowsTheLoopRate) {
