@@ -11,7 +11,7 @@ namespace aorl::cli {
 void add_tune_integrator(CLI::App& app) {
   struct Options {
     ScenarioOptions scenario;
-    double seconds = 1.0;
+    double seconds = 0.0;  // 0: tune_seconds_for(), as the other commands' searches
     std::uint64_t seed = 1;
     std::string out;
   };
@@ -19,16 +19,20 @@ void add_tune_integrator(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "tune-integrator", "Find the optimal integrator gain (lowest RMS over a closed-loop run, same realization each gain)");
   options->scenario.add_to(*cmd);
-  cmd->add_option("--seconds", options->seconds, "Closed-loop duration per gain, s")->capture_default_str();
+  cmd->add_option("--seconds", options->seconds,
+                  "Closed-loop duration per gain, s (default: 1 s or 500 frames, whichever is longer; at least 20 "
+                  "draws of a varying vibration)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")->capture_default_str();
   cmd->add_option("--out", options->out, "Output folder")->required();
 
   cmd->callback([options] {
     const config::Scenario scenario = options->scenario.load();
-    frames_for(scenario, options->seconds);
+    const double seconds = tune_seconds_for(scenario, options->seconds, false);
+    frames_for(scenario, seconds);
     const std::filesystem::path dir = prepare_output(options->out, scenario);
     progress_line("tuning the integrator gain...");
-    const control::GainSearch search = control::tune_integrator(scenario, options->seconds, options->seed);
+    const control::GainSearch search = control::tune_integrator(scenario, seconds, options->seed);
     progress_done();
 
     Eigen::MatrixXd scan(static_cast<Eigen::Index>(search.gains.size()), 2);
@@ -39,7 +43,7 @@ void add_tune_integrator(CLI::App& app) {
     analysis::write_csv(dir / "gain_scan.csv", {"gain", "rms"}, scan);
     const nlohmann::json summary{{"gain", search.gain},
                                  {"rms", search.rms},
-                                 {"seconds", options->seconds},
+                                 {"seconds", seconds},
                                  {"seed", options->seed},
                                  {"scenario", scenario.name},
                                  {"gain_limit", analysis::integrator_gain_limit(scenario.loop.lag_frames)},

@@ -102,6 +102,11 @@ TEST(Cli, DefaultGainSearchLengthFollowsTheLoopRate) {
   EXPECT_EQ(by_default, gain_of("frames500", "--tune-seconds 27.7778"));
   EXPECT_NE(by_default, gain_of("one_second", "--tune-seconds 1"));
   EXPECT_GT(by_default, 0.3);
+  // aorl tune-integrator searches the same way by default.
+  const CommandResult tune = run_aorl("tune-integrator --scenario lab-vibrations --out " + (dir / "tune").string());
+  ASSERT_EQ(tune.status, 0) << tune.output;
+  EXPECT_EQ(read_json(dir / "tune" / "summary.json").at("gain").get<double>(), by_default);
+  EXPECT_NEAR(read_json(dir / "tune" / "summary.json").at("seconds").get<double>(), 500.0 / 18.0, 1e-9);
 }
 
 // A varying vibration is redrawn every 500 frames: in the simulator the default search covers 20 draws (one draw tunes
