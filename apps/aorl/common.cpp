@@ -110,12 +110,15 @@ void add_tune_seconds_option(CLI::App& app, double& seconds, const std::string& 
       ->check(CLI::NonNegativeNumber);
 }
 
+// Draws of a varying vibration the simulator's default gain search covers, and below which a search is warned of.
+constexpr int kGainSearchDraws = 20;
+
 double tune_seconds_for(const config::Scenario& scenario, double requested, bool on_bench) {
   if (requested > 0.0) return requested;
   const double seconds = std::max(1.0, 500.0 / scenario.loop.rate_hz);
   const auto& varying = scenario.disturbance.varying_vibration;
   if (!varying || on_bench) return seconds;
-  return std::max(seconds, 20.0 * varying->redraw_every / scenario.loop.rate_hz);
+  return std::max(seconds, double{kGainSearchDraws} * varying->redraw_every / scenario.loop.rate_hz);
 }
 
 void add_id_seconds_option(CLI::App& app, double& seconds) {
@@ -135,7 +138,7 @@ control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario&
   const double seconds = tune_seconds_for(scenario, tune_seconds, run.bench != nullptr);
   const auto& varying = scenario.disturbance.varying_vibration;
   const std::size_t frames = frames_for(scenario, seconds);
-  if (varying && frames < 20 * static_cast<std::size_t>(varying->redraw_every)) {
+  if (varying && frames < kGainSearchDraws * static_cast<std::size_t>(varying->redraw_every)) {
     const std::size_t every = static_cast<std::size_t>(varying->redraw_every);
     std::fprintf(stderr,
                  "warning: each run of the gain search is %zu frames, %zu draw(s) of the varying vibration (redrawn "
