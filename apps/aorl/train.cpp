@@ -9,11 +9,14 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <sstream>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
+#include "aorl/core/error.hpp"
 #include "aorl/lab/bench_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/rdpg.hpp"
@@ -46,6 +49,39 @@ extern "C" void on_stop_signal(int signal) {
   const char message[] =
       "\naorl: stopping after this episode, with a checkpoint (press Ctrl-C again to quit without one)\n";
   [[maybe_unused]] const auto n = ::write(STDERR_FILENO, message, sizeof message - 1);
+}
+
+// The keys of the scenario `now` whose values are not those of the scenario recorded in `recorded` (a run's
+// DIR/scenario.toml), as "table.key" from the resolved TOML of both; {"(unreadable)"} when the record cannot be loaded.
+std::vector<std::string> changed_scenario_keys(const std::filesystem::path& recorded, const config::Scenario& now) {
+  std::string before;
+  try {
+    before = config::to_toml(config::load_scenario(recorded.string()));
+  } catch (const Error&) {
+    return {"(unreadable)"};
+  }
+  const auto keyed_lines = [](const std::string& toml_text) {
+    std::vector<std::string> lines;
+    std::string table;
+    std::istringstream in(toml_text);
+    for (std::string line; std::getline(in, line);) {
+      if (line.empty()) continue;
+      if (line.front() == '[') {
+        table = line.substr(1, line.find(']') - 1) + ".";
+        continue;
+      }
+      lines.push_back(table + line);
+    }
+    return lines;
+  };
+  const std::vector<std::string> old_lines = keyed_lines(before);
+  std::vector<std::string> changed;
+  for (const auto& line : keyed_lines(config::to_toml(now))) {
+    if (std::find(old_lines.begin(), old_lines.end(), line) == old_lines.end()) {
+      changed.push_back(line.substr(0, line.find(" =")));
+    }
+  }
+  return changed;
 }
 
 }  // namespace
@@ -104,6 +140,14 @@ void add_train(CLI::App& app) {
     if (config.eval_every == 0 && !given("eval_every")) config.eval_every = 5;
     const bool gain_given = given("integrator_gain");
 
+    // A resumed run of another scenario than DIR/scenario.toml (another preset, file or --set) evaluates on other
+    // episodes: its best policy is chosen again from the resumed episode on (the earlier one is kept aside).
+    std::vector<std::string> scenario_changes;
+    const std::filesystem::path out_dir(options->out);
+    if (options->resume && std::filesystem::exists(out_dir / "checkpoint.pt") &&
+        std::filesystem::exists(out_dir / "scenario.toml")) {
+      scenario_changes = changed_scenario_keys(out_dir / "scenario.toml", scenario);
+    }
     const std::filesystem::path dir = prepare_output(options->out, scenario);
 
     // The simulator, or a bench through its streams: every episode's telemetry is then kept in DIR/bench_telemetry,
@@ -120,6 +164,12 @@ void add_train(CLI::App& app) {
     rl::TrainOptions train;
     train.output_dir = dir;
     train.resume = options->resume;
+    train.environment_changed = !scenario_changes.empty();
+    if (train.environment_changed) {
+      std::printf("resuming with another scenario than the checkpoint's (keys that differ: %s): the best policy is "
+                  "chosen again from here on\n",
+                  fmt::format("{}", fmt::join(scenario_changes, ", ")).c_str());
+    }
     const std::filesystem::path gain_record = dir / kGainSearchFile;
     const control::GainSearch search =
         recorded_gain_search(environment, scenario, options->tune_seconds, config.seed, gain_record,
@@ -177,7 +227,7 @@ void add_train(CLI::App& app) {
     const rl::EvaluationRms final_eval = bench_lost ? rl::EvaluationRms{} : learner.evaluation();
     const double final_rms = final_eval.rms;
     const auto or_null = [bench_lost](double value) { return bench_lost ? nlohmann::json() : nlohmann::json(value); };
-    const rl::EpisodeLog* best_row = rl::best_evaluated(learner.log);
+    const rl::EpisodeLog* best_row = rl::best_evaluated(learner.log, learner.counters.best_since_episode);
     const double best = best_row != nullptr ? best_row->eval_rms_lambda_d : -1.0;
     const std::int64_t best_iterations = best_row != nullptr ? best_row->iterations : 0;
     const double ms_per_step = learner.counters.train_steps > 0

@@ -237,7 +237,7 @@ void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
   archive.write("rng.replay", c10::IValue(rng_state(replay_rng)));
   archive.write("rng.torch", torch_rng_state());
   archive.write("counters", torch::tensor({counters.episode, counters.iterations, counters.train_steps,
-                                           static_cast<std::int64_t>(counters.pretrained)},
+                                           static_cast<std::int64_t>(counters.pretrained), counters.best_since_episode},
                                           torch::kInt64));
   archive.write("counters.wall_s", torch::tensor({counters.wall_s}, torch::kFloat64));
   archive.write("log", c10::IValue(log_csv(log)));
@@ -302,7 +302,8 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   } catch (const c10::Error& e) {
     fail("{}: incomplete checkpoint: {}", file.string(), e.what_without_backtrace());
   }
-  if (counts.numel() != 4) fail("{}: corrupt counters", file.string());
+  // (Checkpoints written before best_since_episode existed hold four counters.)
+  if (counts.numel() != 4 && counts.numel() != 5) fail("{}: corrupt counters", file.string());
   try {
     // Validate the optimizer states on throw-away optimizers before touching the live ones.
     torch::optim::Adam(new_actor->parameters(), torch::optim::AdamOptions(config.actor_lr)).load(actor_opt);
@@ -340,6 +341,7 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   counters.iterations = counts[1].item<std::int64_t>();
   counters.train_steps = counts[2].item<std::int64_t>();
   counters.pretrained = counts[3].item<std::int64_t>() != 0;
+  counters.best_since_episode = counts.numel() > 4 ? counts[4].item<std::int64_t>() : 0;
   counters.wall_s = wall.item<double>();
   log = parse_log(log_text, file);
 }

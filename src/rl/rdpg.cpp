@@ -381,10 +381,11 @@ std::string episode_log_header() {
          "actor_loss,q_mean,eval_rms_lambda_d,eval_settled_rms_lambda_d,supervised_frames,wall_s";
 }
 
-const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log) {
+const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log, std::int64_t since_episode) {
   const EpisodeLog* best = nullptr;
   for (const auto& r : log) {
-    if (r.eval_rms_lambda_d >= 0.0 && (best == nullptr || r.eval_rms_lambda_d < best->eval_rms_lambda_d)) best = &r;
+    if (r.episode < since_episode || r.eval_rms_lambda_d < 0.0) continue;
+    if (best == nullptr || r.eval_rms_lambda_d < best->eval_rms_lambda_d) best = &r;
   }
   return best;
 }
@@ -809,6 +810,18 @@ std::filesystem::path TrainOptions::checkpoint() const {
 
 bool TrainOptions::resumes() const { return resume && !output_dir.empty() && std::filesystem::exists(checkpoint()); }
 
+void Rdpg::restart_best(const std::filesystem::path& dir) {
+  counters.best_since_episode = counters.episode;
+  const auto best = dir / "policy_best";
+  if (!std::filesystem::exists(best)) return;
+  const auto kept = dir / fmt::format("policy_best_to_episode_{}", counters.episode);
+  std::filesystem::remove_all(kept);
+  std::filesystem::rename(best, kept);
+  spdlog::info("rdpg: another environment than the checkpoint's: policy_best starts again at episode {} (the earlier "
+               "one is in {})",
+               counters.episode, kept.string());
+}
+
 bool Rdpg::train(const TrainOptions& options) {
   const auto& dir = options.output_dir;
   const auto checkpoint = options.checkpoint();
@@ -818,6 +831,7 @@ bool Rdpg::train(const TrainOptions& options) {
     if (options.resumes()) {
       load_checkpoint(checkpoint);
       spdlog::info("rdpg: resumed from {} at episode {}", checkpoint.string(), counters.episode);
+      if (options.environment_changed) restart_best(dir);
     }
     std::ofstream(dir / "rdpg.toml") << config.to_toml();
     // The log is rewritten from the checkpoint's copy, so rows after the last checkpoint are not duplicated.
@@ -830,7 +844,7 @@ bool Rdpg::train(const TrainOptions& options) {
 
   // The policy of the lowest evaluation RMS so far is kept beside the final one (training can drift off a good
   // policy); the best is recomputed from the log, so a resumed run continues the same comparison.
-  const EpisodeLog* best_so_far = best_evaluated(log);
+  const EpisodeLog* best_so_far = best_evaluated(log, counters.best_since_episode);
   double best_eval = best_so_far != nullptr ? best_so_far->eval_rms_lambda_d : -1.0;
 
   bool completed = true;

@@ -141,6 +141,33 @@ TEST(TrainCli, ResumeKeepsTheGainSearchTheRunStartedWith) {
   fs::remove_all(out);
 }
 
+// A resume with another scenario (here another servo lag) evaluates on other episodes: the earlier best policy is put
+// aside and the best is chosen again from the resumed episode on; a later resume of the same scenario keeps that.
+TEST(TrainCli, ResumeWithAnotherScenarioChoosesTheBestPolicyAgain) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path out = fs::temp_directory_path() / ("aorl_train_rescenario_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const auto first = run_aorl(joined(train_args(2, out)));
+  ASSERT_EQ(first.status, 0) << first.output;
+  EXPECT_EQ(read_json(out / "summary.json").at("best_eval_iterations").get<int>(), 200);  // the only evaluation
+  ASSERT_TRUE(fs::exists(out / "policy_best" / "policy.pt"));
+
+  const std::string lag2 = "--set loop.lag_frames=2 --resume";
+  const auto changed = run_aorl(joined(train_args(4, out)) + lag2);
+  ASSERT_EQ(changed.status, 0) << changed.output;
+  EXPECT_NE(changed.output.find("keys that differ: loop.lag_frames)"), std::string::npos) << changed.output;
+  EXPECT_TRUE(fs::exists(out / "policy_best_to_episode_2" / "policy.pt"));
+  EXPECT_TRUE(fs::exists(out / "policy_best" / "policy.pt"));
+  EXPECT_EQ(read_json(out / "summary.json").at("best_eval_iterations").get<int>(), 400);
+
+  const auto same = run_aorl(joined(train_args(6, out)) + lag2);
+  ASSERT_EQ(same.status, 0) << same.output;
+  EXPECT_EQ(same.output.find("keys that differ"), std::string::npos) << same.output;
+  EXPECT_FALSE(fs::exists(out / "policy_best_to_episode_4"));
+  EXPECT_GE(read_json(out / "summary.json").at("best_eval_iterations").get<int>(), 400);
+  fs::remove_all(out);
+}
+
 TEST(TrainCli, TimeBudgetEndsTrainingWithAPolicy) {
   if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
   const fs::path out = fs::temp_directory_path() / ("aorl_train_budget_" + std::to_string(::getpid()));

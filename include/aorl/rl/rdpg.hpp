@@ -191,8 +191,9 @@ struct EpisodeLog {
 std::string episode_log_header();
 std::string episode_log_row(const EpisodeLog& log);
 
-/// The episode of the lowest evaluation RMS in `log` (the first of equal ones); nullptr if none was evaluated.
-const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log);
+/// The episode of the lowest evaluation RMS in `log` (the first of equal ones) among episodes from `since_episode` on;
+/// nullptr if none was evaluated.
+const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log, std::int64_t since_episode = 0);
 
 /// Where and how train() writes its files.
 struct TrainOptions {
@@ -204,6 +205,10 @@ struct TrainOptions {
   /// Polled after every episode (e.g. a flag set by SIGINT/SIGTERM): true ends training there as at the end, with
   /// the checkpoint and the policy written, so that `resume` continues exactly.
   std::function<bool()> stop_requested;
+  /// The resumed run's environment is not the checkpoint's (e.g. another scenario): its evaluations are not comparable
+  /// with the earlier ones, so policy_best starts again from the resumed episode and the earlier best is moved to
+  /// output_dir/policy_best_to_episode_K.
+  bool environment_changed = false;
 
   /// output_dir/checkpoint.pt, or empty when output_dir is.
   std::filesystem::path checkpoint() const;
@@ -227,6 +232,8 @@ struct RdpgCounters {
   std::int64_t train_steps = 0;  ///< Training steps done.
   bool pretrained = false;       ///< The actor pre-training has run.
   double wall_s = 0.0;           ///< Training wall time so far.
+  /// policy_best is the best evaluation from this episode on (TrainOptions::environment_changed); 0 = all.
+  std::int64_t best_since_episode = 0;
 };
 
 /// The learner. Its parts are public so that tests, the benchmark and the checkpoint code can reach them; the
@@ -287,6 +294,10 @@ class Rdpg {
 
   /// Samples a training batch from the replay buffer (draws from replay_rng).
   SequenceBatch sample();
+
+  /// Starts policy_best again at the current episode (TrainOptions::environment_changed), moving dir/policy_best to
+  /// dir/policy_best_to_episode_K.
+  void restart_best(const std::filesystem::path& dir);
 
   /// Checkpoint of everything (networks, targets, optimizers, replay, random states, counters, log) and its
   /// restoration; see checkpoint.hpp for the format.
