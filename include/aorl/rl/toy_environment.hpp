@@ -32,7 +32,7 @@ struct ToyEnvironmentParams {
   double rate_hz = 1000.0;          ///< Loop rate, Hz.
   int episode_length = 500;         ///< Frames per episode.
   double action_limit_rad = 1.0;    ///< Actions are clipped to +-this, rad RMS.
-  std::vector<ToyVibration> vibrations{ToyVibration{}};  ///< The disturbance.
+  std::vector<ToyVibration> vibrations = std::vector<ToyVibration>(1);  ///< The disturbance (one default one).
   bool random_phase = true;         ///< Each vibration's phase is uniform in [0, 2 pi) per episode (else 0).
   double noise_rms_lambda_d = 0.0;  ///< Gaussian sensor noise per component, lambda/D.
   double sensor_range_lambda_d = 0.0;  ///< The observation saturates at +-this, lambda/D; 0 = linear everywhere.
