@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -145,8 +146,17 @@ control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario&
                  "every %zu frames), so the gain is tuned to those draws; give a longer --tune-seconds, or --gain G\n",
                  frames, (frames + every - 1) / every, every);
   }
-  return run.bench ? lab::tune_integrator_on(*run.env, frames, seed)
-                   : control::tune_integrator(scenario, seconds, seed);
+  if (!run.bench) return control::tune_integrator(scenario, seconds, seed);
+  // On a bench each run takes `seconds` of real time (less for an emulator in lockstep): the progress line counts the
+  // runs and extrapolates the time left from those done.
+  const auto started = std::chrono::steady_clock::now();
+  const auto on_run = [started](std::size_t k, std::size_t runs, double gain, double rms) {
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    progress_line(fmt::format("tuning the integrator gain on the bench: run {} of {} (g = {:.3f}: {:.4f} lambda/D), "
+                              "about {:.0f} s left",
+                              k, runs, gain, rms, elapsed / static_cast<double>(k) * static_cast<double>(runs - k)));
+  };
+  return lab::tune_integrator_on(*run.env, frames, seed, on_run);
 }
 
 control::GainSearch recorded_gain_search(const RunEnvironment& run, const config::Scenario& scenario,

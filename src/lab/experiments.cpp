@@ -80,26 +80,35 @@ int ChildProcess::stop(double grace_s) {
   return status_;
 }
 
-control::GainSearch tune_integrator_on(loop::Environment& env, std::size_t frames, std::uint64_t seed, double max_gain,
-                                       double step) {
+control::GainSearch tune_integrator_on(
+    loop::Environment& env, std::size_t frames, std::uint64_t seed,
+    const std::function<void(std::size_t run, std::size_t runs, double gain, double rms)>& on_run, double max_gain,
+    double step) {
   control::GainSearch result;
+  std::vector<double> coarse_gains;
+  for (int i = 1; step * i <= max_gain + 1e-12; ++i) coarse_gains.push_back(step * i);
+  std::size_t runs = coarse_gains.size() + 8;  // the fine scan's count is known once the coarse one has run
   auto evaluate = [&](double gain) {
     control::Integrator integrator(gain, 0.0, env.action_size());
     const loop::Telemetry t = loop::run_closed_loop(env, integrator, seed, frames);
     const double value = analysis::rms(t.observation).total;
     result.gains.push_back(gain);
     result.rms_values.push_back(std::isfinite(value) ? value : std::numeric_limits<double>::infinity());
+    if (on_run) on_run(result.gains.size(), runs, gain, value);
   };
-  for (int i = 1; step * i <= max_gain + 1e-12; ++i) evaluate(step * i);
+  for (double g : coarse_gains) evaluate(g);
   auto best = [&] {
     const auto it = std::min_element(result.rms_values.begin(), result.rms_values.end());
     return result.gains[static_cast<std::size_t>(it - result.rms_values.begin())];
   };
   const double coarse = best();
+  std::vector<double> fine_gains;
   for (int j = -4; j <= 4; ++j) {
     const double g = coarse + j * step / 5.0;
-    if (j != 0 && g > 0.0 && g <= max_gain + 1e-12) evaluate(g);
+    if (j != 0 && g > 0.0 && g <= max_gain + 1e-12) fine_gains.push_back(g);
   }
+  runs = coarse_gains.size() + fine_gains.size();
+  for (double g : fine_gains) evaluate(g);
   // Sorted by gain for reporting.
   std::vector<std::size_t> order(result.gains.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;

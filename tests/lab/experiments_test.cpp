@@ -18,11 +18,26 @@ TEST(Experiments, GainSearchOnAnEnvironmentFindsTheSimulatorsOptimum) {
   const control::GainSearch reference = control::tune_integrator(s, 0.5, 3);
   s.loop.episode_length = 500;
   loop::TipTiltEnvironment env(s);
-  const control::GainSearch search = tune_integrator_on(env, 500, 3, 0.6);
+  std::vector<std::size_t> run_numbers, run_counts;
+  std::vector<double> reported;
+  const auto on_run = [&](std::size_t run, std::size_t runs, double gain, double rms) {
+    run_numbers.push_back(run);
+    run_counts.push_back(runs);
+    reported.push_back(gain + rms);
+  };
+  const control::GainSearch search = tune_integrator_on(env, 500, 3, on_run, 0.6);
   EXPECT_NEAR(search.gain, reference.gain, 0.011);
   EXPECT_NEAR(search.rms, reference.rms, 0.02 * reference.rms);
   EXPECT_TRUE(std::is_sorted(search.gains.begin(), search.gains.end()));
   EXPECT_EQ(search.gains.size(), search.rms_values.size());
+  // Progress: one call per run, numbered 1..n, the last of "n of n"; every reported run is one of the result's.
+  ASSERT_EQ(run_numbers.size(), search.gains.size());
+  for (std::size_t k = 0; k < run_numbers.size(); ++k) EXPECT_EQ(run_numbers[k], k + 1);
+  EXPECT_EQ(run_counts.front(), 12u + 8u);  // 12 coarse gains up to 0.6, at most 8 fine ones
+  EXPECT_EQ(run_counts.back(), search.gains.size());
+  for (std::size_t k = 0; k < search.gains.size(); ++k) {
+    EXPECT_NE(std::find(reported.begin(), reported.end(), search.gains[k] + search.rms_values[k]), reported.end());
+  }
 }
 
 TEST(Experiments, SweepScenarioHasOneVibrationOrNone) {

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -46,8 +47,12 @@ class ChildProcess {
 /// Integrator gain search on an environment (the simulator's tune_integrator works on a TipTiltEnvironment it makes
 /// itself): gains from `step` to `max_gain` in steps of `step`, then +-step around the best in steps of step / 5, each
 /// a closed-loop run of `frames` frames with seed `seed`; the RMS is that of the observations (what a bench measures).
-control::GainSearch tune_integrator_on(loop::Environment& env, std::size_t frames, std::uint64_t seed,
-                                       double max_gain = 1.0, double step = 0.05);
+/// `on_run`, if given, is called after each run with its number (1-based), the number of runs, the gain and its RMS
+/// (on a bench each run takes frames / rate seconds: the search is minutes).
+control::GainSearch tune_integrator_on(
+    loop::Environment& env, std::size_t frames, std::uint64_t seed,
+    const std::function<void(std::size_t run, std::size_t runs, double gain, double rms)>& on_run = {},
+    double max_gain = 1.0, double step = 0.05);
 
 /// The scenario of one point of the varying-vibration sweep: `base` with its disturbances replaced by one x vibration
 /// of `frequency_hz` and peak `amplitude_lambda_d` (none at 0 Hz: the bench's own noise, as in the paper), and one
