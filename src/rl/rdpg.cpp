@@ -789,8 +789,10 @@ EpisodeLog Rdpg::train_episode() {
     row.q_mean = q_mean / n;
   }
 
-  // evaluate
-  if (config.eval_every > 0 && counters.episode % config.eval_every == 0) {
+  // evaluate (not an actor that is still its random initialization: during the warm-up before any pre-training or
+  // training step its RMS says nothing, and it must not become policy_best)
+  const bool actor_set = counters.pretrained || counters.train_steps > 0;
+  if (config.eval_every > 0 && counters.episode % config.eval_every == 0 && actor_set) {
     const EvaluationRms e = evaluation();
     row.eval_rms_lambda_d = e.rms;
     row.eval_settled_rms_lambda_d = e.rms_settled;

@@ -257,6 +257,25 @@ TEST(Checkpoint, BestPolicyIsTheBestEvaluatedOne) {
   EXPECT_NE(learner.log.back().eval_rms_lambda_d, best) << "the last evaluation was the best: nothing is tested";
 }
 
+// During the warm-up the actor is its random initialization: it is not evaluated (its RMS means nothing and must not
+// become policy_best); the first evaluation follows the pre-training or the first training steps.
+TEST(Checkpoint, NoEvaluationBeforeTheActorIsSet) {
+  for (const std::int64_t pretrain_steps : {std::int64_t{0}, std::int64_t{3}}) {
+    ToyEnvironment env(toy());
+    auto config = small(4);
+    config.eval_every = 1;
+    config.warmup_episodes = 3;
+    config.pretrain_steps = pretrain_steps;
+    Rdpg learner(config, env);
+    learner.train({});
+    ASSERT_EQ(learner.log.size(), 4u);
+    EXPECT_LT(learner.log[0].eval_rms_lambda_d, 0.0) << "pretrain_steps " << pretrain_steps;
+    EXPECT_LT(learner.log[1].eval_rms_lambda_d, 0.0) << "pretrain_steps " << pretrain_steps;
+    EXPECT_GT(learner.log[2].eval_rms_lambda_d, 0.0) << "pretrain_steps " << pretrain_steps;  // warm: trained
+    EXPECT_GT(learner.log[3].eval_rms_lambda_d, 0.0) << "pretrain_steps " << pretrain_steps;
+  }
+}
+
 TEST(Checkpoint, BadFilesAreClearErrors) {
   TempDir dir;
   ToyEnvironment env(toy());
