@@ -9,6 +9,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <iterator>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -60,6 +61,10 @@ std::vector<std::string> changed_scenario_keys(const std::filesystem::path& reco
   } catch (const Error&) {
     return {"(unreadable)"};
   }
+  const std::string after = config::to_toml(now);
+  if (before == after) return {};
+  // Each "key = value" line prefixed by its table ("[loop]", "[[disturbance.vibration]]"), sorted: the lines found on
+  // one side only (counted, so that an added copy of an array entry shows too) name the keys.
   const auto keyed_lines = [](const std::string& toml_text) {
     std::vector<std::string> lines;
     std::string table;
@@ -67,21 +72,25 @@ std::vector<std::string> changed_scenario_keys(const std::filesystem::path& reco
     for (std::string line; std::getline(in, line);) {
       if (line.empty()) continue;
       if (line.front() == '[') {
-        table = line.substr(1, line.find(']') - 1) + ".";
+        table = line.substr(line.find_first_not_of('['));
+        table = table.substr(0, table.find(']')) + ".";
         continue;
       }
       lines.push_back(table + line);
     }
+    std::sort(lines.begin(), lines.end());
     return lines;
   };
-  const std::vector<std::string> old_lines = keyed_lines(before);
-  std::vector<std::string> changed;
-  for (const auto& line : keyed_lines(config::to_toml(now))) {
-    if (std::find(old_lines.begin(), old_lines.end(), line) == old_lines.end()) {
-      changed.push_back(line.substr(0, line.find(" =")));
-    }
+  const std::vector<std::string> a = keyed_lines(before), b = keyed_lines(after);
+  std::vector<std::string> differing;
+  std::set_symmetric_difference(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(differing));
+  std::vector<std::string> keys;
+  for (const auto& line : differing) {
+    const std::string key = line.substr(0, line.find(" ="));
+    if (std::find(keys.begin(), keys.end(), key) == keys.end()) keys.push_back(key);
   }
-  return changed;
+  if (keys.empty()) keys.push_back("(the order of array entries)");
+  return keys;
 }
 
 }  // namespace
