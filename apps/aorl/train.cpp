@@ -149,13 +149,20 @@ void add_train(CLI::App& app) {
     if (config.eval_every == 0 && !given("eval_every")) config.eval_every = 5;
     const bool gain_given = given("integrator_gain");
 
+    rl::TrainOptions train;
+    train.output_dir = options->out;
+    train.resume = options->resume;
     // A resumed run of another scenario than DIR/scenario.toml (another preset, file or --set) evaluates on other
     // episodes: its best policy is chosen again from the resumed episode on (the earlier one is kept aside).
-    std::vector<std::string> scenario_changes;
-    const std::filesystem::path out_dir(options->out);
-    if (options->resume && std::filesystem::exists(out_dir / "checkpoint.pt") &&
-        std::filesystem::exists(out_dir / "scenario.toml")) {
-      scenario_changes = changed_scenario_keys(out_dir / "scenario.toml", scenario);
+    const std::filesystem::path recorded_scenario = train.output_dir / "scenario.toml";
+    if (train.resumes() && std::filesystem::exists(recorded_scenario)) {
+      const std::vector<std::string> changes = changed_scenario_keys(recorded_scenario, scenario);
+      train.environment_changed = !changes.empty();
+      if (train.environment_changed) {
+        std::printf("resuming with another scenario than the checkpoint's (keys that differ: %s): the best policy is "
+                    "chosen again from here on\n",
+                    fmt::format("{}", fmt::join(changes, ", ")).c_str());
+      }
     }
     const std::filesystem::path dir = prepare_output(options->out, scenario);
 
@@ -170,15 +177,6 @@ void add_train(CLI::App& app) {
     }
     loop::Environment& env = *environment.env;
 
-    rl::TrainOptions train;
-    train.output_dir = dir;
-    train.resume = options->resume;
-    train.environment_changed = !scenario_changes.empty();
-    if (train.environment_changed) {
-      std::printf("resuming with another scenario than the checkpoint's (keys that differ: %s): the best policy is "
-                  "chosen again from here on\n",
-                  fmt::format("{}", fmt::join(scenario_changes, ", ")).c_str());
-    }
     const std::filesystem::path gain_record = dir / kGainSearchFile;
     const control::GainSearch search =
         recorded_gain_search(environment, scenario, options->tune_seconds, config.seed, gain_record,
