@@ -95,6 +95,9 @@ void RdpgConfig::validate() const {
   if (!(target_noise_rad >= 0.0)) fail("rdpg.target_noise_rad must be >= 0, got {}", target_noise_rad);
   if (!(target_noise_clip_rad >= 0.0)) fail("rdpg.target_noise_clip_rad must be >= 0, got {}", target_noise_clip_rad);
   at_least("actor_delay", actor_delay, 1);
+  if (!(bc_weight >= 0.0) || !std::isfinite(bc_weight)) {
+    fail("rdpg.bc_weight must be >= 0 (0 = off), got {}", bc_weight);
+  }
   at_least("episodes", episodes, 0);
   at_least("warmup_episodes", warmup_episodes, 1);
   at_least("train_steps_per_episode", train_steps_per_episode, 0);
@@ -187,6 +190,7 @@ std::string RdpgConfig::to_toml() const {
   d("target_noise_rad", target_noise_rad);
   d("target_noise_clip_rad", target_noise_clip_rad);
   i("actor_delay", actor_delay);
+  d("bc_weight", bc_weight);
   i("episodes", episodes);
   i("warmup_episodes", warmup_episodes);
   i("train_steps_per_episode", train_steps_per_episode);
@@ -266,6 +270,7 @@ const std::map<std::string, Setter>& setters() {
       {"target_noise_rad", real(&RdpgConfig::target_noise_rad)},
       {"target_noise_clip_rad", real(&RdpgConfig::target_noise_clip_rad)},
       {"actor_delay", integer(&RdpgConfig::actor_delay)},
+      {"bc_weight", real(&RdpgConfig::bc_weight)},
       {"episodes", integer(&RdpgConfig::episodes)},
       {"warmup_episodes", integer(&RdpgConfig::warmup_episodes)},
       {"train_steps_per_episode", integer(&RdpgConfig::train_steps_per_episode)},
@@ -652,6 +657,16 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   auto pi = actor->forward(inputs, states.actor);
   auto q_pi = critic->head(features.detach(), pi);
   out.actor_loss = -(q_pi * batch.mask).sum() / count;
+  if (config.bc_weight > 0.0) {
+    // TD3+BC: -E[Q] / E|Q| + w E[(pi - a_int)^2] / E[a_int^2], both scales taken without gradient.
+    auto mean_frames = [&](const torch::Tensor& x) { return (x * batch.mask).sum() / count; };
+    auto a_int = integrator_command(inputs);
+    auto q_scale = mean_frames(q_pi.abs()).detach().clamp_min(1e-12);
+    auto a_scale = mean_frames(a_int.pow(2).sum(2, true)).clamp_min(1e-30);
+    auto distance = mean_frames((pi - a_int).pow(2).sum(2, true)) / a_scale;
+    out.actor_loss = out.actor_loss / q_scale + config.bc_weight * distance;
+    out.bc_distance = distance.detach();
+  }
   return out;
 }
 
@@ -707,16 +722,18 @@ double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& 
   const auto inputs = batch.inputs.narrow(0, 0, l);
   auto state = initial_state(actor->lstm, batch, config.initial_state, batch.actor_state);
   auto pi = actor->forward(inputs, state);
-  // The integrator's command for the same observations, inside the reach of the tanh output.
-  const double limit = 0.99 * network.action_limit;
-  auto target = (config.integrator_gain * units::kRadPerLambdaD *
-                 inputs.narrow(2, 0, network.action_size))
-                    .clamp(-limit, limit);
+  auto target = integrator_command(inputs);
   auto loss = ((pi - target).pow(2) * batch.mask).sum() / (batch.mask.sum() * network.action_size);
   optimizer.zero_grad();
   loss.backward();
   optimizer.step();
   return loss.item<double>();
+}
+
+torch::Tensor Rdpg::integrator_command(const torch::Tensor& inputs) const {
+  const double limit = 0.99 * network.action_limit;  // inside the reach of the tanh output
+  return (config.integrator_gain * units::kRadPerLambdaD * inputs.narrow(2, 0, network.action_size))
+      .clamp(-limit, limit);
 }
 
 std::vector<std::uint64_t> Rdpg::eval_seeds() const {

@@ -371,6 +371,49 @@ TEST(Rdpg, ActorGradientFlowsOnlyThroughTheCritic) {
   EXPECT_GT(norm, 0.0);
 }
 
+TEST(Rdpg, BehaviourCloningAddsTheNormalisedDistanceToTheIntegrator) {
+  // Two learners with the same networks, without and with the TD3+BC term: the second's actor loss must be the
+  // first's divided by E|Q(h, pi(h))| plus w E[|pi - a_int|^2] / E[|a_int|^2], a_int = g (pi/2) o, computed here.
+  auto with_bc = small();
+  with_bc.bc_weight = 0.5;
+  with_bc.integrator_gain = 0.4;
+  Fixture plain(small()), cloned(with_bc);
+  auto batch = plain.learner.replay.make_batch({{0, 10}, {1, 20}, {3, 2}}, 6, 0);
+  auto lp = plain.learner.losses(batch);
+  auto lc = cloned.learner.losses(batch);
+  EXPECT_FALSE(lp.bc_distance.defined());
+  ASSERT_TRUE(lc.bc_distance.defined());
+
+  torch::NoGradGuard no_grad;
+  auto& L = cloned.learner;
+  auto states = L.window_states(batch);
+  auto inputs = batch.inputs.narrow(0, 0, 6);
+  auto pi = L.actor->forward(inputs, states.actor);
+  auto q_pi = L.critic->head(L.critic->features(inputs, states.critic), pi);
+  const double frames = batch.mask.sum().item<double>();
+  auto mean = [&](const torch::Tensor& x) { return (x * batch.mask).sum().item<double>() / frames; };
+  auto a_int = 0.4 * units::kRadPerLambdaD * inputs.narrow(2, 0, 2);
+  const double distance = mean((pi - a_int).pow(2).sum(2, true)) / mean(a_int.pow(2).sum(2, true));
+  EXPECT_NEAR(lc.bc_distance.item<double>(), distance, 1e-5 * distance);
+  const double expected = lp.actor_loss.item<double>() / mean(q_pi.abs()) + 0.5 * distance;
+  EXPECT_NEAR(lc.actor_loss.item<double>(), expected, 1e-5 * std::abs(expected));
+  EXPECT_NEAR(lp.actor_loss.item<double>(), -mean(q_pi), 1e-6);
+}
+
+TEST(Rdpg, BehaviourCloningPullsTheActorTowardTheIntegrator) {
+  // With a large weight the cloning term dominates: training steps bring the actor close to the integrator.
+  auto c = small();
+  c.bc_weight = 100.0;
+  c.integrator_gain = 0.4;
+  Fixture f(c);
+  auto batch = f.learner.replay.make_batch({{0, 10}, {1, 20}, {3, 2}}, 6, 0);
+  const double before = f.learner.losses(batch).bc_distance.item<double>();
+  for (int j = 0; j < 300; ++j) f.learner.update(batch, true);
+  const double after = f.learner.losses(batch).bc_distance.item<double>();
+  EXPECT_LT(after, 0.1 * before) << before << " -> " << after;
+  EXPECT_LT(after, 0.1);
+}
+
 TEST(Rdpg, UpdateMovesEachNetworkByItsOwnLossOnly) {
   // Two identical learners: one step with and one without the actor update. The critics must end identical (the
   // actor loss does not touch the critic), the actors must differ, and the targets move by tau.
@@ -495,6 +538,9 @@ TEST(RdpgConfig, ValidatesAndSerialises) {
   c = RdpgConfig{};
   c.command_history = 0;
   EXPECT_THROW(c.validate(), Error);
+  c = RdpgConfig{};
+  c.bc_weight = -0.1;
+  EXPECT_THROW(c.validate(), Error);
 }
 
 }  // namespace
@@ -523,6 +569,7 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   c.target_noise_rad = 0.05;
   c.actor_delay = 2;
   c.command_history = 3;
+  c.bc_weight = 0.25;
   RdpgConfig d;
   apply_rdpg_table(d, "[rdpg]\n" + c.to_toml(), "resolved");
   EXPECT_EQ(d.to_toml(), c.to_toml());

@@ -75,6 +75,12 @@ struct RdpgConfig {
   double target_noise_rad = 0.0;   ///< Target policy smoothing: pi'(h) + clip(N(0, this), +-target_noise_clip_rad).
   double target_noise_clip_rad = 0.0;  ///< Clip of that noise, rad RMS; 0 = 2.5 target_noise_rad.
   std::int64_t actor_delay = 1;    ///< The actor is updated on every this-th training step only (the critics on all).
+  /// Behaviour cloning toward the integrator (TD3+BC, Fujimoto and Gu 2021, with the integrator
+  /// a_t = g (pi/2) o_t of integrator_gain as the behaviour): the actor minimises
+  /// -E[Q(h, pi(h))] / E[|Q|] + bc_weight E[(pi(h) - a_int)^2] / E[a_int^2] (both normalisations detached), so the
+  /// policy departs from the integrator only where the critic's advantage outweighs the distance. 0 = off (the paper's
+  /// -E[Q]). Not in the paper.
+  double bc_weight = 0.0;
 
   // Episodes.
   std::int64_t episodes = 200;     ///< Episodes to collect in total (training stops after the last one). Not in paper.
@@ -267,6 +273,10 @@ class Rdpg {
   /// One supervised step fitting the actor to the integrator a_t = g (pi/2) o_t on `batch`; returns the MSE, rad^2.
   double pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& optimizer);
 
+  /// The integrator's command a_t = g (pi/2) o_t (config.integrator_gain) for the observations of `inputs`
+  /// [l, N, input size], clamped inside the reach of the actor's tanh; [l, N, action size], rad.
+  torch::Tensor integrator_command(const torch::Tensor& inputs) const;
+
   /// Residual RMS (lambda/D) of noise-free episodes of the current policy on config.eval_episodes fixed seeds.
   double evaluate();
 
@@ -280,6 +290,7 @@ class Rdpg {
   struct Losses {
     torch::Tensor critic_loss;  ///< Scalar, graph into the critic only (with twin critics: the sum of both losses).
     torch::Tensor actor_loss;   ///< Scalar, graph into the actor and the critic's head (features detached).
+    torch::Tensor bc_distance;  ///< E[(pi - a_int)^2] / E[a_int^2], no graph; undefined unless bc_weight > 0.
     torch::Tensor q;            ///< Q(h_t, a_t), [l, N, 1].
     torch::Tensor y;            ///< Targets, [l, N, 1], no graph.
   };
