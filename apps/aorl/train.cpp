@@ -30,14 +30,9 @@ namespace {
 
 // The first logged evaluation (episode RMS, or settled RMS with `settled`) at or below `target` (lambda/D):
 // {iterations, episode, wall_s}, or nulls.
-nlohmann::json first_below(const std::vector<rl::EpisodeLog>& log, double target, bool settled = false) {
-  for (const auto& row : log) {
-    const double rms = settled ? row.eval_settled_rms_lambda_d : row.eval_rms_lambda_d;
-    if (rms >= 0.0 && rms <= target) {
-      return {{"iterations", row.iterations}, {"episode", row.episode}, {"wall_s", row.wall_s}};
-    }
-  }
-  return {{"iterations", nullptr}, {"episode", nullptr}, {"wall_s", nullptr}};
+nlohmann::json milestone(const rl::EpisodeLog* row) {
+  if (row == nullptr) return {{"iterations", nullptr}, {"episode", nullptr}, {"wall_s", nullptr}};
+  return {{"iterations", row->iterations}, {"episode", row->episode}, {"wall_s", row->wall_s}};
 }
 
 // SIGINT / SIGTERM: the first one asks training to stop after the current episode (checkpoint and policy written);
@@ -237,6 +232,10 @@ void add_train(CLI::App& app) {
     const rl::EpisodeLog* best_row = rl::best_evaluated(learner.log, learner.counters.best_since_episode);
     const double best = best_row != nullptr ? best_row->eval_rms_lambda_d : -1.0;
     const std::int64_t best_iterations = best_row != nullptr ? best_row->iterations : 0;
+    // Milestones among the evaluations against this scenario's integrator (from the last change of scenario on).
+    const auto first_below = [&](double target, bool settled) {
+      return milestone(rl::first_evaluated_below(learner.log, target, settled, learner.counters.best_since_episode));
+    };
     const double ms_per_step = learner.counters.train_steps > 0
                                    ? 1e3 * learner.counters.wall_s / static_cast<double>(learner.counters.train_steps)
                                    : 0.0;
@@ -247,15 +246,15 @@ void add_train(CLI::App& app) {
         {"ratio", or_null(baseline / final_rms)},
         {"best_eval_rms", best},
         {"best_eval_iterations", best_iterations},
-        {"beats_integrator", first_below(learner.log, baseline)},
-        {"reaches_6x", first_below(learner.log, baseline / 6.0)},
-        {"reaches_10x", first_below(learner.log, baseline / 10.0)},
+        {"beats_integrator", first_below(baseline, false)},
+        {"reaches_6x", first_below(baseline / 6.0, false)},
+        {"reaches_10x", first_below(baseline / 10.0, false)},
         {"rms_rl_settled", or_null(final_eval.rms_settled)},
         {"rms_integrator_settled", settled_baseline},
         {"ratio_settled", or_null(settled_baseline / final_eval.rms_settled)},
         {"settle_frames", config.eval_settle_frames},
-        {"reaches_6x_settled", first_below(learner.log, settled_baseline / 6.0, true)},
-        {"reaches_10x_settled", first_below(learner.log, settled_baseline / 10.0, true)},
+        {"reaches_6x_settled", first_below(settled_baseline / 6.0, true)},
+        {"reaches_10x_settled", first_below(settled_baseline / 10.0, true)},
         {"completed", completed},
         {"stopped_by", completed ? "" : (g_stop_signal != 0 ? "signal" : "time budget")},
         {"episodes", learner.counters.episode},

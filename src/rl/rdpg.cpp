@@ -395,6 +395,15 @@ const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log, std::int64_
   return best;
 }
 
+const EpisodeLog* first_evaluated_below(const std::vector<EpisodeLog>& log, double target_lambda_d, bool settled,
+                                        std::int64_t since_episode) {
+  for (const auto& r : log) {
+    const double rms = settled ? r.eval_settled_rms_lambda_d : r.eval_rms_lambda_d;
+    if (r.episode >= since_episode && rms >= 0.0 && rms <= target_lambda_d) return &r;
+  }
+  return nullptr;
+}
+
 std::string episode_log_row(const EpisodeLog& r) {
   // Shortest round-trip form of every number, so that the log restored from a checkpoint is exact.
   return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", r.episode, r.iterations, r.train_steps,

@@ -257,6 +257,27 @@ TEST(Checkpoint, BestPolicyIsTheBestEvaluatedOne) {
   EXPECT_NE(learner.log.back().eval_rms_lambda_d, best) << "the last evaluation was the best: nothing is tested";
 }
 
+// The best and the milestones of a log, with evaluations only on some episodes and a scenario change at episode 3.
+TEST(EpisodeLogs, BestAndFirstBelowCountFromTheGivenEpisode) {
+  std::vector<EpisodeLog> log(6);
+  const double rms[] = {-1.0, 0.10, 0.30, 0.25, -1.0, 0.20};
+  const double settled[] = {-1.0, 0.08, 0.28, 0.22, -1.0, 0.15};
+  for (std::size_t k = 0; k < log.size(); ++k) {
+    log[k].episode = static_cast<std::int64_t>(k);
+    log[k].eval_rms_lambda_d = rms[k];
+    log[k].eval_settled_rms_lambda_d = settled[k];
+  }
+  EXPECT_EQ(best_evaluated(log)->episode, 1);
+  EXPECT_EQ(best_evaluated(log, 3)->episode, 5);
+  EXPECT_EQ(best_evaluated(log, 6), nullptr);
+  EXPECT_EQ(first_evaluated_below(log, 0.26, false)->episode, 1);
+  EXPECT_EQ(first_evaluated_below(log, 0.26, false, 2)->episode, 3);
+  EXPECT_EQ(first_evaluated_below(log, 0.21, false, 2)->episode, 5);
+  EXPECT_EQ(first_evaluated_below(log, 0.20, true, 2)->episode, 5);  // settled 0.15; unsettled 0.20 is not below 0.19
+  EXPECT_EQ(first_evaluated_below(log, 0.19, false, 2), nullptr);
+  EXPECT_EQ(first_evaluated_below(log, 0.05, true), nullptr);  // the unevaluated rows (-1) never count
+}
+
 // During the warm-up the actor is its random initialization: it is not evaluated (its RMS means nothing and must not
 // become policy_best); the first evaluation follows the pre-training or the first training steps.
 TEST(Checkpoint, NoEvaluationBeforeTheActorIsSet) {

@@ -201,6 +201,12 @@ std::string episode_log_row(const EpisodeLog& log);
 /// nullptr if none was evaluated.
 const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log, std::int64_t since_episode = 0);
 
+/// The first episode in `log` from `since_episode` on whose evaluation RMS (the settled one if `settled`) is at most
+/// `target_lambda_d`; nullptr if none. (The milestones of summary.json: after a resume with another scenario the
+/// earlier evaluations were against another reference.)
+const EpisodeLog* first_evaluated_below(const std::vector<EpisodeLog>& log, double target_lambda_d, bool settled,
+                                        std::int64_t since_episode = 0);
+
 /// Where and how train() writes its files.
 struct TrainOptions {
   /// checkpoint.pt, policy/ (final), policy_best/ (lowest evaluation RMS so far), train_log.csv, rdpg.toml; empty =
