@@ -134,18 +134,21 @@ double id_seconds_for(const config::Scenario& scenario, double requested) {
   return std::max(20.0, 8192.0 / scenario.loop.rate_hz);
 }
 
+void warn_if_few_draws(const config::Scenario& scenario, std::size_t frames, const char* remedy) {
+  const auto& varying = scenario.disturbance.varying_vibration;
+  if (!varying || frames >= kGainSearchDraws * static_cast<std::size_t>(varying->redraw_every)) return;
+  const std::size_t every = static_cast<std::size_t>(varying->redraw_every);
+  std::fprintf(stderr,
+               "warning: each run of the gain search is %zu frames, %zu draw(s) of the varying vibration (redrawn "
+               "every %zu frames), so the gain is tuned to those draws; %s\n",
+               frames, (frames + every - 1) / every, every, remedy);
+}
+
 control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
                               std::uint64_t seed) {
   const double seconds = tune_seconds_for(scenario, tune_seconds, run.bench != nullptr);
-  const auto& varying = scenario.disturbance.varying_vibration;
   const std::size_t frames = frames_for(scenario, seconds);
-  if (varying && frames < kGainSearchDraws * static_cast<std::size_t>(varying->redraw_every)) {
-    const std::size_t every = static_cast<std::size_t>(varying->redraw_every);
-    std::fprintf(stderr,
-                 "warning: each run of the gain search is %zu frames, %zu draw(s) of the varying vibration (redrawn "
-                 "every %zu frames), so the gain is tuned to those draws; give a longer --tune-seconds, or --gain G\n",
-                 frames, (frames + every - 1) / every, every);
-  }
+  warn_if_few_draws(scenario, frames, "give a longer --tune-seconds, or --gain G");
   if (!run.bench) return control::tune_integrator(scenario, seconds, seed);
   // On a bench each run takes `seconds` of real time (less for an emulator in lockstep): the progress line counts the
   // runs and extrapolates the time left from those done.

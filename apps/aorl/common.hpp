@@ -74,6 +74,10 @@ void add_tune_seconds_option(CLI::App& app, double& seconds, const std::string& 
 /// fewer than 20 draws.
 double tune_seconds_for(const config::Scenario& scenario, double requested, bool on_bench);
 
+/// Warns on stderr when a gain-search run of `frames` covers fewer than 20 draws of the scenario's varying vibration
+/// (the gain is then tuned to those draws), ending with `remedy` (the command's options); silent otherwise.
+void warn_if_few_draws(const config::Scenario& scenario, std::size_t frames, const char* remedy);
+
 /// Adds --id-seconds, the identification run of LQG and the predictive controller. 0, the default, means 20 s or 8192
 /// frames, whichever is longer: 20 s would be 360 frames on the 18 Hz lab presets, too few to resolve their vibrations
 /// (LQG found none there and was 4.6x worse than with 8192 frames).

@@ -29,7 +29,7 @@ void add_tune_integrator(CLI::App& app) {
   cmd->callback([options] {
     const config::Scenario scenario = options->scenario.load();
     const double seconds = tune_seconds_for(scenario, options->seconds, false);
-    frames_for(scenario, seconds);
+    warn_if_few_draws(scenario, frames_for(scenario, seconds), "give a longer --seconds");
     const std::filesystem::path dir = prepare_output(options->out, scenario);
     progress_line("tuning the integrator gain...");
     const control::GainSearch search = control::tune_integrator(scenario, seconds, options->seed);

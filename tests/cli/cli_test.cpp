@@ -127,6 +127,13 @@ TEST(Cli, DefaultGainSearchCoversDrawsOfAVaryingVibration) {
   EXPECT_THAT(one_draw_output, HasSubstr("warning: each run of the gain search is 500 frames, 1 draw(s)"));
   EXPECT_GT(by_default, 0.5);
   EXPECT_LT(one_draw, 0.5 * by_default);
+  // aorl tune-integrator warns the same way, naming its own option.
+  const CommandResult tune = run_aorl("tune-integrator --scenario lab-varying-vibration --seconds 27.7778 --out " +
+                                      (dir / "tune").string());
+  ASSERT_EQ(tune.status, 0) << tune.output;
+  EXPECT_THAT(tune.output, HasSubstr("1 draw(s) of the varying vibration (redrawn every 500 frames), so the gain is "
+                                     "tuned to those draws; give a longer --seconds"));
+  EXPECT_EQ(read_json(dir / "tune" / "summary.json").at("gain").get<double>(), one_draw);
 }
 
 // The identification run of LQG and the predictive controller is 20 s or 8192 frames, whichever is longer: on the 18
