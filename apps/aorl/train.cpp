@@ -9,7 +9,9 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
 #include <iterator>
+#include <optional>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -88,6 +90,22 @@ std::vector<std::string> changed_scenario_keys(const std::filesystem::path& reco
   return keys;
 }
 
+// Where a run collected: the bench prefix recorded with its gain search (DIR/gain_search.json, "" = the simulator);
+// nullopt when there is no readable record.
+std::optional<std::string> recorded_bench(const std::filesystem::path& record) {
+  std::ifstream in(record);
+  if (!in) return std::nullopt;
+  try {
+    return nlohmann::json::parse(in).at("inputs").at("bench").get<std::string>();
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+std::string environment_name(const std::string& bench_prefix) {
+  return bench_prefix.empty() ? "the simulator" : "the bench " + bench_prefix;
+}
+
 }  // namespace
 
 void add_train(CLI::App& app) {
@@ -157,6 +175,16 @@ void add_train(CLI::App& app) {
         std::printf("resuming with another scenario than the checkpoint's (keys that differ: %s): the best policy is "
                     "chosen again from here on\n",
                     fmt::format("{}", fmt::join(changes, ", ")).c_str());
+      }
+    }
+    // So does a switch between the simulator and a bench (or another bench) with the same scenario.
+    if (train.resumes()) {
+      const std::optional<std::string> before = recorded_bench(train.output_dir / kGainSearchFile);
+      if (before && *before != options->bench) {
+        train.environment_changed = true;
+        std::printf("resuming on another environment than the checkpoint's (%s before, %s now): the best policy is "
+                    "chosen again from here on\n",
+                    environment_name(*before).c_str(), environment_name(options->bench).c_str());
       }
     }
     const std::filesystem::path dir = prepare_output(options->out, scenario);

@@ -28,6 +28,7 @@ namespace aorl::lab {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 using test_support::run_aorl;
 
 class LabCli : public testing::StreamFolder {};
@@ -160,6 +161,19 @@ TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
   EXPECT_EQ(gain.at("gain"), summary.at("integrator_gain"));
   EXPECT_EQ(gain.at("inputs").at("bench"), prefix);
   EXPECT_THAT(gain.at("inputs").at("bench_keywords").dump(), HasSubstr("DLYDWELL = 1"));
+
+  // The run resumed in the simulator, same scenario: another environment, so the best policy is chosen again.
+  const auto resumed =
+      run_aorl("train --scenario lab-vibrations --set loop.episode_length=100 --set bench.timeout_s=0.2 --episodes 4"
+               " --tune-seconds 5 --rdpg warmup_episodes=1 --rdpg train_steps_per_episode=4 --rdpg batch_size=4"
+               " --rdpg sequence_length=10 --rdpg burn_in=5 --rdpg eval_every=3 --rdpg eval_episodes=1"
+               " --rdpg critic_warmup_steps=0 --rdpg pretrain_steps=10 --no-report --resume --out " +
+               train.string());
+  ASSERT_EQ(resumed.status, 0) << resumed.output;
+  EXPECT_THAT(resumed.output, HasSubstr("resuming on another environment than the checkpoint's (the bench " + prefix +
+                                        " before, the simulator now)"));
+  EXPECT_THAT(resumed.output, Not(HasSubstr("keys that differ")));
+  EXPECT_TRUE(std::filesystem::exists(train / "policy_best_to_episode_3" / "policy.pt"));
 
   const auto eval = dir_ / "eval";
   const auto e = run_aorl("evaluate --scenario lab-vibrations --bench " + prefix + " --policy " +
