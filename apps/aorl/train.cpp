@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <optional>
 #include <sstream>
 
@@ -60,10 +61,12 @@ std::vector<std::string> changed_scenario_keys(const std::filesystem::path& reco
   }
   const std::string after = config::to_toml(now);
   if (before == after) return {};
-  // Each "key = value" line prefixed by its table ("[loop]", "[[disturbance.vibration]]"), sorted: the lines found on
-  // one side only (counted, so that an added copy of an array entry shows too) name the keys.
+  // Each "key = value" line prefixed by its table ("[loop]"; an array entry "[[disturbance.vibration]]" by its index
+  // too, as --set names it: "disturbance.vibration.1."), sorted: the lines found on one side only (counted, so that an
+  // added copy of an array entry shows too) name the keys.
   const auto keyed_lines = [](const std::string& toml_text) {
     std::vector<std::string> lines;
+    std::map<std::string, int> entries;  // array of tables -> entries so far
     std::string table;
     std::istringstream in(toml_text);
     for (std::string line; std::getline(in, line);) {
@@ -71,6 +74,7 @@ std::vector<std::string> changed_scenario_keys(const std::filesystem::path& reco
       if (line.front() == '[') {
         table = line.substr(line.find_first_not_of('['));
         table = table.substr(0, table.find(']')) + ".";
+        if (line.rfind("[[", 0) == 0) table += std::to_string(entries[table]++) + ".";
         continue;
       }
       lines.push_back(table + line);

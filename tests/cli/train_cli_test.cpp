@@ -165,6 +165,12 @@ TEST(TrainCli, ResumeWithAnotherScenarioChoosesTheBestPolicyAgain) {
   EXPECT_EQ(same.output.find("keys that differ"), std::string::npos) << same.output;
   EXPECT_FALSE(fs::exists(out / "policy_best_to_episode_4"));
   EXPECT_GE(read_json(out / "summary.json").at("best_eval_iterations").get<int>(), 400);
+
+  // An entry of an array of tables is named by its index, as --set names it.
+  const auto entry = run_aorl(joined(train_args(7, out)) + lag2 + " --set disturbance.vibration.1.amplitude=0.3");
+  ASSERT_EQ(entry.status, 0) << entry.output;
+  EXPECT_NE(entry.output.find("keys that differ: disturbance.vibration.1.amplitude)"), std::string::npos)
+      << entry.output;
   fs::remove_all(out);
 }
 
