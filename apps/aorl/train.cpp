@@ -140,8 +140,8 @@ void add_train(CLI::App& app) {
                   "table)");
   cmd->add_option("--episodes", options->episodes, "Episodes to collect in total (rdpg.episodes)");
   cmd->add_option("--time-budget", options->time_budget,
-                  "Wall-clock budget of this run, s: training stops after the episode that reaches it, with the "
-                  "checkpoint and the policy written (--resume continues)")
+                  "Wall-clock budget of this run (the gain search included), s: training stops after the episode "
+                  "that reaches it, with the checkpoint and the policy written (--resume continues)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--seed", options->seed, "Seed of networks, exploration, replay and episodes (rdpg.seed)");
   add_tune_seconds_option(*cmd, options->tune_seconds,
@@ -153,6 +153,8 @@ void add_train(CLI::App& app) {
   cmd->add_option("--out", options->out, "Output folder")->required();
 
   cmd->callback([options] {
+    // The budget counts from here: the gain search and the baseline are part of the run (13 min on an 18 Hz bench).
+    const auto started = std::chrono::steady_clock::now();
     const config::Scenario scenario = options->scenario.load();
 
     // The configuration: preset, then the scenario's [rdpg] table, then --rdpg, then the shortcuts.
@@ -239,7 +241,6 @@ void add_train(CLI::App& app) {
                   eval.c_str());
       std::fflush(stdout);
     };
-    const auto started = std::chrono::steady_clock::now();
     const double budget = options->time_budget;
     const auto over_budget = [started, budget] {
       return budget > 0.0 &&
