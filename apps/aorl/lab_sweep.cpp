@@ -53,7 +53,8 @@ void add_lab_sweep(CLI::App& app) {
       ->check(CLI::Range(10, 100000000))
       ->capture_default_str();
   cmd->add_option("--gain", options->gain, "Integrator loop gain (paper: 0.6)")->capture_default_str();
-  cmd->add_option("--seed", options->seed, "Seed of the vibration phase, delays and camera noise")->capture_default_str();
+  cmd->add_option("--seed", options->seed, "Seed of the vibration phase, delays and camera noise")
+      ->capture_default_str();
 #ifdef AORL_RL_COMMANDS
   cmd->add_option("--policy", options->policy, "Also run this trained policy (DIR/policy of `aorl train`)");
 #endif
@@ -104,8 +105,8 @@ void add_lab_sweep(CLI::App& app) {
         p.telemetry_dir = (point / fmt::format("bench_{}", controllers[c].key)).string();
         lab::BenchEnvironment env(s, p, prefix);
         progress_line(fmt::format("lab-sweep: {:.3f} Hz, {}", f, controllers[c].key));
-        const loop::Telemetry t =
-            loop::run_closed_loop(env, *controllers[c].controller, options->seed, static_cast<std::size_t>(options->frames));
+        const loop::Telemetry t = loop::run_closed_loop(env, *controllers[c].controller, options->seed,
+                                                        static_cast<std::size_t>(options->frames));
         write_telemetry(point, std::string("telemetry_") + controllers[c].key, t);
         const double rms_measured = analysis::rms(t.observation).total;
         const double rms_true = analysis::rms(t.residual).total;

@@ -104,9 +104,9 @@ void add_simulate(CLI::App& app) {
       controller = std::make_unique<control::OpenLoop>();
     }
 
-    const loop::Telemetry telemetry = loop::run_closed_loop(env, *controller, options->seed, frames, [&](std::size_t k) {
-      progress_line(fmt::format("simulate: {}/{} frames", k, frames));
-    });
+    const loop::Telemetry telemetry =
+        loop::run_closed_loop(env, *controller, options->seed, frames,
+                              [&](std::size_t k) { progress_line(fmt::format("simulate: {}/{} frames", k, frames)); });
     progress_done();
 
     write_telemetry(dir, "telemetry", telemetry);

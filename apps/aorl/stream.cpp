@@ -88,7 +88,8 @@ void add_stream(CLI::App& app) {
   c->add_option("name", create->name, "Stream name")->required();
   c->add_option("--shape", create->shape, "Axis sizes, x first: 2x1, 64x64, 4x4x8")->capture_default_str();
   c->add_option("--type", create->type, "u8 i8 u16 i16 u32 i32 u64 i64 f32 f64")->capture_default_str();
-  c->add_option("--semaphores", create->semaphores, "Semaphores (readers that can wait at once)")->capture_default_str();
+  c->add_option("--semaphores", create->semaphores, "Semaphores (readers that can wait at once)")
+      ->capture_default_str();
   c->add_option("--keywords", create->keywords, "Keyword slots")->capture_default_str();
   c->add_flag("--circular-buffer", create->circular, "3-D stream whose z slices are a time ring");
   c->add_option("--cb-frames", create->cb_frames, "Fast circular buffer: copies of the last frames kept")

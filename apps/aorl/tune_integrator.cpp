@@ -17,7 +17,8 @@ void add_tune_integrator(CLI::App& app) {
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
-      "tune-integrator", "Find the optimal integrator gain (lowest RMS over a closed-loop run, same realization each gain)");
+      "tune-integrator",
+      "Find the optimal integrator gain (lowest RMS over a closed-loop run, same realization each gain)");
   options->scenario.add_to(*cmd);
   cmd->add_option("--seconds", options->seconds,
                   "Closed-loop duration per gain, s (default: 1 s or 500 frames, whichever is longer; at least 20 "

@@ -88,7 +88,8 @@ void visit_scenario(V& v, Scenario& s) {
     v.number("focal_num_airy", s.optics.focal_num_airy, 0.5, 1000.0, "Focal field half-width, lambda/D.");
   });
   v.table("disturbance", [&] {
-    v.table_array("vibration", s.disturbance.vibration, [&](disturbance::VibrationParams& p) { visit_vibration(v, p); });
+    v.table_array("vibration", s.disturbance.vibration,
+                  [&](disturbance::VibrationParams& p) { visit_vibration(v, p); });
     v.optional_table("power_law", s.disturbance.power_law,
                      [&](disturbance::PowerLawParams& p) { visit_power_law(v, p); });
     v.optional_table("varying_vibration", s.disturbance.varying_vibration,

@@ -49,7 +49,8 @@ std::vector<std::string_view> split(std::string_view line) {
   std::size_t start = 0;
   while (true) {
     const auto comma = line.find(',', start);
-    fields.push_back(trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
+    fields.push_back(
+        trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
     if (comma == std::string_view::npos) break;
     start = comma + 1;
   }
@@ -185,7 +186,9 @@ Eigen::MatrixXd read_tiptilt_series(const fs::path& file) {
 }
 
 Replay::Replay(const ReplayParams& params) : params_(params) {
-  if (!std::isfinite(params.scale)) fail("replay {}: the scale must be finite, got {}", params.file.string(), params.scale);
+  if (!std::isfinite(params.scale)) {
+    fail("replay {}: the scale must be finite, got {}", params.file.string(), params.scale);
+  }
   data_ = read_tiptilt_series(params.file) * params.scale;
   if (params.remove_mean) data_.rowwise() -= data_.colwise().mean();
 }

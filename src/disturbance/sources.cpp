@@ -21,7 +21,9 @@ void check_axis(int axis, const char* source) {
 }
 
 void check_rate(double rate_hz, const char* source) {
-  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) fail("{}: the loop rate must be positive, got {} Hz", source, rate_hz);
+  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) {
+    fail("{}: the loop rate must be positive, got {} Hz", source, rate_hz);
+  }
 }
 
 }  // namespace

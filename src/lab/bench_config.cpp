@@ -66,7 +66,9 @@ void visit_bench(V& v, BenchParams& p) {
 
 class Reader {
  public:
-  Reader(const toml::table* root, std::string source) : source_(std::move(source)) { stack_.push_back({root, "bench", {}}); }
+  Reader(const toml::table* root, std::string source) : source_(std::move(source)) {
+    stack_.push_back({root, "bench", {}});
+  }
 
   void text(const char* key, std::string& value, const char*) {
     if (const toml::node* n = find(key)) {
@@ -154,7 +156,9 @@ class Writer {
   toml::table root;
   Writer() { stack_.push_back(&root); }
   void text(const char* key, std::string& value, const char*) { stack_.back()->insert_or_assign(key, value); }
-  void number(const char* key, double& value, double, double, const char*) { stack_.back()->insert_or_assign(key, value); }
+  void number(const char* key, double& value, double, double, const char*) {
+    stack_.back()->insert_or_assign(key, value);
+  }
   void integer(const char* key, int& value, int, int, const char*) {
     stack_.back()->insert_or_assign(key, static_cast<std::int64_t>(value));
   }
@@ -234,7 +238,9 @@ BenchParams parse_bench_params(const config::Scenario& scenario) {
          p.delay.min_frames);
   }
   for (const std::string* name : {&p.streams.cog, &p.streams.command}) {
-    if (name->empty()) fail("{}: the cog and command streams need names (bench.cog_stream, bench.command_stream)", source);
+    if (name->empty()) {
+      fail("{}: the cog and command streams need names (bench.cog_stream, bench.command_stream)", source);
+    }
   }
   return p;
 }

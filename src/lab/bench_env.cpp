@@ -37,7 +37,8 @@ std::chrono::nanoseconds seconds_ns(double s) {
 
 }  // namespace
 
-BenchEnvironment::BenchEnvironment(const config::Scenario& scenario, const BenchParams& params, const std::string& prefix)
+BenchEnvironment::BenchEnvironment(const config::Scenario& scenario, const BenchParams& params,
+                                   const std::string& prefix)
     : scenario_(scenario), params_(params), prefix_(prefix) {
   cog_name_ = stream_name(params.streams.cog, prefix);
   command_name_ = stream_name(params.streams.command, prefix);
@@ -220,7 +221,8 @@ const Eigen::VectorXd& BenchEnvironment::reset(std::uint64_t seed) {
     send_command();
     for (int tries = 0; tries < params_.settle_frames + 20; ++tries) {
       r = next_frame();
-      if (r.abandoned() || !truth_ || (truth_valid_ && truth_values_[kTruthEpisode] == static_cast<double>(request_id_))) {
+      if (r.abandoned() || !truth_ ||
+          (truth_valid_ && truth_values_[kTruthEpisode] == static_cast<double>(request_id_))) {
         break;
       }
       send_command();

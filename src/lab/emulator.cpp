@@ -56,7 +56,8 @@ struct StreamCleanup {
 
 }  // namespace
 
-EmulatorReport run_emulator(const config::Scenario& scenario, const BenchParams& params, const EmulatorOptions& options) {
+EmulatorReport run_emulator(const config::Scenario& scenario, const BenchParams& params,
+                            const EmulatorOptions& options) {
   const double rate_hz = options.rate_hz > 0.0 ? options.rate_hz : scenario.loop.rate_hz;
   if (!(rate_hz > 0.0)) fail("bench emulator: the frame rate must be positive, got {} Hz", rate_hz);
   const auto name = [&](const std::string& pattern) { return stream_name(pattern, options.prefix); };
@@ -170,7 +171,8 @@ EmulatorReport run_emulator(const config::Scenario& scenario, const BenchParams&
         requested_episodes = true;
         ++report.episodes;
       }
-    } else if (!requested_episodes && physics.current().frame + 1 >= static_cast<std::uint64_t>(scenario.loop.episode_length) &&
+    } else if (!requested_episodes &&
+               physics.current().frame + 1 >= static_cast<std::uint64_t>(scenario.loop.episode_length) &&
                physics.current().frame != static_cast<std::uint64_t>(-1)) {
       ++own_episodes;
       physics.reset(options.seed + own_episodes);

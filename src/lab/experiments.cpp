@@ -112,7 +112,8 @@ control::GainSearch tune_integrator_on(
   // Sorted by gain for reporting.
   std::vector<std::size_t> order(result.gains.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return result.gains[a] < result.gains[b]; });
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return result.gains[a] < result.gains[b]; });
   control::GainSearch sorted;
   for (std::size_t i : order) {
     sorted.gains.push_back(result.gains[i]);

@@ -7,8 +7,8 @@
 // optics model's COG is linear anyway), loop.lag_frames = 2 (the nominal delay, used by the simulator and for the
 // bench's pseudo-open-loop estimate), commands up to 0.16 rad RMS (0.1 lambda/D, the whole range) per frame and a
 // corrector stroke of 0.32 rad RMS (0.2 lambda/D: enough to cancel a full-range disturbance), camera noise 0.002
-// lambda/D RMS per axis. The common [rdpg] table (kLabRdpg) converts the paper's exploration (sigma0 = 0.3 in SLM units,
-// section 4: "the same hyperparameters") into rad RMS and scales the networks' inputs; everything else is the
+// lambda/D RMS per axis. The common [rdpg] table (kLabRdpg) converts the paper's exploration (sigma0 = 0.3 in SLM
+// units, section 4: "the same hyperparameters") into rad RMS and scales the networks' inputs; everything else is the
 // simulation's.
 
 #include "aorl/lab/lab_presets.hpp"

@@ -176,7 +176,9 @@ bool process_alive(std::int32_t pid) { return pid > 0 && (kill(pid, 0) == 0 || e
 
 template <typename T>
 T saturate(double v) {
-  if (!std::isfinite(v)) return v > 0 ? std::numeric_limits<T>::max() : (v < 0 ? std::numeric_limits<T>::lowest() : T{});
+  if (!std::isfinite(v)) {
+    return v > 0 ? std::numeric_limits<T>::max() : (v < 0 ? std::numeric_limits<T>::lowest() : T{});
+  }
   if constexpr (std::is_floating_point_v<T>) {
     return static_cast<T>(v);
   } else {
@@ -369,13 +371,16 @@ Stream Stream::create(const StreamSpec& spec) {
   if (spec.circular_buffer && spec.shape.size() != 3) {
     fail("stream {}: a temporal circular buffer needs 3 axes (x, y, slices)", spec.name);
   }
-  if (spec.semaphores < 0 || spec.semaphores > 1000) fail("stream {}: {} semaphores (0 to 1000)", spec.name, spec.semaphores);
+  if (spec.semaphores < 0 || spec.semaphores > 1000) {
+    fail("stream {}: {} semaphores (0 to 1000)", spec.name, spec.semaphores);
+  }
   if (spec.keywords < 0 || spec.keywords > 65535) fail("stream {}: {} keywords (0 to 65535)", spec.name, spec.keywords);
 
   const std::uint64_t imagetype = spec.circular_buffer ? (kCircularBuffer | kZAxisTemporal) : kMathData;
   const std::uint64_t data_bytes = nelement * type_size(spec.type);
   const std::uint32_t slices = spec.shape.size() == 3 ? spec.shape[2] : 1;
-  const StreamLayout layout = stream_layout(data_bytes, spec.keywords, spec.semaphores, imagetype, slices, spec.cb_frames);
+  const StreamLayout layout =
+      stream_layout(data_bytes, spec.keywords, spec.semaphores, imagetype, slices, spec.cb_frames);
 
   // Build the new file under a temporary name beside the final one.
   const std::filesystem::path final_path = path_of(spec.name);
@@ -439,7 +444,9 @@ Stream Stream::create(const StreamSpec& spec) {
     reinterpret_cast<std::int32_t*>(s.at(layout.sem_read_pid))[i] = -1;
     reinterpret_cast<std::int32_t*>(s.at(layout.sem_write_pid))[i] = -1;
   }
-  for (int i = 0; i < kProcTraceEntries; ++i) reinterpret_cast<ProcTrace*>(s.at(layout.proc_trace))[i].trigsemindex = -1;
+  for (int i = 0; i < kProcTraceEntries; ++i) {
+    reinterpret_cast<ProcTrace*>(s.at(layout.proc_trace))[i].trigsemindex = -1;
+  }
 
   // The version last: a stream is valid once it carries it. Then publish the file under its name.
   copy_text(md->version, sizeof(md->version), kVersion);
@@ -497,7 +504,9 @@ std::optional<Stream> Stream::try_open(const std::string& name, std::string* why
 
 void Stream::map_file(int fd, std::size_t bytes) {
   void* p = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
-  if (p == MAP_FAILED) fail("stream {}: cannot map {} bytes of {}: {}", name_, bytes, file_.string(), std::strerror(errno));
+  if (p == MAP_FAILED) {
+    fail("stream {}: cannot map {} bytes of {}: {}", name_, bytes, file_.string(), std::strerror(errno));
+  }
   base_ = static_cast<std::uint8_t*>(p);
   mapped_bytes_ = bytes;
 }
@@ -727,7 +736,8 @@ void Stream::publish(const std::byte* raw, std::size_t raw_bytes, std::span<cons
   const auto pid = static_cast<std::int32_t>(::getpid());
   auto* write_pids = reinterpret_cast<std::int32_t*>(at(layout_.sem_write_pid));
   for (int i = 0; i <= semaphores_; ++i) {
-    sem_t* sem = reinterpret_cast<sem_t*>(at(i < semaphores_ ? layout_.semaphores + kSemaphoreBytes * i : layout_.semlog));
+    sem_t* sem =
+        reinterpret_cast<sem_t*>(at(i < semaphores_ ? layout_.semaphores + kSemaphoreBytes * i : layout_.semlog));
     int value = 0;
     sem_getvalue(sem, &value);
     if (value < kSemaphoreMaxValue) {

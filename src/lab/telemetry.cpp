@@ -94,8 +94,8 @@ void EpisodeRecorder::write(const std::filesystem::path& file, const TelemetryHe
 
   // Header: what the episode was.
   auto key_text = [&](const char* key, const std::string& value, const char* comment) {
-    fits_update_key_str(fits.get(), const_cast<char*>(key), const_cast<char*>(value.c_str()), const_cast<char*>(comment),
-                        &status);
+    fits_update_key_str(fits.get(), const_cast<char*>(key), const_cast<char*>(value.c_str()),
+                        const_cast<char*>(comment), &status);
   };
   auto key_double = [&](const char* key, double value, const char* comment) {
     fits_update_key_dbl(fits.get(), const_cast<char*>(key), value, 15, const_cast<char*>(comment), &status);

@@ -249,7 +249,8 @@ std::optional<Figure> rms_vs_frequency(const fs::path& dir, const fs::path& figu
   }
   if (plot.empty()) return std::nullopt;
   const std::string body = "set xlabel 'Vibration frequency (Hz)'\nset ylabel 'Residual RMS ({/Symbol l}/D)'\n";
-  Figure rendered = render_script(figures, "rms_vs_frequency", "Residual RMS vs vibration frequency", body + plot + "\n");
+  Figure rendered =
+      render_script(figures, "rms_vs_frequency", "Residual RMS vs vibration frequency", body + plot + "\n");
   rendered.series = f.series;
   rendered.points = f.points;
   return rendered;

@@ -496,7 +496,8 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   for (torch::nn::Module* m : targets) {
     for (auto& p : m->parameters()) p.set_requires_grad(false);
   }
-  actor_optimizer = std::make_unique<torch::optim::Adam>(actor->parameters(), torch::optim::AdamOptions(config.actor_lr));
+  actor_optimizer =
+      std::make_unique<torch::optim::Adam>(actor->parameters(), torch::optim::AdamOptions(config.actor_lr));
   critic_optimizer =
       std::make_unique<torch::optim::Adam>(critic->parameters(), torch::optim::AdamOptions(config.critic_lr));
   if (twin) {

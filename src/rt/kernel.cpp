@@ -96,8 +96,8 @@ template <typename F>
   for (int k = 0; k < n; ++k) v[k] = f(v[k]);
 }
 
-// z[r] = b[r] + sum_k w[k stride + r] x[k] for the row blocks of NV W rows from r0 on (column-major w): NV accumulator registers stay live over all columns, so w is read once and z written once.
-// Returns the first row not done.
+// z[r] = b[r] + sum_k w[k stride + r] x[k] for the row blocks of NV W rows from r0 on (column-major w): NV accumulator
+// registers stay live over all columns, so w is read once and z written once. Returns the first row not done.
 template <int W, int NV>
 [[gnu::always_inline]] inline int gemv_blocks(int r0, int rows, int cols, int stride, const float* __restrict w,
                                               const float* __restrict x, const float* __restrict b,

@@ -48,7 +48,8 @@ TEST(Cli, EverySubcommandHasHelp) {
 
 TEST(Cli, TuneThenSimulateVibrations) {
   const auto dir = fresh_dir("vib");
-  const CommandResult tune = run_aorl("tune-integrator --scenario vibrations --seconds 0.5 --out " + (dir / "tune").string());
+  const CommandResult tune =
+      run_aorl("tune-integrator --scenario vibrations --seconds 0.5 --out " + (dir / "tune").string());
   ASSERT_EQ(tune.status, 0) << tune.output;
   const auto t = read_json(dir / "tune" / "summary.json");
   const double gain = t.at("gain").get<double>();
@@ -56,8 +57,8 @@ TEST(Cli, TuneThenSimulateVibrations) {
   EXPECT_LT(gain, 0.618);
   EXPECT_GT(t.at("rms").get<double>(), 0.0);
 
-  const CommandResult sim = run_aorl("simulate --scenario vibrations --seconds 1 --seed 4 --gain " + std::to_string(gain) +
-                         " --out " + (dir / "sim").string());
+  const CommandResult sim = run_aorl("simulate --scenario vibrations --seconds 1 --seed 4 --gain " +
+                                     std::to_string(gain) + " --out " + (dir / "sim").string());
   ASSERT_EQ(sim.status, 0) << sim.output;
   const auto s = read_json(dir / "sim" / "summary.json");
   for (const char* key : {"rms", "rms_x", "rms_y", "controller", "gain", "seed", "seconds"}) {

@@ -94,8 +94,9 @@ TEST(CliRuntime, SimulateWithBothRuntimesAgrees) {
               HasSubstr("exported on the fly"));
 
   // The runtime file alone is enough for --runtime rt.
-  const CommandResult file_only = run_aorl("simulate --controller rl --runtime rt --policy " + (policy / "policy.aorlrt").string() +
-                               " --seconds 0.2 --out " + (dir / "rt3").string());
+  const CommandResult file_only =
+      run_aorl("simulate --controller rl --runtime rt --policy " + (policy / "policy.aorlrt").string() +
+               " --seconds 0.2 --out " + (dir / "rt3").string());
   EXPECT_EQ(file_only.status, 0) << file_only.output;
 }
 
@@ -106,8 +107,8 @@ TEST(CliRuntime, EvaluateThroughTheRuntime) {
   const CommandResult rt = run_aorl("evaluate --runtime rt --policy " + policy.string() +
                         " --seconds 0.5 --tune-seconds 0.2 --out " + (dir / "rt").string());
   ASSERT_EQ(rt.status, 0) << rt.output;
-  const CommandResult torch = run_aorl("evaluate --policy " + policy.string() + " --seconds 0.5 --tune-seconds 0.2 --out " +
-                           (dir / "torch").string());
+  const CommandResult torch = run_aorl("evaluate --policy " + policy.string() +
+                                       " --seconds 0.5 --tune-seconds 0.2 --out " + (dir / "torch").string());
   ASSERT_EQ(torch.status, 0) << torch.output;
   const auto a = read_json(dir / "rt" / "summary.json");
   const auto b = read_json(dir / "torch" / "summary.json");
@@ -207,14 +208,14 @@ TEST(CliRuntime, BadInputsAreClearErrors) {
   const CommandResult no_policy = run_aorl("simulate --controller rl --out " + (dir / "x").string());
   EXPECT_EQ(no_policy.status, 2) << no_policy.output;
   EXPECT_THAT(no_policy.output, HasSubstr("--policy"));
-  const CommandResult bad_runtime = run_aorl("simulate --controller rl --runtime onnx --policy " + policy.string() + " --out " +
-                                 (dir / "x").string());
+  const CommandResult bad_runtime = run_aorl("simulate --controller rl --runtime onnx --policy " + policy.string() +
+                                             " --out " + (dir / "x").string());
   EXPECT_NE(bad_runtime.status, 0);
   {
     std::ofstream(policy / "policy.aorlrt") << "not a runtime file";
   }
-  const CommandResult corrupt = run_aorl("simulate --controller rl --runtime rt --policy " + (policy / "policy.aorlrt").string() +
-                             " --out " + (dir / "x").string());
+  const CommandResult corrupt = run_aorl("simulate --controller rl --runtime rt --policy " +
+                                         (policy / "policy.aorlrt").string() + " --out " + (dir / "x").string());
   EXPECT_EQ(corrupt.status, 2) << corrupt.output;
   const CommandResult missing = run_aorl("export --policy " + (dir / "nothing").string());
   EXPECT_EQ(missing.status, 2) << missing.output;

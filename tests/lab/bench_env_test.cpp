@@ -167,7 +167,8 @@ TEST_F(BenchEnvTest, StallPausesTheStepHoldsTheCorrectorAndWritesTheData) {
     integrator.act(obs, previous, action);
     const auto start = std::chrono::steady_clock::now();
     const loop::Step& st = bench.step(action);
-    longest_step_s = std::max(longest_step_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    longest_step_s =
+        std::max(longest_step_s, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     ++steps;
     obs = st.observation;
     previous = st.applied;

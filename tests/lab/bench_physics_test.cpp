@@ -80,7 +80,9 @@ TEST(SlmModel, NonlinearityBendsTheCalibrationCurve) {
   SlmParams bent = linear;
   bent.nonlinearity = 0.2;
   bool clipped = false;
-  auto gain = [&](const SlmParams& p, double w) { return SlmModel(p).shift_lambda_d(w, 0.0, clipped)[0] / (w * p.range_lambda_d); };
+  auto gain = [&](const SlmParams& p, double w) {
+    return SlmModel(p).shift_lambda_d(w, 0.0, clipped)[0] / (w * p.range_lambda_d);
+  };
   EXPECT_NEAR(gain(linear, 0.1), 1.0, 1e-3);
   EXPECT_NEAR(gain(linear, 0.9), 1.0, 1e-3);
   // (u + e u^3) / (1 + e): the small-signal gain is 1 / (1 + e), and it rises towards the window's edge.

@@ -64,7 +64,9 @@ TEST(Experiments, FrequencyListsAndRanges) {
   EXPECT_DOUBLE_EQ(paper[3], 0.3);
   EXPECT_DOUBLE_EQ(paper.back(), 1.8);
   EXPECT_EQ(parse_frequencies("0.5,1.25"), (std::vector<double>{0.5, 1.25}));
-  for (const char* bad : {"1:0:0.1", "0:1:0", "0:1", "a,b", "-1", ""}) EXPECT_THROW(parse_frequencies(bad), Error) << bad;
+  for (const char* bad : {"1:0:0.1", "0:1:0", "0:1", "a,b", "-1", ""}) {
+    EXPECT_THROW(parse_frequencies(bad), Error) << bad;
+  }
 }
 
 }  // namespace

@@ -70,7 +70,8 @@ TEST(TipTiltEnvironment, LagJitterDrawsEachCommandsLagAndNeverGoesBack) {
       last = shown;
       if (t > lag + jitter) ++ages[t - static_cast<int>(shown - 1.0)];
     }
-    // Every age from tau to tau + J occurs, none other. Age tau has probability 1/(J+1) (the newest command came early).
+    // Every age from tau to tau + J occurs, none other. Age tau has probability 1/(J+1) (the newest command
+    // came early).
     ASSERT_EQ(ages.size(), static_cast<std::size_t>(jitter + 1)) << "lag " << lag;
     EXPECT_EQ(ages.begin()->first, lag);
     EXPECT_EQ(ages.rbegin()->first, lag + jitter);

@@ -94,7 +94,8 @@ TEST(Rdpg, BellmanTargetsMatchAHandComputation) {
       if (batch.mask[k][n][0].item<float>() == 0.0F) continue;
       const double r = batch.rewards[k][n][0].item<double>();
       const bool terminal = batch.terminal[k][n][0].item<float>() > 0.5F;
-      const double expected = terminal ? r + gamma * r / (1.0 - gamma) : r + gamma * q_next[static_cast<std::size_t>(k + 1)];
+      const double expected =
+          terminal ? r + gamma * r / (1.0 - gamma) : r + gamma * q_next[static_cast<std::size_t>(k + 1)];
       EXPECT_NEAR(y[k][n][0].item<double>(), expected, 1e-6 + 1e-5 * std::abs(expected)) << n << " " << k;
     }
   }
@@ -227,7 +228,8 @@ TEST(Rdpg, NStepTargetsMatchAHandComputation) {
       EXPECT_NEAR(y[t][n][0].item<double>(), expected, 1e-6 + 1e-5 * std::abs(expected)) << n << " " << t;
     }
   }
-  EXPECT_EQ(shortened, 6);  // the last two frames of each window (the second ends with its episode), or before the terminal
+  // The last two frames of each window (the second ends with its episode), or before the terminal.
+  EXPECT_EQ(shortened, 6);
   // One step differs from three (rewards are not all zero).
   auto one = small();
   Fixture g(one);
@@ -287,7 +289,9 @@ TEST(Rdpg, StoredStatesAreThoseOfCollection) {
   torch::NoGradGuard no_grad;
   auto s = L.actor->lstm->zero_state(1);
   for (int t = 0; t < 20; ++t) {
-    for (int k = 0; k < 8; ++k) EXPECT_NEAR(s.h[0][k].item<float>(), e.actor_h[static_cast<std::size_t>(8 * t + k)], 1e-6);
+    for (int k = 0; k < 8; ++k) {
+      EXPECT_NEAR(s.h[0][k].item<float>(), e.actor_h[static_cast<std::size_t>(8 * t + k)], 1e-6);
+    }
     auto x = torch::zeros({1, 4});
     x[0][0] = e.observations[static_cast<std::size_t>(2 * t)];
     x[0][1] = e.observations[static_cast<std::size_t>(2 * t + 1)];
@@ -490,7 +494,8 @@ TEST(Rdpg, SupervisedCollectionHandsOutOfRangeFramesToTheIntegrator) {
   control::RangeGuard guard({c.supervise_lambda_d, static_cast<std::size_t>(c.supervise_frames)});
   std::int64_t by_integrator = 0, by_policy = 0;
   for (std::int64_t t = 0; t < e.length; ++t) {
-    Eigen::Vector2d o(e.observations[static_cast<std::size_t>(2 * t)], e.observations[static_cast<std::size_t>(2 * t + 1)]);
+    Eigen::Vector2d o(e.observations[static_cast<std::size_t>(2 * t)],
+                      e.observations[static_cast<std::size_t>(2 * t + 1)]);
     const bool engaged = guard.update(o);
     for (int j = 0; j < 2; ++j) {
       const double integrator = c.integrator_gain * units::kRadPerLambdaD * o[j];

@@ -26,10 +26,10 @@ struct Psd {
 
 /// Welch's method: segments of `segment_length` samples (default: min(n, 1024)), Hann window, 50% overlap, one-sided,
 /// scaled so that the integral of the PSD over frequency (sum * df) equals the variance of the (mean-removed) input.
-/// The conventions are those of scipy.signal.welch's defaults: the periodic Hann window w_i = 0.5 - 0.5 cos(2 pi i / L),
-/// each segment's mean removed (detrend "constant"), density scaling 1 / (rate sum w^2), every bin but DC and (for even
-/// L) Nyquist doubled, segments averaged; samples after the last whole segment are not used. `rate_hz` is in Hz, the
-/// frequencies are j rate / L for j = 0 .. L/2. Throws aorl::Error if the series is shorter than the segment.
+/// The conventions are those of scipy.signal.welch's defaults: the periodic Hann window w_i = 0.5 - 0.5 cos(2 pi i /
+/// L), each segment's mean removed (detrend "constant"), density scaling 1 / (rate sum w^2), every bin but DC and (for
+/// even L) Nyquist doubled, segments averaged; samples after the last whole segment are not used. `rate_hz` is in Hz,
+/// the frequencies are j rate / L for j = 0 .. L/2. Throws aorl::Error if the series is shorter than the segment.
 Psd welch_psd(const Eigen::Ref<const Eigen::MatrixXd>& series, double rate_hz, int segment_length = 0);
 
 /// Rejection transfer function of the integrator DM_t = DM_{t-1} + g o_{t-lag} (with o = d - DM):

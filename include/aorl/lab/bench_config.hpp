@@ -64,7 +64,9 @@ struct BenchParams {
   CameraParams camera;
 
   /// The command scale actually used: command_lambda_d_per_unit, or slm.range_lambda_d if that is 0.
-  double command_scale() const { return command_lambda_d_per_unit > 0.0 ? command_lambda_d_per_unit : slm.range_lambda_d; }
+  double command_scale() const {
+    return command_lambda_d_per_unit > 0.0 ? command_lambda_d_per_unit : slm.range_lambda_d;
+  }
 };
 
 /// Reads the [bench] table of `scenario.extra_toml` (defaults when absent); throws aorl::Error naming the key.

@@ -53,7 +53,8 @@ struct EmulatorReport {
 };
 
 /// Creates the streams and runs the bench until options.frames, options.stop or a fatal stream error (aorl::Error).
-EmulatorReport run_emulator(const config::Scenario& scenario, const BenchParams& params, const EmulatorOptions& options);
+EmulatorReport run_emulator(const config::Scenario& scenario, const BenchParams& params,
+                            const EmulatorOptions& options);
 
 /// Number of values in the truth stream, and the index of each.
 inline constexpr int kTruthValues = 12;

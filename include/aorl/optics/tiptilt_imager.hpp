@@ -8,7 +8,8 @@
 //   even grid runs from -num_airy to num_airy - 1/q lambda/D and contains 0;
 // - field E_f(u) = 1/(i lambda f) sum_pupil A(x) exp(i phi(x)) exp(-i 2 pi x.u / (lambda f)) (D/N)^2, f = 1 m;
 //   image = |E_f|^2 * focal pixel area (hcipy's Wavefront.power), rows = y, columns = x; the pixel area is
-//   (lambda f / (D q))^2, so the image, (D/N)^4 / (D q)^2 |sum A exp(i phi) exp(..)|^2, depends on neither lambda nor f;
+//   (lambda f / (D q))^2, so the image, (D/N)^4 / (D q)^2 |sum A exp(i phi) exp(..)|^2, depends on neither
+//   lambda nor f;
 // - tilt a (lambda/D) is the phase phi = 2 pi (a_x x + a_y y) / D.
 // What is not modelled: any aberration other than tip/tilt, polychromatic light, detector pixels or noise (the sensor
 // noise is added to the centre of gravity by the loop), and any temporal effect.
@@ -65,8 +66,8 @@ class TipTiltImager {
   int staircase_steps() const;
 
   /// Computes the focal image for a tilt (lambda/D) and returns it: power per focal pixel in W for a 1 W/m^2 pupil
-  /// field (hcipy's Wavefront.power), rows = y, columns = x. The buffer may be overwritten by the next call of image() or
-  /// centre_of_gravity(). Does not allocate.
+  /// field (hcipy's Wavefront.power), rows = y, columns = x. The buffer may be overwritten by the next call of image()
+  /// or centre_of_gravity(). Does not allocate.
   const Eigen::MatrixXd& image(double tilt_x_lambda_d, double tilt_y_lambda_d);
 
   /// Centre of gravity sum(I u) / sum(I) of the focal image for a tilt (lambda/D), in lambda/D (x, y). Where it is
