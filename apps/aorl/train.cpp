@@ -31,8 +31,8 @@ namespace aorl::cli {
 
 namespace {
 
-// The first logged evaluation (episode RMS, or settled RMS with `settled`) at or below `target` (lambda/D):
-// {iterations, episode, wall_s}, or nulls.
+// A milestone of summary.json (the first evaluation at or below a target, rl::first_evaluated_below):
+// {iterations, episode, wall_s} of `row`, or nulls when there is none.
 nlohmann::json milestone(const rl::EpisodeLog* row) {
   if (row == nullptr) return {{"iterations", nullptr}, {"episode", nullptr}, {"wall_s", nullptr}};
   return {{"iterations", row->iterations}, {"episode", row->episode}, {"wall_s", row->wall_s}};
