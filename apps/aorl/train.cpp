@@ -173,18 +173,18 @@ void add_train(CLI::App& app) {
     train.resume = options->resume;
     // A resumed run of another scenario than DIR/scenario.toml (another preset, file or --set) evaluates on other
     // episodes: its best policy is chosen again from the resumed episode on (the earlier one is kept aside).
-    const std::filesystem::path recorded_scenario = train.output_dir / "scenario.toml";
-    if (train.resumes() && std::filesystem::exists(recorded_scenario)) {
-      const std::vector<std::string> changes = changed_scenario_keys(recorded_scenario, scenario);
-      train.environment_changed = !changes.empty();
-      if (train.environment_changed) {
-        std::printf("resuming with another scenario than the checkpoint's (keys that differ: %s): the best policy is "
-                    "chosen again from here on\n",
-                    fmt::format("{}", fmt::join(changes, ", ")).c_str());
-      }
-    }
     // So does a switch between the simulator and a bench (or another bench) with the same scenario.
     if (train.resumes()) {
+      const std::filesystem::path recorded_scenario = train.output_dir / "scenario.toml";
+      if (std::filesystem::exists(recorded_scenario)) {
+        const std::vector<std::string> changes = changed_scenario_keys(recorded_scenario, scenario);
+        if (!changes.empty()) {
+          train.environment_changed = true;
+          std::printf("resuming with another scenario than the checkpoint's (keys that differ: %s): the best policy "
+                      "is chosen again from here on\n",
+                      fmt::format("{}", fmt::join(changes, ", ")).c_str());
+        }
+      }
       const std::optional<std::string> before = recorded_bench(train.output_dir / kGainSearchFile);
       if (before && *before != options->bench) {
         train.environment_changed = true;

@@ -618,6 +618,7 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   auto states = window_states(batch);
   const auto inputs = batch.inputs.narrow(0, 0, l);  // x_t, t = s .. s+l-1
   const auto count = batch.mask.sum();
+  const auto mean_frames = [&](const torch::Tensor& x) { return (x * batch.mask).sum() / count; };  // in-episode mean
   Losses out;
 
   // targets: y_t = r_{t+1} + gamma Q'(h_{t+1}, pi'(h_{t+1})); a terminal transition is absorbing at its reward.
@@ -657,7 +658,7 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   // critic loss: 1/2 E[(y - Q(h_t, a_t))^2] over the frames inside the episodes.
   auto features = critic->features(inputs, states.critic);
   out.q = critic->head(features, batch.actions);
-  auto half_mse = [&](const torch::Tensor& q) { return 0.5 * ((out.y - q).pow(2) * batch.mask).sum() / count; };
+  auto half_mse = [&](const torch::Tensor& q) { return 0.5 * mean_frames((out.y - q).pow(2)); };
   out.critic_loss = half_mse(out.q);
   if (twin) {
     out.critic_loss = out.critic_loss + half_mse(twin->head(twin->features(inputs, states.twin), batch.actions));
@@ -666,10 +667,9 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   // actor loss: -E[Q(h_t, pi(h_t))] through the critic's head only (its LSTM features do not depend on a_t).
   auto pi = actor->forward(inputs, states.actor);
   auto q_pi = critic->head(features.detach(), pi);
-  out.actor_loss = -(q_pi * batch.mask).sum() / count;
+  out.actor_loss = -mean_frames(q_pi);
   if (config.bc_weight > 0.0) {
     // TD3+BC: -E[Q] / E|Q| + w E[(pi - a_int)^2] / E[a_int^2], both scales taken without gradient.
-    auto mean_frames = [&](const torch::Tensor& x) { return (x * batch.mask).sum() / count; };
     auto a_int = integrator_command(inputs);
     auto q_scale = mean_frames(q_pi.abs()).detach().clamp_min(1e-12);
     auto a_scale = mean_frames(a_int.pow(2).sum(2, true)).clamp_min(1e-30);

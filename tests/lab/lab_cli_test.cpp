@@ -131,12 +131,13 @@ TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
                          "--stall-after", "2800", "--stall-seconds", "1"},
                         dir_ / "emulator.log");
   const auto train = dir_ / "train";
-  const auto r = run_aorl("train --scenario lab-vibrations --set loop.episode_length=100 --set bench.timeout_s=0.2 "
-                          "--bench " + prefix +
-                          " --episodes 3 --tune-seconds 5 --rdpg warmup_episodes=1 --rdpg train_steps_per_episode=4"
-                          " --rdpg batch_size=4 --rdpg sequence_length=10 --rdpg burn_in=5 --rdpg eval_every=3"
-                          " --rdpg eval_episodes=1 --rdpg critic_warmup_steps=0 --rdpg pretrain_steps=10 --out " +
-                          train.string());
+  // A short training of lab-vibrations; the episodes and where it runs are added.
+  const std::string train_args =
+      "train --scenario lab-vibrations --set loop.episode_length=100 --set bench.timeout_s=0.2 --tune-seconds 5"
+      " --rdpg warmup_episodes=1 --rdpg train_steps_per_episode=4 --rdpg batch_size=4 --rdpg sequence_length=10"
+      " --rdpg burn_in=5 --rdpg eval_every=3 --rdpg eval_episodes=1 --rdpg critic_warmup_steps=0"
+      " --rdpg pretrain_steps=10 --out " + train.string();
+  const auto r = run_aorl(train_args + " --bench " + prefix + " --episodes 3");
   ASSERT_EQ(r.status, 0) << r.output;
   std::ifstream in(train / "summary.json");
   const nlohmann::json summary = nlohmann::json::parse(in);
@@ -163,12 +164,7 @@ TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
   EXPECT_THAT(gain.at("inputs").at("bench_keywords").dump(), HasSubstr("DLYDWELL = 1"));
 
   // The run resumed in the simulator, same scenario: another environment, so the best policy is chosen again.
-  const auto resumed =
-      run_aorl("train --scenario lab-vibrations --set loop.episode_length=100 --set bench.timeout_s=0.2 --episodes 4"
-               " --tune-seconds 5 --rdpg warmup_episodes=1 --rdpg train_steps_per_episode=4 --rdpg batch_size=4"
-               " --rdpg sequence_length=10 --rdpg burn_in=5 --rdpg eval_every=3 --rdpg eval_episodes=1"
-               " --rdpg critic_warmup_steps=0 --rdpg pretrain_steps=10 --no-report --resume --out " +
-               train.string());
+  const auto resumed = run_aorl(train_args + " --episodes 4 --no-report --resume");
   ASSERT_EQ(resumed.status, 0) << resumed.output;
   EXPECT_THAT(resumed.output, HasSubstr("resuming on another environment than the checkpoint's (the bench " + prefix +
                                         " before, the simulator now)"));
