@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
+#include <stdexcept>
 #include <vector>
 
 #include "aorl/analysis/statistics.hpp"
@@ -144,23 +146,71 @@ void warn_if_few_draws(const config::Scenario& scenario, std::size_t frames, con
                frames, (frames + every - 1) / every, every, remedy);
 }
 
+namespace {
+
+// A search's RMS values in JSON, where an unstable gain's infinite RMS is null.
+std::vector<double> rms_values_from(const nlohmann::json& values) {
+  std::vector<double> out;
+  for (const nlohmann::json& v : values) {
+    out.push_back(v.is_null() ? std::numeric_limits<double>::infinity() : v.get<double>());
+  }
+  return out;
+}
+
+// The runs of an interrupted search recorded in `file` (kGainSearchPartialFile), if it was a search of `inputs`; none
+// otherwise, and what was found is said.
+control::GainSearch interrupted_runs(const std::filesystem::path& file, const nlohmann::json& inputs) {
+  control::GainSearch done;
+  try {
+    std::ifstream in(file);
+    const nlohmann::json found = nlohmann::json::parse(in);
+    if (found.at("inputs") != inputs) {
+      std::printf("%s is of another search: its runs are not reused\n", file.string().c_str());
+      return {};
+    }
+    done.gains = found.at("gains").get<std::vector<double>>();
+    done.rms_values = rms_values_from(found.at("rms_values"));
+    if (done.gains.size() != done.rms_values.size()) throw std::runtime_error("as many gains as RMS values expected");
+  } catch (const std::exception& e) {
+    std::printf("%s unreadable (%s): its runs are not reused\n", file.string().c_str(), e.what());
+    return {};
+  }
+  std::printf("reusing the %zu runs of an interrupted gain search recorded in %s\n", done.gains.size(),
+              file.string().c_str());
+  return done;
+}
+
+// The search on `run` (see recorded_gain_search). On a bench, every run made is added to `partial` (with the runs of
+// `done`, reused) as it ends.
 control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
-                              std::uint64_t seed) {
+                              std::uint64_t seed, const nlohmann::json& inputs, const control::GainSearch& done,
+                              const std::filesystem::path& partial) {
   const double seconds = tune_seconds_for(scenario, tune_seconds, run.bench != nullptr);
   const std::size_t frames = frames_for(scenario, seconds);
   warn_if_few_draws(scenario, frames, "give a longer --tune-seconds, or --gain G");
   if (!run.bench) return control::tune_integrator(scenario, seconds, seed);
   // On a bench each run takes `seconds` of real time (less for an emulator in lockstep): the progress line counts the
-  // runs and extrapolates the time left from those done.
+  // runs and extrapolates the time left from those made now.
   const auto started = std::chrono::steady_clock::now();
-  const auto on_run = [started](std::size_t k, std::size_t runs, double gain, double rms) {
+  control::GainSearch measured = done;
+  std::size_t made = 0;
+  const auto on_run = [&](std::size_t k, std::size_t runs, double gain, double rms) {
+    measured.gains.push_back(gain);
+    measured.rms_values.push_back(rms);
+    analysis::write_json(partial, {{"gains", measured.gains},
+                                   {"rms_values", measured.rms_values},
+                                   {"inputs", inputs},
+                                   {"units", {{"rms", "lambda/D"}, {"seconds_per_gain", "s"}}}});
+    ++made;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     progress_line(fmt::format("tuning the integrator gain on the bench: run {} of {} (g = {:.3f}: {:.4f} lambda/D), "
                               "about {:.0f} s left",
-                              k, runs, gain, rms, elapsed / static_cast<double>(k) * static_cast<double>(runs - k)));
+                              k, runs, gain, rms, elapsed / static_cast<double>(made) * static_cast<double>(runs - k)));
   };
-  return lab::tune_integrator_on(*run.env, frames, seed, on_run);
+  return lab::tune_integrator_on(*run.env, frames, seed, done, on_run);
 }
+
+}  // namespace
 
 control::GainSearch recorded_gain_search(const RunEnvironment& run, const config::Scenario& scenario,
                                          double tune_seconds, std::uint64_t seed, const std::filesystem::path& record,
@@ -192,7 +242,7 @@ control::GainSearch recorded_gain_search(const RunEnvironment& run, const config
         search.gain = found.at("gain").get<double>();
         search.rms = found.at("rms").get<double>();
         search.gains = found.at("gains").get<std::vector<double>>();
-        search.rms_values = found.at("rms_values").get<std::vector<double>>();
+        search.rms_values = rms_values_from(found.at("rms_values"));
         std::printf("integrator gain %.3f from %s (the same search, recorded)\n", search.gain,
                     earlier.string().c_str());
         if (record != earlier) write_record(found);
@@ -208,8 +258,13 @@ control::GainSearch recorded_gain_search(const RunEnvironment& run, const config
       std::printf("%s unreadable (%s): searching again\n", earlier.string().c_str(), e.what());
     }
   }
+  // On a bench the search is minutes of real time: its runs are recorded as they end, and the same search started
+  // again after an interruption goes on from there.
+  const std::filesystem::path partial = record.parent_path() / kGainSearchPartialFile;
+  const control::GainSearch done =
+      run.bench && std::filesystem::exists(partial) ? interrupted_runs(partial, inputs) : control::GainSearch{};
   progress_line("tuning the integrator gain...");
-  const control::GainSearch search = tune_gain(run, scenario, tune_seconds, seed);
+  const control::GainSearch search = tune_gain(run, scenario, tune_seconds, seed, inputs, done, partial);
   progress_done();
   write_record({{"gain", search.gain},
                 {"rms", search.rms},
@@ -217,6 +272,8 @@ control::GainSearch recorded_gain_search(const RunEnvironment& run, const config
                 {"rms_values", search.rms_values},
                 {"inputs", inputs},
                 {"units", {{"rms", "lambda/D"}, {"seconds_per_gain", "s"}}}});
+  std::error_code ignored;
+  std::filesystem::remove(partial, ignored);
   return search;
 }
 

@@ -86,20 +86,21 @@ void add_id_seconds_option(CLI::App& app, double& seconds);
 /// The length of the identification run, s: `requested`, or the default above for 0.
 double id_seconds_for(const config::Scenario& scenario, double requested);
 
-/// The optimal integrator gain for `run`: searched on the bench itself (lab::tune_integrator_on, tune_seconds_for()
-/// of frames per gain, RMS of the measured COG), else in the simulator (control::tune_integrator).
-control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
-                              std::uint64_t seed);
-
 /// The file a gain search is recorded in, in a run's folder.
 inline constexpr const char* kGainSearchFile = "gain_search.json";
+/// The runs of a bench's gain search so far, beside kGainSearchFile while the search runs (removed when it ends).
+inline constexpr const char* kGainSearchPartialFile = "gain_search.partial.json";
 
-/// tune_gain(), recorded in `record` (kGainSearchFile: the gain, its RMS, every gain tried, and what the search ran on:
-/// the scenario, the bench's prefix and COG keywords ("" and none for the simulator), seconds per gain, seed). A record
-/// `earlier` ("" for none) of the same search, with the same inputs, is read instead of searching again: a resumed
-/// training keeps the reference integrator it started with, and `aorl evaluate` takes its policy's training's search
-/// when it would run the same one (on a bench a search takes 28 runs of real time, and its result is noisy). Prints
-/// which it did and, for a record of another search, which inputs differ.
+/// The optimal integrator gain for `run`, recorded in `record` (kGainSearchFile: the gain, its RMS, every gain tried,
+/// and what the search ran on: the scenario, the bench's prefix and COG keywords ("" and none for the simulator),
+/// seconds per gain, seed). Searched on the bench itself (lab::tune_integrator_on, tune_seconds_for() of frames per
+/// gain, RMS of the measured COG), else in the simulator (control::tune_integrator). A record `earlier` ("" for none)
+/// of the same search, with the same inputs, is read instead of searching again: a resumed training keeps the
+/// reference integrator it started with, and `aorl evaluate` takes its policy's training's search when it would run
+/// the same one (on a bench a search takes 28 runs of real time, and its result is noisy). On a bench every run is
+/// added to kGainSearchPartialFile beside `record` as it ends, and the same search started again reuses those runs
+/// (an interrupted search loses at most the run it was in). Prints which it did and, for a record of another search,
+/// which inputs differ.
 control::GainSearch recorded_gain_search(const RunEnvironment& run, const config::Scenario& scenario,
                                          double tune_seconds, std::uint64_t seed, const std::filesystem::path& record,
                                          const std::filesystem::path& earlier);

@@ -81,9 +81,9 @@ void add_simulate(CLI::App& app) {
     } else if (options->controller == "integrator") {
       gain = options->gain;
       if (gain < 0.0) {
-        progress_line("tuning the integrator gain...");
-        gain = tune_gain(environment, scenario, options->tune_seconds, options->seed).gain;
-        progress_done();
+        gain = recorded_gain_search(environment, scenario, options->tune_seconds, options->seed, dir / kGainSearchFile,
+                                    {})
+                   .gain;
       }
       controller = std::make_unique<control::Integrator>(gain, options->leak);
     } else if (options->controller == "lqg" || options->controller == "predictive") {

@@ -81,20 +81,30 @@ int ChildProcess::stop(double grace_s) {
 }
 
 control::GainSearch tune_integrator_on(
-    loop::Environment& env, std::size_t frames, std::uint64_t seed,
+    loop::Environment& env, std::size_t frames, std::uint64_t seed, const control::GainSearch& done,
     const std::function<void(std::size_t run, std::size_t runs, double gain, double rms)>& on_run, double max_gain,
     double step) {
+  if (done.gains.size() != done.rms_values.size()) {
+    fail("gain search: {} gains but {} RMS values to resume from", done.gains.size(), done.rms_values.size());
+  }
   control::GainSearch result;
   std::vector<double> coarse_gains;
   for (int i = 1; step * i <= max_gain + 1e-12; ++i) coarse_gains.push_back(step * i);
   std::size_t runs = coarse_gains.size() + 8;  // the fine scan's count is known once the coarse one has run
   auto evaluate = [&](double gain) {
-    control::Integrator integrator(gain, 0.0, env.action_size());
-    const loop::Telemetry t = loop::run_closed_loop(env, integrator, seed, frames);
-    const double value = analysis::rms(t.observation).total;
+    // A gain measured before the interruption (the same expression gives the same double) is taken as it was.
+    const auto it = std::find(done.gains.begin(), done.gains.end(), gain);
+    double value = 0.0;
+    if (it != done.gains.end()) {
+      value = done.rms_values[static_cast<std::size_t>(it - done.gains.begin())];
+    } else {
+      control::Integrator integrator(gain, 0.0, env.action_size());
+      const loop::Telemetry t = loop::run_closed_loop(env, integrator, seed, frames);
+      value = analysis::rms(t.observation).total;
+    }
     result.gains.push_back(gain);
     result.rms_values.push_back(std::isfinite(value) ? value : std::numeric_limits<double>::infinity());
-    if (on_run) on_run(result.gains.size(), runs, gain, value);
+    if (on_run && it == done.gains.end()) on_run(result.gains.size(), runs, gain, value);
   };
   for (double g : coarse_gains) evaluate(g);
   auto best = [&] {

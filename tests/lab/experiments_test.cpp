@@ -25,7 +25,7 @@ TEST(Experiments, GainSearchOnAnEnvironmentFindsTheSimulatorsOptimum) {
     run_counts.push_back(runs);
     reported.push_back(gain + rms);
   };
-  const control::GainSearch search = tune_integrator_on(env, 500, 3, on_run, 0.6);
+  const control::GainSearch search = tune_integrator_on(env, 500, 3, {}, on_run, 0.6);
   EXPECT_NEAR(search.gain, reference.gain, 0.011);
   EXPECT_NEAR(search.rms, reference.rms, 0.02 * reference.rms);
   EXPECT_TRUE(std::is_sorted(search.gains.begin(), search.gains.end()));
@@ -38,6 +38,42 @@ TEST(Experiments, GainSearchOnAnEnvironmentFindsTheSimulatorsOptimum) {
   for (std::size_t k = 0; k < search.gains.size(); ++k) {
     EXPECT_NE(std::find(reported.begin(), reported.end(), search.gains[k] + search.rms_values[k]), reported.end());
   }
+}
+
+TEST(Experiments, GainSearchGoesOnFromTheRunsOfAnInterruptedOne) {
+  config::Scenario s = config::load_scenario("vibrations", {"sensor.model=\"linear\""});
+  s.loop.episode_length = 300;
+  loop::TipTiltEnvironment env(s);
+  // The full search, its runs in the order they were made.
+  control::GainSearch made;
+  const auto record = [&made](std::size_t, std::size_t, double gain, double rms) {
+    made.gains.push_back(gain);
+    made.rms_values.push_back(rms);
+  };
+  const control::GainSearch full = tune_integrator_on(env, 300, 3, {}, record, 0.6);
+  ASSERT_EQ(made.gains.size(), full.gains.size());
+  // Interrupted after 5 runs, with their RMS marked (doubled) so that the result shows they were reused, not re-run.
+  control::GainSearch done;
+  for (std::size_t k = 0; k < 5; ++k) {
+    done.gains.push_back(made.gains[k]);
+    done.rms_values.push_back(2.0 * made.rms_values[k]);
+  }
+  std::vector<std::size_t> numbers;
+  const auto on_run = [&numbers](std::size_t run, std::size_t, double, double) { numbers.push_back(run); };
+  const control::GainSearch resumed = tune_integrator_on(env, 300, 3, done, on_run, 0.6);
+  // Only the runs left were made, numbered after the reused ones.
+  ASSERT_EQ(numbers.size(), full.gains.size() - 5);
+  EXPECT_EQ(numbers.front(), 6u);
+  EXPECT_EQ(numbers.back(), full.gains.size());
+  ASSERT_EQ(resumed.gains, full.gains);
+  for (std::size_t k = 0; k < full.gains.size(); ++k) {
+    const bool reused = std::find(done.gains.begin(), done.gains.end(), full.gains[k]) != done.gains.end();
+    // The simulator with one seed repeats a run exactly.
+    EXPECT_EQ(resumed.rms_values[k], (reused ? 2.0 : 1.0) * full.rms_values[k]) << "gain " << full.gains[k];
+  }
+  EXPECT_EQ(resumed.gain, full.gain);  // the low gains reused (doubled) were not the best
+  done.rms_values.pop_back();
+  EXPECT_THROW(tune_integrator_on(env, 300, 3, done, {}, 0.6), Error);
 }
 
 TEST(Experiments, SweepScenarioHasOneVibrationOrNone) {

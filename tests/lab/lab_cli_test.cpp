@@ -119,6 +119,51 @@ TEST_F(LabCli, SimulateOnTheEmulatorRecordsTheBenchAndItsTelemetry) {
   EXPECT_EQ(emulator.stop(), 0);
 }
 
+// A gain search on a bench records its runs as they end; the same command after an interruption reuses them.
+TEST_F(LabCli, GainSearchOnTheBenchGoesOnFromTheRunsOfAnInterruptedOne) {
+  const std::string prefix = unique("gs_");
+  ChildProcess emulator(AORL_BINARY, {"bench-emulator", "--scenario", "lab-powerlaw", "--prefix", prefix, "--lockstep"},
+                        dir_ / "emulator.log");
+  const auto out = dir_ / "sim";
+  const std::string command = "simulate --scenario lab-powerlaw --bench " + prefix +
+                              " --tune-seconds 3 --seconds 3 --seed 3 --out " + out.string();
+  const auto first = run_aorl(command);
+  ASSERT_EQ(first.status, 0) << first.output;
+  EXPECT_FALSE(std::filesystem::exists(out / "gain_search.partial.json"));  // removed once the search ends
+  std::ifstream in(out / "gain_search.json");
+  const nlohmann::json full = nlohmann::json::parse(in);
+  const auto gains = full.at("gains").get<std::vector<double>>();
+  ASSERT_GT(gains.size(), 20u);
+
+  // As if interrupted after the first 4 runs (the coarse scan's lowest gains), with their RMS marked (x10).
+  nlohmann::json partial{{"inputs", full.at("inputs")}, {"gains", nlohmann::json::array()},
+                         {"rms_values", nlohmann::json::array()}};
+  for (std::size_t k = 0; k < 4; ++k) {
+    partial["gains"].push_back(gains[k]);
+    partial["rms_values"].push_back(10.0 * full.at("rms_values")[k].get<double>());
+  }
+  analysis::write_json(out / "gain_search.partial.json", partial);
+  const auto again = run_aorl(command);
+  ASSERT_EQ(again.status, 0) << again.output;
+  EXPECT_THAT(again.output, HasSubstr("reusing the 4 runs of an interrupted gain search recorded in"));
+  std::ifstream in2(out / "gain_search.json");
+  const nlohmann::json resumed = nlohmann::json::parse(in2);
+  EXPECT_EQ(resumed.at("gains").get<std::vector<double>>(), gains);
+  for (std::size_t k = 0; k < 4; ++k) EXPECT_EQ(resumed.at("rms_values")[k], partial.at("rms_values")[k]);
+  EXPECT_FALSE(std::filesystem::exists(out / "gain_search.partial.json"));
+
+  // Runs of another search (here another seed) are not reused.
+  partial["inputs"]["seed"] = 4;
+  analysis::write_json(out / "gain_search.partial.json", partial);
+  const auto other = run_aorl(command);
+  ASSERT_EQ(other.status, 0) << other.output;
+  EXPECT_THAT(other.output, HasSubstr("gain_search.partial.json is of another search: its runs are not reused"));
+  std::ifstream in3(out / "gain_search.json");
+  const nlohmann::json searched = nlohmann::json::parse(in3);
+  for (std::size_t k = 0; k < 4; ++k) EXPECT_NE(searched.at("rms_values")[k], partial.at("rms_values")[k]);
+  EXPECT_EQ(emulator.stop(), 0);
+}
+
 // Training and evaluation over the streams, as on a real bench: every collected episode is recorded, the report is
 // rendered at the end of train (and not with --no-report).
 TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
