@@ -176,9 +176,9 @@ std::vector<EpisodeLog> parse_log(const std::string& text, const std::filesystem
     std::stringstream cells(line);
     std::string cell;
     while (std::getline(cells, cell, ',')) f.push_back(cell);
-    // 16 fields, wall_s last; 15 in checkpoints written before the supervised-frames column (0), 14 before the
-    // settled evaluation column (-1, "not measured").
-    if (f.size() < 14 || f.size() > 16) fail("{}: corrupt training log in checkpoint", file.string());
+    // 17 fields, wall_s last; 16 in checkpoints written before the bc_distance column (-1, "not measured"), 15 before
+    // the supervised-frames column (0), 14 before the settled evaluation column (-1).
+    if (f.size() < 14 || f.size() > 17) fail("{}: corrupt training log in checkpoint", file.string());
     const bool settled = f.size() >= 15;
     EpisodeLog r;
     try {
@@ -196,7 +196,8 @@ std::vector<EpisodeLog> parse_log(const std::string& text, const std::filesystem
       r.q_mean = std::stod(f[11]);
       r.eval_rms_lambda_d = std::stod(f[12]);
       if (settled) r.eval_settled_rms_lambda_d = std::stod(f[13]);
-      if (f.size() == 16) r.supervised_frames = std::stoll(f[14]);
+      if (f.size() >= 16) r.supervised_frames = std::stoll(f[14]);
+      if (f.size() == 17) r.bc_distance = std::stod(f[15]);
       r.wall_s = std::stod(f.back());
     } catch (const std::exception&) {
       fail("{}: corrupt training log in checkpoint", file.string());

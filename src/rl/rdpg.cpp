@@ -383,7 +383,7 @@ void configure_runtime(int threads) {
 
 std::string episode_log_header() {
   return "episode,iterations,train_steps,collector,sigma_rad,length,runaway,rms_lambda_d,return,critic_loss,"
-         "actor_loss,q_mean,eval_rms_lambda_d,eval_settled_rms_lambda_d,supervised_frames,wall_s";
+         "actor_loss,q_mean,eval_rms_lambda_d,eval_settled_rms_lambda_d,supervised_frames,bc_distance,wall_s";
 }
 
 const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log, std::int64_t since_episode) {
@@ -406,10 +406,10 @@ const EpisodeLog* first_evaluated_below(const std::vector<EpisodeLog>& log, doub
 
 std::string episode_log_row(const EpisodeLog& r) {
   // Shortest round-trip form of every number, so that the log restored from a checkpoint is exact.
-  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", r.episode, r.iterations, r.train_steps,
+  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", r.episode, r.iterations, r.train_steps,
                      r.collector, r.sigma_rad, r.length, r.runaway ? 1 : 0, r.rms_lambda_d, r.episode_return,
                      r.critic_loss, r.actor_loss, r.q_mean, r.eval_rms_lambda_d, r.eval_settled_rms_lambda_d,
-                     r.supervised_frames, r.wall_s);
+                     r.supervised_frames, r.bc_distance, r.wall_s);
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -686,6 +686,7 @@ TrainStepStats Rdpg::update(const SequenceBatch& batch, bool update_actor) {
   stats.critic_loss = L.critic_loss.item<double>();
   stats.actor_loss = L.actor_loss.item<double>();
   stats.q_mean = (L.q * batch.mask).sum().item<double>() / batch.mask.sum().item<double>();
+  if (L.bc_distance.defined()) stats.bc_distance = L.bc_distance.item<double>();
   if (!std::isfinite(stats.critic_loss) || !std::isfinite(stats.actor_loss)) {
     fail("non-finite loss (critic {}, actor {}) at training step {} (episode {}); training stopped before the "
          "update",
@@ -802,18 +803,20 @@ EpisodeLog Rdpg::train_episode() {
 
   // train: critic, actor and targets on sampled windows
   if (warm) {
-    double critic_loss = 0.0, actor_loss = 0.0, q_mean = 0.0;
+    double critic_loss = 0.0, actor_loss = 0.0, q_mean = 0.0, bc_distance = 0.0;
     for (std::int64_t j = 0; j < config.train_steps_per_episode; ++j) {
       const auto stats = update(sample(), actor_learns_at(counters.train_steps));
       counters.train_steps += 1;
       critic_loss += stats.critic_loss;
       actor_loss += stats.actor_loss;
       q_mean += stats.q_mean;
+      bc_distance += stats.bc_distance;
     }
     const double n = std::max<double>(1.0, static_cast<double>(config.train_steps_per_episode));
     row.critic_loss = critic_loss / n;
     row.actor_loss = actor_loss / n;
     row.q_mean = q_mean / n;
+    if (config.bc_weight > 0.0 && config.train_steps_per_episode > 0) row.bc_distance = bc_distance / n;
   }
 
   // evaluate (not an actor that is still its random initialization: during the warm-up before any pre-training or

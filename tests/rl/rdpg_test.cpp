@@ -1,5 +1,6 @@
 #include "aorl/rl/rdpg.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -416,6 +417,29 @@ TEST(Rdpg, BehaviourCloningPullsTheActorTowardTheIntegrator) {
   const double after = f.learner.losses(batch).bc_distance.item<double>();
   EXPECT_LT(after, 0.1 * before) << before << " -> " << after;
   EXPECT_LT(after, 0.1);
+}
+
+TEST(Rdpg, BehaviourCloningDistanceIsInTheTrainingLog) {
+  // A step reports the distance of its losses; an episode's row the mean over its steps; -1 without the term.
+  auto c = small();
+  c.bc_weight = 0.5;
+  c.integrator_gain = 0.4;
+  Fixture f(c);
+  auto batch = f.learner.replay.make_batch({{0, 10}, {1, 20}, {3, 2}}, 6, 0);
+  const double distance = f.learner.losses(batch).bc_distance.item<double>();
+  EXPECT_EQ(f.learner.update(batch, true).bc_distance, distance);
+  EXPECT_EQ(f.learner.train_episode().bc_distance, -1.0);  // the first of two warm-up episodes: no training step
+  const EpisodeLog row = f.learner.train_episode();
+  EXPECT_EQ(row.train_steps, c.train_steps_per_episode);
+  EXPECT_GT(row.bc_distance, 0.0);
+  const std::string line = episode_log_row(row);
+  EXPECT_NE(line.find(fmt::format(",{},{}", row.bc_distance, row.wall_s)), std::string::npos) << line;
+
+  c.bc_weight = 0.0;
+  Fixture plain(c);
+  EXPECT_EQ(plain.learner.update(batch, true).bc_distance, -1.0);
+  plain.learner.train_episode();
+  EXPECT_EQ(plain.learner.train_episode().bc_distance, -1.0);
 }
 
 TEST(Rdpg, UpdateMovesEachNetworkByItsOwnLossOnly) {

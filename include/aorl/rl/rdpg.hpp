@@ -171,6 +171,7 @@ struct TrainStepStats {
   double critic_loss = 0.0;  ///< 1/2 mean (y - Q)^2.
   double actor_loss = 0.0;   ///< -mean Q(h, pi(h)).
   double q_mean = 0.0;       ///< mean Q(h_t, a_t).
+  double bc_distance = -1.0; ///< Losses::bc_distance; -1 without the cloning term (bc_weight = 0).
 };
 
 /// One row of the training log, per collected episode.
@@ -191,6 +192,9 @@ struct EpisodeLog {
   double eval_settled_rms_lambda_d = -1.0;  ///< The same after the first eval_settle_frames of each episode.
   double wall_s = 0.0;           ///< Wall time since the start of training (resumed runs continue the count).
   std::int64_t supervised_frames = 0;  ///< Frames of this episode driven by the integrator (supervise_lambda_d).
+  /// Mean over this episode's training steps of the actor's normalised distance to the integrator (bc_weight's term,
+  /// Losses::bc_distance); -1 without that term or without training steps.
+  double bc_distance = -1.0;
 };
 
 /// CSV header and row of EpisodeLog.
