@@ -90,7 +90,8 @@ std::vector<std::string> changed_scenario_keys(const std::filesystem::path& reco
     const std::string key = line.substr(0, line.find(" ="));
     if (std::find(keys.begin(), keys.end(), key) == keys.end()) keys.push_back(key);
   }
-  if (keys.empty()) keys.push_back("(the order of array entries)");
+  // Only tables without keys (e.g. an added empty array entry) differ.
+  if (keys.empty()) keys.push_back("(a table or array entry without keys)");
   return keys;
 }
 

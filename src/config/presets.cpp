@@ -56,7 +56,8 @@ amplitude = 0.125
 )toml";
 
 constexpr const char* kPowerLaw = R"toml(name = "powerlaw"
-description = "Temporal power law f^-8/3 above 2 Hz on both axes, 1 lambda/D RMS, new 500 ms realization per episode (paper section 3.2)"
+description = """Temporal power law f^-8/3 above 2 Hz on both axes, 1 lambda/D RMS, new 500 ms realization per \
+  episode (paper section 3.2)"""
 
 [loop]
 rate_hz = 1000.0
@@ -71,7 +72,8 @@ rms = 1.0
 
 // The paper's lab experiment of section 4.3 in simulation: an 18 Hz loop with 2 frames of lag (the lab had 2-3).
 constexpr const char* kVaryingVibration = R"toml(name = "varying-vibration"
-description = "One x vibration, amplitude U(0,1) lambda/D, frequency U(0,1.8) Hz, redrawn every 500 frames, 18 Hz loop (paper section 4.3)"
+description = """One x vibration, amplitude U(0,1) lambda/D, frequency U(0,1.8) Hz, redrawn every 500 frames, 18 Hz \
+  loop (paper section 4.3)"""
 
 [loop]
 rate_hz = 18.0

@@ -23,7 +23,8 @@ namespace {
 // 13/37/91 Hz become about 0.4/1.1/2.5 Hz (x) and 11/43/87 Hz about 0.35/1.3/2.4 Hz (y). The amplitudes halve with
 // frequency as in the simulation preset and add up to 0.07 lambda/D, inside the SLM's range.
 constexpr const char* kLabVibrations = R"toml(name = "lab-vibrations"
-description = "Lab bench (paper section 4.2): three vibrations per axis shown by the SLM, x 0.4/1.1/2.5 Hz, y 0.35/1.3/2.4 Hz, 18 Hz, delay 2-3 frames, b = 0.05 lambda/D"
+description = """Lab bench (paper section 4.2): three vibrations per axis shown by the SLM, x 0.4/1.1/2.5 Hz, y \
+  0.35/1.3/2.4 Hz, 18 Hz, delay 2-3 frames, b = 0.05 lambda/D"""
 
 [loop]
 rate_hz = 18.0
@@ -74,7 +75,8 @@ amplitude = 0.01
 // episode, as 2 Hz is for the simulation's 500 ms episodes). 0.025 lambda/D RMS per axis keeps three sigma inside the
 // SLM's range.
 constexpr const char* kLabPowerLaw = R"toml(name = "lab-powerlaw"
-description = "Lab bench (paper section 4.4): temporal power law f^-8/3 on both axes, 0.025 lambda/D RMS, new realization per 500-frame episode, 18 Hz, delay 2-3 frames, b = 0.05 lambda/D"
+description = """Lab bench (paper section 4.4): temporal power law f^-8/3 on both axes, 0.025 lambda/D RMS, new \
+  realization per 500-frame episode, 18 Hz, delay 2-3 frames, b = 0.05 lambda/D"""
 
 [loop]
 rate_hz = 18.0
@@ -98,7 +100,8 @@ rms = 0.025
 
 // The paper's amplitude "between 0 and 1" is in SLM units, 1 being the full range (0.1 lambda/D).
 constexpr const char* kLabVaryingVibration = R"toml(name = "lab-varying-vibration"
-description = "Lab bench (paper section 4.3): one x vibration, amplitude U(0, 0.1) lambda/D (0-1 SLM units), frequency U(0, 1.8) Hz, redrawn every 500 frames, 18 Hz, delay 2-3 frames, b = 0.05 lambda/D"
+description = """Lab bench (paper section 4.3): one x vibration, amplitude U(0, 0.1) lambda/D (0-1 SLM units), \
+  frequency U(0, 1.8) Hz, redrawn every 500 frames, 18 Hz, delay 2-3 frames, b = 0.05 lambda/D"""
 
 [loop]
 rate_hz = 18.0
