@@ -127,11 +127,14 @@ TEST_F(LabCli, GainSearchOnTheBenchGoesOnFromTheRunsOfAnInterruptedOne) {
   const auto out = dir_ / "sim";
   const std::string command = "simulate --scenario lab-powerlaw --bench " + prefix +
                               " --tune-seconds 3 --seconds 3 --seed 3 --out " + out.string();
+  const auto recorded = [&out] {
+    std::ifstream in(out / "gain_search.json");
+    return nlohmann::json::parse(in);
+  };
   const auto first = run_aorl(command);
   ASSERT_EQ(first.status, 0) << first.output;
   EXPECT_FALSE(std::filesystem::exists(out / "gain_search.partial.json"));  // removed once the search ends
-  std::ifstream in(out / "gain_search.json");
-  const nlohmann::json full = nlohmann::json::parse(in);
+  const nlohmann::json full = recorded();
   const auto gains = full.at("gains").get<std::vector<double>>();
   ASSERT_GT(gains.size(), 20u);
 
@@ -146,8 +149,7 @@ TEST_F(LabCli, GainSearchOnTheBenchGoesOnFromTheRunsOfAnInterruptedOne) {
   const auto again = run_aorl(command);
   ASSERT_EQ(again.status, 0) << again.output;
   EXPECT_THAT(again.output, HasSubstr("reusing the 4 runs of an interrupted gain search recorded in"));
-  std::ifstream in2(out / "gain_search.json");
-  const nlohmann::json resumed = nlohmann::json::parse(in2);
+  const nlohmann::json resumed = recorded();
   EXPECT_EQ(resumed.at("gains").get<std::vector<double>>(), gains);
   for (std::size_t k = 0; k < 4; ++k) EXPECT_EQ(resumed.at("rms_values")[k], partial.at("rms_values")[k]);
   EXPECT_FALSE(std::filesystem::exists(out / "gain_search.partial.json"));
@@ -158,8 +160,7 @@ TEST_F(LabCli, GainSearchOnTheBenchGoesOnFromTheRunsOfAnInterruptedOne) {
   const auto other = run_aorl(command);
   ASSERT_EQ(other.status, 0) << other.output;
   EXPECT_THAT(other.output, HasSubstr("gain_search.partial.json is of another search: its runs are not reused"));
-  std::ifstream in3(out / "gain_search.json");
-  const nlohmann::json searched = nlohmann::json::parse(in3);
+  const nlohmann::json searched = recorded();
   for (std::size_t k = 0; k < 4; ++k) EXPECT_NE(searched.at("rms_values")[k], partial.at("rms_values")[k]);
   EXPECT_EQ(emulator.stop(), 0);
 }
