@@ -2,8 +2,10 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <limits>
@@ -180,8 +182,43 @@ control::GainSearch interrupted_runs(const std::filesystem::path& file, const nl
   return done;
 }
 
+// SIGINT / SIGTERM during a bench's gain search: the message (written before the handler is set) says where the runs
+// made are kept, then the signal ends the process as it would have.
+char g_search_stop_message[1024];
+std::size_t g_search_stop_message_size = 0;
+
+extern "C" void on_signal_during_search(int signal) {
+  [[maybe_unused]] const auto n = ::write(STDERR_FILENO, g_search_stop_message, g_search_stop_message_size);
+  std::signal(signal, SIG_DFL);
+  std::raise(signal);
+}
+
+// Sets on_signal_during_search() for SIGINT and SIGTERM while it lives, and puts the handlers before back after.
+class SearchStopMessage {
+ public:
+  explicit SearchStopMessage(const std::filesystem::path& partial) {
+    const int n = std::snprintf(g_search_stop_message, sizeof g_search_stop_message,
+                                "\naorl: gain search interrupted; each run made so far is kept in %s, and the same "
+                                "command goes on from there\n",
+                                partial.string().c_str());
+    g_search_stop_message_size = std::min(sizeof g_search_stop_message - 1, static_cast<std::size_t>(std::max(n, 0)));
+    before_int_ = std::signal(SIGINT, on_signal_during_search);
+    before_term_ = std::signal(SIGTERM, on_signal_during_search);
+  }
+  ~SearchStopMessage() {
+    std::signal(SIGINT, before_int_);
+    std::signal(SIGTERM, before_term_);
+  }
+  SearchStopMessage(const SearchStopMessage&) = delete;
+  SearchStopMessage& operator=(const SearchStopMessage&) = delete;
+
+ private:
+  void (*before_int_)(int) = SIG_DFL;
+  void (*before_term_)(int) = SIG_DFL;
+};
+
 // The search on `run` (see recorded_gain_search). On a bench, every run made is added to `partial` (with the runs of
-// `done`, reused) as it ends.
+// `done`, reused) as it ends, and a signal that ends the search says so.
 control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario& scenario, double tune_seconds,
                               std::uint64_t seed, const nlohmann::json& inputs, const control::GainSearch& done,
                               const std::filesystem::path& partial) {
@@ -191,6 +228,7 @@ control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario&
   if (!run.bench) return control::tune_integrator(scenario, seconds, seed);
   // On a bench each run takes `seconds` of real time (less for an emulator in lockstep): the progress line counts the
   // runs and extrapolates the time left from those made now.
+  const SearchStopMessage stop_message(partial);
   const auto started = std::chrono::steady_clock::now();
   control::GainSearch measured = done;
   std::size_t made = 0;

@@ -119,7 +119,8 @@ TEST_F(LabCli, SimulateOnTheEmulatorRecordsTheBenchAndItsTelemetry) {
   EXPECT_EQ(emulator.stop(), 0);
 }
 
-// A gain search on a bench records its runs as they end; the same command after an interruption reuses them.
+// A gain search on a bench records its runs as they end; the same command after an interruption reuses them, and an
+// interruption says where they are.
 TEST_F(LabCli, GainSearchOnTheBenchGoesOnFromTheRunsOfAnInterruptedOne) {
   const std::string prefix = unique("gs_");
   ChildProcess emulator(AORL_BINARY, {"bench-emulator", "--scenario", "lab-powerlaw", "--prefix", prefix, "--lockstep"},
@@ -163,6 +164,32 @@ TEST_F(LabCli, GainSearchOnTheBenchGoesOnFromTheRunsOfAnInterruptedOne) {
   const nlohmann::json searched = recorded();
   for (std::size_t k = 0; k < 4; ++k) EXPECT_NE(searched.at("rms_values")[k], partial.at("rms_values")[k]);
   EXPECT_EQ(emulator.stop(), 0);
+
+  // Ctrl-C in a search on a real-time bench (18 frames a run, about 1 s each): the runs made are kept, and it says so.
+  const std::string realtime = unique("gt_");
+  ChildProcess bench(AORL_BINARY, {"bench-emulator", "--scenario", "lab-powerlaw", "--prefix", realtime},
+                     dir_ / "realtime.log");
+  const auto stopped = dir_ / "stopped";
+  ChildProcess search(AORL_BINARY,
+                      {"simulate", "--scenario", "lab-powerlaw", "--bench", realtime, "--tune-seconds", "1",
+                       "--seconds", "3", "--out", stopped.string()},
+                      dir_ / "search.log");
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!std::filesystem::exists(stopped / "gain_search.partial.json") && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(std::filesystem::exists(stopped / "gain_search.partial.json"));
+  ::kill(search.pid(), SIGINT);
+  for (int i = 0; i < 100 && search.running(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(search.stop(), 128 + SIGINT);
+  std::ifstream log_file(dir_ / "search.log");
+  const std::string log((std::istreambuf_iterator<char>(log_file)), std::istreambuf_iterator<char>());
+  EXPECT_THAT(log, HasSubstr("gain search interrupted; each run made so far is kept in " +
+                             (stopped / "gain_search.partial.json").string()));
+  std::ifstream kept_file(stopped / "gain_search.partial.json");
+  EXPECT_GE(nlohmann::json::parse(kept_file).at("gains").size(), 1u);
+  EXPECT_FALSE(std::filesystem::exists(stopped / "gain_search.json"));
+  EXPECT_EQ(bench.stop(), 0);
 }
 
 // Training and evaluation over the streams, as on a real bench: every collected episode is recorded, the report is
