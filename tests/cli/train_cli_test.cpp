@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -206,6 +207,28 @@ TEST(TrainCli, EvalEveryZeroRunsNoEvaluationDuringTraining) {
   EXPECT_FALSE(fs::exists(out / "policy_best"));
   EXPECT_GT(s.at("rms_rl").get<double>(), 0.0);
   EXPECT_EQ(log_rows(out), 4u);
+  fs::remove_all(out);
+}
+
+TEST(TrainCli, BehaviourCloningShowsTheDistanceToTheIntegrator) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path out = fs::temp_directory_path() / ("aorl_train_bc_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const auto r = run_aorl(joined(train_args(3, out)) + "--rdpg bc_weight=0.1");
+  ASSERT_EQ(r.status, 0) << r.output;
+  // The last row's bc_distance (the column before wall_s) is the one the progress line shows.
+  const std::vector<std::string> lines = log_lines_without_wall_time(out);
+  ASSERT_EQ(lines.size(), 4u);
+  const std::string& last = lines.back();
+  const double distance = std::stod(last.substr(last.rfind(',') + 1));
+  EXPECT_GT(distance, 0.0) << last;
+  EXPECT_NE(r.output.find("episode 3/3, 300 frames, "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(fmt::format(", distance to the integrator {:.3f}", distance)), std::string::npos)
+      << r.output;
+  // Without the term: no such column value, no such words.
+  const auto plain = run_aorl(joined(train_args(3, out)));
+  ASSERT_EQ(plain.status, 0) << plain.output;
+  EXPECT_EQ(plain.output.find("distance to the integrator"), std::string::npos) << plain.output;
   fs::remove_all(out);
 }
 
