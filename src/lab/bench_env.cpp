@@ -55,6 +55,7 @@ BenchEnvironment::BenchEnvironment(const config::Scenario& scenario, const Bench
   if (!params.telemetry_dir.empty()) {
     telemetry_dir_ = std::filesystem::absolute(params.telemetry_dir);
     recorder_ = std::make_unique<EpisodeRecorder>(episode_length() + 1);
+    episode_index_ = last_episode_index(telemetry_dir_);  // after the episodes recorded there, never over them
   }
   connect(std::chrono::duration<double>(params.connect_timeout_s));
 }

@@ -2,6 +2,7 @@
 
 #include <fitsio.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -63,6 +64,24 @@ double* EpisodeRecorder::row(std::size_t t) {
 
 std::filesystem::path episode_file(const std::filesystem::path& dir, std::uint64_t index) {
   return dir / fmt::format("episode_{:06d}.fits", index);
+}
+
+std::uint64_t last_episode_index(const std::filesystem::path& dir) {
+  std::uint64_t last = 0;
+  std::error_code ec;
+  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    // episode_ + 6 or more digits + .fits
+    constexpr std::size_t kPrefix = 8, kSuffix = 5;
+    if (name.size() < kPrefix + 6 + kSuffix || name.rfind("episode_", 0) != 0 ||
+        name.compare(name.size() - kSuffix, kSuffix, ".fits") != 0) {
+      continue;
+    }
+    const std::string digits = name.substr(kPrefix, name.size() - kPrefix - kSuffix);
+    if (digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    last = std::max<std::uint64_t>(last, std::stoull(digits));
+  }
+  return last;
 }
 
 void EpisodeRecorder::write(const std::filesystem::path& file, const TelemetryHeader& header) const {

@@ -335,6 +335,19 @@ TEST_F(BenchEnvTest, TelemetryHoldsEveryFrameAndReplaysAsTheDisturbance) {
   ASSERT_EQ(replay.data().rows(), 151);
   EXPECT_DOUBLE_EQ(replay.data()(77, 0), t.data(77, kColPolX));
   EXPECT_DOUBLE_EQ(replay.data()(77, 1), t.data(77, kColPolY));
+
+  // A later run recording into the same folder (a resumed training) numbers its episodes after those there.
+  EXPECT_EQ(last_episode_index(telemetry), 2u);
+  EXPECT_EQ(last_episode_index(dir_ / "no_such_folder"), 0u);
+  {
+    EmulatorThread emulator(s, p, lockstep(prefix));
+    BenchEnvironment bench(s, p, prefix);
+    control::Integrator integrator(0.5);
+    loop::run_closed_loop(bench, integrator, 10, 150);  // one episode, another seed
+  }
+  ASSERT_TRUE(std::filesystem::exists(episode_file(telemetry, 3)));
+  EXPECT_EQ(last_episode_index(telemetry), 3u);
+  EXPECT_EQ(analysis::read_fits(file).data, t.data);  // episode 2 as it was
 }
 
 

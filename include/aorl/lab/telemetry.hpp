@@ -84,4 +84,8 @@ class EpisodeRecorder {
 /// The file name of episode `index` in a telemetry folder: episode_000042.fits.
 std::filesystem::path episode_file(const std::filesystem::path& dir, std::uint64_t index);
 
+/// The highest index of the episode files (episode_file()) in `dir`, 0 when it has none or does not exist: a run
+/// recording into a folder that holds episodes (a resumed training) numbers its own after them.
+std::uint64_t last_episode_index(const std::filesystem::path& dir);
+
 }  // namespace aorl::lab
