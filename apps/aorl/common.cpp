@@ -241,9 +241,16 @@ control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario&
                                    {"units", {{"rms", "lambda/D"}, {"seconds_per_gain", "s"}}}});
     ++made;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    progress_line(fmt::format("tuning the integrator gain on the bench: run {} of {} (g = {:.3f}: {:.4f} lambda/D), "
-                              "about {:.0f} s left",
-                              k, runs, gain, rms, elapsed / static_cast<double>(made) * static_cast<double>(runs - k)));
+    const std::string text =
+        fmt::format("tuning the integrator gain on the bench: run {} of {} (g = {:.3f}: {:.4f} lambda/D), about {:.0f} "
+                    "s left",
+                    k, runs, gain, rms, elapsed / static_cast<double>(made) * static_cast<double>(runs - k));
+    // On a terminal one line that updates; in a log (no terminal) a line per run, minutes apart on a real bench.
+    if (show_progress()) {
+      progress_line(text);
+    } else {
+      std::fprintf(stderr, "%s\n", text.c_str());
+    }
   };
   return lab::tune_integrator_on(*run.env, frames, seed, done, on_run);
 }

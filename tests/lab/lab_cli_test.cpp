@@ -150,6 +150,9 @@ TEST_F(LabCli, GainSearchOnTheBenchGoesOnFromTheRunsOfAnInterruptedOne) {
   const auto again = run_aorl(command);
   ASSERT_EQ(again.status, 0) << again.output;
   EXPECT_THAT(again.output, HasSubstr("reusing the 4 runs of an interrupted gain search recorded in"));
+  // Not on a terminal: a line per run made, numbered after the reused ones.
+  EXPECT_THAT(again.output, HasSubstr("tuning the integrator gain on the bench: run 5 of "));
+  EXPECT_THAT(again.output, Not(HasSubstr("tuning the integrator gain on the bench: run 4 of ")));
   const nlohmann::json resumed = recorded();
   EXPECT_EQ(resumed.at("gains").get<std::vector<double>>(), gains);
   for (std::size_t k = 0; k < 4; ++k) EXPECT_EQ(resumed.at("rms_values")[k], partial.at("rms_values")[k]);
