@@ -30,6 +30,7 @@ void add_export(CLI::App& app) {
                 model.observation_size, model.action_size, model.lstm_size, model.hidden_size,
                 rt::to_string(model.gate).c_str());
     if (model.command_history != 1) std::printf(" hist=%u", model.command_history);
+    if (model.command_integral) std::printf(" integral=1");
     std::printf("\n");
   });
 }

@@ -46,10 +46,11 @@ rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   m.lstm_size = static_cast<std::uint32_t>(n.lstm_size);
   m.hidden_size = static_cast<std::uint32_t>(n.hidden_size);
   m.command_history = static_cast<std::uint32_t>(n.command_history);
+  m.command_integral = n.command_integral;
   m.gate = to_runtime_gate(n.gate_activation);
   m.description = n.describe();
   if (!provenance.empty()) m.description += "\n" + provenance;
-  // ActorImpl::step feeds (o_t, a_{t-1}, ..., a_{t-k}) to the LSTM without an offset.
+  // ActorImpl::step feeds (o_t, a_{t-1}, ..., a_{t-k}[, the integral]) to the LSTM without an offset.
   m.input_offset.assign(static_cast<std::size_t>(I), 0.0f);
   // The actor's input scaling (NetworkConfig::observation_scale, action_scale), as multipliers.
   m.input_scale.assign(static_cast<std::size_t>(n.observation_size), static_cast<float>(1.0 / n.observation_scale));

@@ -37,6 +37,7 @@ std::string NetworkConfig::describe() const {
                               lstm_size, hidden_size, to_string(gate_activation), action_limit);
   if (scales_inputs()) s += fmt::format(" obs_scale={} act_scale={}", observation_scale, action_scale);
   if (command_history != 1) s += fmt::format(" hist={}", command_history);
+  if (command_integral) s += " integral=1";
   return s;
 }
 
@@ -63,6 +64,7 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
       else if (key == "obs_scale") c.observation_scale = std::stod(value);
       else if (key == "act_scale") c.action_scale = std::stod(value);
       else if (key == "hist") c.command_history = std::stoll(value);
+      else if (key == "integral") c.command_integral = value == "1";
       else fail("");
       ++seen;
     }
@@ -70,7 +72,7 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
     seen = -1;
   }
   // describe() puts each key once, in its order, the optional ones only when they differ from the defaults.
-  if (seen < 6 || seen > 9 || c.describe() != text) fail("malformed network architecture '{}'", text);
+  if (seen < 6 || seen > 10 || c.describe() != text) fail("malformed network architecture '{}'", text);
   return c;
 }
 
@@ -183,7 +185,7 @@ void check(const NetworkConfig& c) {
 std::vector<double> lstm_input_scale(const NetworkConfig& c) {
   if (!c.scales_inputs()) return {};
   std::vector<double> s(static_cast<std::size_t>(c.observation_size), 1.0 / c.observation_scale);
-  s.insert(s.end(), static_cast<std::size_t>(c.command_history * c.action_size), 1.0 / c.action_scale);
+  s.resize(static_cast<std::size_t>(c.input_size()), 1.0 / c.action_scale);  // the commands and their sum
   return s;
 }
 

@@ -11,7 +11,7 @@ namespace aorl::rl {
 RlPolicy::RlPolicy(Actor actor, std::string name)
     : actor_(std::move(actor)),
       name_(std::move(name)),
-      history_(actor_->config().action_size, actor_->config().command_history) {
+      history_(actor_->config()) {
   input_ = torch::zeros({1, actor_->config().input_size()}, torch::kFloat32);
   reset();
 }

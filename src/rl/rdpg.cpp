@@ -135,6 +135,7 @@ NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
   n.observation_scale = observation_scale;
   n.action_scale = action_scale;
   n.command_history = command_history;
+  n.command_integral = command_integral;
   return n;
 }
 
@@ -178,6 +179,7 @@ std::string RdpgConfig::to_toml() const {
   d("observation_scale", observation_scale);
   d("action_scale", action_scale);
   i("command_history", command_history);
+  b("command_integral", command_integral);
   d("actor_lr", actor_lr);
   d("critic_lr", critic_lr);
   d("tau", tau);
@@ -258,6 +260,7 @@ const std::map<std::string, Setter>& setters() {
       {"observation_scale", real(&RdpgConfig::observation_scale)},
       {"action_scale", real(&RdpgConfig::action_scale)},
       {"command_history", integer(&RdpgConfig::command_history)},
+      {"command_integral", boolean(&RdpgConfig::command_integral)},
       {"actor_lr", real(&RdpgConfig::actor_lr)},
       {"critic_lr", real(&RdpgConfig::critic_lr)},
       {"tau", real(&RdpgConfig::tau)},
@@ -468,7 +471,7 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
       device(parse_device(cfg.device)),
       streams(cfg.seed),
       replay(network.observation_size, network.action_size, static_cast<std::size_t>(cfg.replay_capacity),
-             network.command_history),
+             network.command_history, network.command_integral),
       exploration{cfg.sigma0_rad, cfg.exploration_decay},
       noise(streams.stream("exploration")),
       replay_rng(streams.stream("replay")) {
@@ -523,7 +526,7 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator)
   Eigen::VectorXd observation = env.reset(seed);
   Eigen::VectorXd previous = Eigen::VectorXd::Zero(A);
   Eigen::VectorXd action(A);
-  CommandHistory history(A, network.command_history);
+  CommandHistory history(network);
   auto input = torch::zeros({1, network.input_size()}, torch::kFloat32);
   float* in = input.data_ptr<float>();
   LstmState actor_state = actor->lstm->zero_state(1);

@@ -39,9 +39,13 @@ struct ArrayRef {
   std::size_t length;
 };
 
-std::array<ArrayRef, 11> array_layout(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc,
-                                      std::uint32_t history) {
-  const std::size_t I = std::size_t{obs} + std::size_t{history} * act, H = lstm, F = fc, A = act;
+// The network's inputs, observation_size + (command_history + command_integral) * action_size (no overflow).
+std::size_t input_count(std::uint32_t obs, std::uint32_t act, std::uint32_t history, bool integral) {
+  return std::size_t{obs} + (std::size_t{history} + (integral ? 1 : 0)) * act;
+}
+
+std::array<ArrayRef, 11> array_layout(std::size_t input, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc) {
+  const std::size_t I = input, H = lstm, F = fc, A = act;
   return {{{"input_offset", I},
            {"input_scale", I},
            {"w_input", 4 * H * I},
@@ -64,7 +68,7 @@ auto arrays_of(M& m) {
 std::string where(std::string_view source) { return std::string(source) + ": "; }
 
 void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc, std::uint32_t history,
-                 std::string_view source) {
+                 bool integral, std::string_view source) {
   const std::pair<const char*, std::uint32_t> sizes[] = {{"observation_size", obs}, {"action_size", act},
                                                          {"lstm_size", lstm},       {"hidden_size", fc},
                                                          {"command_history", history}};
@@ -74,17 +78,17 @@ void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::
                   std::to_string(kMaxSize) + ")");
     }
   }
-  if (const std::size_t input = std::size_t{obs} + std::size_t{history} * act; input > kMaxSize) {
+  if (const std::size_t input = input_count(obs, act, history, integral); input > kMaxSize) {
     throw Error(where(source) + "input size " + std::to_string(input) +
-                " (observation_size + command_history * action_size) is out of range (1.." +
+                " (observation_size + (command_history + command_integral) * action_size) is out of range (1.." +
                 std::to_string(kMaxSize) + ")");
   }
 }
 
-std::size_t file_size(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc,
-                      std::uint32_t history, std::size_t description) {
+std::size_t file_size(std::size_t input, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc,
+                      std::size_t description) {
   std::size_t floats = 0;
-  for (const auto& a : array_layout(obs, act, lstm, fc, history)) floats += a.length;
+  for (const auto& a : array_layout(input, act, lstm, fc)) floats += a.length;
   return kHeaderBytes + padded(description) + 4 * floats + kChecksumBytes;
 }
 
@@ -139,11 +143,11 @@ std::uint32_t crc32(std::span<const std::uint8_t> bytes) {
 }
 
 void Model::validate() const {
-  check_sizes(observation_size, action_size, lstm_size, hidden_size, command_history, "model");
+  check_sizes(observation_size, action_size, lstm_size, hidden_size, command_history, command_integral, "model");
   if (gate != Gate::kHardSigmoidKeras && gate != Gate::kHardSigmoidTorch && gate != Gate::kSigmoid) {
     throw Error("model: unknown gate activation " + std::to_string(static_cast<std::uint32_t>(gate)));
   }
-  const auto layout = array_layout(observation_size, action_size, lstm_size, hidden_size, command_history);
+  const auto layout = array_layout(input_size(), action_size, lstm_size, hidden_size);
   const auto arrays = arrays_of(*this);
   for (std::size_t k = 0; k < layout.size(); ++k) {
     if (arrays[k]->size() != layout[k].length) {
@@ -158,18 +162,21 @@ void Model::validate() const {
   }
 }
 
-std::uint32_t format_version(const Model& model) { return model.command_history == 1 ? 1 : 2; }
+std::uint32_t format_version(const Model& model) {
+  if (model.command_integral) return 3;
+  return model.command_history == 1 ? 1 : 2;
+}
 
 std::vector<std::uint8_t> encode(const Model& model) {
   model.validate();
-  const std::size_t total = file_size(model.observation_size, model.action_size, model.lstm_size,
-                                      model.hidden_size, model.command_history, model.description.size());
+  const std::size_t total =
+      file_size(model.input_size(), model.action_size, model.lstm_size, model.hidden_size, model.description.size());
   const std::uint32_t version = format_version(model);
   std::vector<std::uint8_t> out;
   out.reserve(total);
   put_bytes(out, kMagic, sizeof(kMagic));
   put32(out, version);
-  put32(out, 0);  // flags
+  put32(out, model.command_integral ? kFlagCommandIntegral : 0);  // flags (version 3 only)
   put64(out, total);
   put32(out, kArchitectureLstmFcTanh);
   put32(out, static_cast<std::uint32_t>(model.gate));
@@ -217,8 +224,12 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
   m.hidden_size = get32(p + 44);
   const std::uint32_t description = get32(p + 48);
   const std::uint32_t history = get32(p + 52);  // reserved (0) in version 1
-  if (flags != 0 || (version == 1 && history != 0)) throw Error(at + "unknown flags in the header (a newer writer?)");
+  const std::uint32_t known_flags = version >= 3 ? kFlagCommandIntegral : 0;
+  if ((flags & ~known_flags) != 0 || (version == 1 && history != 0)) {
+    throw Error(at + "unknown flags in the header (a newer writer?)");
+  }
   m.command_history = version == 1 ? 1 : history;
+  m.command_integral = (flags & kFlagCommandIntegral) != 0;
   if (architecture != kArchitectureLstmFcTanh) {
     throw Error(at + "unknown architecture " + std::to_string(architecture) + " (this build knows 1 = lstm_fc_tanh)");
   }
@@ -226,10 +237,12 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
     throw Error(at + "unknown gate activation " + std::to_string(gate));
   }
   m.gate = static_cast<Gate>(gate);
-  check_sizes(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, m.command_history, source);
+  check_sizes(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, m.command_history, m.command_integral,
+              source);
   if (description > kMaxSize) throw Error(at + "description length " + std::to_string(description) + " is too large");
-  const std::size_t expected =
-      file_size(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, m.command_history, description);
+  const std::size_t expected = file_size(input_count(m.observation_size, m.action_size, m.command_history,
+                                                    m.command_integral),
+                                        m.action_size, m.lstm_size, m.hidden_size, description);
   if (total != expected) {
     throw Error(at + "corrupt header: declares " + std::to_string(total) + " bytes, its sizes need " +
                 std::to_string(expected));
@@ -248,7 +261,7 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
   std::size_t offset = kHeaderBytes;
   m.description.assign(reinterpret_cast<const char*>(p + offset), description);
   offset += padded(description);
-  const auto layout = array_layout(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, m.command_history);
+  const auto layout = array_layout(m.input_size(), m.action_size, m.lstm_size, m.hidden_size);
   const auto arrays = arrays_of(m);
   for (std::size_t k = 0; k < layout.size(); ++k) {
     arrays[k]->resize(layout[k].length);
@@ -289,11 +302,12 @@ Model load(const std::filesystem::path& file) {
 
 Model random_model(std::uint32_t observation_size, std::uint32_t action_size, std::uint32_t lstm_size,
                    std::uint32_t hidden_size, Gate gate, float action_limit, std::uint64_t seed,
-                   std::uint32_t command_history) {
+                   std::uint32_t command_history, bool command_integral) {
   Model m;
   m.observation_size = observation_size;
   m.action_size = action_size;
   m.command_history = command_history;
+  m.command_integral = command_integral;
   m.lstm_size = lstm_size;
   m.hidden_size = hidden_size;
   m.gate = gate;

@@ -70,6 +70,7 @@ Policy::Policy(const Model& model, const Options& options)
       action_size_(model.action_size),
       command_history_(model.command_history),
       older_size_((command_history_ - 1) * action_size_),
+      command_integral_(model.command_integral),
       input_size_(model.input_size()),
       lstm_size_(model.lstm_size),
       hidden_size_(model.hidden_size),
@@ -84,9 +85,9 @@ Policy::Policy(const Model& model, const Options& options)
   float** arrays[] = {&input_offset_, &input_scale_, &w_,    &bias_,  &fc_weight_, &fc_bias_, &out_weight_,
                       &out_bias_,     &output_scale_, &output_offset_, &limit_,     &xh_,      &c_,
                       &last_,         &older_,        &z_,             &h_next_,    &c_next_,  &y_,
-                      &u_};
+                      &u_,            &sum_};
   const std::size_t sizes[] = {I, I, std::size_t{w_stride_} * (I + H), 4 * H, std::size_t{fc_stride_} * H, F, A * F,
-                               A, A, A, A, I + H, H, A, older_size_, 4 * H, H, H, F, A};
+                               A, A, A, A, I + H, H, A, older_size_, 4 * H, H, H, F, A, A};
   static_assert(std::size(arrays) == std::size(sizes));
   std::size_t total = 0;
   for (const std::size_t n : sizes) total += round_up(n);
@@ -151,6 +152,7 @@ void Policy::reset() noexcept {
   std::fill_n(c_, lstm_size_, 0.0f);
   std::fill_n(last_, action_size_, 0.0f);
   std::fill_n(older_, older_size_, 0.0f);
+  std::fill_n(sum_, action_size_, 0.0f);
   engaged_ = false;
   calm_ = 0;
 }
@@ -176,6 +178,11 @@ Status Policy::step(const float* observation, const float* previous_command, flo
   }
   const Index older = older_size_;  // a_{t-2} .. a_{t-k}, kept from earlier steps
   for (Index k = O + A; k < O + A + older; ++k) x[k] = (older_[k - O - A] - offset[k]) * scale[k];
+  if (command_integral_) {  // u_{t-1} = (a_0 + ... + a_{t-2}) + a_{t-1}, in float as the training inputs
+    for (Index j = 0, k = O + A + older; j < A; ++j, ++k) {
+      x[k] = ((sum_[j] + previous_command[j]) - offset[k]) * scale[k];
+    }
+  }
   if (!finite) return fallback(observation, command, Status::kNonFiniteInput);
 
   // The network (kernel.cpp): LSTM cell, FC + ReLU, output layer, into c_next_, h_next_ and u_.
@@ -189,6 +196,9 @@ Status Policy::step(const float* observation, const float* previous_command, flo
   if (older > 0) {
     std::copy_backward(older_, older_ + older - A, older_ + older);
     std::copy_n(previous_command, A, older_);
+  }
+  if (command_integral_) {
+    for (Index j = 0; j < A; ++j) sum_[j] += previous_command[j];
   }
   counters_.consecutive_fallbacks = 0;
   if (options_.supervise_limit > 0.0f) {

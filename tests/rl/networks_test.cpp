@@ -206,5 +206,43 @@ TEST(CommandHistory, HoldsTheLastCommandsNewestFirst) {
   EXPECT_EQ(out, std::vector<float>(6, 0.0F));
 }
 
+TEST(CommandHistory, WithTheIntegralAlsoHoldsTheSumSinceTheLastClear) {
+  NetworkConfig c;
+  c.action_size = 2;
+  c.command_history = 2;
+  c.command_integral = true;
+  CommandHistory h(c);
+  std::vector<float> out(6, -1.0F);
+  h.write(out.data());
+  EXPECT_EQ(out, std::vector<float>(6, 0.0F));
+  for (double a : {1.0, 2.0, 4.0}) h.push(std::vector<double>{a, -10 * a});
+  h.write(out.data());
+  EXPECT_EQ(out, (std::vector<float>{4, -40, 2, -20, 7, -70}));  // a_{t-1}, a_{t-2}, then a_0 + a_1 + a_2
+  h.clear();
+  h.push(std::vector<double>{0.5, 0.25});
+  h.write(out.data());
+  EXPECT_EQ(out, (std::vector<float>{0.5F, 0.25F, 0, 0, 0.5F, 0.25F}));
+}
+
+TEST(NetworkConfig, TheCommandIntegralWidensTheInputAndIsPartOfTheArchitecture) {
+  auto c = small(2, 3);
+  c.command_history = 2;
+  const std::string without = c.describe();
+  c.command_integral = true;
+  c.action_scale = 0.25;
+  EXPECT_EQ(c.input_size(), 2 + (2 + 1) * 3);
+  EXPECT_NE(c.describe().find(" integral=1"), std::string::npos) << c.describe();
+  const auto p = NetworkConfig::parse(c.describe());
+  EXPECT_TRUE(p.command_integral);
+  EXPECT_EQ(p.describe(), c.describe());
+  EXPECT_FALSE(NetworkConfig::parse(without).command_integral);
+  EXPECT_THROW(NetworkConfig::parse(without + " integral=0"), Error);  // not the canonical form
+  // The sum is scaled as an action.
+  Actor actor(c);
+  const auto scale = actor->lstm->input_scale;
+  ASSERT_EQ(scale.numel(), 11);
+  for (int k = 2; k < 11; ++k) EXPECT_FLOAT_EQ(scale[k].item<float>(), 4.0F) << k;
+}
+
 }  // namespace
 }  // namespace aorl::rl

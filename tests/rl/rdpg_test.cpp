@@ -304,13 +304,13 @@ TEST(Rdpg, StoredStatesAreThoseOfCollection) {
   }
 }
 
-TEST(Rdpg, ACommandHistoryReachesTheActorAlikeInCollectionReplayAndThePolicy) {
-  RdpgConfig c = small();
-  c.command_history = 3;
+// The state's commands beyond a_{t-1} (a command history, the command integral) reach the actor alike while
+// collecting, in replay windows and in the deployed policy, which is fed only (o_t, a_{t-1}) each frame.
+void expect_the_commands_alike_in_collection_replay_and_the_policy(RdpgConfig c) {
   c.output_init = 0.3;  // commands large enough to matter in the inputs
   ToyEnvironment env(toy());
   Rdpg L(c, env);
-  ASSERT_EQ(L.network.input_size(), 2 + 3 * 2);
+  ASSERT_EQ(L.network.input_size(), 2 + (c.command_history + (c.command_integral ? 1 : 0)) * 2);
   const Episode e = L.collect(5, 0.0, false).episode;
   ASSERT_EQ(e.length, 40);
   // Training sees the episode's inputs: the actor run over them from a zero state gives the collected commands.
@@ -336,11 +336,25 @@ TEST(Rdpg, ACommandHistoryReachesTheActorAlikeInCollectionReplayAndThePolicy) {
     observation = env.step(action).observation;
   }
   EXPECT_GT(largest, 1e-3);
-  // Without the older commands the same weights act differently: they are inputs, not ignored.
+  // Without the commands beyond a_{t-1} the same weights act differently: they are inputs, not ignored.
   auto paper_inputs = batch.inputs.clone();
   paper_inputs.slice(2, 4).zero_();
   state = L.actor->lstm->zero_state(1);
   EXPECT_GT((L.actor->forward(paper_inputs, state) - replayed).abs().max().item<double>(), 1e-4);
+}
+
+TEST(Rdpg, ACommandHistoryReachesTheActorAlikeInCollectionReplayAndThePolicy) {
+  RdpgConfig c = small();
+  c.command_history = 3;
+  expect_the_commands_alike_in_collection_replay_and_the_policy(c);
+}
+
+TEST(Rdpg, TheCommandIntegralReachesTheActorAlikeInCollectionReplayAndThePolicy) {
+  RdpgConfig c = small();
+  c.command_integral = true;
+  expect_the_commands_alike_in_collection_replay_and_the_policy(c);
+  c.command_history = 2;
+  expect_the_commands_alike_in_collection_replay_and_the_policy(c);
 }
 
 TEST(Rdpg, ActorGradientFlowsOnlyThroughTheCritic) {

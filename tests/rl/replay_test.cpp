@@ -84,6 +84,27 @@ TEST(ReplayBuffer, InputsHoldTheLastCommandsWithACommandHistory) {
   EXPECT_THROW(ReplayBuffer(2, 1, 10, 0), Error);
 }
 
+TEST(ReplayBuffer, InputsHoldTheSumOfTheCommandsWithTheIntegral) {
+  ReplayBuffer buffer(2, 1, 10, 1, /*command_integral=*/true);
+  buffer.add(make_episode(1, 30));
+  auto b = buffer.make_batch({{0, 5}}, 4, 3);
+  ASSERT_EQ(b.inputs.sizes(), (std::vector<std::int64_t>{5, 1, 4}));
+  // x_t = (o_t, a_{t-1}, a_0 + ... + a_{t-1}) with a_t = 1000 + t: the sum is 1000 t + t (t - 1) / 2.
+  auto sum = [](int t) { return static_cast<float>(1000 * t + t * (t - 1) / 2); };
+  for (int k = 0; k <= 4; ++k) {
+    const int t = 5 + k;
+    EXPECT_EQ(b.inputs[k][0][2].item<float>(), 1000 + t - 1) << t;
+    EXPECT_EQ(b.inputs[k][0][3].item<float>(), sum(t)) << t;
+  }
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(b.burn_in[k][0][3].item<float>(), sum(2 + k)) << k;
+  // From the episode start: the first input has no command and a zero sum; the window runs to the last frame.
+  b = buffer.make_batch({{0, 27}}, 3, 0);
+  EXPECT_EQ(b.inputs[3][0][3].item<float>(), sum(30));
+  b = buffer.make_batch({{0, 0}}, 2, 2);
+  EXPECT_EQ(b.inputs[0][0][3].item<float>(), 0.0F);
+  EXPECT_EQ(b.inputs[1][0][3].item<float>(), 1000.0F);
+}
+
 TEST(ReplayBuffer, BurnInIsLeftPaddedNearTheEpisodeStart) {
   ReplayBuffer buffer(2, 1, 10);
   buffer.add(make_episode(0, 20));

@@ -175,21 +175,26 @@ TEST(RtExport, ModelMatchesTheActorsArchitecture) {
   }
 }
 
-// A command history travels in the file (format version 2) and the runtime keeps the older commands as the torch
-// policy does, input scaling included.
-TEST(RtExport, CommandHistoryMatchesTheTorchPolicy) {
+// A command history travels in the file (format version 2), with the command integral too (version 3), and the
+// runtime keeps the older commands and their sum as the torch policy does, input scaling included.
+class RtExportCommands : public ::testing::TestWithParam<bool> {};
+
+TEST_P(RtExportCommands, MatchTheTorchPolicy) {
   torch::manual_seed(4);
   NetworkConfig n;
   n.lstm_size = 16;
   n.hidden_size = 8;
   n.action_limit = 0.5;
   n.command_history = 3;
+  n.command_integral = GetParam();
   n.action_scale = 0.2;
   n.output_init = 0.5;  // commands large enough for the history to matter
   Actor actor(n);
   const rt::Model m = rt::decode(rt::encode(to_runtime_model(actor)));
   EXPECT_EQ(m.command_history, 3u);
-  EXPECT_EQ(m.input_size(), 2u + 3u * 2u);
+  EXPECT_EQ(m.command_integral, n.command_integral);
+  EXPECT_EQ(rt::format_version(m), n.command_integral ? 3u : 2u);
+  EXPECT_EQ(m.input_size(), 2u + (n.command_integral ? 4u : 3u) * 2u);
   RlPolicy torch_policy(actor);
   rt::PolicyController runtime(m);
   Eigen::VectorXd o(2), prev = Eigen::VectorXd::Zero(2), a(2), b(2);
@@ -209,6 +214,8 @@ TEST(RtExport, CommandHistoryMatchesTheTorchPolicy) {
   }
   EXPECT_GT(largest, 1e-2);
 }
+
+INSTANTIATE_TEST_SUITE_P(HistoryAndIntegral, RtExportCommands, ::testing::Bool());
 
 TEST(RtExport, PolicyDirectoryToRuntimeFile) {
   const fs::path dir = fs::temp_directory_path() / ("aorl_rt_export_" + std::to_string(std::random_device{}()));

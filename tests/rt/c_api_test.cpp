@@ -132,7 +132,7 @@ TEST(RtCApi, BadFilesGiveAMessageNotACrash) {
   EXPECT_THAT(error, HasSubstr("truncated"));
 
   auto newer = bytes;
-  newer[8] = 3;
+  newer[8] = AORL_RT_FORMAT_VERSION + 1;
   EXPECT_EQ(aorl_rt_open_memory(newer.data(), newer.size(), nullptr, error, sizeof(error)), nullptr);
   EXPECT_THAT(error, HasSubstr("newer"));
 
@@ -169,9 +169,21 @@ TEST(RtCApi, ReportsTheCommandHistoryOfAVersion2File) {
   aorl_rt_policy* p = aorl_rt_open_memory(bytes.data(), bytes.size(), nullptr, nullptr, 0);
   ASSERT_NE(p, nullptr);
   EXPECT_EQ(aorl_rt_command_history(p), 3);
+  EXPECT_EQ(aorl_rt_command_integral(p), 0);
   EXPECT_EQ(aorl_rt_observation_size(p), 2);  // the caller's sizes are those of the paper's state
   EXPECT_EQ(aorl_rt_action_size(p), 2);
   aorl_rt_close(p);
+}
+
+TEST(RtCApi, ReportsTheCommandIntegralOfAVersion3File) {
+  const auto bytes = encode(random_model(2, 2, 8, 8, Gate::kHardSigmoidKeras, 1.0f, 3, 1, true));
+  aorl_rt_policy* p = aorl_rt_open_memory(bytes.data(), bytes.size(), nullptr, nullptr, 0);
+  ASSERT_NE(p, nullptr);
+  EXPECT_EQ(aorl_rt_command_integral(p), 1);
+  EXPECT_EQ(aorl_rt_command_history(p), 1);
+  EXPECT_EQ(aorl_rt_observation_size(p), 2);
+  aorl_rt_close(p);
+  EXPECT_EQ(aorl_rt_command_integral(nullptr), 0);
 }
 
 #ifdef AORL_RT_EMBED

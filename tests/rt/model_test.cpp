@@ -137,6 +137,36 @@ TEST(RtModel, CommandHistoryIsFormatVersion2) {
   EXPECT_THROW(encode(wrong), Error);
 }
 
+// The command integral is flag bit 0 of a version 3 file; the flag in an older version, or an unknown flag, is an
+// error.
+TEST(RtModel, TheCommandIntegralIsFormatVersion3) {
+  auto get32 = [](const std::vector<std::uint8_t>& b, std::size_t at) {
+    return std::uint32_t{b[at]} | std::uint32_t{b[at + 1]} << 8 | std::uint32_t{b[at + 2]} << 16 |
+           std::uint32_t{b[at + 3]} << 24;
+  };
+  const auto history = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1, 3));
+  const Model m = random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1, 3, true);
+  EXPECT_EQ(m.input_size(), 10u);
+  EXPECT_EQ(format_version(m), 3u);
+  auto bytes = encode(m);
+  EXPECT_EQ(get32(bytes, 8), 3u);
+  EXPECT_EQ(get32(bytes, 12), kFlagCommandIntegral);
+  EXPECT_EQ(get32(bytes, 52), 3u);
+  EXPECT_EQ(bytes.size(), history.size() + 4 * (2 + 4 * 4) * 2);  // two more inputs: the sum of each command
+  const Model back = decode(bytes);
+  EXPECT_TRUE(back.command_integral);
+  EXPECT_EQ(back.command_history, 3u);
+  EXPECT_EQ(back.w_input, m.w_input);
+  EXPECT_FALSE(decode(history).command_integral);
+  auto unknown = bytes;
+  put32(unknown, 12, kFlagCommandIntegral | 2u);
+  reseal(unknown);
+  EXPECT_THAT(error_of(unknown), HasSubstr("unknown flags"));
+  put32(bytes, 8, 2);  // the flag in a version 2 file
+  reseal(bytes);
+  EXPECT_THAT(error_of(bytes), HasSubstr("unknown flags"));
+}
+
 TEST(RtModel, EveryTruncationIsRejected) {
   const auto bytes = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
   for (std::size_t n = 8; n < bytes.size(); ++n) {
@@ -153,7 +183,7 @@ TEST(RtModel, NewerVersionIsRejectedByName) {
   auto bytes = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
   put32(bytes, 8, kFormatVersion + 1);
   reseal(bytes);
-  EXPECT_THAT(error_of(bytes), HasSubstr("format version 3 is newer than this build reads (up to 2)"));
+  EXPECT_THAT(error_of(bytes), HasSubstr("format version 4 is newer than this build reads (up to 3)"));
   // Even a newer file that is also truncated reports the version first: that is what the user must fix.
   EXPECT_THAT(error_of(std::span(bytes).first(20)), HasSubstr("newer"));
   put32(bytes, 8, 0);

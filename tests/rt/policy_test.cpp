@@ -26,14 +26,20 @@ class Reference {
   explicit Reference(const Model& m)
       : m_(m), h_(m.lstm_size, 0.0), c_(m.lstm_size, 0.0), commands_(m.command_history * m.action_size, 0.0f) {}
 
-  // x = (o_t, a_{t-1}, ..., a_{t-k}): `prev` is a_{t-1}, the older commands are the earlier calls' `prev`.
+  // x = (o_t, a_{t-1}, ..., a_{t-k}[, a_0 + ... + a_{t-1}]): `prev` is a_{t-1}, the older commands are the earlier
+  // calls' `prev`.
   std::vector<double> step(const std::vector<float>& obs, const std::vector<float>& prev) {
     const std::size_t I = m_.input_size(), H = m_.lstm_size, F = m_.hidden_size, A = m_.action_size;
     commands_.insert(commands_.begin(), prev.begin(), prev.end());
     commands_.resize(m_.command_history * A);
+    sum_.resize(A, 0.0);
+    for (std::size_t j = 0; j < A; ++j) sum_[j] += prev[j];
     std::vector<double> x(I);
     for (std::size_t k = 0; k < I; ++k) {
-      const double v = k < m_.observation_size ? obs[k] : commands_[k - m_.observation_size];
+      const std::size_t c = k - m_.observation_size;  // the command inputs' index
+      const double v = k < m_.observation_size ? obs[k]
+                       : c < commands_.size()    ? commands_[c]
+                                                 : sum_[c - commands_.size()];
       x[k] = (v - m_.input_offset[k]) * m_.input_scale[k];
     }
     std::vector<double> z(4 * H);
@@ -75,6 +81,7 @@ class Reference {
   const Model& m_;
   std::vector<double> h_, c_;
   std::vector<float> commands_;  // a_{t-1} .. a_{t-k}, newest first
+  std::vector<double> sum_;      // a_0 + ... + a_{t-1}
 };
 
 // A reproducible input sequence: observations that wander like a residual, previous commands fed back.
@@ -128,11 +135,14 @@ INSTANTIATE_TEST_SUITE_P(Gates, PolicyMatchesReference,
                                                               Gate::kSigmoid),
                                             ::testing::Values(1, 7, 64, 256)));
 
-// A command history of k: the policy is given a_{t-1} only and keeps a_{t-2} .. a_{t-k} of its own steps; a reset
-// clears them, and a fallback step leaves them as they were (the clean run without that frame continues alike).
-TEST(RtPolicy, CommandHistoryFeedsTheOlderCommands) {
-  for (const std::uint32_t k : {2u, 4u}) {
-    Model m = random_model(2, 2, 12, 10, Gate::kHardSigmoidKeras, 0.8f, 9, k);
+// A command history of k and the command integral: the policy is given a_{t-1} only and keeps a_{t-2} .. a_{t-k} and
+// the sum of its own steps' commands; a reset clears them, and a fallback step leaves them as they were (the clean
+// run without that frame continues alike).
+TEST(RtPolicy, CommandHistoryAndIntegralFeedTheOlderCommands) {
+  using Case = std::pair<std::uint32_t, bool>;  // k, the integral
+  for (const auto& [k, integral] : {Case{2u, false}, Case{4u, false}, Case{1u, true}, Case{3u, true}}) {
+    SCOPED_TRACE(::testing::Message() << "k " << k << (integral ? " with the integral" : ""));
+    Model m = random_model(2, 2, 12, 10, Gate::kHardSigmoidKeras, 0.8f, 9, k, integral);
     for (std::size_t i = 2; i < m.input_size(); ++i) m.input_scale[i] = 1.0f + 0.25f * static_cast<float>(i);
     Policy policy(m);
     EXPECT_LT(difference_to_reference(policy, m, 300), 1e-5) << "k " << k;

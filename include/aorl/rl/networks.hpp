@@ -57,16 +57,23 @@ struct NetworkConfig {
   /// only). Commands before the episode start are zero. With k >= the servo lag, the commands not yet seen in o_t
   /// are inputs instead of something the LSTM must remember.
   std::int64_t command_history = 1;
+  /// Whether the state also holds the sum of the commands since the episode start, u_{t-1} = a_0 + ... + a_{t-1}
+  /// (scaled as an action): the corrector's position as the controller commanded it. With it the pseudo-open-loop
+  /// measurement (o_t plus the correction in place, the disturbance itself) is a linear function of the inputs, where
+  /// the paper's state leaves the LSTM to integrate the commands in its memory. false = the paper's state.
+  bool command_integral = false;
 
   /// Whether observation_scale or action_scale is not 1.
   bool scales_inputs() const { return observation_scale != 1.0 || action_scale != 1.0; }
 
-  /// Inputs of the LSTMs: observation_size + command_history * action_size.
-  std::int64_t input_size() const { return observation_size + command_history * action_size; }
+  /// Inputs of the LSTMs: observation_size + (command_history + command_integral) * action_size.
+  std::int64_t input_size() const {
+    return observation_size + (command_history + (command_integral ? 1 : 0)) * action_size;
+  }
 
   /// One line, e.g. "obs=2 act=2 lstm=64 fc=64 gate=hard_sigmoid_keras limit=1", followed by
-  /// " obs_scale=.. act_scale=.." when inputs are scaled and " hist=k" when command_history is not 1; equal strings
-  /// mean compatible files.
+  /// " obs_scale=.. act_scale=.." when inputs are scaled, " hist=k" when command_history is not 1 and " integral=1"
+  /// with the command integral; equal strings mean compatible files.
   std::string describe() const;
 
   /// Inverse of describe() (output_init is not part of it and is left 0); throws aorl::Error on a malformed string.
@@ -74,28 +81,39 @@ struct NetworkConfig {
 };
 
 /// The commands of the state, newest first: after push(a_{t-1}), write() gives (a_{t-1}, ..., a_{t-k}) with zeros
-/// for commands before the last clear(). What an acting controller keeps between frames.
+/// for commands before the last clear(), then, with `integral`, their sum since the last clear() (summed in float in
+/// the order they came, as ReplayBuffer does). What an acting controller keeps between frames.
 class CommandHistory {
  public:
-  CommandHistory(std::int64_t action_size, std::int64_t length)
-      : action_size_(action_size), values_(static_cast<std::size_t>(action_size * length), 0.0F) {}
+  CommandHistory(std::int64_t action_size, std::int64_t length, bool integral = false)
+      : action_size_(action_size),
+        values_(static_cast<std::size_t>(action_size * length), 0.0F),
+        sum_(integral ? static_cast<std::size_t>(action_size) : 0, 0.0F) {}
+  /// For the inputs of the networks of `config`.
+  explicit CommandHistory(const NetworkConfig& config)
+      : CommandHistory(config.action_size, config.command_history, config.command_integral) {}
 
-  /// Shifts every command one place older and puts `command` [action_size] first.
+  /// Shifts every command one place older and puts `command` [action_size] first (and adds it to the sum).
   template <class Vector>
   void push(const Vector& command) {
     std::copy_backward(values_.begin(), values_.end() - action_size_, values_.end());
     for (std::int64_t i = 0; i < action_size_; ++i) {
       values_[static_cast<std::size_t>(i)] = static_cast<float>(command[i]);
     }
+    for (std::size_t i = 0; i < sum_.size(); ++i) sum_[i] += static_cast<float>(command[static_cast<std::int64_t>(i)]);
   }
-  /// All commands zero (the episode start).
-  void clear() { std::fill(values_.begin(), values_.end(), 0.0F); }
-  /// Copies the length * action_size values to `dst`.
-  void write(float* dst) const { std::copy(values_.begin(), values_.end(), dst); }
+  /// All commands and the sum zero (the episode start).
+  void clear() {
+    std::fill(values_.begin(), values_.end(), 0.0F);
+    std::fill(sum_.begin(), sum_.end(), 0.0F);
+  }
+  /// Copies the length * action_size commands, then the sum (action_size values, with `integral`) to `dst`.
+  void write(float* dst) const { std::copy(sum_.begin(), sum_.end(), std::copy(values_.begin(), values_.end(), dst)); }
 
  private:
   std::int64_t action_size_;
   std::vector<float> values_;
+  std::vector<float> sum_;
 };
 
 /// The recurrent state of an LSTM: h and c, each [B, lstm_size].

@@ -5,7 +5,8 @@
 // Indexing (one episode of T transitions; the environment's step(a_t) returns o_{t+1} and r_{t+1}):
 //   observations o_0 .. o_T,  actions a_0 .. a_{T-1} (as applied, after clipping),  rewards r_1 .. r_T.
 // The network input at frame t is x_t = (o_t, a_{t-1}) with a_{-1} = 0 (the controller's memory is reset at each
-// episode start); with a command history of k, x_t = (o_t, a_{t-1}, ..., a_{t-k}), a_{<0} = 0. A window of length l
+// episode start); with a command history of k, x_t = (o_t, a_{t-1}, ..., a_{t-k}), a_{<0} = 0, and with the command
+// integral the sum a_0 + ... + a_{t-1} (0 at t = 0) after the commands. A window of length l
 // starting at frame s holds the transitions t = s .. s+l-1 and the inputs x_s .. x_{s+l}: the last input is the next
 // state h_{t+1} of the last transition.
 
@@ -68,9 +69,10 @@ struct WindowRef {
 class ReplayBuffer {
  public:
   /// `capacity` in episodes; the oldest episode is dropped when a new one exceeds it. Batches hold the last
-  /// `command_history` commands in each input (NetworkConfig::command_history); the episodes do not depend on it.
+  /// `command_history` commands in each input (NetworkConfig::command_history) and, with `command_integral`, their
+  /// sum since the episode start (NetworkConfig::command_integral); the episodes do not depend on either.
   ReplayBuffer(std::int64_t observation_size, std::int64_t action_size, std::size_t capacity,
-               std::int64_t command_history = 1);
+               std::int64_t command_history = 1, bool command_integral = false);
 
   /// Adds an episode (validated against the buffer's sizes); episodes of length 0 are ignored.
   void add(Episode episode);
@@ -104,6 +106,7 @@ class ReplayBuffer {
   std::int64_t action_size_;
   std::size_t capacity_;
   std::int64_t command_history_;
+  bool command_integral_;
   std::deque<Episode> episodes_;
 };
 

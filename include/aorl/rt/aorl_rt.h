@@ -21,9 +21,9 @@
 extern "C" {
 #endif
 
-/** The newest file format version this library reads and writes (2: policies with a command history; those
- *  without are still written as version 1). */
-#define AORL_RT_FORMAT_VERSION 2
+/** The newest file format version this library reads and writes (2: policies with a command history, 3: with the
+ *  command integral; a policy of the paper's state is still written as version 1). */
+#define AORL_RT_FORMAT_VERSION 3
 
 /** An opened policy (opaque). */
 typedef struct aorl_rt_policy aorl_rt_policy;
@@ -84,7 +84,8 @@ void aorl_rt_close(aorl_rt_policy* policy);
 
 /** One frame: observation [observation_size], previous_command [action_size] (the command applied at the previous
  *  frame, zero at the first), command [action_size] out, clamped to +-aorl_rt_command_limit(). Returns an
- *  enum aorl_rt_status. A policy with a command history (format version 2) keeps the older commands itself. */
+ *  enum aorl_rt_status. A policy with a command history (format version 2) keeps the older commands itself, one
+ *  with the command integral (version 3) their sum since the reset. */
 int aorl_rt_step(aorl_rt_policy* policy, const float* observation, const float* previous_command, float* command);
 
 /** Zeroes the LSTM state and the held command (counters are kept). */
@@ -104,6 +105,9 @@ int aorl_rt_hidden_size(const aorl_rt_policy* policy);
 /** How many past commands the policy's state holds, k (1 for the paper's state and every format version 1 file; the
  *  caller passes only a_{t-1} either way). 0 for NULL. */
 int aorl_rt_command_history(const aorl_rt_policy* policy);
+/** 1 if the policy's state also holds the sum of its commands since the reset (format version 3; kept by the policy,
+ *  the caller passes only a_{t-1}), else 0 (also for NULL). */
+int aorl_rt_command_integral(const aorl_rt_policy* policy);
 
 /** The clamp of command component j, command units (0 for NULL or j out of range). */
 float aorl_rt_command_limit(const aorl_rt_policy* policy, int j);

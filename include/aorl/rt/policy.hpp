@@ -8,7 +8,8 @@
 // A step, with the ordering of the aorl loop (docs/loop.md): at frame t the caller passes the observation o_t and
 // the command a_{t-1} that was actually applied at the previous frame (after any clipping; zero at the first frame),
 // and gets a_t. The LSTM state advances by one frame per successful step. A model with a command history k > 1 also
-// reads a_{t-2} .. a_{t-k}: the policy keeps the previous commands of its successful steps itself (zero after reset).
+// reads a_{t-2} .. a_{t-k}: the policy keeps the previous commands of its successful steps itself (zero after reset);
+// one with the command integral reads their sum since the reset, which the policy keeps the same way.
 //
 // Faults are counted, never thrown (docs/runtime.md, "Fallback"): a non-finite input component, or a non-finite
 // network output (cell state or command), makes the step return a fallback command chosen by Options::fallback; the
@@ -108,6 +109,7 @@ class Policy {
   std::uint32_t lstm_size() const noexcept { return lstm_size_; }
   std::uint32_t hidden_size() const noexcept { return hidden_size_; }
   std::uint32_t command_history() const noexcept { return command_history_; }
+  bool command_integral() const noexcept { return command_integral_; }
   Gate gate() const noexcept { return gate_; }
   /// The clamp of command component j, action units.
   float command_limit(std::uint32_t j) const noexcept { return limit_[j]; }
@@ -131,6 +133,7 @@ class Policy {
   // Constant after construction.
   std::uint32_t observation_size_, action_size_, command_history_;
   std::uint32_t older_size_;  // (command_history_ - 1) * action_size_: the older commands kept in older_
+  bool command_integral_;
   std::uint32_t input_size_, lstm_size_, hidden_size_;
   Gate gate_;
   Options options_;
@@ -154,6 +157,7 @@ class Policy {
   float* c_ = nullptr;     // [H]
   float* last_ = nullptr;  // [A], the last command returned
   float* older_ = nullptr; // [(k - 1) A], the previous commands a_{t-2} .. a_{t-k}, unscaled, newest first
+  float* sum_ = nullptr;   // [A], a_0 + ... + a_{t-2}, unscaled (with the command integral)
   bool engaged_ = false;   // the supervisor has the loop
   std::uint32_t calm_ = 0; // consecutive in-range steps while engaged
   Counters counters_;
