@@ -18,6 +18,7 @@ void add_lab_sweep(CLI::App& app);
 #ifdef AORL_RL_COMMANDS
 void add_train(CLI::App& app);
 void add_evaluate(CLI::App& app);
+void add_critic_check(CLI::App& app);
 #endif
 #ifdef AORL_HAVE_TORCH
 void add_export(CLI::App& app);

@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
 #ifdef AORL_RL_COMMANDS
   aorl::cli::add_train(app);
   aorl::cli::add_evaluate(app);
+  aorl::cli::add_critic_check(app);
 #endif
 #ifdef AORL_HAVE_TORCH
   aorl::cli::add_export(app);

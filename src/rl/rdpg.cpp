@@ -509,7 +509,8 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   }
 }
 
-Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator) {
+Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator, const Eigen::VectorXd* offset,
+                      std::int64_t offset_frame) {
   torch::InferenceMode inference;
   const auto O = network.observation_size;
   const auto A = network.action_size;
@@ -561,6 +562,7 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator)
     if (use_integrator || supervised) action = config.integrator_gain * units::kRadPerLambdaD * observation.head(A);
     if (supervised) ++out.supervised_frames;
     noise.add(action, sigma_rad);
+    if (offset && t == offset_frame) action += *offset;
 
     const loop::Step& step = env.step(action);
     const bool has_applied = step.applied.size() == A;

@@ -232,4 +232,27 @@ TEST(TrainCli, BehaviourCloningShowsTheDistanceToTheIntegrator) {
   fs::remove_all(out);
 }
 
+TEST(TrainCli, CriticCheckOfATrainingRun) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path out = fs::temp_directory_path() / ("aorl_train_critic_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  ASSERT_EQ(run_aorl(joined(train_args(2, out))).status, 0);
+  const auto r = run_aorl("critic-check --run " + out.string() + " --frames 2 --first-frame 10");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("1 episodes x 2 frames x 2 axes"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("cosine "), std::string::npos) << r.output;
+  // gamma 0.99 would need 688 frames of return: the horizon is half of the 100-frame episodes.
+  const nlohmann::json check = read_json(out / "critic_check.json");
+  EXPECT_EQ(check["horizon_frames"], 50);
+  ASSERT_EQ(check["samples"].size(), 4u);
+  EXPECT_EQ(check["samples"][0]["frame"], 10);
+  EXPECT_EQ(check["samples"][2]["frame"], 50);
+  EXPECT_EQ(check["iterations"], 200);
+  // A folder without a checkpoint is named in the error.
+  const auto missing = run_aorl("critic-check --run " + (out / "absent").string());
+  EXPECT_NE(missing.status, 0);
+  EXPECT_NE(missing.output.find((out / "absent" / "checkpoint.pt").string()), std::string::npos) << missing.output;
+  fs::remove_all(out);
+}
+
 }  // namespace

@@ -14,6 +14,7 @@
 #include "aorl/config/scenario.hpp"
 #include "aorl/core/units.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
+#include "aorl/rl/critic_check.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/rdpg.hpp"
 #include "aorl/rl/toy_environment.hpp"
@@ -86,6 +87,15 @@ TEST(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
   EXPECT_LT(rl, 0.75 * best_integrator);
   EXPECT_LT(rl, 0.5 * initial_rms);  // far from the integrator it was initialised to behave like
   for (const auto& row : learner.log) EXPECT_FALSE(row.runaway) << "episode " << row.episode;
+
+  // On this noise-free loop the future follows from the past, so the measured derivative of the return is that of
+  // Q itself, and the trained critic must point the way it does (measured: cosine 0.48, 80 % of the signs; an
+  // unrelated gradient gives 0 and 50 %).
+  const CriticCheck check = check_critic(learner);
+  std::printf("critic check: cosine %.3f, same sign %.0f %%, slope %.3f over %zu samples\n", check.cosine,
+              100.0 * check.sign_agreement, check.slope, check.samples.size());
+  EXPECT_GT(check.cosine, 0.25);
+  EXPECT_GT(check.sign_agreement, 0.65);
 }
 
 TEST(Learning, RunsOnTheTipTiltEnvironment) {

@@ -273,8 +273,10 @@ class Rdpg {
   EpisodeLog train_episode();
 
   /// Runs one episode with the policy (or the integrator when `use_integrator`) plus noise of `sigma_rad`, on the
-  /// environment reset with `seed`.
-  Rollout collect(std::uint64_t seed, double sigma_rad, bool use_integrator);
+  /// environment reset with `seed`. `offset` [action size], if given, is added to the command of frame
+  /// `offset_frame` only (the critic check's perturbed episodes, critic_check.hpp).
+  Rollout collect(std::uint64_t seed, double sigma_rad, bool use_integrator, const Eigen::VectorXd* offset = nullptr,
+                  std::int64_t offset_frame = 0);
 
   /// One training step on `batch`: targets, critic update, actor update (unless `update_actor` is false), target
   /// update. Throws aorl::Error on a non-finite loss before any parameter changes.
