@@ -281,8 +281,7 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
     load_module(archive, "twin", *new_twin, file);
     load_module(archive, "target_twin", *new_target_twin, file);
   }
-  ReplayBuffer new_replay(network.observation_size, network.action_size, replay.capacity(), network.command_history,
-                          network.command_integral);
+  ReplayBuffer new_replay(network, replay.capacity());
   torch::Tensor counts, wall, torch_rng;
   std::string exploration_rng, replay_rng_state, log_text;
   torch::serialize::InputArchive actor_opt, critic_opt, twin_opt;

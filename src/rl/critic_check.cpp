@@ -30,7 +30,7 @@ double discounted_return(const Episode& e, std::int64_t t, std::int64_t horizon,
 // Q(h_t, a_t) and dQ/da at a_t for every transition of `e`, the critic's LSTM run from the episode start.
 std::pair<torch::Tensor, torch::Tensor> critic_along(Rdpg& learner, const Episode& e) {
   const NetworkConfig& n = learner.network;
-  ReplayBuffer one(n.observation_size, n.action_size, 1, n.command_history, n.command_integral);
+  ReplayBuffer one(n, 1);
   one.add(e);
   const SequenceBatch b = one.make_batch({{0, 0}}, e.length, 0, learner.device);
   torch::Tensor features;

@@ -470,8 +470,7 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
       env(environment),
       device(parse_device(cfg.device)),
       streams(cfg.seed),
-      replay(network.observation_size, network.action_size, static_cast<std::size_t>(cfg.replay_capacity),
-             network.command_history, network.command_integral),
+      replay(network, static_cast<std::size_t>(cfg.replay_capacity)),
       exploration{cfg.sigma0_rad, cfg.exploration_decay},
       noise(streams.stream("exploration")),
       replay_rng(streams.stream("replay")) {

@@ -73,6 +73,10 @@ class ReplayBuffer {
   /// sum since the episode start (NetworkConfig::command_integral); the episodes do not depend on either.
   ReplayBuffer(std::int64_t observation_size, std::int64_t action_size, std::size_t capacity,
                std::int64_t command_history = 1, bool command_integral = false);
+  /// For the inputs of the networks of `network` (its sizes, command history and integral).
+  ReplayBuffer(const NetworkConfig& network, std::size_t capacity)
+      : ReplayBuffer(network.observation_size, network.action_size, capacity, network.command_history,
+                     network.command_integral) {}
 
   /// Adds an episode (validated against the buffer's sizes); episodes of length 0 are ignored.
   void add(Episode episode);
