@@ -250,9 +250,13 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   auto archive = open_archive(file, kCheckpointKind, kCheckpointFormatVersion, network.describe(), &header);
   // The replay holds rewards as they were stored: shifted ones cannot be mixed with others (a checkpoint written
   // before the key existed has none, i.e. 0).
+  // Nor can a critic of one head be read into another (the architecture line is the actor's).
   std::int64_t stored_shift = 0;
+  std::string stored_head;
   try {
-    stored_shift = toml::parse(header.config_toml)["reward_shift"].value_or(std::int64_t{0});
+    const auto stored = toml::parse(header.config_toml);
+    stored_shift = stored["reward_shift"].value_or(std::int64_t{0});
+    stored_head = stored["critic_head"].value_or(std::string{"mlp"});
   } catch (const toml::parse_error& e) {
     fail("{}: corrupt configuration in the checkpoint header: {}", file.string(), e.description());
   }
@@ -260,6 +264,11 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
     fail("{}: its replay holds rewards stored with rdpg.reward_shift = {} and this run asks for {} (resume with the "
          "value of the run that wrote it)",
          file.string(), stored_shift, config.reward_shift);
+  }
+  if (stored_head != to_string(config.critic_head)) {
+    fail("{}: its critics have rdpg.critic_head = \"{}\" and this run asks for \"{}\" (resume with the value of the "
+         "run that wrote it)",
+         file.string(), stored_head, to_string(config.critic_head));
   }
   // Read everything into temporaries first, so that a failure leaves this learner unchanged.
   Actor new_actor(network), new_target_actor(network);

@@ -32,6 +32,15 @@ torch::Tensor gate(const torch::Tensor& x, GateActivation activation) {
   return x;
 }
 
+std::string to_string(CriticHead head) { return head == CriticHead::kQuadratic ? "quadratic" : "mlp"; }
+
+CriticHead parse_critic_head(std::string_view name) {
+  for (auto h : {CriticHead::kMlp, CriticHead::kQuadratic}) {
+    if (name == to_string(h)) return h;
+  }
+  fail("unknown critic head '{}': expected mlp or quadratic", name);
+}
+
 std::string NetworkConfig::describe() const {
   std::string s = fmt::format("obs={} act={} lstm={} fc={} gate={} limit={}", observation_size, action_size,
                               lstm_size, hidden_size, to_string(gate_activation), action_limit);
@@ -218,8 +227,14 @@ CriticImpl::CriticImpl(const NetworkConfig& config) : config_(config) {
   check(config);
   lstm = register_module("lstm", LstmCell(config.input_size(), config.lstm_size, config.gate_activation,
                                           lstm_input_scale(config)));
-  fc = register_module("fc", torch::nn::Linear(config.lstm_size + config.action_size, config.hidden_size));
-  out = register_module("out", torch::nn::Linear(config.hidden_size, 1));
+  if (config.critic_head == CriticHead::kQuadratic) {
+    // V, then m (action_size values), then p before its softplus (action_size values).
+    fc = register_module("fc", torch::nn::Linear(config.lstm_size, config.hidden_size));
+    out = register_module("out", torch::nn::Linear(config.hidden_size, 1 + 2 * config.action_size));
+  } else {
+    fc = register_module("fc", torch::nn::Linear(config.lstm_size + config.action_size, config.hidden_size));
+    out = register_module("out", torch::nn::Linear(config.hidden_size, 1));
+  }
   keras_init(fc);
   output_init(out, config.output_init);
 }
@@ -230,6 +245,12 @@ torch::Tensor CriticImpl::features(const torch::Tensor& inputs, LstmState& state
 
 torch::Tensor CriticImpl::head(const torch::Tensor& features, const torch::Tensor& actions) {
   const auto a = config_.action_scale != 1.0 ? actions * (1.0 / config_.action_scale) : actions;
+  if (config_.critic_head == CriticHead::kQuadratic) {
+    const auto A = config_.action_size;
+    const auto y = out(torch::relu(fc(features))).split_with_sizes({1, A, A}, -1);
+    const auto advantage = (torch::nn::functional::softplus(y[2]) * (a - y[1]).pow(2)).sum(-1, true);
+    return y[0] - 0.5 * advantage;
+  }
   return out(torch::relu(fc(torch::cat({features, a}, -1))));
 }
 

@@ -136,6 +136,7 @@ NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
   n.action_scale = action_scale;
   n.command_history = command_history;
   n.command_integral = command_integral;
+  n.critic_head = critic_head;
   return n;
 }
 
@@ -180,6 +181,7 @@ std::string RdpgConfig::to_toml() const {
   d("action_scale", action_scale);
   i("command_history", command_history);
   b("command_integral", command_integral);
+  str("critic_head", rl::to_string(critic_head));
   d("actor_lr", actor_lr);
   d("critic_lr", critic_lr);
   d("tau", tau);
@@ -261,6 +263,10 @@ const std::map<std::string, Setter>& setters() {
       {"action_scale", real(&RdpgConfig::action_scale)},
       {"command_history", integer(&RdpgConfig::command_history)},
       {"command_integral", boolean(&RdpgConfig::command_integral)},
+      {"critic_head",
+       [](RdpgConfig& c, const toml::node& n) {
+         c.critic_head = parse_critic_head(node_value<std::string>(n, "a string"));
+       }},
       {"actor_lr", real(&RdpgConfig::actor_lr)},
       {"critic_lr", real(&RdpgConfig::critic_lr)},
       {"tau", real(&RdpgConfig::tau)},

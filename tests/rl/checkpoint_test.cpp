@@ -146,8 +146,8 @@ TEST(Checkpoint, TwinCriticsRoundTripAndMustMatchTheRun) {
 }
 
 // The replay's rewards were stored with the run's reward_shift; another value on resume is an error naming the key,
-// and neither a command history nor another shift is read into a learner that does not match.
-TEST(Checkpoint, ResumeMustKeepTheRewardShiftAndTheCommandHistory) {
+// and neither a command history, another shift nor another critic head is read into a learner that does not match.
+TEST(Checkpoint, ResumeMustKeepTheRewardShiftTheCommandHistoryAndTheCriticHead) {
   TempDir dir;
   auto c = small(3);
   c.reward_shift = 1;
@@ -174,6 +174,17 @@ TEST(Checkpoint, ResumeMustKeepTheRewardShiftAndTheCommandHistory) {
   auto history = c;
   history.command_history = 2;
   EXPECT_NE(message(history).find("hist=2"), std::string::npos) << message(history);
+  auto quadratic = c;
+  quadratic.critic_head = CriticHead::kQuadratic;
+  const auto head_error = message(quadratic);
+  EXPECT_NE(head_error.find("rdpg.critic_head = \"mlp\""), std::string::npos) << head_error;
+  // A run of the quadratic head resumes as it was written.
+  ToyEnvironment e(toy());
+  Rdpg q(quadratic, e);
+  q.train_episode();
+  q.save_checkpoint(dir.path() / "quadratic.pt");
+  Rdpg r(quadratic, e);
+  EXPECT_NO_THROW(r.load_checkpoint(dir.path() / "quadratic.pt"));
 }
 
 TEST(Checkpoint, SameSeedGivesABitIdenticalPolicy) {

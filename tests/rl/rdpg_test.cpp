@@ -613,6 +613,8 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   c.actor_delay = 2;
   c.command_history = 3;
   c.bc_weight = 0.25;
+  set_rdpg_key(c, "critic_head", "\"quadratic\"");
+  EXPECT_EQ(c.critic_head, CriticHead::kQuadratic);
   RdpgConfig d;
   apply_rdpg_table(d, "[rdpg]\n" + c.to_toml(), "resolved");
   EXPECT_EQ(d.to_toml(), c.to_toml());
@@ -632,6 +634,8 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
             std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(c, "tau", "2.0"); }).find("rdpg.tau must be in (0, 1]"), std::string::npos);
   EXPECT_EQ(c.tau, 1e-3);  // unchanged after the failed set
+  EXPECT_NE(message([&] { set_rdpg_key(c, "critic_head", "\"cubic\""); }).find("expected mlp or quadratic"),
+            std::string::npos);
   EXPECT_NE(message([&] { apply_rdpg_table(c, "[rdpg]\nsigma = 1\n", "s.toml"); }).find("s.toml"), std::string::npos);
   EXPECT_TRUE(apply_rdpg_table(c, "[loop]\nrate_hz = 1.0\n", "none").empty());
 }

@@ -5,6 +5,7 @@
 // holds the last k commands, s_t = (o_t, a_{t-1}, ..., a_{t-k}), a_{<0} = 0):
 //   actor:  LSTM(lstm_size) -> FC(hidden_size), ReLU -> action_size outputs, tanh, scaled to +-action_limit
 //   critic: LSTM(lstm_size), its output concatenated with a_t -> FC(hidden_size), ReLU -> 1 linear output Q(h_t, a_t)
+//           (or, with CriticHead::kQuadratic, a head that is quadratic in a_t)
 // The critic's LSTM does not see a_t, so its features can be computed once per sequence and reused for any action
 // (the actor update evaluates the critic's head at a_t = pi(h_t) on the same features).
 //
@@ -37,6 +38,24 @@ GateActivation parse_gate_activation(std::string_view name);
 /// Applies the gate activation elementwise.
 torch::Tensor gate(const torch::Tensor& x, GateActivation activation);
 
+/// How the critic's layers after its LSTM make Q(h_t, a_t) from the LSTM output h and the action a.
+enum class CriticHead {
+  /// The paper's: [h, a] -> FC(hidden_size), ReLU -> 1 linear output. Q is piecewise linear in a, so its action
+  /// gradient (what the actor follows) is piecewise constant.
+  kMlp,
+  /// h -> FC(hidden_size), ReLU -> V(h), m(h), p(h) (softplus, > 0), one m and p per action component;
+  /// Q = V - 1/2 sum_i p_i (a_i / action_scale - m_i)^2: concave and quadratic in a, as the Q of a linear-quadratic
+  /// loop is, so its action gradient is linear in a and zero at a = m (the advantage form of NAF, Gu et al. 2016).
+  /// Not in the paper.
+  kQuadratic,
+};
+
+/// "mlp" or "quadratic".
+std::string to_string(CriticHead head);
+
+/// Inverse of to_string; throws aorl::Error naming the accepted values.
+CriticHead parse_critic_head(std::string_view name);
+
 /// The architecture of the actor and the critic; stored in checkpoints and policies and checked on load.
 struct NetworkConfig {
   std::int64_t observation_size = 2;  ///< Components of o_t.
@@ -62,6 +81,8 @@ struct NetworkConfig {
   /// measurement (o_t plus the correction in place, the disturbance itself) is a linear function of the inputs, where
   /// the paper's state leaves the LSTM to integrate the commands in its memory. false = the paper's state.
   bool command_integral = false;
+  /// The critic's layers after its LSTM (CriticHead); the actor does not depend on it. Not in describe().
+  CriticHead critic_head = CriticHead::kMlp;
 
   /// Whether observation_scale or action_scale is not 1.
   bool scales_inputs() const { return observation_scale != 1.0 || action_scale != 1.0; }
@@ -73,10 +94,11 @@ struct NetworkConfig {
 
   /// One line, e.g. "obs=2 act=2 lstm=64 fc=64 gate=hard_sigmoid_keras limit=1", followed by
   /// " obs_scale=.. act_scale=.." when inputs are scaled, " hist=k" when command_history is not 1 and " integral=1"
-  /// with the command integral; equal strings mean compatible files.
+  /// with the command integral; equal strings mean compatible files. (The critic head is not part of it: a policy
+  /// file is an actor, and checkpoints check the head from their configuration.)
   std::string describe() const;
 
-  /// Inverse of describe() (output_init is not part of it and is left 0); throws aorl::Error on a malformed string.
+  /// Inverse of describe() (output_init and critic_head are not part of it and are left at their defaults); throws aorl::Error on a malformed string.
   static NetworkConfig parse(std::string_view description);
 };
 

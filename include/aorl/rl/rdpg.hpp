@@ -58,6 +58,9 @@ struct RdpgConfig {
   /// networks see the corrector's commanded position, so the disturbance (o_t plus the correction in place) is a
   /// linear function of their inputs. false = the paper's state. Not in the paper.
   bool command_integral = false;
+  /// "mlp" (the paper's) or "quadratic": a critic head that is quadratic in the action (NetworkConfig::critic_head,
+  /// CriticHead). Not in the paper.
+  CriticHead critic_head = CriticHead::kMlp;
 
   // Optimisation (Table 2).
   double actor_lr = 1e-5;          ///< Adam learning rate of the actor.
