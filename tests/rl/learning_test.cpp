@@ -4,6 +4,7 @@
 // beyond 2 lambda/D. The integrator's best gain (about 0.8) leaves about 0.069 lambda/D; a controller that predicts
 // the sinusoid two frames ahead can do far better. The learner uses the stabilised preset with small networks,
 // stored LSTM states and a faster target update, so that 20 episodes (15 of training, 1500 steps) take a few seconds.
+// (The quadratic critic head has 60.)
 // Seeded and single-threaded, so the run is the same every time.
 
 #include <gtest/gtest.h>
@@ -36,7 +37,17 @@ class Integrator final : public control::Controller {
   double gain_;
 };
 
-TEST(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
+// Both critic heads (rdpg.critic_head), each with its number of episodes: the paper's, and the one quadratic in the
+// action, which learns this loop more slowly at first (1.23x after 20 episodes, where the paper's has 2.09x; 2.08x
+// after 40, 2.18x after 60 with a critic-check cosine of 0.98).
+struct Head {
+  CriticHead head;
+  std::int64_t episodes;
+};
+
+class Learning : public ::testing::TestWithParam<Head> {};
+
+TEST_P(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
   ToyEnvironmentParams p;
   p.axes = 1;
   p.lag_frames = 2;
@@ -52,7 +63,7 @@ TEST(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
   c.sequence_length = 10;
   c.initial_state = InitialState::kStored;
   c.train_steps_per_episode = 100;
-  c.episodes = 20;
+  c.episodes = GetParam().episodes;
   c.actor_lr = 1e-4;
   c.tau = 1e-2;
   c.sigma0_rad = 0.1;
@@ -61,6 +72,7 @@ TEST(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
   c.eval_episodes = 8;
   c.seed = 1;
   c.threads = 1;
+  c.critic_head = GetParam().head;
 
   const auto start = std::chrono::steady_clock::now();
   Rdpg learner(c, env);
@@ -98,7 +110,11 @@ TEST(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
   EXPECT_GT(check.sign_agreement, 0.65);
 }
 
-TEST(Learning, RunsOnTheTipTiltEnvironment) {
+INSTANTIATE_TEST_SUITE_P(CriticHeads, Learning,
+                         ::testing::Values(Head{CriticHead::kMlp, 20}, Head{CriticHead::kQuadratic, 60}),
+                         [](const auto& info) { return to_string(info.param.head); });
+
+TEST(LearningOnTheSimulator, RunsOnTheTipTiltEnvironment) {
   // The learner on the real loop (optics, centre of gravity, lag 3, the paper's vibrations), briefly: the contract
   // between the two holds (sizes, applied actions, runaway termination, evaluation) and the pre-trained actor already
   // closes the loop about as well as the integrator it imitates.
