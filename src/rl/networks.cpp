@@ -228,7 +228,7 @@ CriticImpl::CriticImpl(const NetworkConfig& config) : config_(config) {
   lstm = register_module("lstm", LstmCell(config.input_size(), config.lstm_size, config.gate_activation,
                                           lstm_input_scale(config)));
   if (config.critic_head == CriticHead::kQuadratic) {
-    // V, then m (action_size values), then p before its softplus (action_size values).
+    // V, then m (action_size values), then log p (action_size values).
     fc = register_module("fc", torch::nn::Linear(config.lstm_size, config.hidden_size));
     out = register_module("out", torch::nn::Linear(config.hidden_size, 1 + 2 * config.action_size));
   } else {
@@ -248,7 +248,11 @@ torch::Tensor CriticImpl::head(const torch::Tensor& features, const torch::Tenso
   if (config_.critic_head == CriticHead::kQuadratic) {
     const auto A = config_.action_size;
     const auto y = out(torch::relu(fc(features))).split_with_sizes({1, A, A}, -1);
-    const auto advantage = (torch::nn::functional::softplus(y[2]) * (a - y[1]).pow(2)).sum(-1, true);
+    // p = exp(z) rather than softplus(z): the curvature of a loop's Q is of order 100-1000 in the rewards' units
+    // per rad^2 (a command offset stays in the corrector for several frames), which exp reaches from an output of
+    // order one; the clamp keeps it finite.
+    const auto curvature = torch::exp(torch::clamp(y[2], -30.0, 30.0));
+    const auto advantage = (curvature * (a - y[1]).pow(2)).sum(-1, true);
     return y[0] - 0.5 * advantage;
   }
   return out(torch::relu(fc(torch::cat({features, a}, -1))));

@@ -38,8 +38,8 @@ class Integrator final : public control::Controller {
 };
 
 // Both critic heads (rdpg.critic_head), each with its number of episodes: the paper's, and the one quadratic in the
-// action, which learns this loop more slowly at first (1.23x after 20 episodes, where the paper's has 2.09x; 2.08x
-// after 40, 2.18x after 60 with a critic-check cosine of 0.98).
+// action, which learns this loop more slowly at first (1.19x after 20 episodes, where the paper's has 2.09x; 1.97x
+// after 40, 2.05x after 60 with a critic-check cosine of 0.50 and 66 % of the signs).
 struct Head {
   CriticHead head;
   std::int64_t episodes;
