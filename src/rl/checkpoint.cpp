@@ -249,8 +249,8 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   ArchiveHeader header;
   auto archive = open_archive(file, kCheckpointKind, kCheckpointFormatVersion, network.describe(), &header);
   // The replay holds rewards as they were stored: shifted ones cannot be mixed with others (a checkpoint written
-  // before the key existed has none, i.e. 0).
-  // Nor can a critic of one head be read into another (the architecture line is the actor's).
+  // before the key existed has none, i.e. 0). Nor can a critic of one head be read into another (the architecture
+  // line is the actor's; a checkpoint without the key has the paper's head).
   std::int64_t stored_shift = 0;
   std::string stored_head;
   try {

@@ -98,7 +98,8 @@ struct NetworkConfig {
   /// file is an actor, and checkpoints check the head from their configuration.)
   std::string describe() const;
 
-  /// Inverse of describe() (output_init and critic_head are not part of it and are left at their defaults); throws aorl::Error on a malformed string.
+  /// Inverse of describe() (output_init and critic_head are not part of it and are left at their defaults); throws
+  /// aorl::Error on a malformed string.
   static NetworkConfig parse(std::string_view description);
 };
 
