@@ -252,7 +252,9 @@ torch::Tensor CriticImpl::head(const torch::Tensor& features, const torch::Tenso
     // per rad^2 (a command offset stays in the corrector for several frames), which exp reaches from an output of
     // order one; the clamp keeps it finite.
     const auto curvature = torch::exp(torch::clamp(y[2], -30.0, 30.0));
-    const auto advantage = (curvature * (a - y[1]).pow(2)).sum(-1, true);
+    // The maximiser within the actor's reach, as the actor's own output is.
+    const auto best = (config_.action_limit / config_.action_scale) * torch::tanh(y[1]);
+    const auto advantage = (curvature * (a - best).pow(2)).sum(-1, true);
     return y[0] - 0.5 * advantage;
   }
   return out(torch::relu(fc(torch::cat({features, a}, -1))));

@@ -43,9 +43,10 @@ enum class CriticHead {
   /// The paper's: [h, a] -> FC(hidden_size), ReLU -> 1 linear output. Q is piecewise linear in a, so its action
   /// gradient (what the actor follows) is piecewise constant.
   kMlp,
-  /// h -> FC(hidden_size), ReLU -> V(h), m(h), log p(h), one m and p per action component;
-  /// Q = V - 1/2 sum_i p_i (a_i / action_scale - m_i)^2: concave and quadratic in a, as the Q of a linear-quadratic
-  /// loop is, so its action gradient is linear in a and zero at a = m (the advantage form of NAF, Gu et al. 2016).
+  /// h -> FC(hidden_size), ReLU -> V(h), m(h), log p(h), one m and p per action component (m through a tanh to the
+  /// actor's reach, action_limit / action_scale); Q = V - 1/2 sum_i p_i (a_i / action_scale - m_i)^2: concave and
+  /// quadratic in a, as the Q of a linear-quadratic loop is, so its action gradient is linear in a and zero at
+  /// a = m (the advantage form of NAF, Gu et al. 2016).
   /// Not in the paper.
   kQuadratic,
 };
