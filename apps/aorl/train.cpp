@@ -20,6 +20,7 @@
 
 #include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
+#include "aorl/control/predictive.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/lab/bench_env.hpp"
 #include "aorl/rl/policy.hpp"
@@ -213,6 +214,22 @@ void add_train(CLI::App& app) {
                              train.resumes() ? gain_record : std::filesystem::path{});
     if (!gain_given) config.integrator_gain = search.gain;
     rl::Rdpg learner(config, env);
+    if (config.teacher == rl::Teacher::kPredictive) {
+      // Fitted as `aorl simulate --controller predictive` fits it: on the simulated scenario, another seed.
+      if (environment.bench) {
+        fail("rdpg.teacher = \"predictive\" is fitted on the simulated scenario, not on a bench: leave it out with "
+             "--bench");
+      }
+      const std::uint64_t id_seed = config.seed + 1000;
+      const double id_seconds = id_seconds_for(scenario, 0.0);
+      progress_line("teacher: identification run...");
+      learner.teacher = std::make_unique<control::PredictiveController>(control::fit_predictive(
+          scenario, id_seconds, id_seed, {static_cast<int>(config.teacher_history), 1e-6}));
+      progress_done();
+      std::printf("teacher: predictive controller (%lld frames of past) fitted on %.0f s (seed %llu)\n",
+                  static_cast<long long>(config.teacher_history), id_seconds,
+                  static_cast<unsigned long long>(id_seed));
+    }
     // A bad init_policy fails here, before the baseline episodes; a resumed run takes the actor from its checkpoint.
     if (!config.init_policy.empty() && !train.resumes()) learner.start_from_policy(config.init_policy);
     control::Integrator integrator(search.gain);

@@ -40,6 +40,21 @@ InitialState parse_initial_state(std::string_view name) {
   fail("unknown initial_state '{}': expected zero, stored or burn_in", name);
 }
 
+std::string to_string(Teacher teacher) {
+  switch (teacher) {
+    case Teacher::kIntegrator: return "integrator";
+    case Teacher::kPredictive: return "predictive";
+  }
+  return "unknown";
+}
+
+Teacher parse_teacher(std::string_view name) {
+  for (auto t : {Teacher::kIntegrator, Teacher::kPredictive}) {
+    if (name == to_string(t)) return t;
+  }
+  fail("unknown teacher '{}': expected integrator or predictive", name);
+}
+
 RdpgConfig RdpgConfig::paper() { return RdpgConfig{}; }
 
 RdpgConfig RdpgConfig::stabilised() {
@@ -110,6 +125,17 @@ void RdpgConfig::validate() const {
   at_least("pretrain_steps", pretrain_steps, 0);
   positive("pretrain_lr", pretrain_lr);
   at_least("integrator_episodes", integrator_episodes, 0);
+  at_least("teacher_history", teacher_history, 1);
+  if (teacher != Teacher::kIntegrator) {
+    if (pretrain_steps > 0 && integrator_episodes < warmup_episodes) {
+      fail("rdpg.teacher = \"{}\" pre-trains on the episodes it collected: rdpg.integrator_episodes ({}) must be >= "
+           "rdpg.warmup_episodes ({})",
+           rl::to_string(teacher), integrator_episodes, warmup_episodes);
+    }
+    if (bc_weight > 0.0) {
+      fail("rdpg.bc_weight clones the integrator, not rdpg.teacher = \"{}\": set one of them", rl::to_string(teacher));
+    }
+  }
   at_least("critic_warmup_steps", critic_warmup_steps, 0);
   if (!(supervise_lambda_d >= 0.0) || !std::isfinite(supervise_lambda_d)) {
     fail("rdpg.supervise_lambda_d must be >= 0 (0 = off), got {}", supervise_lambda_d);
@@ -211,6 +237,8 @@ std::string RdpgConfig::to_toml() const {
   str("init_policy", init_policy);
   d("integrator_gain", integrator_gain);
   i("integrator_episodes", integrator_episodes);
+  str("teacher", rl::to_string(teacher));
+  i("teacher_history", teacher_history);
   i("critic_warmup_steps", critic_warmup_steps);
   d("supervise_lambda_d", supervise_lambda_d);
   i("supervise_frames", supervise_frames);
@@ -249,24 +277,25 @@ Setter boolean(bool RdpgConfig::*field) {
 Setter text(std::string RdpgConfig::*field) {
   return [field](RdpgConfig& c, const toml::node& n) { c.*field = node_value<std::string>(n, "a string"); };
 }
+/// A named choice: the string parsed by `parse` (which names the accepted values when it fails).
+template <typename T>
+Setter choice(T RdpgConfig::*field, T (*parse)(std::string_view)) {
+  return [field, parse](RdpgConfig& c, const toml::node& n) {
+    c.*field = parse(node_value<std::string>(n, "a string"));
+  };
+}
 
 const std::map<std::string, Setter>& setters() {
   static const std::map<std::string, Setter> table{
       {"lstm_size", integer(&RdpgConfig::lstm_size)},
       {"hidden_size", integer(&RdpgConfig::hidden_size)},
-      {"gate_activation",
-       [](RdpgConfig& c, const toml::node& n) {
-         c.gate_activation = parse_gate_activation(node_value<std::string>(n, "a string"));
-       }},
+      {"gate_activation", choice(&RdpgConfig::gate_activation, &parse_gate_activation)},
       {"output_init", real(&RdpgConfig::output_init)},
       {"observation_scale", real(&RdpgConfig::observation_scale)},
       {"action_scale", real(&RdpgConfig::action_scale)},
       {"command_history", integer(&RdpgConfig::command_history)},
       {"command_integral", boolean(&RdpgConfig::command_integral)},
-      {"critic_head",
-       [](RdpgConfig& c, const toml::node& n) {
-         c.critic_head = parse_critic_head(node_value<std::string>(n, "a string"));
-       }},
+      {"critic_head", choice(&RdpgConfig::critic_head, &parse_critic_head)},
       {"actor_lr", real(&RdpgConfig::actor_lr)},
       {"critic_lr", real(&RdpgConfig::critic_lr)},
       {"tau", real(&RdpgConfig::tau)},
@@ -286,10 +315,7 @@ const std::map<std::string, Setter>& setters() {
       {"replay_capacity", integer(&RdpgConfig::replay_capacity)},
       {"sigma0_rad", real(&RdpgConfig::sigma0_rad)},
       {"exploration_decay", real(&RdpgConfig::exploration_decay)},
-      {"initial_state",
-       [](RdpgConfig& c, const toml::node& n) {
-         c.initial_state = parse_initial_state(node_value<std::string>(n, "a string"));
-       }},
+      {"initial_state", choice(&RdpgConfig::initial_state, &parse_initial_state)},
       {"burn_in", integer(&RdpgConfig::burn_in)},
       {"reward_scale", real(&RdpgConfig::reward_scale)},
       {"reward_shift", integer(&RdpgConfig::reward_shift)},
@@ -299,6 +325,8 @@ const std::map<std::string, Setter>& setters() {
       {"init_policy", text(&RdpgConfig::init_policy)},
       {"integrator_gain", real(&RdpgConfig::integrator_gain)},
       {"integrator_episodes", integer(&RdpgConfig::integrator_episodes)},
+      {"teacher", choice(&RdpgConfig::teacher, &parse_teacher)},
+      {"teacher_history", integer(&RdpgConfig::teacher_history)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
       {"supervise_lambda_d", real(&RdpgConfig::supervise_lambda_d)},
       {"supervise_frames", integer(&RdpgConfig::supervise_frames)},
@@ -426,6 +454,12 @@ std::string episode_log_row(const EpisodeLog& r) {
 
 namespace {
 
+// `commands` clamped inside the reach of the actor's tanh output (+-action_limit): the supervised targets.
+torch::Tensor within_reach(const torch::Tensor& commands, double action_limit) {
+  const double limit = 0.99 * action_limit;
+  return commands.clamp(-limit, limit);
+}
+
 torch::Device parse_device(const std::string& name) {
   try {
     return torch::Device(name);
@@ -514,7 +548,7 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   }
 }
 
-Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator, const Eigen::VectorXd* offset,
+Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, const Eigen::VectorXd* offset,
                       std::int64_t offset_frame) {
   torch::InferenceMode inference;
   const auto O = network.observation_size;
@@ -530,6 +564,7 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator,
   e.rewards.reserve(static_cast<std::size_t>(T));
 
   Eigen::VectorXd observation = env.reset(seed);
+  if (use_teacher && teacher) teacher->reset();
   Eigen::VectorXd previous = Eigen::VectorXd::Zero(A);
   Eigen::VectorXd action(A);
   CommandHistory history(network);
@@ -540,7 +575,7 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator,
   double squared = 0.0;
   for (std::int64_t i = 0; i < O; ++i) e.observations.push_back(static_cast<float>(observation[i]));
   std::optional<control::RangeGuard> guard;
-  if (config.supervise_lambda_d > 0.0 && !use_integrator) {
+  if (config.supervise_lambda_d > 0.0 && !use_teacher) {
     guard.emplace(control::SupervisorConfig{config.supervise_lambda_d,
                                             static_cast<std::size_t>(config.supervise_frames)});
   }
@@ -555,8 +590,8 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator,
       append_row(e.critic_h, critic_state.h);
       append_row(e.critic_c, critic_state.c);
     }
-    // The command: policy or integrator (a_t = g (pi/2) o_t), plus exploration noise.
-    if (!use_integrator || stored) {
+    // The command: policy or teacher (by default the integrator, a_t = g (pi/2) o_t), plus exploration noise.
+    if (!use_teacher || stored) {
       auto x = input.to(device);
       auto pi = actor->step(x, actor_state).to(torch::kCPU);
       if (stored) critic_state = critic->lstm->step(x, critic_state);
@@ -564,7 +599,11 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_integrator,
       for (std::int64_t i = 0; i < A; ++i) action[i] = p[i];
     }
     const bool supervised = guard && guard->update(observation);
-    if (use_integrator || supervised) action = config.integrator_gain * units::kRadPerLambdaD * observation.head(A);
+    if (use_teacher && teacher) {
+      teacher->act(observation, previous, action);
+    } else if (use_teacher || supervised) {
+      action = config.integrator_gain * units::kRadPerLambdaD * observation.head(A);
+    }
     if (supervised) ++out.supervised_frames;
     noise.add(action, sigma_rad);
     if (offset && t == offset_frame) action += *offset;
@@ -743,7 +782,7 @@ double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& 
   const auto inputs = batch.inputs.narrow(0, 0, l);
   auto state = initial_state(actor->lstm, batch, config.initial_state, batch.actor_state);
   auto pi = actor->forward(inputs, state);
-  auto target = integrator_command(inputs);
+  auto target = teacher ? within_reach(batch.actions, network.action_limit) : integrator_command(inputs);
   auto loss = ((pi - target).pow(2) * batch.mask).sum() / (batch.mask.sum() * network.action_size);
   optimizer.zero_grad();
   loss.backward();
@@ -752,9 +791,8 @@ double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& 
 }
 
 torch::Tensor Rdpg::integrator_command(const torch::Tensor& inputs) const {
-  const double limit = 0.99 * network.action_limit;  // inside the reach of the tanh output
-  return (config.integrator_gain * units::kRadPerLambdaD * inputs.narrow(2, 0, network.action_size))
-      .clamp(-limit, limit);
+  return within_reach(config.integrator_gain * units::kRadPerLambdaD * inputs.narrow(2, 0, network.action_size),
+                      network.action_limit);
 }
 
 std::vector<std::uint64_t> Rdpg::eval_seeds() const {
@@ -784,10 +822,16 @@ EpisodeLog Rdpg::train_episode() {
   }
 
   // collect
-  const bool use_integrator = k < config.integrator_episodes;
-  row.collector = use_integrator ? "integrator" : "policy";
+  const bool use_teacher = k < config.integrator_episodes;
+  const bool pretraining = config.pretrain_steps > 0 && !counters.pretrained;
+  if (config.teacher != Teacher::kIntegrator && !teacher && (use_teacher || pretraining)) {
+    fail("rdpg.teacher = \"{}\": no such controller was handed to the learner (aorl train fits it on the simulated "
+         "scenario)",
+         to_string(config.teacher));
+  }
+  row.collector = use_teacher ? (teacher ? teacher->name() : "integrator") : "policy";
   row.sigma_rad = exploration.sigma(k);
-  auto rollout = collect(streams.derive("episode", static_cast<std::uint64_t>(k)), row.sigma_rad, use_integrator);
+  auto rollout = collect(streams.derive("episode", static_cast<std::uint64_t>(k)), row.sigma_rad, use_teacher);
   row.length = rollout.episode.length;
   row.runaway = rollout.runaway;
   row.supervised_frames = rollout.supervised_frames;
@@ -800,15 +844,17 @@ EpisodeLog Rdpg::train_episode() {
 
   const bool warm = counters.episode >= config.warmup_episodes;
 
-  // pre-train the actor to behave like the integrator, once, on the warm-up data
-  if (warm && config.pretrain_steps > 0 && !counters.pretrained) {
+  // pre-train the actor to behave like the teacher (the integrator unless set), once, on the warm-up data
+  if (warm && pretraining) {
     torch::optim::Adam optimizer(actor->parameters(), torch::optim::AdamOptions(config.pretrain_lr));
     double mse = 0.0;
     for (std::int64_t j = 0; j < config.pretrain_steps; ++j) mse = pretrain_step(sample(), optimizer);
     hard_update(*target_actor, *actor);
     counters.pretrained = true;
-    spdlog::info("rdpg: actor pre-trained to the integrator (g = {:.3g}) in {} steps, final MSE {:.3g} rad^2",
-                 config.integrator_gain, config.pretrain_steps, mse);
+    const std::string whom =
+        teacher ? fmt::format("the {} controller", teacher->name())
+                : fmt::format("the integrator (g = {:.3g})", config.integrator_gain);
+    spdlog::info("rdpg: actor pre-trained to {} in {} steps, final MSE {:.3g} rad^2", whom, config.pretrain_steps, mse);
   }
 
   // train: critic, actor and targets on sampled windows

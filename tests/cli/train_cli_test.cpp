@@ -232,6 +232,36 @@ TEST(TrainCli, BehaviourCloningShowsTheDistanceToTheIntegrator) {
   fs::remove_all(out);
 }
 
+TEST(TrainCli, APredictiveTeacherCollectsTheFirstEpisodesAndIsPreTrainedOn) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path out = fs::temp_directory_path() / ("aorl_train_teacher_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const std::string teacher = "--rdpg teacher=predictive --rdpg teacher_history=16 --rdpg integrator_episodes=";
+  const auto r = run_aorl(joined(train_args(3, out)) + teacher + "2");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("teacher: predictive controller (16 frames of past) fitted on 20 s (seed 1001)"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("actor pre-trained to the predictive controller in 5 steps"), std::string::npos)
+      << r.output;
+  // The collector column of train_log.csv (the fourth).
+  const std::vector<std::string> lines = log_lines_without_wall_time(out);
+  ASSERT_EQ(lines.size(), 4u);
+  std::vector<std::string> collectors;
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    std::string rest = lines[i];
+    for (int field = 0; field < 3; ++field) rest = rest.substr(rest.find(',') + 1);
+    collectors.push_back(rest.substr(0, rest.find(',')));
+  }
+  EXPECT_EQ(collectors, (std::vector<std::string>{"predictive", "predictive", "policy"}));
+  // Pre-training on the teacher's episodes needs them over the whole warm-up (warmup_episodes=1 here).
+  const auto none = run_aorl(joined(train_args(3, out)) + teacher + "0");
+  EXPECT_NE(none.status, 0);
+  EXPECT_NE(none.output.find("rdpg.integrator_episodes (0) must be >= rdpg.warmup_episodes (1)"), std::string::npos)
+      << none.output;
+  fs::remove_all(out);
+}
+
 TEST(TrainCli, CriticCheckOfATrainingRun) {
   if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
   const fs::path out = fs::temp_directory_path() / ("aorl_train_critic_" + std::to_string(::getpid()));

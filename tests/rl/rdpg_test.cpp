@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "aorl/control/integrator.hpp"
 #include "aorl/control/supervisor.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/units.hpp"
@@ -489,33 +490,93 @@ TEST(Rdpg, NonFiniteLossStopsBeforeAnyChange) {
   for (std::size_t i = 0; i < after.size(); ++i) EXPECT_TRUE(torch::equal(after[i], before[i]));
 }
 
-TEST(Rdpg, PretrainingFitsTheIntegrator) {
+// A learner of the small networks for the pre-training tests (16 units, burn-in windows), integrator_gain g.
+RdpgConfig pretraining_config(double g) {
   auto c = small(InitialState::kBurnIn);
   c.lstm_size = 16;
   c.hidden_size = 16;
-  c.integrator_gain = 0.4;
-  ToyEnvironment env(toy());
-  Rdpg learner(c, env);
-  for (int k = 0; k < 4; ++k) learner.replay.add(learner.collect(static_cast<std::uint64_t>(k), 0.2, true).episode);
+  c.integrator_gain = g;
+  return c;
+}
+
+// 400 pre-training steps of `learner` (its buffer filled); then the actor's commands on fresh windows and what
+// g (pi/2) o_t would be on them, with the first and last step's MSE.
+struct PretrainedActor {
+  torch::Tensor commands, integrator_unit_gain;  // [6, 32, 2] each; the latter for g = 1
+  double first_mse = 0.0, last_mse = 0.0;
+};
+PretrainedActor pretrain(Rdpg& learner) {
   torch::optim::Adam opt(learner.actor->parameters(), torch::optim::AdamOptions(3e-3));
   Rng rng(5);
-  double first = 0.0, last = 0.0;
+  PretrainedActor out;
   for (int j = 0; j < 400; ++j) {
-    auto batch = learner.replay.sample(16, 6, 5, rng);
-    last = learner.pretrain_step(batch, opt);
-    if (j == 0) first = last;
+    out.last_mse = learner.pretrain_step(learner.replay.sample(16, 6, 5, rng), opt);
+    if (j == 0) out.first_mse = out.last_mse;
   }
-  EXPECT_LT(last, 0.05 * first);
-  // On fresh windows the actor now acts like a = g (pi/2) o: R^2 > 0.95.
   torch::NoGradGuard no_grad;
   auto batch = learner.replay.sample(32, 6, 5, rng);
   auto state = learner.window_states(batch).actor;
   auto inputs = batch.inputs.narrow(0, 0, 6);
-  auto a = learner.actor->forward(inputs, state);
-  auto target = 0.4 * units::kRadPerLambdaD * inputs.narrow(2, 0, 2);
-  const double residual = (a - target).pow(2).mean().item<double>();
+  out.commands = learner.actor->forward(inputs, state);
+  out.integrator_unit_gain = units::kRadPerLambdaD * inputs.narrow(2, 0, 2);
+  return out;
+}
+
+TEST(Rdpg, PretrainingFitsTheIntegrator) {
+  ToyEnvironment env(toy());
+  Rdpg learner(pretraining_config(0.4), env);
+  for (int k = 0; k < 4; ++k) learner.replay.add(learner.collect(static_cast<std::uint64_t>(k), 0.2, true).episode);
+  const PretrainedActor fit = pretrain(learner);
+  EXPECT_LT(fit.last_mse, 0.05 * fit.first_mse);
+  // On fresh windows the actor now acts like a = g (pi/2) o: R^2 > 0.95.
+  auto target = 0.4 * fit.integrator_unit_gain;
+  const double residual = (fit.commands - target).pow(2).mean().item<double>();
   const double variance = target.var().item<double>();
   EXPECT_LT(residual, 0.05 * variance) << residual << " " << variance;
+}
+
+TEST(Rdpg, PretrainingFitsTheTeachersCommands) {
+  // A teacher set on the learner collects the teacher episodes and is what pre-training fits: here an integrator of
+  // another gain (0.8) than integrator_gain (0.3), so the fitted actor shows whose commands it learned.
+  ToyEnvironment env(toy());
+  Rdpg learner(pretraining_config(0.3), env);
+  learner.teacher = std::make_unique<control::Integrator>(0.8);
+  for (int k = 0; k < 4; ++k) {
+    const Rollout r = learner.collect(static_cast<std::uint64_t>(k), 0.05, true);
+    if (k == 0) {  // the stored commands are the teacher's plus the exploration noise (0.05 rad RMS)
+      const auto& e = r.episode;
+      double squared = 0.0;
+      for (std::int64_t t = 0; t < e.length; ++t) {
+        for (std::int64_t i = 0; i < 2; ++i) {
+          const double teacher = 0.8 * units::kRadPerLambdaD * e.observations[static_cast<std::size_t>(t * 2 + i)];
+          squared += std::pow(e.actions[static_cast<std::size_t>(t * 2 + i)] - teacher, 2);
+        }
+      }
+      EXPECT_NEAR(std::sqrt(squared / (2.0 * static_cast<double>(e.length))), 0.05, 0.01);
+    }
+    learner.replay.add(r.episode);
+  }
+  const PretrainedActor fit = pretrain(learner);
+  auto teacher = 0.8 * fit.integrator_unit_gain;
+  const double variance = teacher.var().item<double>();
+  EXPECT_LT((fit.commands - teacher).pow(2).mean().item<double>(), 0.05 * variance);
+  EXPECT_GT((fit.commands - 0.3 * fit.integrator_unit_gain).pow(2).mean().item<double>(), 0.2 * variance);
+}
+
+TEST(Rdpg, APredictiveTeacherMustBeHandedIn) {
+  auto c = small();
+  c.teacher = Teacher::kPredictive;
+  c.integrator_episodes = c.warmup_episodes;
+  ToyEnvironment env(toy());
+  Rdpg learner(c, env);
+  try {
+    learner.train_episode();
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("rdpg.teacher = \"predictive\""), std::string::npos) << e.what();
+  }
+  learner.teacher = std::make_unique<control::Integrator>(0.5);
+  EXPECT_EQ(learner.train_episode().collector, "integrator");  // the teacher's name
 }
 
 TEST(Rdpg, SupervisedCollectionHandsOutOfRangeFramesToTheIntegrator) {
@@ -637,6 +698,22 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_NE(message([&] { set_rdpg_key(c, "critic_head", "\"cubic\""); }).find("expected mlp or quadratic"),
             std::string::npos);
   EXPECT_NE(message([&] { apply_rdpg_table(c, "[rdpg]\nsigma = 1\n", "s.toml"); }).find("s.toml"), std::string::npos);
+  // The predictive teacher: parsed by name; its pre-training needs teacher episodes over the whole warm-up, and
+  // the cloning term (toward the integrator) does not go with it.
+  RdpgConfig t;
+  t.warmup_episodes = 3;
+  t.integrator_episodes = 3;
+  t.pretrain_steps = 10;
+  set_rdpg_key(t, "teacher", "predictive");
+  EXPECT_EQ(t.teacher, Teacher::kPredictive);
+  EXPECT_NE(t.to_toml().find("teacher = \"predictive\""), std::string::npos);
+  EXPECT_NE(message([&] { set_rdpg_key(t, "teacher", "lqg"); }).find("expected integrator or predictive"),
+            std::string::npos);
+  EXPECT_NE(message([&] { set_rdpg_key(t, "integrator_episodes", "2"); }).find("rdpg.integrator_episodes (2) must be"),
+            std::string::npos);
+  EXPECT_NE(message([&] { set_rdpg_key(t, "bc_weight", "0.1"); }).find("rdpg.bc_weight clones the integrator"),
+            std::string::npos);
+  EXPECT_EQ(t.integrator_episodes, 3);
   EXPECT_TRUE(apply_rdpg_table(c, "[loop]\nrate_hz = 1.0\n", "none").empty());
 }
 

@@ -21,6 +21,7 @@
 
 #include <torch/torch.h>
 
+#include "aorl/control/controller.hpp"
 #include "aorl/core/random.hpp"
 #include "aorl/loop/environment.hpp"
 #include "aorl/rl/exploration.hpp"
@@ -41,6 +42,17 @@ enum class InitialState {
 std::string to_string(InitialState mode);
 /// Inverse of to_string; throws aorl::Error naming the accepted values.
 InitialState parse_initial_state(std::string_view name);
+
+/// The controller that collects the first integrator_episodes episodes and that the actor pre-training fits.
+enum class Teacher {
+  kIntegrator,  ///< a_t = g (pi/2) o_t of integrator_gain (the paper's).
+  kPredictive,  ///< The linear predictive controller (control::PredictiveController), handed in as Rdpg::teacher.
+};
+
+/// "integrator" or "predictive".
+std::string to_string(Teacher teacher);
+/// Inverse of to_string; throws aorl::Error naming the accepted values.
+Teacher parse_teacher(std::string_view name);
 
 /// Every hyper-parameter of the learner. Defaults are the paper's unless a line says otherwise.
 struct RdpgConfig {
@@ -119,8 +131,16 @@ struct RdpgConfig {
   /// bench. The critic starts afresh. "" = off (the paper's).
   std::string init_policy;
   double integrator_gain = 0.3;       ///< Loop gain g of the integrator used for pre-training and collection.
-  std::int64_t integrator_episodes = 0;  ///< The first this many episodes are collected by the integrator plus
-                                         ///< exploration noise instead of the policy (0 = never, the paper's).
+  std::int64_t integrator_episodes = 0;  ///< The first this many episodes are collected by the teacher (the
+                                         ///< integrator by default) plus exploration noise instead of the policy
+                                         ///< (0 = never, the paper's).
+  /// Who collects the integrator_episodes and whom pre-training fits. With "predictive" the pre-training fits the
+  /// stored commands of those episodes (the teacher's plus the zero-mean exploration noise, whose least-squares fit
+  /// is the teacher's command), so integrator_episodes must cover the warm-up; the caller fits the controller
+  /// (aorl train: on an identification run of the simulated scenario) and hands it in as Rdpg::teacher. Not in the
+  /// paper, which pre-trains on the integrator.
+  Teacher teacher = Teacher::kIntegrator;
+  std::int64_t teacher_history = 64;  ///< Past frames of the predictive teacher's predictor (PredictorOptions).
   std::int64_t critic_warmup_steps = 0;  ///< Training steps that update only the critic before the actor learns.
   /// Supervised collection: while some |o_j| exceeds this (lambda/D) the integrator (integrator_gain) plus the
   /// exploration noise drives, until supervise_frames frames in range (control::RangeGuard); the policy still steps
@@ -275,10 +295,10 @@ class Rdpg {
   /// One outer iteration: collect an episode, then train (after the warm-up). Returns its log row.
   EpisodeLog train_episode();
 
-  /// Runs one episode with the policy (or the integrator when `use_integrator`) plus noise of `sigma_rad`, on the
+  /// Runs one episode with the policy (or the teacher when `use_teacher`) plus noise of `sigma_rad`, on the
   /// environment reset with `seed`. `offset` [action size], if given, is added to the command of frame
   /// `offset_frame` only (the critic check's perturbed episodes, critic_check.hpp).
-  Rollout collect(std::uint64_t seed, double sigma_rad, bool use_integrator, const Eigen::VectorXd* offset = nullptr,
+  Rollout collect(std::uint64_t seed, double sigma_rad, bool use_teacher, const Eigen::VectorXd* offset = nullptr,
                   std::int64_t offset_frame = 0);
 
   /// One training step on `batch`: targets, critic update, actor update (unless `update_actor` is false), target
@@ -289,7 +309,8 @@ class Rdpg {
   /// every config.actor_delay-th step.
   bool actor_learns_at(std::int64_t train_step) const;
 
-  /// One supervised step fitting the actor to the integrator a_t = g (pi/2) o_t on `batch`; returns the MSE, rad^2.
+  /// One supervised step fitting the actor to the teacher on `batch`: to the integrator a_t = g (pi/2) o_t, or, with a
+  /// `teacher` set, to the batch's stored commands (those of the teacher's episodes); returns the MSE, rad^2.
   double pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& optimizer);
 
   /// The integrator's command a_t = g (pi/2) o_t (config.integrator_gain) for the observations of `inputs`
@@ -346,6 +367,9 @@ class Rdpg {
   RdpgConfig config;
   NetworkConfig network;
   loop::Environment& env;
+  /// The teacher when it is not the integrator (config.teacher), set by the caller before training; null = the
+  /// integrator a_t = g (pi/2) o_t. Not in checkpoints: a resumed run is handed it again.
+  std::unique_ptr<control::Controller> teacher;
   torch::Device device;
   RandomStreams streams;
 
