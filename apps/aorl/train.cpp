@@ -221,7 +221,7 @@ void add_train(CLI::App& app) {
              "--bench");
       }
       const std::uint64_t id_seed = config.seed + 1000;
-      const double id_seconds = id_seconds_for(scenario, 0.0);
+      const double id_seconds = id_seconds_for(scenario, config.teacher_id_seconds);
       progress_line("teacher: identification run...");
       learner.teacher = std::make_unique<control::PredictiveController>(control::fit_predictive(
           scenario, id_seconds, id_seed, {static_cast<int>(config.teacher_history), 1e-6}));

@@ -126,6 +126,9 @@ void RdpgConfig::validate() const {
   positive("pretrain_lr", pretrain_lr);
   at_least("integrator_episodes", integrator_episodes, 0);
   at_least("teacher_history", teacher_history, 1);
+  if (!(teacher_id_seconds >= 0.0) || !std::isfinite(teacher_id_seconds)) {
+    fail("rdpg.teacher_id_seconds must be >= 0 (0 = the default), got {}", teacher_id_seconds);
+  }
   if (teacher != Teacher::kIntegrator) {
     if (pretrain_steps > 0 && integrator_episodes < warmup_episodes) {
       fail("rdpg.teacher = \"{}\" pre-trains on the episodes it collected: rdpg.integrator_episodes ({}) must be >= "
@@ -239,6 +242,7 @@ std::string RdpgConfig::to_toml() const {
   i("integrator_episodes", integrator_episodes);
   str("teacher", rl::to_string(teacher));
   i("teacher_history", teacher_history);
+  d("teacher_id_seconds", teacher_id_seconds);
   i("critic_warmup_steps", critic_warmup_steps);
   d("supervise_lambda_d", supervise_lambda_d);
   i("supervise_frames", supervise_frames);
@@ -327,6 +331,7 @@ const std::map<std::string, Setter>& setters() {
       {"integrator_episodes", integer(&RdpgConfig::integrator_episodes)},
       {"teacher", choice(&RdpgConfig::teacher, &parse_teacher)},
       {"teacher_history", integer(&RdpgConfig::teacher_history)},
+      {"teacher_id_seconds", real(&RdpgConfig::teacher_id_seconds)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
       {"supervise_lambda_d", real(&RdpgConfig::supervise_lambda_d)},
       {"supervise_frames", integer(&RdpgConfig::supervise_frames)},
@@ -848,7 +853,13 @@ EpisodeLog Rdpg::train_episode() {
   if (warm && pretraining) {
     torch::optim::Adam optimizer(actor->parameters(), torch::optim::AdamOptions(config.pretrain_lr));
     double mse = 0.0;
-    for (std::int64_t j = 0; j < config.pretrain_steps; ++j) mse = pretrain_step(sample(), optimizer);
+    const std::int64_t report_every = std::max<std::int64_t>(1000, config.pretrain_steps / 10);  // progress
+    for (std::int64_t j = 1; j <= config.pretrain_steps; ++j) {
+      mse = pretrain_step(sample(), optimizer);
+      if (j % report_every == 0 && j < config.pretrain_steps) {
+        spdlog::info("rdpg: pre-training {}/{} steps, MSE {:.3g} rad^2", j, config.pretrain_steps, mse);
+      }
+    }
     hard_update(*target_actor, *actor);
     counters.pretrained = true;
     const std::string whom =

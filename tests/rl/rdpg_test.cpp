@@ -714,6 +714,8 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_NE(message([&] { set_rdpg_key(t, "bc_weight", "0.1"); }).find("rdpg.bc_weight clones the integrator"),
             std::string::npos);
   EXPECT_EQ(t.integrator_episodes, 3);
+  EXPECT_NE(message([&] { set_rdpg_key(t, "teacher_id_seconds", "-1"); }).find("rdpg.teacher_id_seconds must be"),
+            std::string::npos);
   EXPECT_TRUE(apply_rdpg_table(c, "[loop]\nrate_hz = 1.0\n", "none").empty());
 }
 

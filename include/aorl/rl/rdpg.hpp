@@ -141,6 +141,9 @@ struct RdpgConfig {
   /// paper, which pre-trains on the integrator.
   Teacher teacher = Teacher::kIntegrator;
   std::int64_t teacher_history = 64;  ///< Past frames of the predictive teacher's predictor (PredictorOptions).
+  /// Seconds of the identification run the predictive teacher is fitted on; 0 = 20 s or 8192 frames, whichever is
+  /// longer (as `aorl simulate --controller predictive`). A long history needs more: ~60 frames per coefficient.
+  double teacher_id_seconds = 0.0;
   std::int64_t critic_warmup_steps = 0;  ///< Training steps that update only the critic before the actor learns.
   /// Supervised collection: while some |o_j| exceeds this (lambda/D) the integrator (integrator_gain) plus the
   /// exploration noise drives, until supervise_frames frames in range (control::RangeGuard); the policy still steps
