@@ -138,6 +138,10 @@ double id_seconds_for(const config::Scenario& scenario, double requested) {
   return std::max(20.0, 8192.0 / scenario.loop.rate_hz);
 }
 
+std::uint64_t id_seed_for(std::uint64_t seed, std::int64_t requested) {
+  return requested >= 0 ? static_cast<std::uint64_t>(requested) : seed + 1000;
+}
+
 void warn_if_few_draws(const config::Scenario& scenario, std::size_t frames, const char* remedy) {
   const auto& varying = scenario.disturbance.varying_vibration;
   if (!varying || frames >= kGainSearchDraws * static_cast<std::size_t>(varying->redraw_every)) return;

@@ -86,6 +86,10 @@ void add_id_seconds_option(CLI::App& app, double& seconds);
 /// The length of the identification run, s: `requested`, or the default above for 0.
 double id_seconds_for(const config::Scenario& scenario, double requested);
 
+/// The seed of the identification run: `requested`, or for a negative one `seed` + 1000, so that LQG and the
+/// predictive controller are not fitted on the realization they are run on.
+std::uint64_t id_seed_for(std::uint64_t seed, std::int64_t requested = -1);
+
 /// The file a gain search is recorded in, in a run's folder.
 inline constexpr const char* kGainSearchFile = "gain_search.json";
 /// The runs of a bench's gain search so far, beside kGainSearchFile while the search runs (removed when it ends).

@@ -97,8 +97,7 @@ void add_compare(CLI::App& app) {
     if (settle >= static_cast<Eigen::Index>(frames)) {
       fail("--settle-seconds = {} must be shorter than --seconds = {}", settle_seconds, options->seconds);
     }
-    const std::uint64_t id_seed =
-        options->id_seed >= 0 ? static_cast<std::uint64_t>(options->id_seed) : options->seed + 1000;
+    const std::uint64_t id_seed = id_seed_for(options->seed, options->id_seed);
     if (id_seed == options->seed) fail("--id-seed must differ from --seed: controllers are not fitted to the test");
     const int lag = scenario.loop.lag_frames;
     config::Scenario run = scenario;

@@ -88,8 +88,7 @@ void add_simulate(CLI::App& app) {
       controller = std::make_unique<control::Integrator>(gain, options->leak);
     } else if (options->controller == "lqg" || options->controller == "predictive") {
       // Fitted on an identification run with another seed than the evaluation (see docs/controllers.md).
-      const std::uint64_t id_seed =
-          options->id_seed >= 0 ? static_cast<std::uint64_t>(options->id_seed) : options->seed + 1000;
+      const std::uint64_t id_seed = id_seed_for(options->seed, options->id_seed);
       const double id_seconds = id_seconds_for(scenario, options->id_seconds);
       identification = {{"seed", id_seed}, {"seconds", id_seconds}};
       progress_line("identification run...");
@@ -97,7 +96,7 @@ void add_simulate(CLI::App& app) {
         controller = std::make_unique<control::Lqg>(control::fit_lqg(scenario, id_seconds, id_seed));
       } else {
         controller = std::make_unique<control::PredictiveController>(
-            control::fit_predictive(scenario, id_seconds, id_seed, {options->history, 1e-6}));
+            control::fit_predictive(scenario, id_seconds, id_seed, {options->history}));
       }
       progress_done();
     } else {

@@ -220,11 +220,11 @@ void add_train(CLI::App& app) {
         fail("rdpg.teacher = \"predictive\" is fitted on the simulated scenario, not on a bench: leave it out with "
              "--bench");
       }
-      const std::uint64_t id_seed = config.seed + 1000;
+      const std::uint64_t id_seed = id_seed_for(config.seed);
       const double id_seconds = id_seconds_for(scenario, config.teacher_id_seconds);
       progress_line("teacher: identification run...");
       learner.teacher = std::make_unique<control::PredictiveController>(control::fit_predictive(
-          scenario, id_seconds, id_seed, {static_cast<int>(config.teacher_history), 1e-6}));
+          scenario, id_seconds, id_seed, {static_cast<int>(config.teacher_history)}));
       progress_done();
       std::printf("teacher: predictive controller (%lld frames of past) fitted on %.0f s (seed %llu)\n",
                   static_cast<long long>(config.teacher_history), id_seconds,
