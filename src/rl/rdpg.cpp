@@ -89,6 +89,10 @@ void RdpgConfig::validate() const {
   auto at_least = [](const char* key, std::int64_t v, std::int64_t lo) {
     if (v < lo) fail("rdpg.{} must be >= {}, got {}", key, lo, v);
   };
+  // A finite real >= 0 whose 0 means `zero`.
+  auto non_negative = [](const char* key, double v, const char* zero) {
+    if (!(v >= 0.0) || !std::isfinite(v)) fail("rdpg.{} must be >= 0 (0 = {}), got {}", key, zero, v);
+  };
   at_least("lstm_size", lstm_size, 1);
   at_least("hidden_size", hidden_size, 1);
   at_least("command_history", command_history, 1);
@@ -110,9 +114,7 @@ void RdpgConfig::validate() const {
   if (!(target_noise_rad >= 0.0)) fail("rdpg.target_noise_rad must be >= 0, got {}", target_noise_rad);
   if (!(target_noise_clip_rad >= 0.0)) fail("rdpg.target_noise_clip_rad must be >= 0, got {}", target_noise_clip_rad);
   at_least("actor_delay", actor_delay, 1);
-  if (!(bc_weight >= 0.0) || !std::isfinite(bc_weight)) {
-    fail("rdpg.bc_weight must be >= 0 (0 = off), got {}", bc_weight);
-  }
+  non_negative("bc_weight", bc_weight, "off");
   at_least("episodes", episodes, 0);
   at_least("warmup_episodes", warmup_episodes, 1);
   at_least("train_steps_per_episode", train_steps_per_episode, 0);
@@ -126,9 +128,7 @@ void RdpgConfig::validate() const {
   positive("pretrain_lr", pretrain_lr);
   at_least("integrator_episodes", integrator_episodes, 0);
   at_least("teacher_history", teacher_history, 1);
-  if (!(teacher_id_seconds >= 0.0) || !std::isfinite(teacher_id_seconds)) {
-    fail("rdpg.teacher_id_seconds must be >= 0 (0 = the default), got {}", teacher_id_seconds);
-  }
+  non_negative("teacher_id_seconds", teacher_id_seconds, "the default");
   if (teacher != Teacher::kIntegrator) {
     if (pretrain_steps > 0 && integrator_episodes < warmup_episodes) {
       fail("rdpg.teacher = \"{}\" pre-trains on the episodes it collected: rdpg.integrator_episodes ({}) must be >= "
@@ -140,9 +140,7 @@ void RdpgConfig::validate() const {
     }
   }
   at_least("critic_warmup_steps", critic_warmup_steps, 0);
-  if (!(supervise_lambda_d >= 0.0) || !std::isfinite(supervise_lambda_d)) {
-    fail("rdpg.supervise_lambda_d must be >= 0 (0 = off), got {}", supervise_lambda_d);
-  }
+  non_negative("supervise_lambda_d", supervise_lambda_d, "off");
   at_least("supervise_frames", supervise_frames, 1);
   at_least("eval_every", eval_every, 0);
   at_least("eval_episodes", eval_episodes, 1);
