@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "aorl/core/error.hpp"
+#include "aorl/core/names.hpp"
 
 namespace aorl::rl {
 
@@ -16,10 +17,8 @@ std::string to_string(GateActivation activation) {
 }
 
 GateActivation parse_gate_activation(std::string_view name) {
-  for (auto a : {GateActivation::kHardSigmoidKeras, GateActivation::kHardSigmoidTorch, GateActivation::kSigmoid}) {
-    if (name == to_string(a)) return a;
-  }
-  fail("unknown gate activation '{}': expected hard_sigmoid_keras, hard_sigmoid_torch or sigmoid", name);
+  return parse_name("gate activation", name,
+                    {GateActivation::kHardSigmoidKeras, GateActivation::kHardSigmoidTorch, GateActivation::kSigmoid});
 }
 
 torch::Tensor gate(const torch::Tensor& x, GateActivation activation) {
@@ -35,10 +34,7 @@ torch::Tensor gate(const torch::Tensor& x, GateActivation activation) {
 std::string to_string(CriticHead head) { return head == CriticHead::kQuadratic ? "quadratic" : "mlp"; }
 
 CriticHead parse_critic_head(std::string_view name) {
-  for (auto h : {CriticHead::kMlp, CriticHead::kQuadratic}) {
-    if (name == to_string(h)) return h;
-  }
-  fail("unknown critic head '{}': expected mlp or quadratic", name);
+  return parse_name("critic head", name, {CriticHead::kMlp, CriticHead::kQuadratic});
 }
 
 std::string NetworkConfig::describe() const {

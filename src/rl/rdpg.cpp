@@ -16,6 +16,7 @@
 
 #include "aorl/control/supervisor.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/core/names.hpp"
 #include "aorl/core/units.hpp"
 #include "aorl/rl/policy.hpp"
 
@@ -34,10 +35,7 @@ std::string to_string(InitialState mode) {
 }
 
 InitialState parse_initial_state(std::string_view name) {
-  for (auto m : {InitialState::kZero, InitialState::kStored, InitialState::kBurnIn}) {
-    if (name == to_string(m)) return m;
-  }
-  fail("unknown initial_state '{}': expected zero, stored or burn_in", name);
+  return parse_name("initial_state", name, {InitialState::kZero, InitialState::kStored, InitialState::kBurnIn});
 }
 
 std::string to_string(Teacher teacher) {
@@ -49,10 +47,7 @@ std::string to_string(Teacher teacher) {
 }
 
 Teacher parse_teacher(std::string_view name) {
-  for (auto t : {Teacher::kIntegrator, Teacher::kPredictive}) {
-    if (name == to_string(t)) return t;
-  }
-  fail("unknown teacher '{}': expected integrator or predictive", name);
+  return parse_name("teacher", name, {Teacher::kIntegrator, Teacher::kPredictive});
 }
 
 RdpgConfig RdpgConfig::paper() { return RdpgConfig{}; }
