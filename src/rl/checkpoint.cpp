@@ -252,11 +252,12 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   // before the key existed has none, i.e. 0). Nor can a critic of one head be read into another (the architecture
   // line is the actor's; a checkpoint without the key has the paper's head).
   std::int64_t stored_shift = 0;
-  std::string stored_head;
+  std::string stored_head, stored_optimizer;
   try {
     const auto stored = toml::parse(header.config_toml);
     stored_shift = stored["reward_shift"].value_or(std::int64_t{0});
     stored_head = stored["critic_head"].value_or(std::string{"mlp"});
+    stored_optimizer = stored["actor_optimizer"].value_or(std::string{"adam"});
   } catch (const toml::parse_error& e) {
     fail("{}: corrupt configuration in the checkpoint header: {}", file.string(), e.description());
   }
@@ -269,6 +270,11 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
     fail("{}: its critics have rdpg.critic_head = \"{}\" and this run asks for \"{}\" (resume with the value of the "
          "run that wrote it)",
          file.string(), stored_head, to_string(config.critic_head));
+  }
+  if (stored_optimizer != to_string(config.actor_optimizer)) {
+    fail("{}: its actor's optimizer state is of rdpg.actor_optimizer = \"{}\" and this run asks for \"{}\" (resume "
+         "with the value of the run that wrote it)",
+         file.string(), stored_optimizer, to_string(config.actor_optimizer));
   }
   // Read everything into temporaries first, so that a failure leaves this learner unchanged.
   Actor new_actor(network), new_target_actor(network);
@@ -316,7 +322,7 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   if (counts.numel() != 4 && counts.numel() != 5) fail("{}: corrupt counters", file.string());
   try {
     // Validate the optimizer states on throw-away optimizers before touching the live ones.
-    torch::optim::Adam(new_actor->parameters(), torch::optim::AdamOptions(config.actor_lr)).load(actor_opt);
+    make_actor_optimizer(config, new_actor->parameters())->load(actor_opt);
     torch::optim::Adam(new_critic->parameters(), torch::optim::AdamOptions(config.critic_lr)).load(critic_opt);
     if (twin) torch::optim::Adam(new_twin->parameters(), torch::optim::AdamOptions(config.critic_lr)).load(twin_opt);
   } catch (const c10::Error& e) {

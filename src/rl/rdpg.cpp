@@ -50,6 +50,26 @@ Teacher parse_teacher(std::string_view name) {
   return parse_name("teacher", name, {Teacher::kIntegrator, Teacher::kPredictive});
 }
 
+std::string to_string(ActorOptimizer optimizer) {
+  switch (optimizer) {
+    case ActorOptimizer::kAdam: return "adam";
+    case ActorOptimizer::kSgd: return "sgd";
+  }
+  return "unknown";
+}
+
+ActorOptimizer parse_actor_optimizer(std::string_view name) {
+  return parse_name("actor_optimizer", name, {ActorOptimizer::kAdam, ActorOptimizer::kSgd});
+}
+
+std::unique_ptr<torch::optim::Optimizer> make_actor_optimizer(const RdpgConfig& config,
+                                                              std::vector<torch::Tensor> parameters) {
+  if (config.actor_optimizer == ActorOptimizer::kSgd) {
+    return std::make_unique<torch::optim::SGD>(std::move(parameters), torch::optim::SGDOptions(config.actor_lr));
+  }
+  return std::make_unique<torch::optim::Adam>(std::move(parameters), torch::optim::AdamOptions(config.actor_lr));
+}
+
 RdpgConfig RdpgConfig::paper() { return RdpgConfig{}; }
 
 RdpgConfig RdpgConfig::stabilised() {
@@ -205,6 +225,7 @@ std::string RdpgConfig::to_toml() const {
   b("command_integral", command_integral);
   str("critic_head", rl::to_string(critic_head));
   d("actor_lr", actor_lr);
+  str("actor_optimizer", rl::to_string(actor_optimizer));
   d("critic_lr", critic_lr);
   d("tau", tau);
   d("gamma", gamma);
@@ -294,6 +315,7 @@ const std::map<std::string, Setter>& setters() {
       {"command_integral", boolean(&RdpgConfig::command_integral)},
       {"critic_head", choice(&RdpgConfig::critic_head, &parse_critic_head)},
       {"actor_lr", real(&RdpgConfig::actor_lr)},
+      {"actor_optimizer", choice(&RdpgConfig::actor_optimizer, &parse_actor_optimizer)},
       {"critic_lr", real(&RdpgConfig::critic_lr)},
       {"tau", real(&RdpgConfig::tau)},
       {"gamma", real(&RdpgConfig::gamma)},
@@ -536,8 +558,7 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   for (torch::nn::Module* m : targets) {
     for (auto& p : m->parameters()) p.set_requires_grad(false);
   }
-  actor_optimizer =
-      std::make_unique<torch::optim::Adam>(actor->parameters(), torch::optim::AdamOptions(config.actor_lr));
+  actor_optimizer = make_actor_optimizer(config, actor->parameters());
   critic_optimizer =
       std::make_unique<torch::optim::Adam>(critic->parameters(), torch::optim::AdamOptions(config.critic_lr));
   if (twin) {

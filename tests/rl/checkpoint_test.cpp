@@ -146,8 +146,9 @@ TEST(Checkpoint, TwinCriticsRoundTripAndMustMatchTheRun) {
 }
 
 // The replay's rewards were stored with the run's reward_shift; another value on resume is an error naming the key,
-// and neither a command history, another shift nor another critic head is read into a learner that does not match.
-TEST(Checkpoint, ResumeMustKeepTheRewardShiftTheCommandHistoryAndTheCriticHead) {
+// and neither a command history, another shift, another critic head nor another actor optimizer is read into a
+// learner that does not match.
+TEST(Checkpoint, ResumeMustKeepTheRewardShiftTheCommandHistoryTheCriticHeadAndTheActorOptimizer) {
   TempDir dir;
   auto c = small(3);
   c.reward_shift = 1;
@@ -178,6 +179,10 @@ TEST(Checkpoint, ResumeMustKeepTheRewardShiftTheCommandHistoryAndTheCriticHead) 
   quadratic.critic_head = CriticHead::kQuadratic;
   const auto head_error = message(quadratic);
   EXPECT_NE(head_error.find("rdpg.critic_head = \"mlp\""), std::string::npos) << head_error;
+  auto sgd = c;
+  sgd.actor_optimizer = ActorOptimizer::kSgd;
+  const auto optimizer_error = message(sgd);
+  EXPECT_NE(optimizer_error.find("rdpg.actor_optimizer = \"adam\""), std::string::npos) << optimizer_error;
   // A run of the quadratic head resumes as it was written.
   ToyEnvironment e(toy());
   Rdpg q(quadratic, e);

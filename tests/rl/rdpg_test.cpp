@@ -479,6 +479,43 @@ TEST(Rdpg, UpdateMovesEachNetworkByItsOwnLossOnly) {
   }
 }
 
+// rdpg.actor_optimizer: plain SGD moves each actor weight by actor_lr times its gradient, so weights whose gradient
+// is small barely move; Adam's first step moves every weight with a gradient by about actor_lr, whatever its size.
+TEST(Rdpg, AnSgdActorStepsInProportionToItsGradientAndAdamByTheLearningRate) {
+  double largest_sgd_step = 0.0;
+  for (auto optimizer : {ActorOptimizer::kSgd, ActorOptimizer::kAdam}) {
+    auto c = small(InitialState::kBurnIn);
+    c.actor_optimizer = optimizer;
+    c.actor_lr = 1e-2;
+    Fixture f(c);
+    auto& L = f.learner;
+    auto batch = L.replay.make_batch({{0, 10}, {1, 20}, {3, 4}}, 6, 5);
+    auto params = L.actor->parameters();
+    auto gradients = torch::autograd::grad({L.losses(batch).actor_loss}, params);
+    std::vector<torch::Tensor> before;
+    for (const auto& p : params) before.push_back(p.detach().clone());
+    L.update(batch, true);
+    for (std::size_t i = 0; i < params.size(); ++i) {
+      const auto step = params[i].detach() - before[i];
+      if (optimizer == ActorOptimizer::kSgd) {
+        // (to float32 rounding of weights of order 1)
+        EXPECT_TRUE(torch::allclose(step, -c.actor_lr * gradients[i], 1e-3, 1e-7))
+            << i << ": " << (step + c.actor_lr * gradients[i]).abs().max().item<double>() << " of "
+            << step.abs().max().item<double>();
+        largest_sgd_step = std::max(largest_sgd_step, step.abs().max().item<double>());
+      } else {
+        const auto moved = gradients[i].abs() > 1e-6;  // Adam: |step| = lr |g| / (|g| + eps) ~ lr
+        EXPECT_TRUE(torch::allclose(step.abs().masked_select(moved),
+                                    torch::full_like(step.masked_select(moved), c.actor_lr), 1e-2, 0.0))
+            << i;
+      }
+    }
+  }
+  EXPECT_GT(largest_sgd_step, 1e-5);  // well above the tolerance: the comparison has something to compare
+  EXPECT_EQ(parse_actor_optimizer("sgd"), ActorOptimizer::kSgd);
+  EXPECT_EQ(to_string(parse_actor_optimizer("adam")), "adam");
+}
+
 TEST(Rdpg, NonFiniteLossStopsBeforeAnyChange) {
   Fixture f;
   auto batch = f.learner.replay.make_batch({{0, 10}, {1, 20}}, 6, 0);
@@ -676,6 +713,8 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   c.bc_weight = 0.25;
   set_rdpg_key(c, "critic_head", "\"quadratic\"");
   EXPECT_EQ(c.critic_head, CriticHead::kQuadratic);
+  set_rdpg_key(c, "actor_optimizer", "\"sgd\"");
+  EXPECT_EQ(c.actor_optimizer, ActorOptimizer::kSgd);
   RdpgConfig d;
   apply_rdpg_table(d, "[rdpg]\n" + c.to_toml(), "resolved");
   EXPECT_EQ(d.to_toml(), c.to_toml());
@@ -696,6 +735,8 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_NE(message([&] { set_rdpg_key(c, "tau", "2.0"); }).find("rdpg.tau must be in (0, 1]"), std::string::npos);
   EXPECT_EQ(c.tau, 1e-3);  // unchanged after the failed set
   EXPECT_NE(message([&] { set_rdpg_key(c, "critic_head", "\"cubic\""); }).find("expected mlp or quadratic"),
+            std::string::npos);
+  EXPECT_NE(message([&] { set_rdpg_key(c, "actor_optimizer", "\"rmsprop\""); }).find("expected adam or sgd"),
             std::string::npos);
   EXPECT_NE(message([&] { apply_rdpg_table(c, "[rdpg]\nsigma = 1\n", "s.toml"); }).find("s.toml"), std::string::npos);
   // The predictive teacher: parsed by name; its pre-training needs teacher episodes over the whole warm-up, and

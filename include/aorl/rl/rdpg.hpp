@@ -54,6 +54,17 @@ std::string to_string(Teacher teacher);
 /// Inverse of to_string; throws aorl::Error naming the accepted values.
 Teacher parse_teacher(std::string_view name);
 
+/// The actor's optimizer.
+enum class ActorOptimizer {
+  kAdam,  ///< Adam (the paper's): every weight moves by about actor_lr per step, whatever its gradient's size.
+  kSgd,   ///< Plain gradient descent, w -= actor_lr dL/dw: steps in proportion to the critic's action gradient.
+};
+
+/// "adam" or "sgd".
+std::string to_string(ActorOptimizer optimizer);
+/// Inverse of to_string; throws aorl::Error naming the accepted values.
+ActorOptimizer parse_actor_optimizer(std::string_view name);
+
 /// Every hyper-parameter of the learner. Defaults are the paper's unless a line says otherwise.
 struct RdpgConfig {
   // Networks (section 3.1.1).
@@ -75,7 +86,9 @@ struct RdpgConfig {
   CriticHead critic_head = CriticHead::kMlp;
 
   // Optimisation (Table 2).
-  double actor_lr = 1e-5;          ///< Adam learning rate of the actor.
+  double actor_lr = 1e-5;          ///< Learning rate of the actor's optimizer.
+  /// "adam" (the paper's) or "sgd" (ActorOptimizer). Not in the paper.
+  ActorOptimizer actor_optimizer = ActorOptimizer::kAdam;
   double critic_lr = 1e-3;         ///< Adam learning rate of the critic.
   double tau = 1e-3;               ///< Soft target update rate, after every training step.
   double gamma = 0.99;             ///< Discount factor.
@@ -179,6 +192,10 @@ struct RdpgConfig {
   /// Every field as "key = value" TOML lines (the resolved configuration written beside results).
   std::string to_toml() const;
 };
+
+/// The actor's optimizer as config.actor_optimizer and config.actor_lr say, over `parameters`.
+std::unique_ptr<torch::optim::Optimizer> make_actor_optimizer(const RdpgConfig& config,
+                                                              std::vector<torch::Tensor> parameters);
 
 /// Sets the field `key` (named as in RdpgConfig::to_toml) from a TOML value, e.g. ("actor_lr", "1e-4"),
 /// ("initial_state", "\"stored\""); a bare word is taken as a string. Throws aorl::Error naming the key on an
@@ -380,7 +397,7 @@ class Rdpg {
   Critic critic{nullptr};
   Actor target_actor{nullptr};
   Critic target_critic{nullptr};
-  std::unique_ptr<torch::optim::Adam> actor_optimizer;
+  std::unique_ptr<torch::optim::Optimizer> actor_optimizer;
   std::unique_ptr<torch::optim::Adam> critic_optimizer;
   Critic twin{nullptr};         ///< The second critic with config.twin_critics, else null.
   Critic target_twin{nullptr};  ///< Its target.
