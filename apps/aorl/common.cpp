@@ -133,6 +133,13 @@ void add_id_seconds_option(CLI::App& app, double& seconds) {
       ->check(CLI::NonNegativeNumber);
 }
 
+void add_predictive_startup_option(CLI::App& app, bool& startup) {
+  app.add_flag("--startup", startup,
+               "Predictive controller: while fewer than --history frames have been seen since the episode start, "
+               "predict from predictors fitted on 1, 2, 4, ... frames (default: the missing frames read as the mean, "
+               "a transient of about --history frames)");
+}
+
 double id_seconds_for(const config::Scenario& scenario, double requested) {
   if (requested > 0.0) return requested;
   return std::max(20.0, 8192.0 / scenario.loop.rate_hz);

@@ -83,6 +83,10 @@ void warn_if_few_draws(const config::Scenario& scenario, std::size_t frames, con
 /// (LQG found none there and was 4.6x worse than with 8192 frames).
 void add_id_seconds_option(CLI::App& app, double& seconds);
 
+/// Adds --startup: the predictive controller fits predictors of 1, 2, 4, ... frames for the frames after an episode
+/// start where fewer than --history frames have been seen (PredictorOptions::startup); off by default.
+void add_predictive_startup_option(CLI::App& app, bool& startup);
+
 /// The length of the identification run, s: `requested`, or the default above for 0.
 double id_seconds_for(const config::Scenario& scenario, double requested);
 

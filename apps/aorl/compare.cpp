@@ -49,6 +49,7 @@ void add_compare(CLI::App& app) {
     std::uint64_t seed = 1;
     std::int64_t id_seed = -1;
     int history = 64;
+    bool startup = false;
     double regularization = 1e-6;
     int turbulence_order = 2;
     std::string policy;
@@ -70,6 +71,7 @@ void add_compare(CLI::App& app) {
   cmd->add_option("--history", options->history, "Past frames used by the predictive controller")
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
+  add_predictive_startup_option(*cmd, options->startup);
   cmd->add_option("--regularization", options->regularization, "Ridge regularisation of the predictor (relative)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
@@ -121,7 +123,7 @@ void add_compare(CLI::App& app) {
     id_options.turbulence_order = options->turbulence_order;
     const control::DisturbanceModel model = control::identify_disturbance(pol, scenario.loop.rate_hz, id_options);
     const std::vector<control::LinearPredictor> predictors =
-        control::fit_predictors(pol, lag, {options->history, options->regularization});
+        control::fit_predictors(pol, lag, {options->history, options->regularization, options->startup});
     progress_done();
     analysis::write_json(dir / "lqg_model.json", model.to_json());
     Eigen::MatrixXd coefficients(options->history, static_cast<Eigen::Index>(predictors.size()) + 1);
@@ -171,6 +173,7 @@ void add_compare(CLI::App& app) {
     rows[2].json["vibration_modes_per_axis"] = modes;
     rows[2].json["turbulence_order"] = options->turbulence_order;
     rows[3].json["history_frames"] = options->history;
+    rows[3].json["startup"] = options->startup;
     rows[3].json["regularization"] = options->regularization;
 #ifdef AORL_COMPARE_RL
     if (rl.controller) {

@@ -25,6 +25,7 @@ void add_simulate(CLI::App& app) {
     double seconds = 10.0;
     double tune_seconds = 0.0;  // 0: tune_seconds_for()
     int history = 64;
+    bool startup = false;
     double id_seconds = 0.0;  // 0: id_seconds_for()
     std::int64_t id_seed = -1;
     std::uint64_t seed = 1;
@@ -53,6 +54,7 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--history", options->history, "Past frames used by --controller predictive")
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
+  add_predictive_startup_option(*cmd, options->startup);
   add_id_seconds_option(*cmd, options->id_seconds);
   cmd->add_option("--id-seed", options->id_seed, "Seed of that identification run (default: seed + 1000)");
   add_bench_option(*cmd, options->bench);
@@ -95,8 +97,13 @@ void add_simulate(CLI::App& app) {
       if (options->controller == "lqg") {
         controller = std::make_unique<control::Lqg>(control::fit_lqg(scenario, id_seconds, id_seed));
       } else {
+        control::PredictorOptions predictor_options;
+        predictor_options.history_frames = options->history;
+        predictor_options.startup = options->startup;
+        identification["history_frames"] = options->history;
+        identification["startup"] = options->startup;
         controller = std::make_unique<control::PredictiveController>(
-            control::fit_predictive(scenario, id_seconds, id_seed, {options->history}));
+            control::fit_predictive(scenario, id_seconds, id_seed, predictor_options));
       }
       progress_done();
     } else {

@@ -223,12 +223,15 @@ void add_train(CLI::App& app) {
       const std::uint64_t id_seed = id_seed_for(config.seed);
       const double id_seconds = id_seconds_for(scenario, config.teacher_id_seconds);
       progress_line("teacher: identification run...");
-      learner.teacher = std::make_unique<control::PredictiveController>(control::fit_predictive(
-          scenario, id_seconds, id_seed, {static_cast<int>(config.teacher_history)}));
+      control::PredictorOptions predictor_options;
+      predictor_options.history_frames = static_cast<int>(config.teacher_history);
+      predictor_options.startup = config.teacher_startup;
+      learner.teacher = std::make_unique<control::PredictiveController>(
+          control::fit_predictive(scenario, id_seconds, id_seed, predictor_options));
       progress_done();
-      std::printf("teacher: predictive controller (%lld frames of past) fitted on %.0f s (seed %llu)\n",
-                  static_cast<long long>(config.teacher_history), id_seconds,
-                  static_cast<unsigned long long>(id_seed));
+      std::printf("teacher: predictive controller (%lld frames of past%s) fitted on %.0f s (seed %llu)\n",
+                  static_cast<long long>(config.teacher_history), config.teacher_startup ? ", startup predictors" : "",
+                  id_seconds, static_cast<unsigned long long>(id_seed));
     }
     // A bad init_policy fails here, before the baseline episodes; a resumed run takes the actor from its checkpoint.
     if (!config.init_policy.empty() && !train.resumes()) learner.start_from_policy(config.init_policy);

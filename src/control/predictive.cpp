@@ -56,6 +56,9 @@ LinearPredictor fit_predictor(const Eigen::Ref<const Eigen::VectorXd>& series, i
   p.fit_error_variance =
       std::max(0.0, (target_power - 2.0 * p.coefficients.dot(rhs) + p.coefficients.dot(gram * p.coefficients)) /
                         static_cast<double>(rows));
+  if (options.startup) {
+    for (int m = 1; m < n; m *= 2) p.startup.push_back(fit_predictor(series, h, {m, options.regularization}));
+  }
   return p;
 }
 
@@ -95,6 +98,21 @@ void PredictiveController::reset() {
   frame_ = 0;
 }
 
+namespace {
+
+// The predictor to use when `seen` past values are known: p itself once it has them all, else its longest startup
+// predictor that has them all (p itself when it has no startup predictors).
+const LinearPredictor& predictor_at(const LinearPredictor& p, Eigen::Index seen) {
+  if (seen >= p.coefficients.size() || p.startup.empty()) return p;
+  const LinearPredictor* chosen = &p.startup.front();
+  for (const LinearPredictor& s : p.startup) {
+    if (s.coefficients.size() <= seen) chosen = &s;
+  }
+  return *chosen;
+}
+
+}  // namespace
+
 void PredictiveController::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
                                const Eigen::Ref<const Eigen::VectorXd>& previous, Eigen::Ref<Eigen::VectorXd> action) {
   const Eigen::Index size = history_.rows();
@@ -110,10 +128,11 @@ void PredictiveController::act(const Eigen::Ref<const Eigen::VectorXd>& observat
     }
     // sense: the pseudo-open-loop value, then predict it lag frames ahead.
     history_(slot, i) = observation[i] + dm / units::kRadPerLambdaD;
-    double prediction = p.mean;
-    const auto n = p.coefficients.size();
+    const LinearPredictor& q = predictor_at(p, std::min(static_cast<Eigen::Index>(frame_) + 1, size));
+    double prediction = q.mean;
+    const auto n = q.coefficients.size();
     for (Eigen::Index k = 0; k < n; ++k) {
-      prediction += p.coefficients[k] * (history_((slot - k + size) % size, i) - p.mean);
+      prediction += q.coefficients[k] * (history_((slot - k + size) % size, i) - q.mean);
     }
     // act: the command that puts the corrector at the prediction when it arrives.
     action[i] = units::kRadPerLambdaD * prediction - committed_[i];

@@ -256,6 +256,7 @@ std::string RdpgConfig::to_toml() const {
   i("integrator_episodes", integrator_episodes);
   str("teacher", rl::to_string(teacher));
   i("teacher_history", teacher_history);
+  b("teacher_startup", teacher_startup);
   d("teacher_id_seconds", teacher_id_seconds);
   i("critic_warmup_steps", critic_warmup_steps);
   d("supervise_lambda_d", supervise_lambda_d);
@@ -346,6 +347,7 @@ const std::map<std::string, Setter>& setters() {
       {"integrator_episodes", integer(&RdpgConfig::integrator_episodes)},
       {"teacher", choice(&RdpgConfig::teacher, &parse_teacher)},
       {"teacher_history", integer(&RdpgConfig::teacher_history)},
+      {"teacher_startup", boolean(&RdpgConfig::teacher_startup)},
       {"teacher_id_seconds", real(&RdpgConfig::teacher_id_seconds)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
       {"supervise_lambda_d", real(&RdpgConfig::supervise_lambda_d)},

@@ -154,6 +154,18 @@ TEST(Cli, DefaultIdentificationLengthFollowsTheLoopRate) {
   EXPECT_LT(by_default.at("rms").get<double>(), 0.5 * short_run.at("rms").get<double>());  // 0.0090 against 0.0190
 }
 
+// --startup reaches the predictive controller's fit, and summary.json says how it was fitted.
+TEST(Cli, SimulateRecordsThePredictiveControllersFit) {
+  const auto dir = fresh_dir("predictive_fit");
+  const CommandResult r = run_aorl("simulate --scenario powerlaw --controller predictive --history 48 --startup "
+                                   "--id-seconds 5 --seconds 0.5 --out " + dir.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  const auto identification = read_json(dir / "summary.json").at("identification");
+  EXPECT_EQ(identification.at("history_frames").get<int>(), 48);
+  EXPECT_TRUE(identification.at("startup").get<bool>());
+  EXPECT_EQ(identification.at("seed").get<int>(), 1001);
+}
+
 TEST(Cli, CalibrateWritesTheSensorResponse) {
   const auto dir = fresh_dir("cal");
   const CommandResult r = run_aorl("calibrate --scenario vibrations --tilts 0,0.5,1,2 --out " + dir.string());

@@ -237,10 +237,12 @@ TEST(TrainCli, APredictiveTeacherCollectsTheFirstEpisodesAndIsPreTrainedOn) {
   const fs::path out = fs::temp_directory_path() / ("aorl_train_teacher_" + std::to_string(::getpid()));
   fs::remove_all(out);
   const std::string teacher =
-      "--rdpg teacher=predictive --rdpg teacher_history=16 --rdpg teacher_id_seconds=5 --rdpg integrator_episodes=";
+      "--rdpg teacher=predictive --rdpg teacher_history=16 --rdpg teacher_startup=true --rdpg teacher_id_seconds=5 "
+      "--rdpg integrator_episodes=";
   const auto r = run_aorl(joined(train_args(3, out)) + teacher + "2");
   ASSERT_EQ(r.status, 0) << r.output;
-  EXPECT_NE(r.output.find("teacher: predictive controller (16 frames of past) fitted on 5 s (seed 1001)"),
+  EXPECT_NE(r.output.find("teacher: predictive controller (16 frames of past, startup predictors) fitted on 5 s "
+                          "(seed 1001)"),
             std::string::npos)
       << r.output;
   EXPECT_NE(r.output.find("actor pre-trained to the predictive controller in 5 steps"), std::string::npos)

@@ -85,6 +85,40 @@ TEST(Predictive, ClosedLoopResidualIsThePredictionErrorTauFramesAhead) {
   }
 }
 
+// PredictorOptions::startup: predictors of 1, 2, 4, ... frames carry the controller through the first n frames after
+// a reset, where the long predictor would read missing frames as the mean; once n frames have been seen both
+// controllers predict from the same pseudo-open-loop history, so from n + lag frames on their residuals are equal.
+TEST(Predictive, StartupPredictorsRemoveTheTransientOfALongHistory) {
+  config::Scenario s = config::load_scenario("powerlaw", {"sensor.model=linear"});
+  const Eigen::MatrixXd pol = pseudo_open_loop(identification_run(s, 20.0, 41, 0.3));
+  const int n = 512, lag = 3;
+  std::vector<LinearPredictor> plain, started;
+  for (int axis = 0; axis < 2; ++axis) {
+    plain.push_back(fit_predictor(pol.col(axis), lag, {n, 1e-6}));
+    started.push_back(fit_predictor(pol.col(axis), lag, {n, 1e-6, true}));
+  }
+  ASSERT_EQ(plain[0].startup.size(), 0U);
+  ASSERT_EQ(started[0].startup.size(), 9U);  // 1, 2, 4, .., 256
+  EXPECT_EQ(started[0].startup.front().coefficients.size(), 1);
+  EXPECT_EQ(started[0].startup.back().coefficients.size(), 256);
+  EXPECT_TRUE(started[0].coefficients.isApprox(plain[0].coefficients));
+  s.loop.episode_length = 2000;
+  loop::TipTiltEnvironment env_plain(s), env_started(s);
+  PredictiveController without(plain, lag), with(started, lag);
+  const loop::Telemetry a = loop::run_closed_loop(env_plain, without, 42, 2000);
+  const loop::Telemetry b = loop::run_closed_loop(env_started, with, 42, 2000);
+  // (the first lag frames are uncorrected whatever the controller)
+  const double first_without = analysis::rms(a.residual.middleRows(lag, n - lag)).total;
+  const double first_with = analysis::rms(b.residual.middleRows(lag, n - lag)).total;
+  const Eigen::Index later = 2000 - n - lag;
+  const double steady = analysis::rms(b.residual.bottomRows(later)).total;
+  // (measured: 0.173 with, 0.185 without, 0.176 later; on the power law preset over 10 s with n = 1000 the
+  // transient is far larger: 0.169 with, 0.277 without, benchmarks/RESULTS.md)
+  EXPECT_LT(first_with, 1.02 * steady) << first_with << " vs " << steady;
+  EXPECT_GT(first_without, 1.04 * first_with) << first_without << " vs " << first_with;
+  EXPECT_LT((a.residual.bottomRows(later) - b.residual.bottomRows(later)).cwiseAbs().maxCoeff(), 1e-9);
+}
+
 TEST(Predictive, LongHistoryOnThePowerLawApproachesTheBound) {
   config::Scenario s = config::load_scenario("powerlaw", {"sensor.model=linear"});
   const analysis::ScenarioBound bound = analysis::scenario_bound(s, {1 << 14, 1e-6, {}, 1 << 16, 1});

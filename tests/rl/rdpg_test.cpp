@@ -748,6 +748,9 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   set_rdpg_key(t, "teacher", "predictive");
   EXPECT_EQ(t.teacher, Teacher::kPredictive);
   EXPECT_NE(t.to_toml().find("teacher = \"predictive\""), std::string::npos);
+  set_rdpg_key(t, "teacher_startup", "true");
+  EXPECT_TRUE(t.teacher_startup);
+  EXPECT_NE(t.to_toml().find("teacher_startup = true"), std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(t, "teacher", "lqg"); }).find("expected integrator or predictive"),
             std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(t, "integrator_episodes", "2"); }).find("rdpg.integrator_episodes (2) must be"),

@@ -25,6 +25,9 @@ struct LinearPredictor {
   int horizon_frames = 1;           ///< Frames ahead.
   double mean = 0.0;                ///< Mean removed before fitting and added back, units of the series.
   double fit_error_variance = 0.0;  ///< Mean squared prediction error on the fitting data, units^2.
+  /// Predictors of the same series and horizon from 1, 2, 4, ... (< n) past values (PredictorOptions::startup),
+  /// shortest first; empty = none.
+  std::vector<LinearPredictor> startup;
 };
 
 /// Fitting settings.
@@ -32,6 +35,10 @@ struct PredictorOptions {
   int history_frames = 32;  ///< n, past values used.
   /// Ridge lambda relative to the mean diagonal of the normal matrix: (X^T X + lambda tr(X^T X)/n I) w = X^T y.
   double regularization = 1e-6;
+  /// Also fit the LinearPredictor::startup predictors, which the predictive controller uses while fewer than n
+  /// values have been seen since its reset (the episode start); false = the missing values read as the series' mean
+  /// (a transient of about n frames when n is long).
+  bool startup = false;
 };
 
 /// Fits the predictor of `series` (one axis, units arbitrary) `horizon_frames` ahead by regularised least squares over
@@ -44,7 +51,9 @@ LinearPredictor fit_predictor(const Eigen::Ref<const Eigen::VectorXd>& series, i
 std::vector<LinearPredictor> fit_predictors(const Eigen::Ref<const Eigen::MatrixXd>& pol, int horizon_frames,
                                             const PredictorOptions& options = {});
 
-/// The predictive controller: one LinearPredictor per axis, horizon = the loop's lag.
+/// The predictive controller: one LinearPredictor per axis, horizon = the loop's lag. After a reset, while fewer than
+/// n pseudo-open-loop values have been seen, it predicts with the longest startup predictor that has them all, if
+/// the predictor has startup predictors.
 class PredictiveController final : public Controller {
  public:
   /// `predictors`: one per axis, each with horizon_frames == lag_frames. Throws aorl::Error otherwise.

@@ -154,6 +154,9 @@ struct RdpgConfig {
   /// paper, which pre-trains on the integrator.
   Teacher teacher = Teacher::kIntegrator;
   std::int64_t teacher_history = 64;  ///< Past frames of the predictive teacher's predictor (PredictorOptions).
+  /// The predictive teacher has startup predictors (PredictorOptions::startup: shorter predictors while fewer than
+  /// teacher_history frames have been seen since the episode start); false = the missing frames read as the mean.
+  bool teacher_startup = false;
   /// Seconds of the identification run the predictive teacher is fitted on; 0 = 20 s or 8192 frames, whichever is
   /// longer (as `aorl simulate --controller predictive`). A long history needs more: ~60 frames per coefficient.
   double teacher_id_seconds = 0.0;
