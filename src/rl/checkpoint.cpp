@@ -238,7 +238,8 @@ void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
   archive.write("rng.replay", c10::IValue(rng_state(replay_rng)));
   archive.write("rng.torch", torch_rng_state());
   archive.write("counters", torch::tensor({counters.episode, counters.iterations, counters.train_steps,
-                                           static_cast<std::int64_t>(counters.pretrained), counters.best_since_episode},
+                                           static_cast<std::int64_t>(counters.pretrained), counters.best_since_episode,
+                                           static_cast<std::int64_t>(counters.learning_pending)},
                                           torch::kInt64));
   archive.write("counters.wall_s", torch::tensor({counters.wall_s}, torch::kFloat64));
   archive.write("log", c10::IValue(log_csv(log)));
@@ -318,8 +319,8 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   } catch (const c10::Error& e) {
     fail("{}: incomplete checkpoint: {}", file.string(), e.what_without_backtrace());
   }
-  // (Checkpoints written before best_since_episode existed hold four counters.)
-  if (counts.numel() != 4 && counts.numel() != 5) fail("{}: corrupt counters", file.string());
+  // (Checkpoints written before best_since_episode existed hold four counters, before learning_pending five.)
+  if (counts.numel() < 4 || counts.numel() > 6) fail("{}: corrupt counters", file.string());
   try {
     // Validate the optimizer states on throw-away optimizers before touching the live ones.
     make_actor_optimizer(config, new_actor->parameters())->load(actor_opt);
@@ -358,6 +359,7 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   counters.train_steps = counts[2].item<std::int64_t>();
   counters.pretrained = counts[3].item<std::int64_t>() != 0;
   counters.best_since_episode = counts.numel() > 4 ? counts[4].item<std::int64_t>() : 0;
+  counters.learning_pending = counts.numel() > 5 && counts[5].item<std::int64_t>() != 0;
   counters.wall_s = wall.item<double>();
   log = parse_log(log_text, file);
 }

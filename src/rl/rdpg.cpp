@@ -798,6 +798,39 @@ bool Rdpg::actor_learns_at(std::int64_t train_step) const {
   return after_warmup >= 0 && after_warmup % config.actor_delay == 0;
 }
 
+bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
+  // A stop puts the actor and the replay's sampler back as they were, so that the resumed run pre-trains from the
+  // start exactly as an uninterrupted run does.
+  std::vector<torch::Tensor> actor_before;
+  for (const auto& p : actor->parameters()) actor_before.push_back(p.detach().clone());
+  const Rng sampler_before = replay_rng;
+  torch::optim::Adam optimizer(actor->parameters(), torch::optim::AdamOptions(config.pretrain_lr));
+  double mse = 0.0;
+  const std::int64_t report_every = std::max<std::int64_t>(1000, config.pretrain_steps / 10);  // progress
+  for (std::int64_t j = 1; j <= config.pretrain_steps; ++j) {
+    if (stop_requested && stop_requested()) {
+      torch::NoGradGuard no_grad;
+      auto params = actor->parameters();
+      for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(actor_before[i]);
+      replay_rng = sampler_before;
+      spdlog::info("rdpg: pre-training stopped on request after {} of {} steps (a resumed run pre-trains from the "
+                   "start)",
+                   j - 1, config.pretrain_steps);
+      return false;
+    }
+    mse = pretrain_step(sample(), optimizer);
+    if (j % report_every == 0 && j < config.pretrain_steps) {
+      spdlog::info("rdpg: pre-training {}/{} steps, MSE {:.3g} rad^2", j, config.pretrain_steps, mse);
+    }
+  }
+  hard_update(*target_actor, *actor);
+  counters.pretrained = true;
+  const std::string whom = teacher ? fmt::format("the {} controller", teacher->name())
+                                   : fmt::format("the integrator (g = {:.3g})", config.integrator_gain);
+  spdlog::info("rdpg: actor pre-trained to {} in {} steps, final MSE {:.3g} rad^2", whom, config.pretrain_steps, mse);
+  return true;
+}
+
 double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& optimizer) {
   const auto l = batch.actions.size(0);
   const auto inputs = batch.inputs.narrow(0, 0, l);
@@ -831,10 +864,18 @@ EvaluationRms Rdpg::evaluation() {
   return rl::evaluate(env, policy, eval_seeds(), static_cast<std::size_t>(config.eval_settle_frames));
 }
 
-EpisodeLog Rdpg::train_episode() {
+EpisodeLog Rdpg::train_episode(const std::function<bool()>& stop_requested) {
   const auto start = std::chrono::steady_clock::now();
-  const auto k = counters.episode;
+  // A run stopped during its pre-training resumes with the learning from the episode it had collected (the last row
+  // of the log); otherwise a new episode is collected first.
+  const bool collected = counters.learning_pending;
+  const auto k = collected ? counters.episode - 1 : counters.episode;
   EpisodeLog row;
+  if (collected) {
+    row = log.back();
+    log.pop_back();
+    counters.learning_pending = false;
+  }
   row.episode = k;
 
   // A fresh run starts the actor from init_policy, if set (a resumed one has it in its checkpoint already).
@@ -850,38 +891,30 @@ EpisodeLog Rdpg::train_episode() {
          "scenario)",
          to_string(config.teacher));
   }
-  row.collector = use_teacher ? (teacher ? teacher->name() : "integrator") : "policy";
-  row.sigma_rad = exploration.sigma(k);
-  auto rollout = collect(streams.derive("episode", static_cast<std::uint64_t>(k)), row.sigma_rad, use_teacher);
-  row.length = rollout.episode.length;
-  row.runaway = rollout.runaway;
-  row.supervised_frames = rollout.supervised_frames;
-  row.rms_lambda_d = rollout.rms_lambda_d;
-  row.episode_return = rollout.episode_return;
-  if (config.reward_shift > 0) rollout.episode = shift_rewards(rollout.episode, config.reward_shift);
-  if (rollout.episode.length > 0) replay.add(std::move(rollout.episode));
-  counters.iterations += row.length;
-  counters.episode += 1;
+  if (!collected) {
+    row.collector = use_teacher ? (teacher ? teacher->name() : "integrator") : "policy";
+    row.sigma_rad = exploration.sigma(k);
+    auto rollout = collect(streams.derive("episode", static_cast<std::uint64_t>(k)), row.sigma_rad, use_teacher);
+    row.length = rollout.episode.length;
+    row.runaway = rollout.runaway;
+    row.supervised_frames = rollout.supervised_frames;
+    row.rms_lambda_d = rollout.rms_lambda_d;
+    row.episode_return = rollout.episode_return;
+    if (config.reward_shift > 0) rollout.episode = shift_rewards(rollout.episode, config.reward_shift);
+    if (rollout.episode.length > 0) replay.add(std::move(rollout.episode));
+    counters.iterations += row.length;
+    counters.episode += 1;
+  }
 
   const bool warm = counters.episode >= config.warmup_episodes;
 
-  // pre-train the actor to behave like the teacher (the integrator unless set), once, on the warm-up data
-  if (warm && pretraining) {
-    torch::optim::Adam optimizer(actor->parameters(), torch::optim::AdamOptions(config.pretrain_lr));
-    double mse = 0.0;
-    const std::int64_t report_every = std::max<std::int64_t>(1000, config.pretrain_steps / 10);  // progress
-    for (std::int64_t j = 1; j <= config.pretrain_steps; ++j) {
-      mse = pretrain_step(sample(), optimizer);
-      if (j % report_every == 0 && j < config.pretrain_steps) {
-        spdlog::info("rdpg: pre-training {}/{} steps, MSE {:.3g} rad^2", j, config.pretrain_steps, mse);
-      }
-    }
-    hard_update(*target_actor, *actor);
-    counters.pretrained = true;
-    const std::string whom =
-        teacher ? fmt::format("the {} controller", teacher->name())
-                : fmt::format("the integrator (g = {:.3g})", config.integrator_gain);
-    spdlog::info("rdpg: actor pre-trained to {} in {} steps, final MSE {:.3g} rad^2", whom, config.pretrain_steps, mse);
+  // pre-train the actor to behave like the teacher (the integrator unless set), once, on the warm-up data; a stop
+  // there leaves this episode's learning for the resumed run (counters.learning_pending)
+  if (warm && pretraining && !pretrain_actor(stop_requested)) {
+    counters.learning_pending = true;
+    counters.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    log.push_back(row);
+    return row;
   }
 
   // train: critic, actor and targets on sampled windows
@@ -953,7 +986,9 @@ bool Rdpg::train(const TrainOptions& options) {
     csv.open(dir / "train_log.csv");
     if (!csv) fail("cannot write {}", (dir / "train_log.csv").string());
     csv << episode_log_header() << '\n';
-    for (const auto& r : log) csv << episode_log_row(r) << '\n';
+    // (not the row of an episode whose learning is pending: it is written when that is done)
+    const std::size_t learned = log.size() - (counters.learning_pending ? 1 : 0);
+    for (std::size_t i = 0; i < learned; ++i) csv << episode_log_row(log[i]) << '\n';
     csv.flush();
   }
 
@@ -963,13 +998,17 @@ bool Rdpg::train(const TrainOptions& options) {
   double best_eval = best_so_far != nullptr ? best_so_far->eval_rms_lambda_d : -1.0;
 
   bool completed = true;
-  while (counters.episode < config.episodes) {
+  while (counters.episode < config.episodes || counters.learning_pending) {
     EpisodeLog row;
     try {
-      row = train_episode();
+      row = train_episode(options.stop_requested);
     } catch (const Error& e) {
       if (checkpoint.empty()) throw;
       fail("{}; the last good checkpoint is {}", e.what(), checkpoint.string());
+    }
+    if (counters.learning_pending) {  // stopped during the pre-training
+      completed = false;
+      break;
     }
     spdlog::debug("rdpg: episode {} ({} frames, {}) rms {:.4g} lambda/D{}, critic loss {:.3g}, Q {:.3g}", row.episode,
                  row.iterations, row.collector, row.rms_lambda_d,

@@ -251,6 +251,46 @@ TEST_P(Resume, GivesTheSameResultAsAnUninterruptedRun) {
 
 INSTANTIATE_TEST_SUITE_P(Checkpoint, Resume, ::testing::Values(1, 3));
 
+// A stop during the actor pre-training (which may run for minutes) ends training at once; the resumed run does that
+// episode's learning, from the start of the pre-training, and ends as an uninterrupted run.
+TEST(Checkpoint, AStopDuringThePreTrainingResumesAsAnUninterruptedRun) {
+  TempDir dir;
+  auto c = small(4);
+  c.pretrain_steps = 40;
+  ToyEnvironment env_a(toy());
+  Rdpg a(c, env_a);
+  a.train({dir.path() / "straight", false, {}, {}});
+  {
+    ToyEnvironment env(toy());
+    Rdpg first(c, env);
+    int polls = 0;  // one after episode 0, then one per pre-training step: stopped after 9 of its 40 steps
+    EXPECT_FALSE(first.train({dir.path() / "resumed", false, {}, [&polls] { return ++polls > 10; }}));
+    EXPECT_EQ(polls, 11);
+    EXPECT_EQ(first.counters.episode, 2);
+    EXPECT_TRUE(first.counters.learning_pending);
+    EXPECT_FALSE(first.counters.pretrained);
+    EXPECT_EQ(first.counters.train_steps, 0);
+  }
+  ToyEnvironment env_c(toy());
+  Rdpg r(c, env_c);
+  EXPECT_TRUE(r.train({dir.path() / "resumed", true, {}, {}}));
+  EXPECT_FALSE(r.counters.learning_pending);
+  expect_same_parameters(*a.actor, *r.actor);
+  expect_same_parameters(*a.critic, *r.critic);
+  expect_same_parameters(*a.target_actor, *r.target_actor);
+  ASSERT_EQ(a.log.size(), r.log.size());
+  for (std::size_t i = 0; i < a.log.size(); ++i) {
+    EXPECT_EQ(a.log[i].rms_lambda_d, r.log[i].rms_lambda_d) << i;
+    EXPECT_EQ(a.log[i].critic_loss, r.log[i].critic_loss) << i;
+    EXPECT_EQ(a.log[i].train_steps, r.log[i].train_steps) << i;
+    EXPECT_EQ(a.log[i].eval_rms_lambda_d, r.log[i].eval_rms_lambda_d) << i;
+  }
+  std::ifstream csv(dir.path() / "resumed" / "train_log.csv");
+  int lines = 0;
+  for (std::string line; std::getline(csv, line);) ++lines;
+  EXPECT_EQ(lines, 1 + 4);  // the stopped episode once
+}
+
 // policy_best/ holds the actor of the lowest logged evaluation: evaluated again, it gives that RMS exactly.
 TEST(Checkpoint, BestPolicyIsTheBestEvaluatedOne) {
   TempDir dir;

@@ -268,8 +268,9 @@ struct TrainOptions {
   std::filesystem::path output_dir;
   bool resume = false;               ///< Continue from output_dir/checkpoint.pt when it exists.
   std::function<void(const EpisodeLog&)> on_episode;  ///< Called after every episode.
-  /// Polled after every episode (e.g. a flag set by SIGINT/SIGTERM): true ends training there as at the end, with
-  /// the checkpoint and the policy written, so that `resume` continues exactly.
+  /// Polled after every episode and every pre-training step (e.g. a flag set by SIGINT/SIGTERM): true ends training
+  /// there as at the end, with the checkpoint and the policy written, so that `resume` continues exactly (a
+  /// pre-training that was stopped starts again from its beginning).
   std::function<bool()> stop_requested;
   /// The resumed run's environment is not the checkpoint's (e.g. another scenario): its evaluations are not comparable
   /// with the earlier ones, so policy_best starts again from the resumed episode and the earlier best is moved to
@@ -297,6 +298,9 @@ struct RdpgCounters {
   std::int64_t iterations = 0;   ///< Environment frames collected.
   std::int64_t train_steps = 0;  ///< Training steps done.
   bool pretrained = false;       ///< The actor pre-training has run.
+  /// The last collected episode's learning (pre-training, training steps, evaluation) is still to do: training was
+  /// stopped during that pre-training. Its row is the log's last, not yet in train_log.csv.
+  bool learning_pending = false;
   double wall_s = 0.0;           ///< Training wall time so far.
   /// policy_best is the best evaluation from this episode on (TrainOptions::environment_changed); 0 = all.
   std::int64_t best_since_episode = 0;
@@ -315,8 +319,15 @@ class Rdpg {
   /// written all the same). Throws aorl::Error if a loss becomes NaN or infinite (the last checkpoint is kept).
   bool train(const TrainOptions& options = {});
 
-  /// One outer iteration: collect an episode, then train (after the warm-up). Returns its log row.
-  EpisodeLog train_episode();
+  /// One outer iteration: collect an episode, then train (after the warm-up). Returns its log row. `stop_requested`
+  /// is polled during the actor pre-training, where one step may take tens of ms and a run tens of thousands: true
+  /// there abandons the pre-training (actor and sampler as before it) and sets counters.learning_pending; the next
+  /// call (e.g. after a checkpoint round trip) then does this episode's learning instead of collecting a new one.
+  EpisodeLog train_episode(const std::function<bool()>& stop_requested = {});
+
+  /// The actor pre-training (pretrain_steps steps on the replay): true when done; false, with the actor and the
+  /// replay's sampler as they were before, when `stop_requested` said so first.
+  bool pretrain_actor(const std::function<bool()>& stop_requested = {});
 
   /// Runs one episode with the policy (or the teacher when `use_teacher`) plus noise of `sigma_rad`, on the
   /// environment reset with `seed`. `offset` [action size], if given, is added to the command of frame
