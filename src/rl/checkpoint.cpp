@@ -221,6 +221,7 @@ void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
   write_module("critic", *critic);
   write_module("target_actor", *target_actor);
   write_module("target_critic", *target_critic);
+  if (reference_actor) write_module("reference_actor", *reference_actor);
   if (twin) {
     write_module("twin", *twin);
     write_module("target_twin", *target_twin);
@@ -290,6 +291,12 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
          "wrote it)",
          file.string(), twin ? 1 : 2, twin ? 2 : 1);
   }
+  // The initial actor of bc_target = "initial_actor", once it is set (read only by a run that uses it).
+  Actor new_reference{nullptr};
+  if (config.bc_target == BcTarget::kInitialActor && archive.try_read("reference_actor", probe)) {
+    new_reference = Actor(network);
+    load_module(archive, "reference_actor", *new_reference, file);
+  }
   Critic new_twin{nullptr}, new_target_twin{nullptr};
   if (twin) {
     new_twin = Critic(network);
@@ -321,6 +328,11 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   }
   // (Checkpoints written before best_since_episode existed hold four counters, before learning_pending five.)
   if (counts.numel() < 4 || counts.numel() > 6) fail("{}: corrupt counters", file.string());
+  if (config.bc_target == BcTarget::kInitialActor && counts[3].item<std::int64_t>() != 0 && !new_reference) {
+    fail("{}: rdpg.bc_target = \"initial_actor\", but the run that wrote it kept no initial actor (its bc_target was "
+         "\"integrator\"; resume with that value)",
+         file.string());
+  }
   try {
     // Validate the optimizer states on throw-away optimizers before touching the live ones.
     make_actor_optimizer(config, new_actor->parameters())->load(actor_opt);
@@ -335,6 +347,11 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   hard_update(*critic, *new_critic);
   hard_update(*target_actor, *new_target_actor);
   hard_update(*target_critic, *new_target_critic);
+  if (new_reference) {
+    new_reference->to(device);
+    for (auto& p : new_reference->parameters()) p.set_requires_grad(false);
+  }
+  reference_actor = new_reference;
   if (twin) {
     hard_update(*twin, *new_twin);
     hard_update(*target_twin, *new_target_twin);
@@ -385,6 +402,7 @@ void Rdpg::start_from_policy(const std::filesystem::path& path) {
   }
   actor->to(device);
   hard_update(*target_actor, *actor);
+  set_reference_actor();
   counters.pretrained = true;  // the policy takes the place of the integrator pre-training
 }
 

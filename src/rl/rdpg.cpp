@@ -50,6 +50,18 @@ Teacher parse_teacher(std::string_view name) {
   return parse_name("teacher", name, {Teacher::kIntegrator, Teacher::kPredictive});
 }
 
+std::string to_string(BcTarget target) {
+  switch (target) {
+    case BcTarget::kIntegrator: return "integrator";
+    case BcTarget::kInitialActor: return "initial_actor";
+  }
+  return "unknown";
+}
+
+BcTarget parse_bc_target(std::string_view name) {
+  return parse_name("bc_target", name, {BcTarget::kIntegrator, BcTarget::kInitialActor});
+}
+
 std::string to_string(ActorOptimizer optimizer) {
   switch (optimizer) {
     case ActorOptimizer::kAdam: return "adam";
@@ -150,9 +162,14 @@ void RdpgConfig::validate() const {
            "rdpg.warmup_episodes ({})",
            rl::to_string(teacher), integrator_episodes, warmup_episodes);
     }
-    if (bc_weight > 0.0) {
-      fail("rdpg.bc_weight clones the integrator, not rdpg.teacher = \"{}\": set one of them", rl::to_string(teacher));
+    if (bc_weight > 0.0 && bc_target == BcTarget::kIntegrator) {
+      fail("rdpg.bc_weight clones the integrator (rdpg.bc_target), not rdpg.teacher = \"{}\": set one of them, or "
+           "bc_target = \"initial_actor\"",
+           rl::to_string(teacher));
     }
+  }
+  if (bc_weight > 0.0 && bc_target == BcTarget::kInitialActor && pretrain_steps == 0 && init_policy.empty()) {
+    fail("rdpg.bc_target = \"initial_actor\" needs an actor to start from: pretrain_steps > 0 or init_policy");
   }
   at_least("critic_warmup_steps", critic_warmup_steps, 0);
   non_negative("supervise_lambda_d", supervise_lambda_d, "off");
@@ -238,6 +255,7 @@ std::string RdpgConfig::to_toml() const {
   d("target_noise_clip_rad", target_noise_clip_rad);
   i("actor_delay", actor_delay);
   d("bc_weight", bc_weight);
+  str("bc_target", rl::to_string(bc_target));
   i("episodes", episodes);
   i("warmup_episodes", warmup_episodes);
   i("train_steps_per_episode", train_steps_per_episode);
@@ -329,6 +347,7 @@ const std::map<std::string, Setter>& setters() {
       {"target_noise_clip_rad", real(&RdpgConfig::target_noise_clip_rad)},
       {"actor_delay", integer(&RdpgConfig::actor_delay)},
       {"bc_weight", real(&RdpgConfig::bc_weight)},
+      {"bc_target", choice(&RdpgConfig::bc_target, &parse_bc_target)},
       {"episodes", integer(&RdpgConfig::episodes)},
       {"warmup_episodes", integer(&RdpgConfig::warmup_episodes)},
       {"train_steps_per_episode", integer(&RdpgConfig::train_steps_per_episode)},
@@ -739,11 +758,11 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   auto q_pi = critic->head(features.detach(), pi);
   out.actor_loss = -mean_frames(q_pi);
   if (config.bc_weight > 0.0) {
-    // TD3+BC: -E[Q] / E|Q| + w E[(pi - a_int)^2] / E[a_int^2], both scales taken without gradient.
-    auto a_int = integrator_command(inputs);
+    // TD3+BC: -E[Q] / E|Q| + w E[(pi - a_bc)^2] / E[a_bc^2], both scales taken without gradient.
+    auto a_bc = behaviour_command(inputs, batch);
     auto q_scale = mean_frames(q_pi.abs()).detach().clamp_min(1e-12);
-    auto a_scale = mean_frames(a_int.pow(2).sum(2, true)).clamp_min(1e-30);
-    auto distance = mean_frames((pi - a_int).pow(2).sum(2, true)) / a_scale;
+    auto a_scale = mean_frames(a_bc.pow(2).sum(2, true)).clamp_min(1e-30);
+    auto distance = mean_frames((pi - a_bc).pow(2).sum(2, true)) / a_scale;
     out.actor_loss = out.actor_loss / q_scale + config.bc_weight * distance;
     out.bc_distance = distance.detach();
   }
@@ -824,6 +843,7 @@ bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
     }
   }
   hard_update(*target_actor, *actor);
+  set_reference_actor();
   counters.pretrained = true;
   const std::string whom = teacher ? fmt::format("the {} controller", teacher->name())
                                    : fmt::format("the integrator (g = {:.3g})", config.integrator_gain);
@@ -842,6 +862,25 @@ double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& 
   loss.backward();
   optimizer.step();
   return loss.item<double>();
+}
+
+torch::Tensor Rdpg::behaviour_command(const torch::Tensor& inputs, const SequenceBatch& batch) {
+  if (config.bc_target == BcTarget::kIntegrator) return integrator_command(inputs);
+  if (!reference_actor) {
+    fail("rdpg.bc_target = \"initial_actor\": no initial actor yet (it is set when the pre-training ends or from "
+         "init_policy)");
+  }
+  torch::NoGradGuard no_grad;
+  auto state = initial_state(reference_actor->lstm, batch, config.initial_state, batch.actor_state);
+  return reference_actor->forward(inputs, state);
+}
+
+void Rdpg::set_reference_actor() {
+  if (config.bc_target != BcTarget::kInitialActor) return;
+  reference_actor = Actor(network);
+  reference_actor->to(device);
+  hard_update(*reference_actor, *actor);
+  for (auto& p : reference_actor->parameters()) p.set_requires_grad(false);
 }
 
 torch::Tensor Rdpg::integrator_command(const torch::Tensor& inputs) const {

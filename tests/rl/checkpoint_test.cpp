@@ -291,6 +291,36 @@ TEST(Checkpoint, AStopDuringThePreTrainingResumesAsAnUninterruptedRun) {
   EXPECT_EQ(lines, 1 + 4);  // the stopped episode once
 }
 
+// bc_target = "initial_actor": the frozen initial actor is in the checkpoint; a run that asks for one cannot resume
+// a checkpoint whose run kept none.
+TEST(Checkpoint, TheInitialActorOfTheCloningTermRoundTrips) {
+  TempDir dir;
+  auto c = small(3);
+  c.bc_weight = 0.5;
+  c.bc_target = BcTarget::kInitialActor;
+  ToyEnvironment env(toy());
+  Rdpg a(c, env);
+  for (int k = 0; k < 3; ++k) a.train_episode();
+  ASSERT_TRUE(a.reference_actor);
+  a.save_checkpoint(dir.path() / "reference.pt");
+  ToyEnvironment env_b(toy());
+  Rdpg b(c, env_b);
+  b.load_checkpoint(dir.path() / "reference.pt");
+  ASSERT_TRUE(b.reference_actor);
+  expect_same_parameters(*a.reference_actor, *b.reference_actor);
+  auto plain = small(3);
+  Rdpg p(plain, env);
+  for (int k = 0; k < 3; ++k) p.train_episode();
+  p.save_checkpoint(dir.path() / "plain.pt");
+  Rdpg q(c, env_b);
+  try {
+    q.load_checkpoint(dir.path() / "plain.pt");
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("kept no initial actor"), std::string::npos) << e.what();
+  }
+}
+
 // policy_best/ holds the actor of the lowest logged evaluation: evaluated again, it gives that RMS exactly.
 TEST(Checkpoint, BestPolicyIsTheBestEvaluatedOne) {
   TempDir dir;

@@ -434,6 +434,38 @@ TEST(Rdpg, BehaviourCloningPullsTheActorTowardTheIntegrator) {
   EXPECT_LT(after, 0.1);
 }
 
+// bc_target = "initial_actor": the cloning term measures the distance to a frozen copy of the actor made when its
+// pre-training ends, zero there, and the copy stays as it was while the actor learns.
+TEST(Rdpg, BehaviourCloningTowardTheInitialActorStartsAtZeroAndKeepsTheCopyFrozen) {
+  auto c = small(InitialState::kBurnIn);
+  c.bc_weight = 0.5;
+  c.bc_target = BcTarget::kInitialActor;
+  c.pretrain_steps = 5;
+  Fixture f(c);
+  auto& L = f.learner;
+  auto batch = L.replay.make_batch({{0, 10}, {1, 20}, {3, 2}}, 6, 5);
+  try {
+    L.losses(batch);
+    ADD_FAILURE() << "no error before the initial actor is set";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("rdpg.bc_target = \"initial_actor\""), std::string::npos) << e.what();
+  }
+  ASSERT_TRUE(L.pretrain_actor());
+  ASSERT_TRUE(L.reference_actor);
+  EXPECT_EQ(L.losses(batch).bc_distance.item<double>(), 0.0);
+  std::vector<torch::Tensor> reference;
+  for (const auto& p : L.reference_actor->parameters()) reference.push_back(p.detach().clone());
+  for (int k = 0; k < 5; ++k) L.update(batch, true);
+  EXPECT_GT(L.losses(batch).bc_distance.item<double>(), 0.0);
+  auto after = L.reference_actor->parameters();
+  for (std::size_t i = 0; i < after.size(); ++i) EXPECT_TRUE(torch::equal(after[i], reference[i])) << i;
+  // With the integrator as the target (the default) there is no copy.
+  c.bc_target = BcTarget::kIntegrator;
+  Fixture g(c);
+  ASSERT_TRUE(g.learner.pretrain_actor());
+  EXPECT_FALSE(g.learner.reference_actor);
+}
+
 TEST(Rdpg, BehaviourCloningDistanceIsInTheTrainingLog) {
   // A step reports the distance of its losses; an episode's row the mean over its steps; -1 without the term.
   auto c = small();
@@ -756,6 +788,15 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_NE(message([&] { set_rdpg_key(t, "integrator_episodes", "2"); }).find("rdpg.integrator_episodes (2) must be"),
             std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(t, "bc_weight", "0.1"); }).find("rdpg.bc_weight clones the integrator"),
+            std::string::npos);
+  // ... unless the cloning is toward the initial (pre-trained) actor, which needs something to start from.
+  set_rdpg_key(t, "bc_target", "\"initial_actor\"");
+  EXPECT_EQ(t.bc_target, BcTarget::kInitialActor);
+  set_rdpg_key(t, "bc_weight", "0.1");
+  EXPECT_EQ(t.bc_weight, 0.1);
+  EXPECT_NE(message([&] { set_rdpg_key(t, "pretrain_steps", "0"); }).find("needs an actor to start from"),
+            std::string::npos);
+  EXPECT_NE(message([&] { set_rdpg_key(t, "bc_target", "\"teacher\""); }).find("expected integrator or initial_actor"),
             std::string::npos);
   EXPECT_EQ(t.integrator_episodes, 3);
   EXPECT_NE(message([&] { set_rdpg_key(t, "teacher_id_seconds", "-1"); }).find("rdpg.teacher_id_seconds must be"),

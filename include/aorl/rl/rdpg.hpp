@@ -54,6 +54,17 @@ std::string to_string(Teacher teacher);
 /// Inverse of to_string; throws aorl::Error naming the accepted values.
 Teacher parse_teacher(std::string_view name);
 
+/// What rdpg.bc_weight's behaviour-cloning term pulls the actor toward.
+enum class BcTarget {
+  kIntegrator,    ///< a_t = g (pi/2) o_t of integrator_gain.
+  kInitialActor,  ///< The actor as RL started: after its pre-training, or init_policy (Rdpg::reference_actor).
+};
+
+/// "integrator" or "initial_actor".
+std::string to_string(BcTarget target);
+/// Inverse of to_string; throws aorl::Error naming the accepted values.
+BcTarget parse_bc_target(std::string_view name);
+
 /// The actor's optimizer.
 enum class ActorOptimizer {
   kAdam,  ///< Adam (the paper's): every weight moves by about actor_lr per step, whatever its gradient's size.
@@ -113,6 +124,10 @@ struct RdpgConfig {
   /// policy departs from the integrator only where the critic's advantage outweighs the distance. 0 = off (the paper's
   /// -E[Q]). Not in the paper.
   double bc_weight = 0.0;
+  /// The behaviour of that term: "integrator" (above) or "initial_actor", a frozen copy of the actor as RL started
+  /// (after pretrain_steps, e.g. on a predictive teacher, or init_policy) in place of a_int, so that fine-tuning stays
+  /// near the policy it started from. Not in the paper.
+  BcTarget bc_target = BcTarget::kIntegrator;
 
   // Episodes.
   std::int64_t episodes = 200;     ///< Episodes to collect in total (training stops after the last one). Not in paper.
@@ -350,6 +365,11 @@ class Rdpg {
   /// The integrator's command a_t = g (pi/2) o_t (config.integrator_gain) for the observations of `inputs`
   /// [l, N, input size], clamped inside the reach of the actor's tanh; [l, N, action size], rad.
   torch::Tensor integrator_command(const torch::Tensor& inputs) const;
+  /// The target of the behaviour-cloning term at `inputs` [l, N, *] of `batch`: the integrator's command or, with
+  /// bc_target = "initial_actor", reference_actor's (from the windows' initial states, without gradient).
+  torch::Tensor behaviour_command(const torch::Tensor& inputs, const SequenceBatch& batch);
+  /// Sets reference_actor to a frozen copy of the actor when bc_target = "initial_actor"; otherwise nothing.
+  void set_reference_actor();
 
   /// Residual RMS (lambda/D) of noise-free episodes of the current policy on config.eval_episodes fixed seeds.
   double evaluate();
@@ -364,7 +384,7 @@ class Rdpg {
   struct Losses {
     torch::Tensor critic_loss;  ///< Scalar, graph into the critic only (with twin critics: the sum of both losses).
     torch::Tensor actor_loss;   ///< Scalar, graph into the actor and the critic's head (features detached).
-    torch::Tensor bc_distance;  ///< E[(pi - a_int)^2] / E[a_int^2], no graph; undefined unless bc_weight > 0.
+    torch::Tensor bc_distance;  ///< E[(pi - a_bc)^2] / E[a_bc^2], no graph; undefined unless bc_weight > 0.
     torch::Tensor q;            ///< Q(h_t, a_t), [l, N, 1].
     torch::Tensor y;            ///< Targets, [l, N, 1], no graph.
   };
@@ -411,6 +431,9 @@ class Rdpg {
   Critic critic{nullptr};
   Actor target_actor{nullptr};
   Critic target_critic{nullptr};
+  /// With bc_target = "initial_actor": the actor as RL started, frozen (set by the pre-training's end and by
+  /// start_from_policy(); in checkpoints); else null.
+  Actor reference_actor{nullptr};
   std::unique_ptr<torch::optim::Optimizer> actor_optimizer;
   std::unique_ptr<torch::optim::Adam> critic_optimizer;
   Critic twin{nullptr};         ///< The second critic with config.twin_critics, else null.
