@@ -203,6 +203,25 @@ TEST(Checkpoint, SameSeedGivesABitIdenticalPolicy) {
   EXPECT_EQ(a.log.back().critic_loss, b.log.back().critic_loss);
 }
 
+// `resumed` (its output folder `dir`) ended as the uninterrupted run `straight`: the same networks, the same log, and
+// each episode once in dir/train_log.csv.
+void expect_the_same_run(Rdpg& straight, Rdpg& resumed, const fs::path& dir) {
+  expect_same_parameters(*straight.actor, *resumed.actor);
+  expect_same_parameters(*straight.critic, *resumed.critic);
+  expect_same_parameters(*straight.target_actor, *resumed.target_actor);
+  ASSERT_EQ(straight.log.size(), resumed.log.size());
+  for (std::size_t i = 0; i < straight.log.size(); ++i) {
+    EXPECT_EQ(straight.log[i].rms_lambda_d, resumed.log[i].rms_lambda_d) << i;
+    EXPECT_EQ(straight.log[i].critic_loss, resumed.log[i].critic_loss) << i;
+    EXPECT_EQ(straight.log[i].train_steps, resumed.log[i].train_steps) << i;
+    EXPECT_EQ(straight.log[i].eval_rms_lambda_d, resumed.log[i].eval_rms_lambda_d) << i;
+  }
+  std::ifstream csv(dir / "train_log.csv");
+  std::size_t lines = 0;
+  for (std::string line; std::getline(csv, line);) ++lines;
+  EXPECT_EQ(lines, 1 + straight.log.size());
+}
+
 // With the paper's state and with a command history (whose replay windows are wider than the paper's).
 class Resume : public ::testing::TestWithParam<std::int64_t> {
  protected:
@@ -230,20 +249,8 @@ TEST_P(Resume, GivesTheSameResultAsAnUninterruptedRun) {
   Rdpg c(config(5), env_c);
   c.train({dir.path() / "resumed", true, {}, {}});
   EXPECT_EQ(c.counters.episode, 5);
-  expect_same_parameters(*a.actor, *c.actor);
-  expect_same_parameters(*a.critic, *c.critic);
-  expect_same_parameters(*a.target_actor, *c.target_actor);
-  ASSERT_EQ(a.log.size(), c.log.size());
-  for (std::size_t i = 0; i < a.log.size(); ++i) {
-    EXPECT_EQ(a.log[i].rms_lambda_d, c.log[i].rms_lambda_d) << i;
-    EXPECT_EQ(a.log[i].critic_loss, c.log[i].critic_loss) << i;
-    EXPECT_EQ(a.log[i].eval_rms_lambda_d, c.log[i].eval_rms_lambda_d) << i;
-  }
-  // The log file holds each episode once, and the final policies are the same.
-  std::ifstream csv(dir.path() / "resumed" / "train_log.csv");
-  int lines = 0;
-  for (std::string line; std::getline(csv, line);) ++lines;
-  EXPECT_EQ(lines, 1 + 5);
+  expect_the_same_run(a, c, dir.path() / "resumed");
+  // The final policies are the same.
   auto pa = RlPolicy::load(dir.path() / "straight" / "policy");
   auto pc = RlPolicy::load(dir.path() / "resumed" / "policy");
   expect_same_parameters(*pa.actor(), *pc.actor());
@@ -275,20 +282,7 @@ TEST(Checkpoint, AStopDuringThePreTrainingResumesAsAnUninterruptedRun) {
   Rdpg r(c, env_c);
   EXPECT_TRUE(r.train({dir.path() / "resumed", true, {}, {}}));
   EXPECT_FALSE(r.counters.learning_pending);
-  expect_same_parameters(*a.actor, *r.actor);
-  expect_same_parameters(*a.critic, *r.critic);
-  expect_same_parameters(*a.target_actor, *r.target_actor);
-  ASSERT_EQ(a.log.size(), r.log.size());
-  for (std::size_t i = 0; i < a.log.size(); ++i) {
-    EXPECT_EQ(a.log[i].rms_lambda_d, r.log[i].rms_lambda_d) << i;
-    EXPECT_EQ(a.log[i].critic_loss, r.log[i].critic_loss) << i;
-    EXPECT_EQ(a.log[i].train_steps, r.log[i].train_steps) << i;
-    EXPECT_EQ(a.log[i].eval_rms_lambda_d, r.log[i].eval_rms_lambda_d) << i;
-  }
-  std::ifstream csv(dir.path() / "resumed" / "train_log.csv");
-  int lines = 0;
-  for (std::string line; std::getline(csv, line);) ++lines;
-  EXPECT_EQ(lines, 1 + 4);  // the stopped episode once
+  expect_the_same_run(a, r, dir.path() / "resumed");  // the stopped episode once in its log file
 }
 
 // bc_target = "initial_actor": the frozen initial actor is in the checkpoint; a run that asks for one cannot resume
