@@ -256,9 +256,14 @@ void add_train(CLI::App& app) {
                                    : std::string{};
       const std::string supervised =
           row.supervised_frames > 0 ? fmt::format(" ({} frames by the integrator)", row.supervised_frames) : "";
-      // bc_weight's term: how far the actor is from the integrator (relative mean square, train_log's bc_distance).
+      // bc_weight's term: how far the actor is from its target, the integrator or the initial actor (relative mean
+      // square, train_log's bc_distance).
       const std::string cloning =
-          row.bc_distance >= 0.0 ? fmt::format(", distance to the integrator {:.3f}", row.bc_distance) : "";
+          row.bc_distance >= 0.0
+              ? fmt::format(", distance to the {} {:.3f}",
+                            config.bc_target == rl::BcTarget::kIntegrator ? "integrator" : "initial actor",
+                            row.bc_distance)
+              : "";
       std::printf("episode %lld/%lld, %lld frames, %.0f s: rms %.4f lambda/D%s%s%s\n",
                   static_cast<long long>(row.episode + 1), static_cast<long long>(config.episodes),
                   static_cast<long long>(row.iterations), row.wall_s, row.rms_lambda_d, supervised.c_str(),
