@@ -252,32 +252,29 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   auto archive = open_archive(file, kCheckpointKind, kCheckpointFormatVersion, network.describe(), &header);
   // The replay holds rewards as they were stored: shifted ones cannot be mixed with others (a checkpoint written
   // before the key existed has none, i.e. 0). Nor can a critic of one head be read into another (the architecture
-  // line is the actor's; a checkpoint without the key has the paper's head).
-  std::int64_t stored_shift = 0;
-  std::string stored_head, stored_optimizer;
+  // line is the actor's; a checkpoint without the key has the paper's head), nor one optimizer's state into another.
+  toml::table stored;
   try {
-    const auto stored = toml::parse(header.config_toml);
-    stored_shift = stored["reward_shift"].value_or(std::int64_t{0});
-    stored_head = stored["critic_head"].value_or(std::string{"mlp"});
-    stored_optimizer = stored["actor_optimizer"].value_or(std::string{"adam"});
+    stored = toml::parse(header.config_toml);
   } catch (const toml::parse_error& e) {
     fail("{}: corrupt configuration in the checkpoint header: {}", file.string(), e.description());
   }
+  const std::int64_t stored_shift = stored["reward_shift"].value_or(std::int64_t{0});
   if (stored_shift != config.reward_shift) {
     fail("{}: its replay holds rewards stored with rdpg.reward_shift = {} and this run asks for {} (resume with the "
          "value of the run that wrote it)",
          file.string(), stored_shift, config.reward_shift);
   }
-  if (stored_head != to_string(config.critic_head)) {
-    fail("{}: its critics have rdpg.critic_head = \"{}\" and this run asks for \"{}\" (resume with the value of the "
-         "run that wrote it)",
-         file.string(), stored_head, to_string(config.critic_head));
-  }
-  if (stored_optimizer != to_string(config.actor_optimizer)) {
-    fail("{}: its actor's optimizer state is of rdpg.actor_optimizer = \"{}\" and this run asks for \"{}\" (resume "
-         "with the value of the run that wrote it)",
-         file.string(), stored_optimizer, to_string(config.actor_optimizer));
-  }
+  // A named setting that must be as in the run that wrote the checkpoint (`absent`: its value before the key existed).
+  auto must_match = [&](const char* whose, const char* key, const char* absent, const std::string& asked) {
+    const std::string value = stored[key].value_or(std::string{absent});
+    if (value != asked) {
+      fail("{}: {} rdpg.{} = \"{}\" and this run asks for \"{}\" (resume with the value of the run that wrote it)",
+           file.string(), whose, key, value, asked);
+    }
+  };
+  must_match("its critics have", "critic_head", "mlp", to_string(config.critic_head));
+  must_match("its actor's optimizer state is of", "actor_optimizer", "adam", to_string(config.actor_optimizer));
   // Read everything into temporaries first, so that a failure leaves this learner unchanged.
   Actor new_actor(network), new_target_actor(network);
   Critic new_critic(network), new_target_critic(network);
