@@ -47,14 +47,19 @@ rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   m.hidden_size = static_cast<std::uint32_t>(n.hidden_size);
   m.command_history = static_cast<std::uint32_t>(n.command_history);
   m.command_integral = n.command_integral;
+  m.input_memory.assign(n.input_memory.begin(), n.input_memory.end());
   m.gate = to_runtime_gate(n.gate_activation);
   m.description = n.describe();
   if (!provenance.empty()) m.description += "\n" + provenance;
-  // ActorImpl::step feeds (o_t, a_{t-1}, ..., a_{t-k}[, the integral]) to the LSTM without an offset.
+  // ActorImpl::step feeds (o_t, a_{t-1}, ..., a_{t-k}[, the integral][, the averages]) to the LSTM without an offset.
   m.input_offset.assign(static_cast<std::size_t>(I), 0.0f);
-  // The actor's input scaling (NetworkConfig::observation_scale, action_scale), as multipliers.
-  m.input_scale.assign(static_cast<std::size_t>(n.observation_size), static_cast<float>(1.0 / n.observation_scale));
-  m.input_scale.resize(static_cast<std::size_t>(I), static_cast<float>(1.0 / n.action_scale));
+  // The actor's LSTM multiplies its inputs by lstm->input_scale (NetworkConfig::observation_scale, action_scale) when
+  // they are scaled.
+  if (actor->lstm->input_scale.defined()) {
+    m.input_scale = values(actor->lstm->input_scale, {I}, "lstm.input_scale");
+  } else {
+    m.input_scale.assign(static_cast<std::size_t>(I), 1.0f);
+  }
   // LstmCellImpl orders its rows [i; f; o; g], the runtime's order: no permutation.
   m.w_input = values(actor->lstm->w_input, {4 * H, I}, "lstm.w_input");
   m.w_recurrent = values(actor->lstm->w_recurrent, {4 * H, H}, "lstm.w_recurrent");

@@ -1,6 +1,7 @@
 #include "aorl/rl/networks.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "aorl/core/error.hpp"
 #include "aorl/core/names.hpp"
@@ -43,6 +44,7 @@ std::string NetworkConfig::describe() const {
   if (scales_inputs()) s += fmt::format(" obs_scale={} act_scale={}", observation_scale, action_scale);
   if (command_history != 1) s += fmt::format(" hist={}", command_history);
   if (command_integral) s += " integral=1";
+  if (!input_memory.empty()) s += fmt::format(" memory={}", fmt::join(input_memory, ","));
   return s;
 }
 
@@ -70,15 +72,59 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
       else if (key == "act_scale") c.action_scale = std::stod(value);
       else if (key == "hist") c.command_history = std::stoll(value);
       else if (key == "integral") c.command_integral = value == "1";
-      else fail("");
+      else if (key == "memory") {
+        for (std::size_t from = 0; from <= value.size();) {
+          const auto comma = std::min(value.find(',', from), value.size());
+          c.input_memory.push_back(std::stoll(value.substr(from, comma - from)));
+          from = comma + 1;
+        }
+      } else fail("");
       ++seen;
     }
   } catch (const std::exception&) {
     seen = -1;
   }
   // describe() puts each key once, in its order, the optional ones only when they differ from the defaults.
-  if (seen < 6 || seen > 10 || c.describe() != text) fail("malformed network architecture '{}'", text);
+  if (seen < 6 || seen > 11 || c.describe() != text) fail("malformed network architecture '{}'", text);
   return c;
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// Long-memory inputs
+
+InputMemory::InputMemory(const NetworkConfig& config)
+    : observation_size_(config.observation_size),
+      action_size_(config.action_size),
+      integral_offset_(config.observation_size + config.command_history * config.action_size),
+      memory_offset_(config.recent_input_size()) {
+  if (!config.input_memory.empty() && !config.command_integral) fail("input memory needs the command integral");
+  for (const auto tau : config.input_memory) {
+    if (tau < 1) fail("input memory time constants must be >= 1 frame, got {}", tau);
+    alpha_.push_back(static_cast<float>(1.0 / static_cast<double>(tau)));
+  }
+  sums_.assign(alpha_.size() * static_cast<std::size_t>(observation_size_ + action_size_), 0.0F);
+  weights_.assign(alpha_.size(), 0.0F);
+}
+
+void InputMemory::apply(float* x) {
+  const auto Z = observation_size_ + action_size_;
+  float* out = x + memory_offset_;
+  for (std::size_t k = 0; k < alpha_.size(); ++k) {
+    const float a = alpha_[k];
+    float& w = weights_[k];
+    w += a * (1.0F - w);
+    float* m = sums_.data() + static_cast<std::int64_t>(k) * Z;
+    for (std::int64_t i = 0; i < Z; ++i) {
+      const float z = i < observation_size_ ? x[i] : x[integral_offset_ + i - observation_size_];
+      m[i] += a * (z - m[i]);
+      *out++ = m[i] / w;
+    }
+  }
+}
+
+void InputMemory::clear() {
+  std::fill(sums_.begin(), sums_.end(), 0.0F);
+  std::fill(weights_.begin(), weights_.end(), 0.0F);
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -179,6 +225,7 @@ void check(const NetworkConfig& c) {
   if (c.observation_size < 1 || c.action_size < 1 || c.lstm_size < 1 || c.hidden_size < 1 || c.command_history < 1) {
     fail("invalid network sizes ({})", c.describe());
   }
+  static_cast<void>(InputMemory(c));  // throws on an invalid input memory
   if (!(c.action_limit > 0.0)) fail("network action_limit must be > 0, got {}", c.action_limit);
   if (!(c.observation_scale > 0.0) || !(c.action_scale > 0.0)) {
     fail("network input scales must be > 0, got observation_scale {} and action_scale {}", c.observation_scale,
@@ -190,7 +237,11 @@ void check(const NetworkConfig& c) {
 std::vector<double> lstm_input_scale(const NetworkConfig& c) {
   if (!c.scales_inputs()) return {};
   std::vector<double> s(static_cast<std::size_t>(c.observation_size), 1.0 / c.observation_scale);
-  s.resize(static_cast<std::size_t>(c.input_size()), 1.0 / c.action_scale);  // the commands and their sum
+  s.resize(static_cast<std::size_t>(c.recent_input_size()), 1.0 / c.action_scale);  // the commands and their sum
+  for (std::size_t k = 0; k < c.input_memory.size(); ++k) {  // the averages of o and u
+    s.resize(s.size() + static_cast<std::size_t>(c.observation_size), 1.0 / c.observation_scale);
+    s.resize(s.size() + static_cast<std::size_t>(c.action_size), 1.0 / c.action_scale);
+  }
   return s;
 }
 

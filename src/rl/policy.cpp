@@ -11,7 +11,8 @@ namespace aorl::rl {
 RlPolicy::RlPolicy(Actor actor, std::string name)
     : actor_(std::move(actor)),
       name_(std::move(name)),
-      history_(actor_->config()) {
+      history_(actor_->config()),
+      memory_(actor_->config()) {
   input_ = torch::zeros({1, actor_->config().input_size()}, torch::kFloat32);
   reset();
 }
@@ -33,6 +34,7 @@ void RlPolicy::reset() {
   torch::InferenceMode inference;
   state_ = actor_->lstm->zero_state(1);
   history_.clear();
+  memory_.clear();
 }
 
 void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
@@ -44,6 +46,7 @@ void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
   for (std::int64_t i = 0; i < O; ++i) in[i] = static_cast<float>(observation[i]);
   history_.push(previous_action);
   history_.write(in + O);
+  memory_.apply(in);
   auto out = actor_->step(input_.to(state_.h.device()), state_).to(torch::kCPU);
   const float* p = out.data_ptr<float>();
   for (std::int64_t i = 0; i < A; ++i) action[i] = p[i];

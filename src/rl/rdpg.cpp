@@ -11,6 +11,7 @@
 #endif
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 #include <toml++/toml.h>
 
@@ -123,6 +124,14 @@ void RdpgConfig::validate() const {
   at_least("lstm_size", lstm_size, 1);
   at_least("hidden_size", hidden_size, 1);
   at_least("command_history", command_history, 1);
+  for (const auto tau : input_memory) {
+    if (tau < 1 || tau > (1 << 30)) {
+      fail("rdpg.input_memory: time constants must be >= 1 frame and <= 2^30, got {}", tau);
+    }
+  }
+  if (!input_memory.empty() && !command_integral) {
+    fail("rdpg.input_memory needs rdpg.command_integral = true (the averages are of o_t and of the command integral)");
+  }
   if (output_init < 0.0) fail("rdpg.output_init must be >= 0, got {}", output_init);
   positive("observation_scale", observation_scale);
   positive("action_scale", action_scale);
@@ -195,6 +204,7 @@ NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
   n.action_scale = action_scale;
   n.command_history = command_history;
   n.command_integral = command_integral;
+  n.input_memory = input_memory;
   n.critic_head = critic_head;
   return n;
 }
@@ -240,6 +250,7 @@ std::string RdpgConfig::to_toml() const {
   d("action_scale", action_scale);
   i("command_history", command_history);
   b("command_integral", command_integral);
+  s += fmt::format("input_memory = [{}]\n", fmt::join(input_memory, ", "));
   str("critic_head", rl::to_string(critic_head));
   d("actor_lr", actor_lr);
   str("actor_optimizer", rl::to_string(actor_optimizer));
@@ -314,6 +325,15 @@ Setter boolean(bool RdpgConfig::*field) {
 Setter text(std::string RdpgConfig::*field) {
   return [field](RdpgConfig& c, const toml::node& n) { c.*field = node_value<std::string>(n, "a string"); };
 }
+Setter integers(std::vector<std::int64_t> RdpgConfig::*field) {
+  return [field](RdpgConfig& c, const toml::node& n) {
+    const auto* array = n.as_array();
+    if (!array) fail("expected an array of integers, e.g. [10, 100]");
+    std::vector<std::int64_t> values;
+    for (const auto& item : *array) values.push_back(node_value<std::int64_t>(item, "an array of integers"));
+    c.*field = values;
+  };
+}
 /// A named choice: the string parsed by `parse` (which names the accepted values when it fails).
 template <typename T>
 Setter choice(T RdpgConfig::*field, T (*parse)(std::string_view)) {
@@ -332,6 +352,7 @@ const std::map<std::string, Setter>& setters() {
       {"action_scale", real(&RdpgConfig::action_scale)},
       {"command_history", integer(&RdpgConfig::command_history)},
       {"command_integral", boolean(&RdpgConfig::command_integral)},
+      {"input_memory", integers(&RdpgConfig::input_memory)},
       {"critic_head", choice(&RdpgConfig::critic_head, &parse_critic_head)},
       {"actor_lr", real(&RdpgConfig::actor_lr)},
       {"actor_optimizer", choice(&RdpgConfig::actor_optimizer, &parse_actor_optimizer)},
@@ -382,6 +403,7 @@ const std::map<std::string, Setter>& setters() {
   return table;
 }
 
+// Sets one key of `config` (not validated: keys that depend on each other may come in any order).
 void set_node(RdpgConfig& config, const std::string& key, const toml::node& node) {
   const auto it = setters().find(key);
   if (it == setters().end()) {
@@ -389,38 +411,42 @@ void set_node(RdpgConfig& config, const std::string& key, const toml::node& node
     for (const auto& [k, v] : setters()) keys += (keys.empty() ? "" : ", ") + k;
     fail("unknown key rdpg.{} (keys: {})", key, keys);
   }
-  RdpgConfig updated = config;
   try {
-    it->second(updated, node);
+    it->second(config, node);
   } catch (const Error& e) {
     fail("rdpg.{}: {}", key, e.what());  // the setters do not know their key
   }
-  updated.validate();
-  config = updated;
+}
+
+// The value of a key=value override as a TOML node: a TOML value, else a bare word (a string).
+toml::table parse_value(const std::string& value) {
+  try {
+    return toml::parse("v = " + value);
+  } catch (const toml::parse_error&) {
+    return toml::table{{"v", value}};
+  }
 }
 
 }  // namespace
 
 void set_rdpg_key(RdpgConfig& config, const std::string& key, const std::string& value) {
-  toml::table parsed;
-  try {
-    parsed = toml::parse("v = " + value);
-  } catch (const toml::parse_error&) {
-    parsed = toml::table{{"v", value}};  // a bare word: a string
-  }
-  set_node(config, key, *parsed.get("v"));
+  apply_rdpg_overrides(config, {key + "=" + value});
 }
 
 std::vector<std::string> apply_rdpg_overrides(RdpgConfig& config, const std::vector<std::string>& overrides) {
   std::vector<std::string> keys;
+  RdpgConfig updated = config;
   for (const auto& o : overrides) {
     const auto eq = o.find('=');
     if (eq == std::string::npos) fail("rdpg override '{}' is not key=value", o);
     auto key = o.substr(0, eq);
     if (key.rfind("rdpg.", 0) == 0) key = key.substr(5);
-    set_rdpg_key(config, key, o.substr(eq + 1));
+    const auto parsed = parse_value(o.substr(eq + 1));
+    set_node(updated, key, *parsed.get("v"));
     keys.push_back(key);
   }
+  updated.validate();  // once all are set
+  config = updated;
   return keys;
 }
 
@@ -438,15 +464,18 @@ std::vector<std::string> apply_rdpg_table(RdpgConfig& config, const std::string&
     if (doc.contains("rdpg")) fail("{}: rdpg must be a table", source);
     return keys;
   }
-  for (const auto& [k, node] : *table) {
-    const std::string key(k.str());
-    try {
-      set_node(config, key, node);
-    } catch (const Error& e) {
-      fail("{}: {}", source, e.what());
+  RdpgConfig updated = config;
+  try {
+    for (const auto& [k, node] : *table) {
+      const std::string key(k.str());
+      set_node(updated, key, node);
+      keys.push_back(key);
     }
-    keys.push_back(key);
+    updated.validate();  // once all are set
+  } catch (const Error& e) {
+    fail("{}: {}", source, e.what());
   }
+  config = updated;
   return keys;
 }
 
@@ -608,6 +637,7 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, co
   Eigen::VectorXd previous = Eigen::VectorXd::Zero(A);
   Eigen::VectorXd action(A);
   CommandHistory history(network);
+  InputMemory memory(network);
   auto input = torch::zeros({1, network.input_size()}, torch::kFloat32);
   float* in = input.data_ptr<float>();
   LstmState actor_state = actor->lstm->zero_state(1);
@@ -621,9 +651,10 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, co
   }
 
   for (std::int64_t t = 0; t < T; ++t) {
-    // The state s_t = (o_t, a_{t-1}, ..., a_{t-k}).
+    // The state s_t = (o_t, a_{t-1}, ..., a_{t-k}[, u_{t-1}][, the averages]).
     for (std::int64_t i = 0; i < O; ++i) in[i] = static_cast<float>(observation[i]);
     history.write(in + O);
+    memory.apply(in);
     if (stored) {
       append_row(e.actor_h, actor_state.h);
       append_row(e.actor_c, actor_state.c);

@@ -48,13 +48,33 @@ Episode shift_rewards(const Episode& episode, std::int64_t frames) {
   return out;
 }
 
+ReplayBuffer::ReplayBuffer(const NetworkConfig& network, std::size_t capacity)
+    : network_(network), observation_size_(network.observation_size), action_size_(network.action_size),
+      capacity_(capacity) {
+  if (observation_size_ < 1 || action_size_ < 1 || network.command_history < 1) {
+    fail("replay buffer sizes must be positive");
+  }
+  if (capacity < 1) fail("replay buffer capacity must be at least 1 episode");
+  static_cast<void>(InputMemory(network));  // throws on an invalid input memory
+}
+
+namespace {
+
+NetworkConfig input_layout(std::int64_t observation_size, std::int64_t action_size, std::int64_t command_history,
+                           bool command_integral) {
+  NetworkConfig n;
+  n.observation_size = observation_size;
+  n.action_size = action_size;
+  n.command_history = command_history;
+  n.command_integral = command_integral;
+  return n;
+}
+
+}  // namespace
+
 ReplayBuffer::ReplayBuffer(std::int64_t observation_size, std::int64_t action_size, std::size_t capacity,
                            std::int64_t command_history, bool command_integral)
-    : observation_size_(observation_size), action_size_(action_size), capacity_(capacity),
-      command_history_(command_history), command_integral_(command_integral) {
-  if (observation_size < 1 || action_size < 1 || command_history < 1) fail("replay buffer sizes must be positive");
-  if (capacity < 1) fail("replay buffer capacity must be at least 1 episode");
-}
+    : ReplayBuffer(input_layout(observation_size, action_size, command_history, command_integral), capacity) {}
 
 namespace {
 
@@ -115,7 +135,7 @@ SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, st
   const auto N = static_cast<std::int64_t>(windows.size());
   const auto O = observation_size_;
   const auto A = action_size_;
-  const auto F = O + (command_history_ + (command_integral_ ? 1 : 0)) * A;
+  const auto F = network_.input_size();
   const bool stored = has_stored_states();
   const auto H = stored ? stored_lstm_size(episodes_.front()) : 0;
 
@@ -149,29 +169,28 @@ SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, st
     const auto s = w.start;
     if (s < 0 || s >= T) fail("window start {} out of range for an episode of {} transitions", s, T);
 
-    // With the integral: sums[(t - first) * A + i] = a_0 + ... + a_{t-1} (component i) for the frames the window and
-    // its burn-in read, summed in float in frame order as CommandHistory does while acting.
+    // The rows x_t = (o_t, a_{t-1}, ..., a_{t-k}[, u_{t-1}][, the averages]) of the frames the window and its burn-in
+    // read, first <= t <= last, built frame by frame as an acting controller builds them (so in the same float
+    // order): from the episode start when a row depends on every earlier frame, else from k frames before `first`.
     const auto first = std::max<std::int64_t>(0, s - burn_in);
-    std::vector<float> sums;
-    if (command_integral_) {
-      const auto last = std::min(T, s + length);
-      sums.assign(static_cast<std::size_t>((last - first + 1) * A), 0.0F);
-      std::vector<float> sum(static_cast<std::size_t>(A), 0.0F);
-      for (std::int64_t t = 0; t <= last; ++t) {
-        if (t >= first) std::copy(sum.begin(), sum.end(), sums.begin() + (t - first) * A);
-        for (std::int64_t i = 0; t < T && i < A; ++i) sum[static_cast<std::size_t>(i)] += e.actions[t * A + i];
+    const auto last = std::min(T, s + length);
+    std::vector<float> rows(static_cast<std::size_t>((last - first + 1) * F));
+    {
+      CommandHistory history(network_);
+      InputMemory memory(network_);
+      const bool whole = network_.command_integral || !network_.input_memory.empty();
+      std::vector<float> x(static_cast<std::size_t>(F));
+      for (auto t = whole ? 0 : std::max<std::int64_t>(0, first - network_.command_history); t <= last; ++t) {
+        std::copy_n(e.observations.data() + t * O, O, x.data());
+        history.write(x.data() + O);
+        memory.apply(x.data());
+        if (t >= first) std::copy(x.begin(), x.end(), rows.begin() + (t - first) * F);
+        if (t < T) history.push(e.actions.data() + t * A);
       }
     }
-    // x_t = (o_t, a_{t-1}, ..., a_{t-k}[, the integral]) into row `dst` ([F] floats, zeros before frame 0), for
-    // 0 <= t <= T.
+    // Row x_t into `dst` ([F] floats), first <= t <= last.
     auto put_input = [&](std::int64_t t, float* dst) {
-      std::memcpy(dst, e.observations.data() + t * O, sizeof(float) * static_cast<std::size_t>(O));
-      for (std::int64_t j = 1; j <= command_history_ && t - j >= 0; ++j) {
-        std::memcpy(dst + O + (j - 1) * A, e.actions.data() + (t - j) * A, sizeof(float) * static_cast<std::size_t>(A));
-      }
-      if (command_integral_) {
-        std::copy_n(sums.begin() + (t - first) * A, A, dst + O + command_history_ * A);
-      }
+      std::copy_n(rows.begin() + (t - first) * F, F, dst);
     };
     for (std::int64_t k = 0; k <= length; ++k) {
       const auto t = s + k;

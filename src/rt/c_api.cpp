@@ -147,6 +147,10 @@ int aorl_rt_command_history(const aorl_rt_policy* policy) {
 int aorl_rt_command_integral(const aorl_rt_policy* policy) {
   return policy && policy->policy.command_integral() ? 1 : 0;
 }
+int aorl_rt_input_memory(const aorl_rt_policy* policy, int k) {
+  if (!policy || k < 0 || k >= static_cast<int>(policy->policy.input_memory().size())) return 0;
+  return static_cast<int>(policy->policy.input_memory()[static_cast<std::size_t>(k)]);
+}
 
 float aorl_rt_command_limit(const aorl_rt_policy* policy, int j) {
   if (!policy || j < 0 || j >= static_cast<int>(policy->policy.action_size())) return 0.0f;

@@ -39,10 +39,15 @@ struct ArrayRef {
   std::size_t length;
 };
 
-// The network's inputs, observation_size + (command_history + command_integral) * action_size (no overflow).
-std::size_t input_count(std::uint32_t obs, std::uint32_t act, std::uint32_t history, bool integral) {
-  return std::size_t{obs} + (std::size_t{history} + (integral ? 1 : 0)) * act;
+// The network's inputs, observation_size + (command_history + command_integral) * action_size + memory *
+// (observation_size + action_size) (no overflow).
+std::size_t input_count(std::uint32_t obs, std::uint32_t act, std::uint32_t history, bool integral,
+                        std::size_t memory) {
+  return std::size_t{obs} + (std::size_t{history} + (integral ? 1 : 0)) * act + memory * (std::size_t{obs} + act);
 }
+
+// Bytes of the input memory block: count and time constants, padded; none without the memory.
+std::size_t memory_bytes(std::size_t memory) { return memory == 0 ? 0 : padded(4 * (1 + memory)); }
 
 std::array<ArrayRef, 11> array_layout(std::size_t input, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc) {
   const std::size_t I = input, H = lstm, F = fc, A = act;
@@ -68,7 +73,7 @@ auto arrays_of(M& m) {
 std::string where(std::string_view source) { return std::string(source) + ": "; }
 
 void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc, std::uint32_t history,
-                 bool integral, std::string_view source) {
+                 bool integral, const std::vector<std::uint32_t>& memory, std::string_view source) {
   const std::pair<const char*, std::uint32_t> sizes[] = {{"observation_size", obs}, {"action_size", act},
                                                          {"lstm_size", lstm},       {"hidden_size", fc},
                                                          {"command_history", history}};
@@ -78,18 +83,29 @@ void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::
                   std::to_string(kMaxSize) + ")");
     }
   }
-  if (const std::size_t input = input_count(obs, act, history, integral); input > kMaxSize) {
+  if (memory.size() > kMaxInputMemory) {
+    throw Error(where(source) + "input memory of " + std::to_string(memory.size()) + " time constants (at most " +
+                std::to_string(kMaxInputMemory) + ")");
+  }
+  for (std::size_t k = 0; k < memory.size(); ++k) {
+    if (memory[k] < 1 || memory[k] > kMaxTimeConstant) {
+      throw Error(where(source) + "input memory time constant " + std::to_string(k) + " = " +
+                  std::to_string(memory[k]) + " frames is out of range (1.." + std::to_string(kMaxTimeConstant) + ")");
+    }
+  }
+  if (!memory.empty() && !integral) throw Error(where(source) + "an input memory needs the command integral");
+  if (const std::size_t input = input_count(obs, act, history, integral, memory.size()); input > kMaxSize) {
     throw Error(where(source) + "input size " + std::to_string(input) +
-                " (observation_size + (command_history + command_integral) * action_size) is out of range (1.." +
-                std::to_string(kMaxSize) + ")");
+                " (observation_size + (command_history + command_integral) * action_size + input memory) is out of "
+                "range (1.." + std::to_string(kMaxSize) + ")");
   }
 }
 
 std::size_t file_size(std::size_t input, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc,
-                      std::size_t description) {
+                      std::size_t description, std::size_t memory) {
   std::size_t floats = 0;
   for (const auto& a : array_layout(input, act, lstm, fc)) floats += a.length;
-  return kHeaderBytes + padded(description) + 4 * floats + kChecksumBytes;
+  return kHeaderBytes + padded(description) + memory_bytes(memory) + 4 * floats + kChecksumBytes;
 }
 
 // Little-endian writer and bounds-checked reader over a byte buffer.
@@ -143,7 +159,8 @@ std::uint32_t crc32(std::span<const std::uint8_t> bytes) {
 }
 
 void Model::validate() const {
-  check_sizes(observation_size, action_size, lstm_size, hidden_size, command_history, command_integral, "model");
+  check_sizes(observation_size, action_size, lstm_size, hidden_size, command_history, command_integral, input_memory,
+              "model");
   if (gate != Gate::kHardSigmoidKeras && gate != Gate::kHardSigmoidTorch && gate != Gate::kSigmoid) {
     throw Error("model: unknown gate activation " + std::to_string(static_cast<std::uint32_t>(gate)));
   }
@@ -163,20 +180,22 @@ void Model::validate() const {
 }
 
 std::uint32_t format_version(const Model& model) {
+  if (!model.input_memory.empty()) return 4;
   if (model.command_integral) return 3;
   return model.command_history == 1 ? 1 : 2;
 }
 
 std::vector<std::uint8_t> encode(const Model& model) {
   model.validate();
-  const std::size_t total =
-      file_size(model.input_size(), model.action_size, model.lstm_size, model.hidden_size, model.description.size());
+  const std::size_t total = file_size(model.input_size(), model.action_size, model.lstm_size, model.hidden_size,
+                                      model.description.size(), model.input_memory.size());
   const std::uint32_t version = format_version(model);
   std::vector<std::uint8_t> out;
   out.reserve(total);
   put_bytes(out, kMagic, sizeof(kMagic));
   put32(out, version);
-  put32(out, model.command_integral ? kFlagCommandIntegral : 0);  // flags (version 3 only)
+  put32(out, (model.command_integral ? kFlagCommandIntegral : 0) |
+                 (model.input_memory.empty() ? 0 : kFlagInputMemory));  // flags (versions 3 and 4 only)
   put64(out, total);
   put32(out, kArchitectureLstmFcTanh);
   put32(out, static_cast<std::uint32_t>(model.gate));
@@ -188,6 +207,12 @@ std::vector<std::uint8_t> encode(const Model& model) {
   put32(out, version == 1 ? 0 : model.command_history);  // version 1: reserved (0)
   put_bytes(out, model.description.data(), model.description.size());
   out.resize(out.size() + padded(model.description.size()) - model.description.size(), 0);
+  if (!model.input_memory.empty()) {
+    const std::size_t at = out.size();
+    put32(out, static_cast<std::uint32_t>(model.input_memory.size()));
+    for (const std::uint32_t tau : model.input_memory) put32(out, tau);
+    out.resize(at + memory_bytes(model.input_memory.size()), 0);
+  }
   for (const std::vector<float>* a : arrays_of(model)) put_bytes(out, a->data(), 4 * a->size());
   put32(out, crc32(out));
   return out;
@@ -224,7 +249,8 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
   m.hidden_size = get32(p + 44);
   const std::uint32_t description = get32(p + 48);
   const std::uint32_t history = get32(p + 52);  // reserved (0) in version 1
-  const std::uint32_t known_flags = version >= 3 ? kFlagCommandIntegral : 0;
+  const std::uint32_t known_flags =
+      (version >= 3 ? kFlagCommandIntegral : 0) | (version >= 4 ? kFlagInputMemory : 0);
   if ((flags & ~known_flags) != 0 || (version == 1 && history != 0)) {
     throw Error(at + "unknown flags in the header (a newer writer?)");
   }
@@ -237,12 +263,29 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
     throw Error(at + "unknown gate activation " + std::to_string(gate));
   }
   m.gate = static_cast<Gate>(gate);
-  check_sizes(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, m.command_history, m.command_integral,
-              source);
   if (description > kMaxSize) throw Error(at + "description length " + std::to_string(description) + " is too large");
+  // The input memory's time constants, after the description (their count sets the size of the rest).
+  const std::size_t memory_at = kHeaderBytes + padded(description);
+  if ((flags & kFlagInputMemory) != 0) {
+    if (bytes.size() < memory_at + 4) {
+      throw Error(at + "truncated: " + std::to_string(bytes.size()) + " bytes, before the input memory");
+    }
+    const std::uint32_t count = get32(p + memory_at);
+    if (count < 1 || count > kMaxInputMemory) {
+      throw Error(at + "corrupt input memory: " + std::to_string(count) + " time constants (1.." +
+                  std::to_string(kMaxInputMemory) + ")");
+    }
+    if (bytes.size() < memory_at + 4 * (1 + std::size_t{count})) {
+      throw Error(at + "truncated: " + std::to_string(bytes.size()) + " bytes, in the input memory");
+    }
+    for (std::uint32_t k = 0; k < count; ++k) m.input_memory.push_back(get32(p + memory_at + 4 * (1 + k)));
+  }
+  check_sizes(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, m.command_history, m.command_integral,
+              m.input_memory, source);
   const std::size_t expected = file_size(input_count(m.observation_size, m.action_size, m.command_history,
-                                                    m.command_integral),
-                                        m.action_size, m.lstm_size, m.hidden_size, description);
+                                                    m.command_integral, m.input_memory.size()),
+                                        m.action_size, m.lstm_size, m.hidden_size, description,
+                                        m.input_memory.size());
   if (total != expected) {
     throw Error(at + "corrupt header: declares " + std::to_string(total) + " bytes, its sizes need " +
                 std::to_string(expected));
@@ -260,7 +303,7 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
 
   std::size_t offset = kHeaderBytes;
   m.description.assign(reinterpret_cast<const char*>(p + offset), description);
-  offset += padded(description);
+  offset += padded(description) + memory_bytes(m.input_memory.size());
   const auto layout = array_layout(m.input_size(), m.action_size, m.lstm_size, m.hidden_size);
   const auto arrays = arrays_of(m);
   for (std::size_t k = 0; k < layout.size(); ++k) {
@@ -302,8 +345,9 @@ Model load(const std::filesystem::path& file) {
 
 Model random_model(std::uint32_t observation_size, std::uint32_t action_size, std::uint32_t lstm_size,
                    std::uint32_t hidden_size, Gate gate, float action_limit, std::uint64_t seed,
-                   std::uint32_t command_history, bool command_integral) {
+                   std::uint32_t command_history, bool command_integral, std::vector<std::uint32_t> input_memory) {
   Model m;
+  m.input_memory = std::move(input_memory);
   m.observation_size = observation_size;
   m.action_size = action_size;
   m.command_history = command_history;

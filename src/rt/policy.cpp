@@ -71,6 +71,7 @@ Policy::Policy(const Model& model, const Options& options)
       command_history_(model.command_history),
       older_size_((command_history_ - 1) * action_size_),
       command_integral_(model.command_integral),
+      input_memory_(model.input_memory),
       input_size_(model.input_size()),
       lstm_size_(model.lstm_size),
       hidden_size_(model.hidden_size),
@@ -82,12 +83,14 @@ Policy::Policy(const Model& model, const Options& options)
   fc_stride_ = static_cast<std::uint32_t>(round_up(F));
 
   // One zeroed, 64-byte-aligned arena; every array starts on a 64-byte boundary.
+  const std::size_t N = input_memory_.size(), M = N * (observation_size_ + A);
   float** arrays[] = {&input_offset_, &input_scale_, &w_,    &bias_,  &fc_weight_, &fc_bias_, &out_weight_,
                       &out_bias_,     &output_scale_, &output_offset_, &limit_,     &xh_,      &c_,
                       &last_,         &older_,        &z_,             &h_next_,    &c_next_,  &y_,
-                      &u_,            &sum_};
+                      &u_,            &sum_,          &memory_alpha_,  &memory_m_,  &memory_w_, &memory_m_next_,
+                      &memory_w_next_};
   const std::size_t sizes[] = {I, I, std::size_t{w_stride_} * (I + H), 4 * H, std::size_t{fc_stride_} * H, F, A * F,
-                               A, A, A, A, I + H, H, A, older_size_, 4 * H, H, H, F, A, A};
+                               A, A, A, A, I + H, H, A, older_size_, 4 * H, H, H, F, A, A, N, M, N, M, N};
   static_assert(std::size(arrays) == std::size(sizes));
   std::size_t total = 0;
   for (const std::size_t n : sizes) total += round_up(n);
@@ -118,6 +121,8 @@ Policy::Policy(const Model& model, const Options& options)
   for (std::size_t j = 0; j < A; ++j) {
     limit_[j] = options.command_limit > 0.0f ? options.command_limit : model.output_bound(j);
   }
+  // 1 / tau in float, as aorl::rl::InputMemory computes it (from the double quotient).
+  for (std::size_t k = 0; k < N; ++k) memory_alpha_[k] = static_cast<float>(1.0 / input_memory_[k]);
 
   // Warm-up: touch every buffer and code path once so that the first real step costs what the others do.
   const std::vector<float> zeros(std::max(I, A), 0.0f);
@@ -153,6 +158,8 @@ void Policy::reset() noexcept {
   std::fill_n(last_, action_size_, 0.0f);
   std::fill_n(older_, older_size_, 0.0f);
   std::fill_n(sum_, action_size_, 0.0f);
+  std::fill_n(memory_m_, input_memory_.size() * (observation_size_ + action_size_), 0.0f);
+  std::fill_n(memory_w_, input_memory_.size(), 0.0f);
   engaged_ = false;
   calm_ = 0;
 }
@@ -184,6 +191,23 @@ Status Policy::step(const float* observation, const float* previous_command, flo
     }
   }
   if (!finite) return fallback(observation, command, Status::kNonFiniteInput);
+  // The input memory: the averages of z = (o_t, u_{t-1}) into memory_*_next_ and, scaled, the tail of x.
+  if (!input_memory_.empty()) {
+    const Index Z = O + A;
+    Index k = O + A + older + A;  // after u_{t-1}, which x holds scaled: z takes it unscaled
+    for (std::size_t f = 0; f < input_memory_.size(); ++f) {
+      const float a = memory_alpha_[f];
+      const float w = memory_w_[f] + a * (1.0f - memory_w_[f]);
+      memory_w_next_[f] = w;
+      const float* m = memory_m_ + static_cast<Index>(f) * Z;
+      float* m_next = memory_m_next_ + static_cast<Index>(f) * Z;
+      for (Index i = 0; i < Z; ++i, ++k) {
+        const float z = i < O ? observation[i] : sum_[i - O] + previous_command[i - O];
+        m_next[i] = m[i] + a * (z - m[i]);
+        x[k] = (m_next[i] / w - offset[k]) * scale[k];
+      }
+    }
+  }
 
   // The network (kernel.cpp): LSTM cell, FC + ReLU, output layer, into c_next_, h_next_ and u_.
   if (!detail::forward(network(), xh_, c_, {z_, y_}, c_next_, h_next_, u_)) {
@@ -199,6 +223,10 @@ Status Policy::step(const float* observation, const float* previous_command, flo
   }
   if (command_integral_) {
     for (Index j = 0; j < A; ++j) sum_[j] += previous_command[j];
+  }
+  if (!input_memory_.empty()) {
+    std::swap(memory_m_, memory_m_next_);
+    std::swap(memory_w_, memory_w_next_);
   }
   counters_.consecutive_fallbacks = 0;
   if (options_.supervise_limit > 0.0f) {

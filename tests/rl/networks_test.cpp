@@ -289,5 +289,86 @@ TEST(NetworkConfig, TheCommandIntegralWidensTheInputAndIsPartOfTheArchitecture) 
   for (int k = 2; k < 11; ++k) EXPECT_FLOAT_EQ(scale[k].item<float>(), 4.0F) << k;
 }
 
+// z_t / m_t / w_t of InputMemory: a weighted mean of the frames since the last clear(), newest weight alpha times
+// (1 - alpha)^(t - k) for frame k, normalised.
+TEST(InputMemory, AveragesTheObservationAndTheIntegralWithExponentialWeightsSinceTheLastClear) {
+  NetworkConfig c = small(1, 1);
+  c.command_history = 2;
+  c.command_integral = true;
+  c.input_memory = {1, 4, 1000};
+  ASSERT_EQ(c.recent_input_size(), 1 + 3);
+  ASSERT_EQ(c.input_size(), 4 + 3 * 2);
+  InputMemory memory(c);
+  // Row layout (o, a_{t-1}, a_{t-2}, u_{t-1}, then m_1(o), m_1(u), m_4(o), m_4(u), m_1000(o), m_1000(u)).
+  const std::vector<std::pair<float, float>> frames{{2.0F, 0.0F}, {-1.0F, 0.5F}, {4.0F, 3.0F}, {0.25F, -2.0F}};
+  for (int pass = 0; pass < 2; ++pass) {  // the second after clear(): the same values
+    for (std::size_t t = 0; t < frames.size(); ++t) {
+      std::vector<float> x(10, -99.0F);
+      x[0] = frames[t].first;
+      x[1] = 7.0F;  // commands, not averaged
+      x[2] = 8.0F;
+      x[3] = frames[t].second;
+      memory.apply(x.data());
+      EXPECT_EQ(x[1], 7.0F);
+      EXPECT_EQ(x[3], frames[t].second);
+      EXPECT_EQ(x[4], frames[t].first) << "tau = 1 is the frame itself";
+      EXPECT_EQ(x[5], frames[t].second);
+      for (const auto& [column, tau] : {std::pair{6, 4.0}, std::pair{8, 1000.0}}) {
+        double weighted_o = 0.0, weighted_u = 0.0, total = 0.0;
+        for (std::size_t k = 0; k <= t; ++k) {
+          const double w = std::pow(1.0 - 1.0 / tau, static_cast<double>(t - k));
+          weighted_o += w * frames[k].first;
+          weighted_u += w * frames[k].second;
+          total += w;
+        }
+        EXPECT_NEAR(x[column], weighted_o / total, 1e-5) << "tau " << tau << " frame " << t;
+        EXPECT_NEAR(x[column + 1], weighted_u / total, 1e-5) << "tau " << tau << " frame " << t;
+      }
+    }
+    memory.clear();
+  }
+  // A constant input is its own average from the first frame on, for any time constant.
+  InputMemory constant(c);
+  for (int t = 0; t < 50; ++t) {
+    std::vector<float> x{0.3F, 0, 0, -0.7F, 0, 0, 0, 0, 0, 0};
+    constant.apply(x.data());
+    for (int k : {4, 6, 8}) EXPECT_FLOAT_EQ(x[k], 0.3F);
+    for (int k : {5, 7, 9}) EXPECT_FLOAT_EQ(x[k], -0.7F);
+  }
+}
+
+TEST(NetworkConfig, TheInputMemoryWidensTheInputAndIsPartOfTheArchitecture) {
+  auto c = small(2, 2);
+  c.command_integral = true;
+  const std::string without = c.describe();
+  c.input_memory = {10, 100, 1000};
+  c.observation_scale = 0.5;
+  c.action_scale = 0.25;
+  EXPECT_EQ(c.input_size(), 2 + 2 * 2 + 3 * 4);
+  EXPECT_NE(c.describe().find(" memory=10,100,1000"), std::string::npos) << c.describe();
+  const auto p = NetworkConfig::parse(c.describe());
+  EXPECT_EQ(p.input_memory, c.input_memory);
+  EXPECT_EQ(p.describe(), c.describe());
+  EXPECT_TRUE(NetworkConfig::parse(without).input_memory.empty());
+  EXPECT_THROW(NetworkConfig::parse(without + " memory="), Error);
+  EXPECT_THROW(NetworkConfig::parse(without + " memory=10,,100"), Error);
+  // The averages of o are scaled as observations, those of u as actions.
+  Actor actor(c);
+  const auto scale = actor->lstm->input_scale;
+  ASSERT_EQ(scale.numel(), 18);
+  for (int k = 0; k < 3; ++k) {
+    const int base = 6 + 4 * k;
+    for (int i = 0; i < 2; ++i) EXPECT_FLOAT_EQ(scale[base + i].item<float>(), 2.0F) << base + i;
+    for (int i = 2; i < 4; ++i) EXPECT_FLOAT_EQ(scale[base + i].item<float>(), 4.0F) << base + i;
+  }
+  // A time constant below one frame, or averages of a command integral the state does not hold, are refused.
+  auto bad = c;
+  bad.input_memory = {10, 0};
+  EXPECT_THROW(Actor{bad}, Error);
+  bad = c;
+  bad.command_integral = false;
+  EXPECT_THROW(Actor{bad}, Error);
+}
+
 }  // namespace
 }  // namespace aorl::rl

@@ -311,7 +311,8 @@ void expect_the_commands_alike_in_collection_replay_and_the_policy(RdpgConfig c)
   c.output_init = 0.3;  // commands large enough to matter in the inputs
   ToyEnvironment env(toy());
   Rdpg L(c, env);
-  ASSERT_EQ(L.network.input_size(), 2 + (c.command_history + (c.command_integral ? 1 : 0)) * 2);
+  ASSERT_EQ(L.network.input_size(), 2 + (c.command_history + (c.command_integral ? 1 : 0)) * 2 +
+                                        static_cast<std::int64_t>(c.input_memory.size()) * (2 + 2));
   const Episode e = L.collect(5, 0.0, false).episode;
   ASSERT_EQ(e.length, 40);
   // Training sees the episode's inputs: the actor run over them from a zero state gives the collected commands.
@@ -355,6 +356,13 @@ TEST(Rdpg, TheCommandIntegralReachesTheActorAlikeInCollectionReplayAndThePolicy)
   c.command_integral = true;
   expect_the_commands_alike_in_collection_replay_and_the_policy(c);
   c.command_history = 2;
+  expect_the_commands_alike_in_collection_replay_and_the_policy(c);
+}
+
+TEST(Rdpg, TheInputMemoryReachesTheActorAlikeInCollectionReplayAndThePolicy) {
+  RdpgConfig c = small();
+  c.command_integral = true;
+  c.input_memory = {2, 30};
   expect_the_commands_alike_in_collection_replay_and_the_policy(c);
 }
 
@@ -746,6 +754,10 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   set_rdpg_key(c, "critic_head", "\"quadratic\"");
   EXPECT_EQ(c.critic_head, CriticHead::kQuadratic);
   set_rdpg_key(c, "actor_optimizer", "\"sgd\"");
+  set_rdpg_key(c, "command_integral", "true");
+  set_rdpg_key(c, "input_memory", "[10, 100, 1000]");
+  EXPECT_EQ(c.input_memory, (std::vector<std::int64_t>{10, 100, 1000}));
+  EXPECT_NE(c.to_toml().find("input_memory = [10, 100, 1000]\n"), std::string::npos) << c.to_toml();
   EXPECT_EQ(c.actor_optimizer, ActorOptimizer::kSgd);
   RdpgConfig d;
   apply_rdpg_table(d, "[rdpg]\n" + c.to_toml(), "resolved");
@@ -768,6 +780,20 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_EQ(c.tau, 1e-3);  // unchanged after the failed set
   EXPECT_NE(message([&] { set_rdpg_key(c, "critic_head", "\"cubic\""); }).find("expected mlp or quadratic"),
             std::string::npos);
+  EXPECT_NE(message([&] { set_rdpg_key(c, "input_memory", "10"); }).find("rdpg.input_memory: expected an array"),
+            std::string::npos);
+  EXPECT_NE(message([&] { set_rdpg_key(c, "input_memory", "[10, 0]"); }).find("<= 2^30, got 0"),
+            std::string::npos);
+  EXPECT_NE(message([&] {
+                RdpgConfig plain;
+                set_rdpg_key(plain, "input_memory", "[10]");
+              }).find("needs rdpg.command_integral"),
+            std::string::npos);
+  {  // Keys that depend on each other are validated together, in any order.
+    RdpgConfig plain;
+    apply_rdpg_overrides(plain, {"input_memory=[10]", "command_integral=true"});
+    EXPECT_EQ(plain.input_memory, std::vector<std::int64_t>{10});
+  }
   EXPECT_NE(message([&] { set_rdpg_key(c, "actor_optimizer", "\"rmsprop\""); }).find("expected adam or sgd"),
             std::string::npos);
   EXPECT_NE(message([&] { apply_rdpg_table(c, "[rdpg]\nsigma = 1\n", "s.toml"); }).find("s.toml"), std::string::npos);

@@ -105,6 +105,37 @@ TEST(ReplayBuffer, InputsHoldTheSumOfTheCommandsWithTheIntegral) {
   EXPECT_EQ(b.inputs[1][0][3].item<float>(), 1000.0F);
 }
 
+// Windows late in an episode carry the averages of the whole episode before them, as the acting controller had them.
+TEST(ReplayBuffer, InputsHoldTheLongMemoryAveragesFromTheEpisodeStart) {
+  NetworkConfig n;
+  n.observation_size = 2;
+  n.action_size = 1;
+  n.command_integral = true;
+  n.input_memory = {3, 50};
+  ReplayBuffer buffer(n, 10);
+  const Episode e = make_episode(1, 40);
+  buffer.add(e);
+  const auto whole = buffer.make_batch({{0, 0}}, 40, 0);
+  ASSERT_EQ(whole.inputs.sizes(), (std::vector<std::int64_t>{41, 1, 2 + 2 + 2 * 3}));
+  // The same rows by hand: the commands as CommandHistory holds them, then InputMemory over the rows in order.
+  CommandHistory history(n);
+  InputMemory memory(n);
+  std::vector<float> x(10);
+  for (int t = 0; t <= 40; ++t) {
+    x[0] = e.observations[2 * t];
+    x[1] = e.observations[2 * t + 1];
+    history.write(x.data() + 2);
+    memory.apply(x.data());
+    for (int k = 0; k < 10; ++k) EXPECT_EQ(whole.inputs[t][0][k].item<float>(), x[k]) << t << " " << k;
+    if (t < 40) history.push(std::vector<float>{e.actions[t]});
+  }
+  // A window from frame 30 with 5 burn-in frames: the same rows, so the averages are not restarted at the window.
+  const auto late = buffer.make_batch({{0, 30}}, 6, 5);
+  EXPECT_TRUE(torch::equal(late.inputs, whole.inputs.slice(0, 30, 37)));
+  EXPECT_TRUE(torch::equal(late.burn_in, whole.inputs.slice(0, 25, 30)));
+  EXPECT_GT(whole.inputs[30][0].slice(0, 4).abs().min().item<float>(), 0.0F);
+}
+
 TEST(ReplayBuffer, BurnInIsLeftPaddedNearTheEpisodeStart) {
   ReplayBuffer buffer(2, 1, 10);
   buffer.add(make_episode(0, 20));

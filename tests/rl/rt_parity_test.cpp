@@ -175,9 +175,12 @@ TEST(RtExport, ModelMatchesTheActorsArchitecture) {
   }
 }
 
-// A command history travels in the file (format version 2), with the command integral too (version 3), and the
-// runtime keeps the older commands and their sum as the torch policy does, input scaling included.
-class RtExportCommands : public ::testing::TestWithParam<bool> {};
+// A command history travels in the file (format version 2), with the command integral too (version 3) and with
+// an input memory (version 4), and the runtime keeps the older commands, their sum and the averages as the torch
+// policy does, input scaling included.
+enum class StateExtras { kHistory, kIntegral, kMemory };
+
+class RtExportCommands : public ::testing::TestWithParam<StateExtras> {};
 
 TEST_P(RtExportCommands, MatchTheTorchPolicy) {
   torch::manual_seed(4);
@@ -186,15 +189,18 @@ TEST_P(RtExportCommands, MatchTheTorchPolicy) {
   n.hidden_size = 8;
   n.action_limit = 0.5;
   n.command_history = 3;
-  n.command_integral = GetParam();
+  n.command_integral = GetParam() != StateExtras::kHistory;
+  if (GetParam() == StateExtras::kMemory) n.input_memory = {5, 40};
+  n.observation_scale = 0.5;
   n.action_scale = 0.2;
   n.output_init = 0.5;  // commands large enough for the history to matter
   Actor actor(n);
   const rt::Model m = rt::decode(rt::encode(to_runtime_model(actor)));
   EXPECT_EQ(m.command_history, 3u);
   EXPECT_EQ(m.command_integral, n.command_integral);
-  EXPECT_EQ(rt::format_version(m), n.command_integral ? 3u : 2u);
-  EXPECT_EQ(m.input_size(), 2u + (n.command_integral ? 4u : 3u) * 2u);
+  EXPECT_EQ(std::vector<std::int64_t>(m.input_memory.begin(), m.input_memory.end()), n.input_memory);
+  EXPECT_EQ(rt::format_version(m), 2u + static_cast<unsigned>(GetParam()));
+  EXPECT_EQ(static_cast<std::int64_t>(m.input_size()), n.input_size());
   RlPolicy torch_policy(actor);
   rt::PolicyController runtime(m);
   Eigen::VectorXd o(2), prev = Eigen::VectorXd::Zero(2), a(2), b(2);
@@ -215,7 +221,8 @@ TEST_P(RtExportCommands, MatchTheTorchPolicy) {
   EXPECT_GT(largest, 1e-2);
 }
 
-INSTANTIATE_TEST_SUITE_P(HistoryAndIntegral, RtExportCommands, ::testing::Bool());
+INSTANTIATE_TEST_SUITE_P(HistoryIntegralAndMemory, RtExportCommands,
+                         ::testing::Values(StateExtras::kHistory, StateExtras::kIntegral, StateExtras::kMemory));
 
 TEST(RtExport, PolicyDirectoryToRuntimeFile) {
   const fs::path dir = fs::temp_directory_path() / ("aorl_rt_export_" + std::to_string(std::random_device{}()));

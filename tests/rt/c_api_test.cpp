@@ -186,6 +186,23 @@ TEST(RtCApi, ReportsTheCommandIntegralOfAVersion3File) {
   EXPECT_EQ(aorl_rt_command_integral(nullptr), 0);
 }
 
+TEST(RtCApi, ReportsTheInputMemoryOfAVersion4File) {
+  const auto bytes = encode(random_model(2, 2, 8, 8, Gate::kHardSigmoidKeras, 1.0f, 3, 1, true, {10, 1000}));
+  aorl_rt_policy* p = aorl_rt_open_memory(bytes.data(), bytes.size(), nullptr, nullptr, 0);
+  ASSERT_NE(p, nullptr);
+  EXPECT_EQ(aorl_rt_input_memory(p, 0), 10);
+  EXPECT_EQ(aorl_rt_input_memory(p, 1), 1000);
+  EXPECT_EQ(aorl_rt_input_memory(p, 2), 0);
+  EXPECT_EQ(aorl_rt_input_memory(p, -1), 0);
+  EXPECT_EQ(aorl_rt_command_integral(p), 1);
+  EXPECT_EQ(aorl_rt_observation_size(p), 2);  // the averages are the policy's own, not the caller's
+  const float o[2] = {0.1f, -0.2f}, a[2] = {0.0f, 0.0f};
+  float u[2];
+  EXPECT_EQ(aorl_rt_step(p, o, a, u), AORL_RT_OK);
+  aorl_rt_close(p);
+  EXPECT_EQ(aorl_rt_input_memory(nullptr, 0), 0);
+}
+
 #ifdef AORL_RT_EMBED
 // Runs the example program built beside the tests.
 test_support::CommandResult run_example(const std::string& args) {

@@ -159,10 +159,52 @@ TEST(RtModel, TheCommandIntegralIsFormatVersion3) {
   EXPECT_EQ(back.w_input, m.w_input);
   EXPECT_FALSE(decode(history).command_integral);
   auto unknown = bytes;
-  put32(unknown, 12, kFlagCommandIntegral | 2u);
+  put32(unknown, 12, kFlagCommandIntegral | 4u);
   reseal(unknown);
   EXPECT_THAT(error_of(unknown), HasSubstr("unknown flags"));
   put32(bytes, 8, 2);  // the flag in a version 2 file
+  reseal(bytes);
+  EXPECT_THAT(error_of(bytes), HasSubstr("unknown flags"));
+}
+
+// The input memory is flag bit 1 of a version 4 file: its time constants follow the description, and every
+// truncation inside them, a corrupt count or time constant, or the flag in an older version is an error.
+TEST(RtModel, TheInputMemoryIsFormatVersion4) {
+  auto get32 = [](const std::vector<std::uint8_t>& b, std::size_t at) {
+    return std::uint32_t{b[at]} | std::uint32_t{b[at + 1]} << 8 | std::uint32_t{b[at + 2]} << 16 |
+           std::uint32_t{b[at + 3]} << 24;
+  };
+  const auto integral = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1, 1, true));
+  const Model m = random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1, 1, true, {10, 100, 1000});
+  EXPECT_EQ(m.input_size(), 2u + 2u * 2u + 3u * 4u);
+  EXPECT_EQ(format_version(m), 4u);
+  auto bytes = encode(m);
+  EXPECT_EQ(get32(bytes, 8), 4u);
+  EXPECT_EQ(get32(bytes, 12), kFlagCommandIntegral | kFlagInputMemory);
+  const std::size_t at = 56 + (m.description.size() + 7) / 8 * 8;
+  EXPECT_EQ(get32(bytes, at), 3u);
+  EXPECT_EQ(get32(bytes, at + 4), 10u);
+  EXPECT_EQ(get32(bytes, at + 12), 1000u);
+  // 16 bytes of time constants (count + 3, padded), then 12 more inputs in input_offset, input_scale and w_input.
+  EXPECT_EQ(bytes.size(), integral.size() + 16 + 4 * (2 + 4 * 4) * 12);
+  const Model back = decode(bytes);
+  EXPECT_EQ(back.input_memory, m.input_memory);
+  EXPECT_EQ(back.w_input, m.w_input);
+  EXPECT_TRUE(decode(integral).input_memory.empty());
+  for (std::size_t n = at; n < at + 16; ++n) EXPECT_THAT(error_of(std::span(bytes).first(n)), HasSubstr("truncated"));
+  auto corrupt = bytes;
+  put32(corrupt, at, 1000);
+  reseal(corrupt);
+  EXPECT_THAT(error_of(corrupt), HasSubstr("corrupt input memory: 1000 time constants"));
+  corrupt = bytes;
+  put32(corrupt, at + 8, 0);
+  reseal(corrupt);
+  EXPECT_THAT(error_of(corrupt), HasSubstr("input memory time constant 1 = 0 frames is out of range"));
+  corrupt = bytes;
+  put32(corrupt, 12, kFlagInputMemory);  // averages of a command sum the inputs do not hold
+  reseal(corrupt);
+  EXPECT_THAT(error_of(corrupt), HasSubstr("needs the command integral"));
+  put32(bytes, 8, 3);  // the flag in a version 3 file
   reseal(bytes);
   EXPECT_THAT(error_of(bytes), HasSubstr("unknown flags"));
 }
@@ -183,7 +225,7 @@ TEST(RtModel, NewerVersionIsRejectedByName) {
   auto bytes = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
   put32(bytes, 8, kFormatVersion + 1);
   reseal(bytes);
-  EXPECT_THAT(error_of(bytes), HasSubstr("format version 4 is newer than this build reads (up to 3)"));
+  EXPECT_THAT(error_of(bytes), HasSubstr("format version 5 is newer than this build reads (up to 4)"));
   // Even a newer file that is also truncated reports the version first: that is what the user must fix.
   EXPECT_THAT(error_of(std::span(bytes).first(20)), HasSubstr("newer"));
   put32(bytes, 8, 0);

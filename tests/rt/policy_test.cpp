@@ -26,20 +26,39 @@ class Reference {
   explicit Reference(const Model& m)
       : m_(m), h_(m.lstm_size, 0.0), c_(m.lstm_size, 0.0), commands_(m.command_history * m.action_size, 0.0f) {}
 
-  // x = (o_t, a_{t-1}, ..., a_{t-k}[, a_0 + ... + a_{t-1}]): `prev` is a_{t-1}, the older commands are the earlier
-  // calls' `prev`.
+  // x = (o_t, a_{t-1}, ..., a_{t-k}[, a_0 + ... + a_{t-1}][, the averages]): `prev` is a_{t-1}, the older commands
+  // are the earlier calls' `prev`.
   std::vector<double> step(const std::vector<float>& obs, const std::vector<float>& prev) {
     const std::size_t I = m_.input_size(), H = m_.lstm_size, F = m_.hidden_size, A = m_.action_size;
     commands_.insert(commands_.begin(), prev.begin(), prev.end());
     commands_.resize(m_.command_history * A);
     sum_.resize(A, 0.0);
     for (std::size_t j = 0; j < A; ++j) sum_[j] += prev[j];
+    // The input memory: for each time constant the weighted mean of z = (o, u) over the frames so far, frame j's
+    // weight (1 - 1/tau)^(t - j), normalised (the closed form of model.hpp's recursion).
+    const std::size_t O = m_.observation_size, Z = O + A;
+    std::vector<double> z_now(obs.begin(), obs.end());
+    z_now.insert(z_now.end(), sum_.begin(), sum_.end());
+    history_.push_back(z_now);
+    std::vector<double> averages;
+    for (const std::uint32_t tau : m_.input_memory) {
+      std::vector<double> weighted(Z, 0.0);
+      double total = 0.0;
+      for (std::size_t j = 0; j < history_.size(); ++j) {
+        const double w = std::pow(1.0 - 1.0 / tau, static_cast<double>(history_.size() - 1 - j));
+        for (std::size_t i = 0; i < Z; ++i) weighted[i] += w * history_[j][i];
+        total += w;
+      }
+      for (const double v : weighted) averages.push_back(v / total);
+    }
+    const std::size_t recent = I - averages.size();
     std::vector<double> x(I);
     for (std::size_t k = 0; k < I; ++k) {
-      const std::size_t c = k - m_.observation_size;  // the command inputs' index
-      const double v = k < m_.observation_size ? obs[k]
-                       : c < commands_.size()    ? commands_[c]
-                                                 : sum_[c - commands_.size()];
+      const std::size_t c = k - O;  // the command inputs' index
+      const double v = k < O                  ? obs[k]
+                       : k >= recent          ? averages[k - recent]
+                       : c < commands_.size() ? commands_[c]
+                                              : sum_[c - commands_.size()];
       x[k] = (v - m_.input_offset[k]) * m_.input_scale[k];
     }
     std::vector<double> z(4 * H);
@@ -82,6 +101,7 @@ class Reference {
   std::vector<double> h_, c_;
   std::vector<float> commands_;  // a_{t-1} .. a_{t-k}, newest first
   std::vector<double> sum_;      // a_0 + ... + a_{t-1}
+  std::vector<std::vector<double>> history_;  // z = (o, a_0 + ... + a_{t-1}) of every frame so far
 };
 
 // A reproducible input sequence: observations that wander like a residual, previous commands fed back.
@@ -138,14 +158,21 @@ INSTANTIATE_TEST_SUITE_P(Gates, PolicyMatchesReference,
 // A command history of k and the command integral: the policy is given a_{t-1} only and keeps a_{t-2} .. a_{t-k} and
 // the sum of its own steps' commands; a reset clears them, and a fallback step leaves them as they were (the clean
 // run without that frame continues alike).
-TEST(RtPolicy, CommandHistoryAndIntegralFeedTheOlderCommands) {
-  using Case = std::pair<std::uint32_t, bool>;  // k, the integral
-  for (const auto& [k, integral] : {Case{2u, false}, Case{4u, false}, Case{1u, true}, Case{3u, true}}) {
-    SCOPED_TRACE(::testing::Message() << "k " << k << (integral ? " with the integral" : ""));
-    Model m = random_model(2, 2, 12, 10, Gate::kHardSigmoidKeras, 0.8f, 9, k, integral);
+TEST(RtPolicy, CommandHistoryIntegralAndMemoryFeedTheOlderCommands) {
+  struct Case {
+    std::uint32_t k;
+    bool integral;
+    std::vector<std::uint32_t> memory;
+  };
+  for (const auto& [k, integral, memory] : {Case{2u, false, {}}, Case{4u, false, {}}, Case{1u, true, {}},
+                                            Case{3u, true, {}}, Case{1u, true, {1, 4, 60}}, Case{2u, true, {7}}}) {
+    SCOPED_TRACE(::testing::Message() << "k " << k << (integral ? " with the integral" : "") << " and "
+                                      << memory.size() << " averages");
+    Model m = random_model(2, 2, 12, 10, Gate::kHardSigmoidKeras, 0.8f, 9, k, integral, memory);
     for (std::size_t i = 2; i < m.input_size(); ++i) m.input_scale[i] = 1.0f + 0.25f * static_cast<float>(i);
     Policy policy(m);
-    EXPECT_LT(difference_to_reference(policy, m, 300), 1e-5) << "k " << k;
+    // The averages of a float32 sum of up to 300 commands round differently from the reference's doubles.
+    EXPECT_LT(difference_to_reference(policy, m, 300), memory.empty() ? 1e-5 : 1e-4) << "k " << k;
 
     // After reset, the same inputs give the same commands as a fresh policy.
     auto run = [](Policy& p, std::size_t bad) {

@@ -82,20 +82,30 @@ struct NetworkConfig {
   /// measurement (o_t plus the correction in place, the disturbance itself) is a linear function of the inputs, where
   /// the paper's state leaves the LSTM to integrate the commands in its memory. false = the paper's state.
   bool command_integral = false;
+  /// Long-memory inputs (needs command_integral): for each time constant tau (frames, >= 1) the state also holds the
+  /// exponentially weighted averages of o_t and of u_{t-1} since the episode start (InputMemory), so that the networks
+  /// see the disturbance's slow part over thousands of frames without carrying it through the LSTM and truncated BPTT.
+  /// Empty = the paper's state. Not in the paper.
+  std::vector<std::int64_t> input_memory;
   /// The critic's layers after its LSTM (CriticHead); the actor does not depend on it. Not in describe().
   CriticHead critic_head = CriticHead::kMlp;
 
   /// Whether observation_scale or action_scale is not 1.
   bool scales_inputs() const { return observation_scale != 1.0 || action_scale != 1.0; }
 
-  /// Inputs of the LSTMs: observation_size + (command_history + command_integral) * action_size.
-  std::int64_t input_size() const {
+  /// Inputs of the LSTMs before the averages of input_memory: observation_size + (command_history +
+  /// command_integral) * action_size.
+  std::int64_t recent_input_size() const {
     return observation_size + (command_history + (command_integral ? 1 : 0)) * action_size;
+  }
+  /// Inputs of the LSTMs: recent_input_size() + input_memory.size() * (observation_size + action_size).
+  std::int64_t input_size() const {
+    return recent_input_size() + static_cast<std::int64_t>(input_memory.size()) * (observation_size + action_size);
   }
 
   /// One line, e.g. "obs=2 act=2 lstm=64 fc=64 gate=hard_sigmoid_keras limit=1", followed by
-  /// " obs_scale=.. act_scale=.." when inputs are scaled, " hist=k" when command_history is not 1 and " integral=1"
-  /// with the command integral; equal strings mean compatible files. (The critic head is not part of it: a policy
+  /// " obs_scale=.. act_scale=.." when inputs are scaled, " hist=k" when command_history is not 1, " integral=1"
+  /// with the command integral and " memory=10,100" with input_memory; equal strings mean compatible files. (The critic head is not part of it: a policy
   /// file is an actor, and checkpoints check the head from their configuration.)
   std::string describe() const;
 
@@ -138,6 +148,32 @@ class CommandHistory {
   std::int64_t action_size_;
   std::vector<float> values_;
   std::vector<float> sum_;
+};
+
+/// The long-memory inputs of NetworkConfig::input_memory: for each time constant tau, with alpha = 1 / tau, the
+/// bias-corrected exponentially weighted averages
+///   m_t = m_{t-1} + alpha (z_t - m_{t-1}),  w_t = w_{t-1} + alpha (1 - w_{t-1}),  m_{-1} = w_{-1} = 0,  z_t / m_t / w_t
+/// of z_t = (o_t, u_{t-1}) (the observation and the command integral of the same input row), in float: a weighted mean
+/// of the frames since the last clear() whose weights fall by e over tau frames (z_0 itself at the first frame).
+/// Acting controllers and the replay buffer both run it on each input row in frame order.
+class InputMemory {
+ public:
+  explicit InputMemory(const NetworkConfig& config);
+
+  /// Updates the averages with row x's o_t and u_{t-1} and writes them after its recent inputs, (m_tau1(o),
+  /// m_tau1(u), m_tau2(o), ...); x holds config.input_size() floats. Nothing to do without input_memory.
+  void apply(float* x);
+  /// The episode start: no frame seen.
+  void clear();
+
+ private:
+  std::int64_t observation_size_;
+  std::int64_t action_size_;
+  std::int64_t integral_offset_;  // where u_{t-1} is in a row
+  std::int64_t memory_offset_;    // where the averages go
+  std::vector<float> alpha_;      // 1 / tau per time constant
+  std::vector<float> sums_;       // m, (O + A) per time constant
+  std::vector<float> weights_;    // w per time constant
 };
 
 /// The recurrent state of an LSTM: h and c, each [B, lstm_size].

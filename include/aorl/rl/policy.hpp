@@ -40,6 +40,7 @@ class RlPolicy final : public control::Controller {
   std::string name_;
   LstmState state_;
   CommandHistory history_;
+  InputMemory memory_;
   torch::Tensor input_;  // [1, obs + k act], CPU float
 };
 

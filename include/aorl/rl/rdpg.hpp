@@ -92,6 +92,10 @@ struct RdpgConfig {
   /// networks see the corrector's commanded position, so the disturbance (o_t plus the correction in place) is a
   /// linear function of their inputs. false = the paper's state. Not in the paper.
   bool command_integral = false;
+  /// Time constants (frames) of the long-memory inputs (NetworkConfig::input_memory): the averages of o_t and u_{t-1}
+  /// over each, e.g. [10, 100, 1000]. Needs command_integral. Empty (the default) = the paper's state. Not in the
+  /// paper.
+  std::vector<std::int64_t> input_memory;
   /// "mlp" (the paper's) or "quadratic": a critic head that is quadratic in the action (NetworkConfig::critic_head,
   /// CriticHead). Not in the paper.
   CriticHead critic_head = CriticHead::kMlp;
@@ -220,11 +224,13 @@ std::unique_ptr<torch::optim::Optimizer> make_actor_optimizer(const RdpgConfig& 
 /// unknown key, a wrong type or an out-of-range value.
 void set_rdpg_key(RdpgConfig& config, const std::string& key, const std::string& value);
 
-/// Applies "key=value" overrides (as set_rdpg_key) in order; returns the keys set.
+/// Applies "key=value" overrides (each as set_rdpg_key) in order, then validates the result once, so that keys which
+/// depend on each other (command_integral and input_memory, say) may come in any order; returns the keys set. On an
+/// error `config` is unchanged.
 std::vector<std::string> apply_rdpg_overrides(RdpgConfig& config, const std::vector<std::string>& overrides);
 
 /// Applies the [rdpg] table of a TOML document (e.g. config::Scenario::extra_toml), if it has one; `source` names the
-/// document in errors. Returns the keys set.
+/// document in errors. Validated once after all keys are set, as apply_rdpg_overrides. Returns the keys set.
 std::vector<std::string> apply_rdpg_table(RdpgConfig& config, const std::string& toml_text, const std::string& source);
 
 /// Sets torch's intra-op threads and glibc's malloc thresholds (keeps tensor buffers mapped: page faults made steps

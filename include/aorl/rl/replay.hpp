@@ -68,15 +68,13 @@ struct WindowRef {
 /// A first-in first-out buffer of whole episodes.
 class ReplayBuffer {
  public:
-  /// `capacity` in episodes; the oldest episode is dropped when a new one exceeds it. Batches hold the last
-  /// `command_history` commands in each input (NetworkConfig::command_history) and, with `command_integral`, their
-  /// sum since the episode start (NetworkConfig::command_integral); the episodes do not depend on either.
+  /// `capacity` in episodes; the oldest episode is dropped when a new one exceeds it. Batches hold the inputs of the
+  /// networks of `network` (NetworkConfig::input_size() per frame: its command history, integral and input memory,
+  /// built from the episode start as an acting controller builds them); the episodes do not depend on them.
+  ReplayBuffer(const NetworkConfig& network, std::size_t capacity);
+  /// For networks of these sizes, `command_history` commands per input and, with `command_integral`, their sum.
   ReplayBuffer(std::int64_t observation_size, std::int64_t action_size, std::size_t capacity,
                std::int64_t command_history = 1, bool command_integral = false);
-  /// For the inputs of the networks of `network` (its sizes, command history and integral).
-  ReplayBuffer(const NetworkConfig& network, std::size_t capacity)
-      : ReplayBuffer(network.observation_size, network.action_size, capacity, network.command_history,
-                     network.command_integral) {}
 
   /// Adds an episode (validated against the buffer's sizes); episodes of length 0 are ignored.
   void add(Episode episode);
@@ -106,11 +104,10 @@ class ReplayBuffer {
   void load(torch::serialize::InputArchive& archive, const std::string& prefix);
 
  private:
+  NetworkConfig network_;  // the layout of the inputs
   std::int64_t observation_size_;
   std::int64_t action_size_;
   std::size_t capacity_;
-  std::int64_t command_history_;
-  bool command_integral_;
   std::deque<Episode> episodes_;
 };
 

@@ -22,8 +22,8 @@ extern "C" {
 #endif
 
 /** The newest file format version this library reads and writes (2: policies with a command history, 3: with the
- *  command integral; a policy of the paper's state is still written as version 1). */
-#define AORL_RT_FORMAT_VERSION 3
+ *  command integral, 4: with an input memory; a policy of the paper's state is still written as version 1). */
+#define AORL_RT_FORMAT_VERSION 4
 
 /** An opened policy (opaque). */
 typedef struct aorl_rt_policy aorl_rt_policy;
@@ -108,6 +108,10 @@ int aorl_rt_command_history(const aorl_rt_policy* policy);
 /** 1 if the policy's state also holds the sum of its commands since the reset (format version 3; kept by the policy,
  *  the caller passes only a_{t-1}), else 0 (also for NULL). */
 int aorl_rt_command_integral(const aorl_rt_policy* policy);
+/** The k-th time constant (frames) of the policy's input memory, the averages of its observations and command sum
+ *  that its state also holds (format version 4; kept by the policy); 0 for k out of range, a policy without one, or
+ *  NULL. */
+int aorl_rt_input_memory(const aorl_rt_policy* policy, int k);
 
 /** The clamp of command component j, command units (0 for NULL or j out of range). */
 float aorl_rt_command_limit(const aorl_rt_policy* policy, int j);

@@ -2,12 +2,14 @@
 // The runtime policy file: a trained actor in a self-describing binary file that the real-time runtime reads without
 // LibTorch. The byte layout is specified in docs/runtime.md ("File format"); in short, all little-endian:
 //
-//   magic "\x89AORLRT\n" (8 bytes), u32 format version, u32 flags (0; version 3: bit 0 = the command integral),
+//   magic "\x89AORLRT\n" (8 bytes), u32 format version, u32 flags (0; version 3: bit 0 = the command integral;
+//   version 4: bit 1 = input memory),
 //   u64 total file size,
 //   u32 architecture (1 = LSTM -> FC + ReLU -> linear -> tanh), u32 gate activation, u32 observation_size,
 //   u32 action_size, u32 lstm_size, u32 hidden_size, u32 description length, u32 command history (version 2; 0 in
 //   version 1, which means 1),
-//   the description (UTF-8, zero-padded to a multiple of 8 bytes), the float32 arrays in the order of the Model
+//   the description (UTF-8, zero-padded to a multiple of 8 bytes), with flag bit 1 the input memory (u32 count n,
+//   then n u32 time constants, zero-padded to a multiple of 8 bytes), the float32 arrays in the order of the Model
 //   fields below, and a CRC-32 (IEEE 802.3, as zlib's crc32) of every byte before it.
 //
 // Reading a file that is not a runtime policy, is truncated or corrupt, or has a newer format version throws
@@ -26,12 +28,19 @@ namespace aorl::rt {
 
 /// The newest format version this build reads and writes. A model with command_history = 1 is written as version 1
 /// (the field at byte 52 then 0, bytes as before), so that older readers still read it; version 2 adds the history,
-/// version 3 the command integral (flag kFlagCommandIntegral). Each model is written in the oldest version that
-/// holds it.
-inline constexpr std::uint32_t kFormatVersion = 3;
+/// version 3 the command integral (flag kFlagCommandIntegral), version 4 the input memory (flag kFlagInputMemory).
+/// Each model is written in the oldest version that holds it.
+inline constexpr std::uint32_t kFormatVersion = 4;
 
 /// Header flag (version 3): the inputs end with the sum of the commands since the reset (Model::command_integral).
 inline constexpr std::uint32_t kFlagCommandIntegral = 1;
+
+/// Header flag (version 4): the inputs end with the long-memory averages (Model::input_memory).
+inline constexpr std::uint32_t kFlagInputMemory = 2;
+
+/// Most time constants of an input memory, and the longest one, frames (sanity bounds against corrupt files).
+inline constexpr std::uint32_t kMaxInputMemory = 64;
+inline constexpr std::uint32_t kMaxTimeConstant = 1u << 30;
 
 /// The 8 bytes every runtime policy file starts with (PNG-style: a high-bit byte, then a newline, so that 7-bit or
 /// line-ending conversions are detected).
@@ -60,9 +69,11 @@ enum class Gate : std::uint32_t {
 /// "hard_sigmoid_keras", "hard_sigmoid_torch" or "sigmoid".
 std::string to_string(Gate gate);
 
-/// A trained actor, everything the runtime needs. With x = (o_t, a_{t-1}, ..., a_{t-k}[, u_{t-1}]) of input_size()
-/// components (k = command_history, 1 is the paper's (o_t, a_{t-1}); u_{t-1} = a_0 + ... + a_{t-1} with
-/// command_integral):
+/// A trained actor, everything the runtime needs. With x = (o_t, a_{t-1}, ..., a_{t-k}[, u_{t-1}][, averages]) of
+/// input_size() components (k = command_history, 1 is the paper's (o_t, a_{t-1}); u_{t-1} = a_0 + ... + a_{t-1} with
+/// command_integral; for each time constant tau of input_memory the averages of (o_t, u_{t-1}) z_t / m_t / w_t with
+/// m_t = m_{t-1} + (z_t - m_{t-1}) / tau and w_t = w_{t-1} + (1 - w_{t-1}) / tau from zero at the reset, as
+/// aorl::rl::InputMemory computes them):
 ///   x'_k  = (x_k - input_offset_k) * input_scale_k
 ///   z     = w_input x' + w_recurrent h + bias              blocks of lstm_size rows in the order i, f, o, g
 ///   i,f,o = gate(z_i, z_f, z_o);  g = tanh(z_g);  c' = f c + i g;  h' = o tanh(c')
@@ -76,6 +87,9 @@ struct Model {
   std::uint32_t hidden_size = 0;       ///< F, units of the fully connected layer.
   std::uint32_t command_history = 1;   ///< k, commands in x: the policy keeps a_{t-2} .. a_{t-k} itself.
   bool command_integral = false;       ///< x ends with u_{t-1}, the commands' sum since reset (kept by the policy).
+  /// Time constants (frames, 1..kMaxTimeConstant) of the averages of (o_t, u_{t-1}) that end x (kept by the policy); needs
+  /// command_integral. Empty: none.
+  std::vector<std::uint32_t> input_memory;
   Gate gate = Gate::kHardSigmoidKeras;  ///< Recurrent gate activation.
   std::string description;             ///< Free text: architecture line and provenance (not interpreted).
 
@@ -91,9 +105,11 @@ struct Model {
   std::vector<float> output_scale;   ///< [action_size], the tanh's scale (the actor's action limit), action units.
   std::vector<float> output_offset;  ///< [action_size], added last, action units.
 
-  /// observation_size + (command_history + command_integral) * action_size.
+  /// observation_size + (command_history + command_integral) * action_size + input_memory.size() *
+  /// (observation_size + action_size).
   std::uint32_t input_size() const {
-    return observation_size + (command_history + (command_integral ? 1u : 0u)) * action_size;
+    return observation_size + (command_history + (command_integral ? 1u : 0u)) * action_size +
+           static_cast<std::uint32_t>(input_memory.size()) * (observation_size + action_size);
   }
 
   /// Largest |a_j| the network can produce: |output_scale_j| + |output_offset_j|, action units.
@@ -104,7 +120,8 @@ struct Model {
   void validate() const;
 };
 
-/// The format version `model` is written in: 3 with the command integral, else 1 for command_history = 1, else 2.
+/// The format version `model` is written in: 4 with an input memory, else 3 with the command integral, else 1 for
+/// command_history = 1, else 2.
 std::uint32_t format_version(const Model& model);
 
 /// The file bytes of `model` (validated first).
@@ -126,7 +143,8 @@ Model load(const std::filesystem::path& file);
 /// scaling and output_scale = action_limit, from a fixed generator seeded with `seed`: for tests and benchmarks.
 Model random_model(std::uint32_t observation_size, std::uint32_t action_size, std::uint32_t lstm_size,
                    std::uint32_t hidden_size, Gate gate, float action_limit, std::uint64_t seed,
-                   std::uint32_t command_history = 1, bool command_integral = false);
+                   std::uint32_t command_history = 1, bool command_integral = false,
+                   std::vector<std::uint32_t> input_memory = {});
 
 /// CRC-32 (IEEE 802.3 polynomial, reflected, as zlib's crc32) of `bytes`.
 std::uint32_t crc32(std::span<const std::uint8_t> bytes);

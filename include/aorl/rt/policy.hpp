@@ -110,6 +110,8 @@ class Policy {
   std::uint32_t hidden_size() const noexcept { return hidden_size_; }
   std::uint32_t command_history() const noexcept { return command_history_; }
   bool command_integral() const noexcept { return command_integral_; }
+  /// Time constants of the input memory (Model::input_memory), frames; empty without one.
+  const std::vector<std::uint32_t>& input_memory() const noexcept { return input_memory_; }
   Gate gate() const noexcept { return gate_; }
   /// The clamp of command component j, action units.
   float command_limit(std::uint32_t j) const noexcept { return limit_[j]; }
@@ -134,6 +136,7 @@ class Policy {
   std::uint32_t observation_size_, action_size_, command_history_;
   std::uint32_t older_size_;  // (command_history_ - 1) * action_size_: the older commands kept in older_
   bool command_integral_;
+  std::vector<std::uint32_t> input_memory_;
   std::uint32_t input_size_, lstm_size_, hidden_size_;
   Gate gate_;
   Options options_;
@@ -151,6 +154,7 @@ class Policy {
   float* output_scale_ = nullptr;   // [A]
   float* output_offset_ = nullptr;  // [A]
   float* limit_ = nullptr;          // [A]
+  float* memory_alpha_ = nullptr;   // [n], 1 / tau per time constant of the input memory
 
   // Mutable state: xh_ = (x', h) so that the four gate blocks come from one matrix-vector product.
   float* xh_ = nullptr;    // [I + H]
@@ -158,6 +162,8 @@ class Policy {
   float* last_ = nullptr;  // [A], the last command returned
   float* older_ = nullptr; // [(k - 1) A], the previous commands a_{t-2} .. a_{t-k}, unscaled, newest first
   float* sum_ = nullptr;   // [A], a_0 + ... + a_{t-2}, unscaled (with the command integral)
+  float* memory_m_ = nullptr;  // [n (O + A)], the input memory's m_{t-1} per time constant, unscaled
+  float* memory_w_ = nullptr;  // [n], its w_{t-1}
   bool engaged_ = false;   // the supervisor has the loop
   std::uint32_t calm_ = 0; // consecutive in-range steps while engaged
   Counters counters_;
@@ -168,6 +174,8 @@ class Policy {
   float* c_next_ = nullptr;  // [H]
   float* y_ = nullptr;       // [F]
   float* u_ = nullptr;       // [A]
+  float* memory_m_next_ = nullptr;  // [n (O + A)], m_t until the step commits
+  float* memory_w_next_ = nullptr;  // [n]
 };
 
 }  // namespace aorl::rt
