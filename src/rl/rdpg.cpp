@@ -177,6 +177,10 @@ void RdpgConfig::validate() const {
            rl::to_string(teacher));
     }
   }
+  if (dagger) {
+    if (teacher == Teacher::kIntegrator) fail("rdpg.dagger needs a teacher to label the episodes: rdpg.teacher");
+    if (bc_weight > 0.0) fail("rdpg.dagger replaces RL by supervised steps: rdpg.bc_weight must be 0");
+  }
   if (bc_weight > 0.0 && bc_target == BcTarget::kInitialActor && pretrain_steps == 0 && init_policy.empty()) {
     fail("rdpg.bc_target = \"initial_actor\" needs an actor to start from: pretrain_steps > 0 or init_policy");
   }
@@ -287,6 +291,7 @@ std::string RdpgConfig::to_toml() const {
   i("teacher_history", teacher_history);
   b("teacher_startup", teacher_startup);
   d("teacher_id_seconds", teacher_id_seconds);
+  b("dagger", dagger);
   i("critic_warmup_steps", critic_warmup_steps);
   d("supervise_lambda_d", supervise_lambda_d);
   i("supervise_frames", supervise_frames);
@@ -389,6 +394,7 @@ const std::map<std::string, Setter>& setters() {
       {"teacher_history", integer(&RdpgConfig::teacher_history)},
       {"teacher_startup", boolean(&RdpgConfig::teacher_startup)},
       {"teacher_id_seconds", real(&RdpgConfig::teacher_id_seconds)},
+      {"dagger", boolean(&RdpgConfig::dagger)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
       {"supervise_lambda_d", real(&RdpgConfig::supervise_lambda_d)},
       {"supervise_frames", integer(&RdpgConfig::supervise_frames)},
@@ -633,7 +639,11 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, co
   e.rewards.reserve(static_cast<std::size_t>(T));
 
   Eigen::VectorXd observation = env.reset(seed);
-  if (use_teacher && teacher) teacher->reset();
+  // With dagger the teacher labels every frame, also while the policy acts (beside it, on the policy's trajectory).
+  const bool label = config.dagger && teacher;
+  if ((use_teacher || label) && teacher) teacher->reset();
+  if (label) e.labels.reserve(static_cast<std::size_t>(T * A));
+  Eigen::VectorXd teacher_command(A);
   Eigen::VectorXd previous = Eigen::VectorXd::Zero(A);
   Eigen::VectorXd action(A);
   CommandHistory history(network);
@@ -670,8 +680,16 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, co
       for (std::int64_t i = 0; i < A; ++i) action[i] = p[i];
     }
     const bool supervised = guard && guard->update(observation);
+    if (label) {
+      teacher->act(observation, previous, teacher_command);
+      for (std::int64_t i = 0; i < A; ++i) e.labels.push_back(static_cast<float>(teacher_command[i]));
+    }
     if (use_teacher && teacher) {
-      teacher->act(observation, previous, action);
+      if (label) {
+        action = teacher_command;
+      } else {
+        teacher->act(observation, previous, action);
+      }
     } else if (use_teacher || supervised) {
       action = config.integrator_gain * units::kRadPerLambdaD * observation.head(A);
     }
@@ -887,7 +905,8 @@ double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& 
   const auto inputs = batch.inputs.narrow(0, 0, l);
   auto state = initial_state(actor->lstm, batch, config.initial_state, batch.actor_state);
   auto pi = actor->forward(inputs, state);
-  auto target = teacher ? within_reach(batch.actions, network.action_limit) : integrator_command(inputs);
+  auto target = !teacher ? integrator_command(inputs)
+                         : within_reach(config.dagger ? batch.labels : batch.actions, network.action_limit);
   auto loss = ((pi - target).pow(2) * batch.mask).sum() / (batch.mask.sum() * network.action_size);
   optimizer.zero_grad();
   loss.backward();
@@ -987,8 +1006,17 @@ EpisodeLog Rdpg::train_episode(const std::function<bool()>& stop_requested) {
     return row;
   }
 
+  // dagger: supervised steps toward the teacher's labels, on the policy's episodes too
+  if (warm && config.dagger) {
+    torch::optim::Adam optimizer(actor->parameters(), torch::optim::AdamOptions(config.pretrain_lr));
+    double mse = 0.0;
+    for (std::int64_t j = 0; j < config.train_steps_per_episode; ++j) mse += pretrain_step(sample(), optimizer);
+    hard_update(*target_actor, *actor);
+    row.actor_loss = mse / std::max<double>(1.0, static_cast<double>(config.train_steps_per_episode));
+  }
+
   // train: critic, actor and targets on sampled windows
-  if (warm) {
+  if (warm && !config.dagger) {
     double critic_loss = 0.0, actor_loss = 0.0, q_mean = 0.0, bc_distance = 0.0;
     for (std::int64_t j = 0; j < config.train_steps_per_episode; ++j) {
       const auto stats = update(sample(), actor_learns_at(counters.train_steps));

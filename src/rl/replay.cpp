@@ -16,6 +16,9 @@ void Episode::validate(std::int64_t observation_size, std::int64_t action_size, 
          length, observations.size(), actions.size(), rewards.size(), (T + 1) * observation_size, T * action_size,
          T);
   }
+  if (!labels.empty() && labels.size() != T * static_cast<std::size_t>(action_size)) {
+    fail("replay episode of length {} has {} label values (expected {})", length, labels.size(), T * action_size);
+  }
   if (!actor_h.empty()) {
     const auto n = (T + 1) * static_cast<std::size_t>(lstm_size);
     if (lstm_size <= 0 || actor_h.size() != n || actor_c.size() != n || critic_h.size() != n ||
@@ -40,6 +43,7 @@ Episode shift_rewards(const Episode& episode, std::int64_t frames) {
   out.terminal = episode.terminal && kept > 0;
   out.observations = first_rows(episode.observations, T + 1, kept + 1);
   out.actions = first_rows(episode.actions, T, kept);
+  out.labels = first_rows(episode.labels, T, kept);
   out.rewards.assign(episode.rewards.begin() + (T - kept), episode.rewards.end());
   out.actor_h = first_rows(episode.actor_h, T + 1, kept + 1);
   out.actor_c = first_rows(episode.actor_c, T + 1, kept + 1);
@@ -143,6 +147,7 @@ SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, st
   SequenceBatch b;
   b.inputs = zeros({length + 1, N, F});
   b.actions = zeros({length, N, A});
+  b.labels = zeros({length, N, A});
   b.rewards = zeros({length, N, 1});
   b.terminal = zeros({length, N, 1});
   b.mask = zeros({length, N, 1});
@@ -155,6 +160,7 @@ SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, st
   }
   float* inputs = b.inputs.data_ptr<float>();
   float* actions = b.actions.data_ptr<float>();
+  float* labels = b.labels.data_ptr<float>();
   float* rewards = b.rewards.data_ptr<float>();
   float* terminal = b.terminal.data_ptr<float>();
   float* mask = b.mask.data_ptr<float>();
@@ -197,6 +203,8 @@ SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, st
       if (t <= T) put_input(t, inputs + (k * N + n) * F);
       if (k < length && t < T) {
         std::memcpy(actions + (k * N + n) * A, e.actions.data() + t * A, sizeof(float) * static_cast<std::size_t>(A));
+        const auto& label = e.labels.empty() ? e.actions : e.labels;
+        std::memcpy(labels + (k * N + n) * A, label.data() + t * A, sizeof(float) * static_cast<std::size_t>(A));
         rewards[k * N + n] = e.rewards[static_cast<std::size_t>(t)];
         mask[k * N + n] = 1.0F;
         terminal[k * N + n] = (e.terminal && t == T - 1) ? 1.0F : 0.0F;
@@ -222,7 +230,8 @@ SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, st
   }
 
   if (device != torch::Device(torch::kCPU)) {
-    for (auto* t : {&b.inputs, &b.actions, &b.rewards, &b.terminal, &b.mask, &b.burn_in, &b.burn_in_keep}) {
+    for (auto* t : {&b.inputs, &b.actions, &b.labels, &b.rewards, &b.terminal, &b.mask, &b.burn_in,
+                    &b.burn_in_keep}) {
       *t = t->to(device);
     }
     if (stored) {
@@ -251,11 +260,14 @@ void ReplayBuffer::save(torch::serialize::OutputArchive& archive, const std::str
   const auto E = static_cast<std::int64_t>(episodes_.size());
   auto lengths = torch::zeros({E}, torch::kInt64);
   auto terminal = torch::zeros({E}, torch::kInt64);
-  std::vector<float> obs, act, rew, ah, ac, ch, cc;
+  auto labelled = torch::zeros({E}, torch::kInt64);
+  std::vector<float> obs, act, rew, ah, ac, ch, cc, lab;
   for (std::int64_t i = 0; i < E; ++i) {
     const auto& e = episodes_[static_cast<std::size_t>(i)];
     lengths[i] = e.length;
     terminal[i] = e.terminal ? 1 : 0;
+    labelled[i] = e.labels.empty() ? 0 : 1;
+    lab.insert(lab.end(), e.labels.begin(), e.labels.end());
     obs.insert(obs.end(), e.observations.begin(), e.observations.end());
     act.insert(act.end(), e.actions.begin(), e.actions.end());
     rew.insert(rew.end(), e.rewards.begin(), e.rewards.end());
@@ -276,6 +288,8 @@ void ReplayBuffer::save(torch::serialize::OutputArchive& archive, const std::str
   archive.write(prefix + "actor_c", to_tensor(ac));
   archive.write(prefix + "critic_h", to_tensor(ch));
   archive.write(prefix + "critic_c", to_tensor(cc));
+  archive.write(prefix + "labelled", labelled);
+  archive.write(prefix + "labels", to_tensor(lab));
 }
 
 void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::string& prefix) {
@@ -290,6 +304,12 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::stri
   archive.read(prefix + "actor_c", ac);
   archive.read(prefix + "critic_h", ch);
   archive.read(prefix + "critic_c", cc);
+  // Labels (RdpgConfig::dagger): absent from buffers saved before they existed, which then have none.
+  torch::Tensor labelled, lab;
+  if (!archive.try_read(prefix + "labelled", labelled) || !archive.try_read(prefix + "labels", lab)) {
+    labelled = torch::zeros({lengths.numel()}, torch::kInt64);
+    lab = torch::zeros({0}, torch::kFloat32);
+  }
   if (sizes.numel() != 4 || sizes[0].item<std::int64_t>() != observation_size_ ||
       sizes[1].item<std::int64_t>() != action_size_) {
     fail("stored replay buffer has other observation/action sizes than this learner ({}, {})", observation_size_,
@@ -298,16 +318,23 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::stri
   const auto lstm = sizes[2].item<std::int64_t>();
   const auto E = lengths.numel();
   auto f = [](const torch::Tensor& t) { return t.contiguous().to(torch::kFloat32); };
-  obs = f(obs), act = f(act), rew = f(rew), ah = f(ah), ac = f(ac), ch = f(ch), cc = f(cc);
-  std::int64_t total_t = 0;
-  for (std::int64_t i = 0; i < E; ++i) total_t += lengths[i].item<std::int64_t>();
+  obs = f(obs), act = f(act), rew = f(rew), ah = f(ah), ac = f(ac), ch = f(ch), cc = f(cc), lab = f(lab);
+  std::int64_t total_t = 0, labelled_t = 0;
+  if (labelled.numel() != E) {
+    fail("stored replay buffer is inconsistent ({} episodes, {} label flags)", E, labelled.numel());
+  }
+  for (std::int64_t i = 0; i < E; ++i) {
+    total_t += lengths[i].item<std::int64_t>();
+    if (labelled[i].item<std::int64_t>() != 0) labelled_t += lengths[i].item<std::int64_t>();
+  }
   const bool stored = ah.numel() > 0;
   if (obs.numel() != (total_t + E) * observation_size_ || act.numel() != total_t * action_size_ ||
-      rew.numel() != total_t || (stored && ah.numel() != (total_t + E) * lstm)) {
+      rew.numel() != total_t || (stored && ah.numel() != (total_t + E) * lstm) ||
+      lab.numel() != labelled_t * action_size_) {
     fail("stored replay buffer is inconsistent ({} episodes, {} transitions)", E, total_t);
   }
   std::deque<Episode> episodes;
-  std::int64_t o = 0, a = 0, r = 0, s = 0;
+  std::int64_t o = 0, a = 0, r = 0, s = 0, l = 0;
   auto slice = [](const torch::Tensor& t, std::int64_t offset, std::int64_t n) {
     const float* p = t.data_ptr<float>() + offset;
     return std::vector<float>(p, p + n);
@@ -319,6 +346,10 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::stri
     e.observations = slice(obs, o, (e.length + 1) * observation_size_);
     e.actions = slice(act, a, e.length * action_size_);
     e.rewards = slice(rew, r, e.length);
+    if (labelled[i].item<std::int64_t>() != 0) {
+      e.labels = slice(lab, l, e.length * action_size_);
+      l += e.length * action_size_;
+    }
     if (stored) {
       const auto n = (e.length + 1) * lstm;
       e.actor_h = slice(ah, s, n);

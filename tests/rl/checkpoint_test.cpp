@@ -285,6 +285,40 @@ TEST(Checkpoint, AStopDuringThePreTrainingResumesAsAnUninterruptedRun) {
   expect_the_same_run(a, r, dir.path() / "resumed");  // the stopped episode once in its log file
 }
 
+// dagger: the teacher's labels travel in the checkpoint's replay buffer, and a resumed run labels, fits and ends as
+// an uninterrupted one.
+TEST(Checkpoint, ADaggerRunResumesAsAnUninterruptedRun) {
+  TempDir dir;
+  auto config = [](std::int64_t episodes) {
+    auto c = small(episodes);
+    c.teacher = Teacher::kPredictive;
+    c.dagger = true;
+    c.integrator_episodes = c.warmup_episodes;
+    return c;
+  };
+  ToyEnvironment env_a(toy());
+  Rdpg a(config(5), env_a);
+  a.teacher = std::make_unique<control::Integrator>(0.6);
+  a.train({dir.path() / "straight", false, {}, {}});
+  {
+    ToyEnvironment env(toy());
+    Rdpg first(config(3), env);
+    first.teacher = std::make_unique<control::Integrator>(0.6);
+    first.train({dir.path() / "resumed", false, {}, {}});
+  }
+  ToyEnvironment env_c(toy());
+  Rdpg c(config(5), env_c);
+  c.teacher = std::make_unique<control::Integrator>(0.6);
+  c.train({dir.path() / "resumed", true, {}, {}});
+  expect_the_same_run(a, c, dir.path() / "resumed");
+  ASSERT_EQ(c.replay.size(), a.replay.size());
+  for (std::size_t i = 0; i < a.replay.size(); ++i) {
+    EXPECT_FALSE(c.replay.episode(i).labels.empty()) << i;
+    EXPECT_EQ(c.replay.episode(i).labels, a.replay.episode(i).labels) << i;
+  }
+  for (std::size_t i = 0; i < a.log.size(); ++i) EXPECT_EQ(a.log[i].actor_loss, c.log[i].actor_loss) << i;
+}
+
 // bc_target = "initial_actor": the frozen initial actor is in the checkpoint; a run that asks for one cannot resume
 // a checkpoint whose run kept none.
 TEST(Checkpoint, TheInitialActorOfTheCloningTermRoundTrips) {

@@ -640,6 +640,81 @@ TEST(Rdpg, PretrainingFitsTheTeachersCommands) {
   EXPECT_GT((fit.commands - 0.3 * fit.integrator_unit_gain).pow(2).mean().item<double>(), 0.2 * variance);
 }
 
+// dagger: every frame carries the teacher's command on the trajectory actually flown, the policy's included (the
+// teacher runs beside it), while the stored commands stay those applied.
+TEST(Rdpg, DaggerLabelsEveryFrameWithTheTeachersCommandOnThePolicysTrajectory) {
+  auto c = small();
+  c.teacher = Teacher::kPredictive;
+  c.dagger = true;
+  c.integrator_episodes = c.warmup_episodes;
+  c.output_init = 0.3;  // a policy unlike the teacher
+  ToyEnvironment env(toy());
+  Rdpg learner(c, env);
+  learner.teacher = std::make_unique<control::Integrator>(0.8);
+  for (const bool use_teacher : {true, false}) {
+    const Episode e = learner.collect(7, 0.05, use_teacher).episode;
+    ASSERT_EQ(e.labels.size(), e.actions.size());
+    double label_error = 0.0, applied_distance = 0.0;
+    for (std::int64_t t = 0; t < e.length; ++t) {
+      for (std::int64_t i = 0; i < 2; ++i) {
+        const auto k = static_cast<std::size_t>(t * 2 + i);
+        const double teacher = 0.8 * units::kRadPerLambdaD * e.observations[k];
+        label_error = std::max(label_error, std::abs(e.labels[k] - teacher));
+        applied_distance += std::pow(e.actions[k] - e.labels[k], 2);
+      }
+    }
+    const double rms = std::sqrt(applied_distance / (2.0 * static_cast<double>(e.length)));
+    EXPECT_LT(label_error, 1e-6) << use_teacher;
+    if (use_teacher) {
+      EXPECT_NEAR(rms, 0.05, 0.015);  // the teacher's episode: its labels plus the exploration noise
+    } else {
+      EXPECT_GT(rms, 0.1);  // the policy's own commands
+    }
+  }
+  auto without = c;
+  without.dagger = false;
+  Rdpg plain(without, env);
+  plain.teacher = std::make_unique<control::Integrator>(0.8);
+  EXPECT_TRUE(plain.collect(7, 0.05, true).episode.labels.empty());
+}
+
+// After the pre-training, dagger follows each episode the policy collected with supervised steps toward the
+// teacher's labels: the actor ends up commanding as the teacher would on its own trajectory, and the critic is not
+// trained.
+TEST(Rdpg, DaggerFitsTheTeacherOnThePolicysOwnEpisodesAndLeavesTheCritic) {
+  auto c = pretraining_config(0.3);
+  c.teacher = Teacher::kPredictive;
+  c.dagger = true;
+  c.integrator_episodes = c.warmup_episodes;
+  c.pretrain_steps = 200;
+  c.pretrain_lr = 3e-3;
+  c.train_steps_per_episode = 150;
+  c.sigma0_rad = 0.05;
+  ToyEnvironment env(toy());
+  Rdpg learner(c, env);
+  learner.teacher = std::make_unique<control::Integrator>(0.8);
+  std::vector<torch::Tensor> critic_before;
+  for (const auto& p : learner.critic->parameters()) critic_before.push_back(p.detach().clone());
+  std::vector<EpisodeLog> rows;
+  for (int k = 0; k < 6; ++k) rows.push_back(learner.train_episode());
+  EXPECT_EQ(rows[0].collector, "integrator");
+  EXPECT_EQ(rows[5].collector, "policy");
+  EXPECT_EQ(learner.counters.train_steps, 0);
+  EXPECT_LT(rows[5].actor_loss, rows[1].actor_loss);  // the supervised MSE after the pre-training
+  const auto critic_after = learner.critic->parameters();
+  for (std::size_t i = 0; i < critic_before.size(); ++i) EXPECT_TRUE(torch::equal(critic_before[i], critic_after[i]));
+  const Episode e = learner.collect(99, 0.0, false).episode;
+  double squared = 0.0, mean = 0.0, second = 0.0;
+  for (std::size_t k = 0; k < e.labels.size(); ++k) {
+    squared += std::pow(e.actions[k] - e.labels[k], 2);
+    mean += e.labels[k];
+    second += std::pow(e.labels[k], 2);
+  }
+  const double n = static_cast<double>(e.labels.size());
+  const double variance = second / n - std::pow(mean / n, 2);
+  EXPECT_LT(squared / n, 0.05 * variance) << squared / n << " " << variance;
+}
+
 TEST(Rdpg, APredictiveTeacherMustBeHandedIn) {
   auto c = small();
   c.teacher = Teacher::kPredictive;
@@ -788,6 +863,11 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
                 RdpgConfig plain;
                 set_rdpg_key(plain, "input_memory", "[10]");
               }).find("needs rdpg.command_integral"),
+            std::string::npos);
+  EXPECT_NE(message([&] {
+                RdpgConfig plain;
+                set_rdpg_key(plain, "dagger", "true");
+              }).find("rdpg.dagger needs a teacher"),
             std::string::npos);
   {  // Keys that depend on each other are validated together, in any order.
     RdpgConfig plain;

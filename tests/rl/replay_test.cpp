@@ -270,5 +270,38 @@ TEST(ReplayBuffer, SaveLoadRoundTrip) {
   EXPECT_THROW(wrong.load(in, "r/"), Error);
 }
 
+// The teacher's labels (RdpgConfig::dagger): in the batches where an episode has them (its commands elsewhere), kept
+// aligned by a reward shift, and saved with the buffer, episodes without them included.
+TEST(ReplayBuffer, LabelsReachTheBatchesAndRoundTrip) {
+  ReplayBuffer buffer(2, 1, 4);
+  Episode labelled = make_episode(0, 12);
+  for (std::int64_t t = 0; t < 12; ++t) labelled.labels.push_back(static_cast<float>(-500 - t));
+  buffer.add(labelled);
+  buffer.add(make_episode(1, 9));
+  const auto b = buffer.make_batch({{0, 3}, {1, 2}}, 4, 0);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(b.labels[k][0][0].item<float>(), -500.0F - static_cast<float>(3 + k)) << k;
+    EXPECT_EQ(b.labels[k][1][0].item<float>(), b.actions[k][1][0].item<float>()) << k;
+  }
+  const Episode shifted = shift_rewards(labelled, 2);
+  ASSERT_EQ(shifted.labels.size(), 10U);
+  EXPECT_EQ(shifted.labels[9], -509.0F);
+  Episode bad = labelled;
+  bad.labels.pop_back();
+  EXPECT_THROW(buffer.add(bad), Error);
+
+  torch::serialize::OutputArchive out;
+  buffer.save(out, "r/");
+  std::stringstream stream;
+  out.save_to(stream);
+  torch::serialize::InputArchive in;
+  in.load_from(stream);
+  ReplayBuffer copy(2, 1, 4);
+  copy.load(in, "r/");
+  ASSERT_EQ(copy.size(), 2U);
+  EXPECT_EQ(copy.episode(0).labels, labelled.labels);
+  EXPECT_TRUE(copy.episode(1).labels.empty());
+}
+
 }  // namespace
 }  // namespace aorl::rl

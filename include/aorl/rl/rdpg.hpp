@@ -179,6 +179,13 @@ struct RdpgConfig {
   /// Seconds of the identification run the predictive teacher is fitted on; 0 = 20 s or 8192 frames, whichever is
   /// longer (as `aorl simulate --controller predictive`). A long history needs more: ~60 frames per coefficient.
   double teacher_id_seconds = 0.0;
+  /// DAgger (Ross et al. 2011) in place of RL: every episode stores the predictive teacher's command at each of its
+  /// frames (Episode::labels; after the teacher's episodes, the teacher runs beside the acting policy on the policy's
+  /// own trajectory), the pre-training fits those labels, and from the end of the warm-up on each episode is followed
+  /// by train_steps_per_episode supervised steps on the replay's episodes (a fresh Adam of pretrain_lr each time)
+  /// instead of RL steps: the actor learns the teacher's answer on the states it visits itself, not only on the
+  /// teacher's. Needs teacher = "predictive". false = RL (the paper's). Not in the paper.
+  bool dagger = false;
   std::int64_t critic_warmup_steps = 0;  ///< Training steps that update only the critic before the actor learns.
   /// Supervised collection: while some |o_j| exceeds this (lambda/D) the integrator (integrator_gain) plus the
   /// exploration noise drives, until supervise_frames frames in range (control::RangeGuard); the policy still steps
@@ -257,7 +264,7 @@ struct EpisodeLog {
   double rms_lambda_d = 0.0;     ///< Residual RMS sqrt(<|r|^2>) over the episode's frames, lambda/D.
   double episode_return = 0.0;   ///< Sum of the (scaled) rewards.
   double critic_loss = 0.0;      ///< Mean over this episode's training steps (0 if none).
-  double actor_loss = 0.0;       ///< Mean over this episode's training steps.
+  double actor_loss = 0.0;       ///< Mean over this episode's training steps (with dagger: the supervised MSE).
   double q_mean = 0.0;           ///< Mean over this episode's training steps.
   double eval_rms_lambda_d = -1.0;  ///< Noise-free evaluation RMS, lambda/D; negative when not evaluated.
   double eval_settled_rms_lambda_d = -1.0;  ///< The same after the first eval_settle_frames of each episode.

@@ -33,6 +33,9 @@ struct Episode {
   /// LSTM states recorded while acting, each (T + 1) x lstm_size: row t is the state before input x_t (row 0 is
   /// zero). Filled only when the learner uses stored initial states; empty otherwise.
   std::vector<float> actor_h, actor_c, critic_h, critic_c;
+  /// T x action_size: the teacher's command at each frame of the episode, whoever collected it (RdpgConfig::dagger),
+  /// rad RMS; empty when not recorded.
+  std::vector<float> labels;
 
   /// Checks the array sizes against T and the given sizes; throws aorl::Error if they disagree.
   void validate(std::int64_t observation_size, std::int64_t action_size, std::int64_t lstm_size) const;
@@ -40,7 +43,7 @@ struct Episode {
 
 /// The episode with each transition credited the reward `frames` frames later: transition t of the result carries
 /// r_{t+1+frames}, and the last `frames` transitions (whose later reward was not observed) are dropped, with their
-/// observations, actions and stored states; a terminal episode stays terminal, its last transition carrying the
+/// observations, actions, labels and stored states; a terminal episode stays terminal, its last transition carrying the
 /// terminal reward. Of length 0 if the episode is not longer than `frames`. RdpgConfig::reward_shift.
 Episode shift_rewards(const Episode& episode, std::int64_t frames);
 
@@ -48,6 +51,7 @@ Episode shift_rewards(const Episode& episode, std::int64_t frames);
 struct SequenceBatch {
   torch::Tensor inputs;       ///< [l + 1, N, obs + k act]: x_t = (o_t, a_{t-1}, .., a_{t-k}) for t = s .. s+l.
   torch::Tensor actions;      ///< [l, N, act]: a_t for t = s .. s+l-1, rad RMS.
+  torch::Tensor labels;       ///< [l, N, act]: the teacher's command at t (Episode::labels), a_t where not recorded.
   torch::Tensor rewards;      ///< [l, N, 1]: r_{t+1}.
   torch::Tensor terminal;     ///< [l, N, 1]: 1 where the transition ended the episode in a terminal state.
   torch::Tensor mask;         ///< [l, N, 1]: 1 for transitions inside the episode, 0 for right padding.
