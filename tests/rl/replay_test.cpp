@@ -245,18 +245,24 @@ TEST(ReplayBuffer, RejectsInconsistentEpisodes) {
   EXPECT_THROW(other.add(make_episode(0, 5)), Error);
 }
 
-TEST(ReplayBuffer, SaveLoadRoundTrip) {
-  ReplayBuffer buffer(2, 1, 4);
-  buffer.add(make_episode(0, 7, true, 2));
-  buffer.add(make_episode(1, 4, false, 2));
+// `buffer` saved under "r/" and loaded into a new buffer of sizes (2, 1, 4); `in` keeps the archive read.
+ReplayBuffer round_trip(const ReplayBuffer& buffer, torch::serialize::InputArchive& in) {
   torch::serialize::OutputArchive out;
   buffer.save(out, "r/");
   std::stringstream stream;
   out.save_to(stream);
-  torch::serialize::InputArchive in;
   in.load_from(stream);
   ReplayBuffer copy(2, 1, 4);
   copy.load(in, "r/");
+  return copy;
+}
+
+TEST(ReplayBuffer, SaveLoadRoundTrip) {
+  ReplayBuffer buffer(2, 1, 4);
+  buffer.add(make_episode(0, 7, true, 2));
+  buffer.add(make_episode(1, 4, false, 2));
+  torch::serialize::InputArchive in;
+  const ReplayBuffer copy = round_trip(buffer, in);
   ASSERT_EQ(copy.size(), 2U);
   for (std::size_t i = 0; i < 2; ++i) {
     EXPECT_EQ(copy.episode(i).length, buffer.episode(i).length);
@@ -290,14 +296,8 @@ TEST(ReplayBuffer, LabelsReachTheBatchesAndRoundTrip) {
   bad.labels.pop_back();
   EXPECT_THROW(buffer.add(bad), Error);
 
-  torch::serialize::OutputArchive out;
-  buffer.save(out, "r/");
-  std::stringstream stream;
-  out.save_to(stream);
   torch::serialize::InputArchive in;
-  in.load_from(stream);
-  ReplayBuffer copy(2, 1, 4);
-  copy.load(in, "r/");
+  const ReplayBuffer copy = round_trip(buffer, in);
   ASSERT_EQ(copy.size(), 2U);
   EXPECT_EQ(copy.episode(0).labels, labelled.labels);
   EXPECT_TRUE(copy.episode(1).labels.empty());
