@@ -83,8 +83,8 @@ void label(benchmark::State& state) {
                  aorl::rt::detail::instruction_set());
 }
 
-void run_step_latency(benchmark::State& state, const aorl::rt::Options& options) {
-  aorl::rt::Policy policy(model_for(state), options);
+// Times each step of `policy` on the closed-loop inputs (reset after each pass) and reports the percentiles.
+void time_steps(benchmark::State& state, aorl::rt::Policy& policy) {
   const std::vector<float>& in = closed_loop_inputs();
   std::vector<double> samples_us;
   samples_us.reserve(static_cast<std::size_t>(state.max_iterations));
@@ -103,6 +103,11 @@ void run_step_latency(benchmark::State& state, const aorl::rt::Options& options)
     }
   }
   report(state, samples_us);
+}
+
+void run_step_latency(benchmark::State& state, const aorl::rt::Options& options) {
+  aorl::rt::Policy policy(model_for(state), options);
+  time_steps(state, policy);
   label(state);
   if (options.supervise_limit > 0.0f) {
     const auto& c = policy.counters();
@@ -118,6 +123,18 @@ void BM_RtStepLatencySupervised(benchmark::State& state) {
   options.supervise_limit = 0.5f;
   options.supervise_frames = 10;
   run_step_latency(state, options);
+}
+
+// The paper's network with the command integral and range(0) long-memory averages (0 or 3: tau = 10, 100, 1000
+// frames, rdpg.input_memory), so that the averages' cost is a ratio of one run.
+void BM_RtStepLatencyMemory(benchmark::State& state) {
+  const auto n = static_cast<std::size_t>(state.range(0));
+  std::vector<std::uint32_t> memory{10, 100, 1000};
+  memory.resize(n);
+  aorl::rt::Policy policy(aorl::rt::random_model(2, 2, 64, 64, Gate::kHardSigmoidKeras, 1.0f, 42, 1, true, memory));
+  time_steps(state, policy);
+  state.SetLabel("lstm=64 fc=64 integral, " + std::to_string(n) + " averages, isa=" +
+                 aorl::rt::detail::instruction_set());
 }
 
 void BM_RtStep(benchmark::State& state) {
@@ -223,6 +240,7 @@ constexpr int kTimedSteps = 200000;  // per run: p99.9 rests on 200 samples
 }  // namespace
 
 BENCHMARK(BM_RtStepLatency)->Apply(paper_and_gates)->Iterations(kTimedSteps);
+BENCHMARK(BM_RtStepLatencyMemory)->Arg(0)->Arg(3)->ArgName("averages")->Iterations(kTimedSteps);
 BENCHMARK(BM_RtStepLatencySupervised)->Args({64, 64, 0})->ArgNames({"lstm", "fc", "gate"})->Iterations(kTimedSteps);
 BENCHMARK(BM_RtStepLatency)->Name("BM_RtStepLatencyWidth")->Apply(width_sweep)->Iterations(kTimedSteps);
 BENCHMARK(BM_RtStep)->Apply(width_sweep);
