@@ -8,6 +8,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -262,6 +263,35 @@ TEST(TrainCli, APredictiveTeacherCollectsTheFirstEpisodesAndIsPreTrainedOn) {
   EXPECT_NE(none.status, 0);
   EXPECT_NE(none.output.find("rdpg.integrator_episodes (0) must be >= rdpg.warmup_episodes (1)"), std::string::npos)
       << none.output;
+  fs::remove_all(out);
+}
+
+// DAgger with the long-memory inputs, end to end: the teacher collects the first episode, the policy the others
+// with the teacher's labels and supervised steps in place of RL steps; the policy exports as runtime format 4.
+TEST(TrainCli, DaggerWithTheInputMemoryTrainsAndExports) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path out = fs::temp_directory_path() / ("aorl_train_dagger_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const auto r = run_aorl(joined(train_args(3, out)) +
+                          "--rdpg teacher=predictive --rdpg teacher_history=16 --rdpg teacher_id_seconds=5 "
+                          "--rdpg integrator_episodes=1 --rdpg dagger=true --rdpg 'input_memory=[10,100]' "
+                          "--rdpg command_integral=true");
+  ASSERT_EQ(r.status, 0) << r.output;
+  const std::vector<std::string> lines = log_lines_without_wall_time(out);
+  ASSERT_EQ(lines.size(), 4u);
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    std::vector<std::string> fields;
+    std::stringstream row(lines[i]);
+    for (std::string f; std::getline(row, f, ',');) fields.push_back(f);
+    ASSERT_GT(fields.size(), 11u) << lines[i];
+    EXPECT_EQ(fields[3], i == 1 ? "predictive" : "policy") << lines[i];
+    EXPECT_EQ(fields[2], "0") << "no RL steps: " << lines[i];
+    EXPECT_GT(std::stod(fields[10]), 0.0) << "the supervised MSE: " << lines[i];
+  }
+  const auto exported = run_aorl("export --policy " + (out / "policy").string());
+  ASSERT_EQ(exported.status, 0) << exported.output;
+  EXPECT_NE(exported.output.find("format version 4"), std::string::npos) << exported.output;
+  EXPECT_NE(exported.output.find("integral=1 memory=10,100"), std::string::npos) << exported.output;
   fs::remove_all(out);
 }
 
