@@ -53,9 +53,8 @@ Episode shift_rewards(const Episode& episode, std::int64_t frames) {
 }
 
 ReplayBuffer::ReplayBuffer(const NetworkConfig& network, std::size_t capacity)
-    : network_(network), observation_size_(network.observation_size), action_size_(network.action_size),
-      capacity_(capacity) {
-  if (observation_size_ < 1 || action_size_ < 1 || network.command_history < 1) {
+    : network_(network), capacity_(capacity) {
+  if (network.observation_size < 1 || network.action_size < 1 || network.command_history < 1) {
     fail("replay buffer sizes must be positive");
   }
   if (capacity < 1) fail("replay buffer capacity must be at least 1 episode");
@@ -91,7 +90,7 @@ std::int64_t stored_lstm_size(const Episode& e) {
 void ReplayBuffer::add(Episode episode) {
   if (episode.length == 0) return;
   const auto lstm = stored_lstm_size(episode);
-  episode.validate(observation_size_, action_size_, lstm);
+  episode.validate(network_.observation_size, network_.action_size, lstm);
   if (!episodes_.empty() && stored_lstm_size(episodes_.front()) != lstm) {
     fail("replay episodes must all have stored LSTM states of the same size, or none");
   }
@@ -137,8 +136,8 @@ SequenceBatch ReplayBuffer::sample(std::int64_t batch_size, std::int64_t length,
 SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, std::int64_t length,
                                        std::int64_t burn_in, const torch::Device& device) const {
   const auto N = static_cast<std::int64_t>(windows.size());
-  const auto O = observation_size_;
-  const auto A = action_size_;
+  const auto O = network_.observation_size;
+  const auto A = network_.action_size;
   const auto F = network_.input_size();
   const bool stored = has_stored_states();
   const auto H = stored ? stored_lstm_size(episodes_.front()) : 0;
@@ -277,7 +276,7 @@ void ReplayBuffer::save(torch::serialize::OutputArchive& archive, const std::str
     cc.insert(cc.end(), e.critic_c.begin(), e.critic_c.end());
   }
   const auto lstm = episodes_.empty() ? 0 : stored_lstm_size(episodes_.front());
-  archive.write(prefix + "sizes", torch::tensor({observation_size_, action_size_, lstm,
+  archive.write(prefix + "sizes", torch::tensor({network_.observation_size, network_.action_size, lstm,
                                                  static_cast<std::int64_t>(capacity_)}, torch::kInt64));
   archive.write(prefix + "lengths", lengths);
   archive.write(prefix + "terminal", terminal);
@@ -293,6 +292,8 @@ void ReplayBuffer::save(torch::serialize::OutputArchive& archive, const std::str
 }
 
 void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::string& prefix) {
+  const auto O = network_.observation_size;
+  const auto A = network_.action_size;
   torch::Tensor sizes, lengths, terminal, obs, act, rew, ah, ac, ch, cc;
   archive.read(prefix + "sizes", sizes);
   archive.read(prefix + "lengths", lengths);
@@ -310,10 +311,8 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::stri
     labelled = torch::zeros({lengths.numel()}, torch::kInt64);
     lab = torch::zeros({0}, torch::kFloat32);
   }
-  if (sizes.numel() != 4 || sizes[0].item<std::int64_t>() != observation_size_ ||
-      sizes[1].item<std::int64_t>() != action_size_) {
-    fail("stored replay buffer has other observation/action sizes than this learner ({}, {})", observation_size_,
-         action_size_);
+  if (sizes.numel() != 4 || sizes[0].item<std::int64_t>() != O || sizes[1].item<std::int64_t>() != A) {
+    fail("stored replay buffer has other observation/action sizes than this learner ({}, {})", O, A);
   }
   const auto lstm = sizes[2].item<std::int64_t>();
   const auto E = lengths.numel();
@@ -328,9 +327,8 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::stri
     if (labelled[i].item<std::int64_t>() != 0) labelled_t += lengths[i].item<std::int64_t>();
   }
   const bool stored = ah.numel() > 0;
-  if (obs.numel() != (total_t + E) * observation_size_ || act.numel() != total_t * action_size_ ||
-      rew.numel() != total_t || (stored && ah.numel() != (total_t + E) * lstm) ||
-      lab.numel() != labelled_t * action_size_) {
+  if (obs.numel() != (total_t + E) * O || act.numel() != total_t * A || rew.numel() != total_t ||
+      (stored && ah.numel() != (total_t + E) * lstm) || lab.numel() != labelled_t * A) {
     fail("stored replay buffer is inconsistent ({} episodes, {} transitions)", E, total_t);
   }
   std::deque<Episode> episodes;
@@ -343,12 +341,12 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::stri
     Episode e;
     e.length = lengths[i].item<std::int64_t>();
     e.terminal = terminal[i].item<std::int64_t>() != 0;
-    e.observations = slice(obs, o, (e.length + 1) * observation_size_);
-    e.actions = slice(act, a, e.length * action_size_);
+    e.observations = slice(obs, o, (e.length + 1) * O);
+    e.actions = slice(act, a, e.length * A);
     e.rewards = slice(rew, r, e.length);
     if (labelled[i].item<std::int64_t>() != 0) {
-      e.labels = slice(lab, l, e.length * action_size_);
-      l += e.length * action_size_;
+      e.labels = slice(lab, l, e.length * A);
+      l += e.length * A;
     }
     if (stored) {
       const auto n = (e.length + 1) * lstm;
@@ -358,10 +356,10 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::stri
       e.critic_c = slice(cc, s, n);
       s += n;
     }
-    o += (e.length + 1) * observation_size_;
-    a += e.length * action_size_;
+    o += (e.length + 1) * O;
+    a += e.length * A;
     r += e.length;
-    e.validate(observation_size_, action_size_, lstm);
+    e.validate(O, A, lstm);
     episodes.push_back(std::move(e));
   }
   episodes_ = std::move(episodes);

@@ -108,9 +108,7 @@ class ReplayBuffer {
   void load(torch::serialize::InputArchive& archive, const std::string& prefix);
 
  private:
-  NetworkConfig network_;  // the layout of the inputs
-  std::int64_t observation_size_;
-  std::int64_t action_size_;
+  NetworkConfig network_;  // the sizes and the layout of the inputs
   std::size_t capacity_;
   std::deque<Episode> episodes_;
 };
