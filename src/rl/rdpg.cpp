@@ -680,16 +680,12 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, co
       for (std::int64_t i = 0; i < A; ++i) action[i] = p[i];
     }
     const bool supervised = guard && guard->update(observation);
+    if (label || (use_teacher && teacher)) teacher->act(observation, previous, teacher_command);
     if (label) {
-      teacher->act(observation, previous, teacher_command);
       for (std::int64_t i = 0; i < A; ++i) e.labels.push_back(static_cast<float>(teacher_command[i]));
     }
     if (use_teacher && teacher) {
-      if (label) {
-        action = teacher_command;
-      } else {
-        teacher->act(observation, previous, action);
-      }
+      action = teacher_command;
     } else if (use_teacher || supervised) {
       action = config.integrator_gain * units::kRadPerLambdaD * observation.head(A);
     }
