@@ -105,8 +105,9 @@ struct NetworkConfig {
 
   /// One line, e.g. "obs=2 act=2 lstm=64 fc=64 gate=hard_sigmoid_keras limit=1", followed by
   /// " obs_scale=.. act_scale=.." when inputs are scaled, " hist=k" when command_history is not 1, " integral=1"
-  /// with the command integral and " memory=10,100" with input_memory; equal strings mean compatible files. (The critic head is not part of it: a policy
-  /// file is an actor, and checkpoints check the head from their configuration.)
+  /// with the command integral and " memory=10,100" with input_memory; equal strings mean compatible files. (The
+  /// critic head is not part of it: a policy file is an actor, and checkpoints check the head from their
+  /// configuration.)
   std::string describe() const;
 
   /// Inverse of describe() (output_init and critic_head are not part of it and are left at their defaults); throws
@@ -151,8 +152,8 @@ class CommandHistory {
 };
 
 /// The long-memory inputs of NetworkConfig::input_memory: for each time constant tau, with alpha = 1 / tau, the
-/// bias-corrected exponentially weighted averages
-///   m_t = m_{t-1} + alpha (z_t - m_{t-1}),  w_t = w_{t-1} + alpha (1 - w_{t-1}),  m_{-1} = w_{-1} = 0,  z_t / m_t / w_t
+/// bias-corrected exponentially weighted averages m_t / w_t,
+///   m_t = m_{t-1} + alpha (z_t - m_{t-1}),  w_t = w_{t-1} + alpha (1 - w_{t-1}),  m_{-1} = w_{-1} = 0,
 /// of z_t = (o_t, u_{t-1}) (the observation and the command integral of the same input row), in float: a weighted mean
 /// of the frames since the last clear() whose weights fall by e over tau frames (z_0 itself at the first frame).
 /// Acting controllers and the replay buffer both run it on each input row in frame order.

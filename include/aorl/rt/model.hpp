@@ -87,8 +87,8 @@ struct Model {
   std::uint32_t hidden_size = 0;       ///< F, units of the fully connected layer.
   std::uint32_t command_history = 1;   ///< k, commands in x: the policy keeps a_{t-2} .. a_{t-k} itself.
   bool command_integral = false;       ///< x ends with u_{t-1}, the commands' sum since reset (kept by the policy).
-  /// Time constants (frames, 1..kMaxTimeConstant) of the averages of (o_t, u_{t-1}) that end x (kept by the policy); needs
-  /// command_integral. Empty: none.
+  /// Time constants (frames, 1..kMaxTimeConstant) of the averages of (o_t, u_{t-1}) that end x (kept by the
+  /// policy); needs command_integral. Empty: none.
   std::vector<std::uint32_t> input_memory;
   Gate gate = Gate::kHardSigmoidKeras;  ///< Recurrent gate activation.
   std::string description;             ///< Free text: architecture line and provenance (not interpreted).
