@@ -128,8 +128,8 @@ double tune_seconds_for(const config::Scenario& scenario, double requested, bool
 
 void add_id_seconds_option(CLI::App& app, double& seconds) {
   app.add_option("--id-seconds", seconds,
-                 "Identification run of LQG and the predictive controller, s (default: 20 s or 8192 frames, "
-                 "whichever is longer)")
+                 "Identification run of LQG and the predictive controller, s (default: the longest of 20 s, 8192 "
+                 "frames and 60 frames per frame of --history)")
       ->check(CLI::NonNegativeNumber);
 }
 
@@ -140,9 +140,11 @@ void add_predictive_startup_option(CLI::App& app, bool& startup) {
                "a transient of about --history frames)");
 }
 
-double id_seconds_for(const config::Scenario& scenario, double requested) {
+double id_seconds_for(const config::Scenario& scenario, double requested, std::int64_t history_frames) {
   if (requested > 0.0) return requested;
-  return std::max(20.0, 8192.0 / scenario.loop.rate_hz);
+  constexpr double kFramesPerCoefficient = 60.0;
+  const double frames = std::max(8192.0, kFramesPerCoefficient * static_cast<double>(history_frames));
+  return std::max(20.0, frames / scenario.loop.rate_hz);
 }
 
 std::uint64_t id_seed_for(std::uint64_t seed, std::int64_t requested) {

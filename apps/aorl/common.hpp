@@ -78,17 +78,20 @@ double tune_seconds_for(const config::Scenario& scenario, double requested, bool
 /// (the gain is then tuned to those draws), ending with `remedy` (the command's options); silent otherwise.
 void warn_if_few_draws(const config::Scenario& scenario, std::size_t frames, const char* remedy);
 
-/// Adds --id-seconds, the identification run of LQG and the predictive controller. 0, the default, means 20 s or 8192
-/// frames, whichever is longer: 20 s would be 360 frames on the 18 Hz lab presets, too few to resolve their vibrations
-/// (LQG found none there and was 4.6x worse than with 8192 frames).
+/// Adds --id-seconds, the identification run of LQG and the predictive controller. 0, the default, means the longest
+/// of 20 s, 8192 frames and 60 frames per past frame of the predictive controller's history: 20 s would be 360 frames
+/// on the 18 Hz lab presets, too few to resolve their vibrations (LQG found none there and was 4.6x worse than with
+/// 8192 frames), and a 1000-frame predictor fitted on 20 s was 28.5 % below the integrator on the power law, on 60 s
+/// 29.8 % (benchmarks/RESULTS.md: most of the shorter fit's misfit is the noise of its coefficients).
 void add_id_seconds_option(CLI::App& app, double& seconds);
 
 /// Adds --startup: the predictive controller fits predictors of 1, 2, 4, ... frames for the frames after an episode
 /// start where fewer than --history frames have been seen (PredictorOptions::startup); off by default.
 void add_predictive_startup_option(CLI::App& app, bool& startup);
 
-/// The length of the identification run, s: `requested`, or the default above for 0.
-double id_seconds_for(const config::Scenario& scenario, double requested);
+/// The length of the identification run, s: `requested`, or the default above for 0 (`history_frames`: the
+/// predictive controller's, 0 without one).
+double id_seconds_for(const config::Scenario& scenario, double requested, std::int64_t history_frames = 0);
 
 /// The seed of the identification run: `requested`, or for a negative one `seed` + 1000, so that LQG and the
 /// predictive controller are not fitted on the realization they are run on.

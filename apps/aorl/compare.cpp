@@ -116,7 +116,7 @@ void add_compare(CLI::App& app) {
     const control::GainSearch search =
         control::tune_integrator(scenario, tune_seconds_for(scenario, options->tune_seconds, false), id_seed);
     progress_line("identification run...");
-    const double id_seconds = id_seconds_for(scenario, options->id_seconds);
+    const double id_seconds = id_seconds_for(scenario, options->id_seconds, options->history);
     const loop::Telemetry id = control::identification_run(scenario, id_seconds, id_seed, search.gain);
     const Eigen::MatrixXd pol = control::pseudo_open_loop(id);
     control::IdentificationOptions id_options;

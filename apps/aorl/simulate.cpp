@@ -91,7 +91,8 @@ void add_simulate(CLI::App& app) {
     } else if (options->controller == "lqg" || options->controller == "predictive") {
       // Fitted on an identification run with another seed than the evaluation (see docs/controllers.md).
       const std::uint64_t id_seed = id_seed_for(options->seed, options->id_seed);
-      const double id_seconds = id_seconds_for(scenario, options->id_seconds);
+      const bool predictive = options->controller == "predictive";
+      const double id_seconds = id_seconds_for(scenario, options->id_seconds, predictive ? options->history : 0);
       identification = {{"seed", id_seed}, {"seconds", id_seconds}};
       progress_line("identification run...");
       if (options->controller == "lqg") {

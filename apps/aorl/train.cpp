@@ -161,8 +161,7 @@ void add_train(CLI::App& app) {
 
     // The configuration: preset, then the scenario's [rdpg] table, then --rdpg, then the shortcuts.
     rl::RdpgConfig config = rl::RdpgConfig::preset(options->preset);
-    auto keys = rl::apply_rdpg_table(config, scenario.extra_toml, scenario.name);
-    for (const auto& k : rl::apply_rdpg_overrides(config, options->rdpg)) keys.push_back(k);
+    const auto keys = rl::apply_rdpg_table(config, scenario.extra_toml, scenario.name, options->rdpg);
     if (options->episodes >= 0) rl::set_rdpg_key(config, "episodes", std::to_string(options->episodes));
     if (options->seed >= 0) rl::set_rdpg_key(config, "seed", std::to_string(options->seed));
     // The paper preset has no evaluation episodes; train's curve needs them unless eval_every=0 is asked for.
@@ -221,7 +220,7 @@ void add_train(CLI::App& app) {
              "--bench");
       }
       const std::uint64_t id_seed = id_seed_for(config.seed);
-      const double id_seconds = id_seconds_for(scenario, config.teacher_id_seconds);
+      const double id_seconds = id_seconds_for(scenario, config.teacher_id_seconds, config.teacher_history);
       progress_line("teacher: identification run...");
       control::PredictorOptions predictor_options;
       predictor_options.history_frames = static_cast<int>(config.teacher_history);

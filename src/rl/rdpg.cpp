@@ -162,6 +162,7 @@ void RdpgConfig::validate() const {
   at_least("reward_shift", reward_shift, 0);
   at_least("pretrain_steps", pretrain_steps, 0);
   positive("pretrain_lr", pretrain_lr);
+  non_negative("dagger_lr", dagger_lr, "rdpg.pretrain_lr");
   at_least("integrator_episodes", integrator_episodes, 0);
   at_least("teacher_history", teacher_history, 1);
   non_negative("teacher_id_seconds", teacher_id_seconds, "the default");
@@ -292,6 +293,7 @@ std::string RdpgConfig::to_toml() const {
   b("teacher_startup", teacher_startup);
   d("teacher_id_seconds", teacher_id_seconds);
   b("dagger", dagger);
+  d("dagger_lr", dagger_lr);
   i("critic_warmup_steps", critic_warmup_steps);
   d("supervise_lambda_d", supervise_lambda_d);
   i("supervise_frames", supervise_frames);
@@ -395,6 +397,7 @@ const std::map<std::string, Setter>& setters() {
       {"teacher_startup", boolean(&RdpgConfig::teacher_startup)},
       {"teacher_id_seconds", real(&RdpgConfig::teacher_id_seconds)},
       {"dagger", boolean(&RdpgConfig::dagger)},
+      {"dagger_lr", real(&RdpgConfig::dagger_lr)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
       {"supervise_lambda_d", real(&RdpgConfig::supervise_lambda_d)},
       {"supervise_frames", integer(&RdpgConfig::supervise_frames)},
@@ -433,6 +436,21 @@ toml::table parse_value(const std::string& value) {
   }
 }
 
+// Sets the "key=value" overrides of `config` in order (not validated); returns the keys.
+std::vector<std::string> set_overrides(RdpgConfig& config, const std::vector<std::string>& overrides) {
+  std::vector<std::string> keys;
+  for (const auto& o : overrides) {
+    const auto eq = o.find('=');
+    if (eq == std::string::npos) fail("rdpg override '{}' is not key=value", o);
+    auto key = o.substr(0, eq);
+    if (key.rfind("rdpg.", 0) == 0) key = key.substr(5);
+    const auto parsed = parse_value(o.substr(eq + 1));
+    set_node(config, key, *parsed.get("v"));
+    keys.push_back(key);
+  }
+  return keys;
+}
+
 }  // namespace
 
 void set_rdpg_key(RdpgConfig& config, const std::string& key, const std::string& value) {
@@ -440,24 +458,15 @@ void set_rdpg_key(RdpgConfig& config, const std::string& key, const std::string&
 }
 
 std::vector<std::string> apply_rdpg_overrides(RdpgConfig& config, const std::vector<std::string>& overrides) {
-  std::vector<std::string> keys;
   RdpgConfig updated = config;
-  for (const auto& o : overrides) {
-    const auto eq = o.find('=');
-    if (eq == std::string::npos) fail("rdpg override '{}' is not key=value", o);
-    auto key = o.substr(0, eq);
-    if (key.rfind("rdpg.", 0) == 0) key = key.substr(5);
-    const auto parsed = parse_value(o.substr(eq + 1));
-    set_node(updated, key, *parsed.get("v"));
-    keys.push_back(key);
-  }
+  auto keys = set_overrides(updated, overrides);
   updated.validate();  // once all are set
   config = updated;
   return keys;
 }
 
-std::vector<std::string> apply_rdpg_table(RdpgConfig& config, const std::string& toml_text,
-                                          const std::string& source) {
+std::vector<std::string> apply_rdpg_table(RdpgConfig& config, const std::string& toml_text, const std::string& source,
+                                          const std::vector<std::string>& overrides) {
   std::vector<std::string> keys;
   toml::table doc;
   try {
@@ -466,20 +475,25 @@ std::vector<std::string> apply_rdpg_table(RdpgConfig& config, const std::string&
     fail("{}: {}", source, e.description());
   }
   const auto* table = doc.get_as<toml::table>("rdpg");
-  if (table == nullptr) {
-    if (doc.contains("rdpg")) fail("{}: rdpg must be a table", source);
-    return keys;
-  }
+  if (table == nullptr && doc.contains("rdpg")) fail("{}: rdpg must be a table", source);
   RdpgConfig updated = config;
   try {
-    for (const auto& [k, node] : *table) {
-      const std::string key(k.str());
-      set_node(updated, key, node);
-      keys.push_back(key);
+    if (table != nullptr) {
+      for (const auto& [k, node] : *table) {
+        const std::string key(k.str());
+        set_node(updated, key, node);
+        keys.push_back(key);
+      }
     }
-    updated.validate();  // once all are set
   } catch (const Error& e) {
     fail("{}: {}", source, e.what());
+  }
+  for (auto& k : set_overrides(updated, overrides)) keys.push_back(std::move(k));
+  try {
+    updated.validate();  // once all are set
+  } catch (const Error& e) {
+    if (overrides.empty()) fail("{}: {}", source, e.what());
+    fail("{} with the overrides: {}", source, e.what());
   }
   config = updated;
   return keys;
@@ -862,37 +876,41 @@ bool Rdpg::actor_learns_at(std::int64_t train_step) const {
   return after_warmup >= 0 && after_warmup % config.actor_delay == 0;
 }
 
-bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
-  // A stop puts the actor and the replay's sampler back as they were, so that the resumed run pre-trains from the
-  // start exactly as an uninterrupted run does.
+std::optional<double> Rdpg::supervised_steps(std::int64_t steps, double lr, const char* what,
+                                             const std::function<bool()>& stop_requested) {
+  // A stop puts the actor and the replay's sampler back as they were, so that the resumed run does these steps from
+  // the start exactly as an uninterrupted run does (the optimizer is fresh each time, so nothing else is lost).
   std::vector<torch::Tensor> actor_before;
   for (const auto& p : actor->parameters()) actor_before.push_back(p.detach().clone());
   const Rng sampler_before = replay_rng;
-  torch::optim::Adam optimizer(actor->parameters(), torch::optim::AdamOptions(config.pretrain_lr));
-  double mse = 0.0;
-  const std::int64_t report_every = std::max<std::int64_t>(1000, config.pretrain_steps / 10);  // progress
-  for (std::int64_t j = 1; j <= config.pretrain_steps; ++j) {
+  torch::optim::Adam optimizer(actor->parameters(), torch::optim::AdamOptions(lr));
+  double mse = 0.0, mse_sum = 0.0;
+  const std::int64_t report_every = std::max<std::int64_t>(1000, steps / 10);  // progress
+  for (std::int64_t j = 1; j <= steps; ++j) {
     if (stop_requested && stop_requested()) {
       torch::NoGradGuard no_grad;
       auto params = actor->parameters();
       for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(actor_before[i]);
       replay_rng = sampler_before;
-      spdlog::info("rdpg: pre-training stopped on request after {} of {} steps (a resumed run pre-trains from the "
-                   "start)",
-                   j - 1, config.pretrain_steps);
-      return false;
+      spdlog::info("rdpg: {} stopped on request after {} of {} steps (a resumed run does them from the start)", what,
+                   j - 1, steps);
+      return std::nullopt;
     }
     mse = pretrain_step(sample(), optimizer);
-    if (j % report_every == 0 && j < config.pretrain_steps) {
-      spdlog::info("rdpg: pre-training {}/{} steps, MSE {:.3g} rad^2", j, config.pretrain_steps, mse);
-    }
+    mse_sum += mse;
+    if (j % report_every == 0 && j < steps) spdlog::info("rdpg: {} {}/{} steps, MSE {:.3g} rad^2", what, j, steps, mse);
   }
   hard_update(*target_actor, *actor);
+  return steps > 0 ? mse_sum / static_cast<double>(steps) : 0.0;
+}
+
+bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
+  if (!supervised_steps(config.pretrain_steps, config.pretrain_lr, "pre-training", stop_requested)) return false;
   set_reference_actor();
   counters.pretrained = true;
   const std::string whom = teacher ? fmt::format("the {} controller", teacher->name())
                                    : fmt::format("the integrator (g = {:.3g})", config.integrator_gain);
-  spdlog::info("rdpg: actor pre-trained to {} in {} steps, final MSE {:.3g} rad^2", whom, config.pretrain_steps, mse);
+  spdlog::info("rdpg: actor pre-trained to {} in {} steps", whom, config.pretrain_steps);
   return true;
 }
 
@@ -993,22 +1011,24 @@ EpisodeLog Rdpg::train_episode(const std::function<bool()>& stop_requested) {
 
   const bool warm = counters.episode >= config.warmup_episodes;
 
-  // pre-train the actor to behave like the teacher (the integrator unless set), once, on the warm-up data; a stop
-  // there leaves this episode's learning for the resumed run (counters.learning_pending)
-  if (warm && pretraining && !pretrain_actor(stop_requested)) {
+  // a stop during the supervised steps below leaves this episode's learning for the resumed run
+  // (counters.learning_pending)
+  const auto pending = [&] {
     counters.learning_pending = true;
     counters.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     log.push_back(row);
     return row;
-  }
+  };
+
+  // pre-train the actor to behave like the teacher (the integrator unless set), once, on the warm-up data
+  if (warm && pretraining && !pretrain_actor(stop_requested)) return pending();
 
   // dagger: supervised steps toward the teacher's labels, on the policy's episodes too
   if (warm && config.dagger) {
-    torch::optim::Adam optimizer(actor->parameters(), torch::optim::AdamOptions(config.pretrain_lr));
-    double mse = 0.0;
-    for (std::int64_t j = 0; j < config.train_steps_per_episode; ++j) mse += pretrain_step(sample(), optimizer);
-    hard_update(*target_actor, *actor);
-    row.actor_loss = mse / std::max<double>(1.0, static_cast<double>(config.train_steps_per_episode));
+    const auto mse = supervised_steps(config.train_steps_per_episode, config.effective_dagger_lr(), "DAgger round",
+                                      stop_requested);
+    if (!mse) return pending();
+    row.actor_loss = *mse;
   }
 
   // train: critic, actor and targets on sampled windows
@@ -1100,7 +1120,7 @@ bool Rdpg::train(const TrainOptions& options) {
       if (checkpoint.empty()) throw;
       fail("{}; the last good checkpoint is {}", e.what(), checkpoint.string());
     }
-    if (counters.learning_pending) {  // stopped during the pre-training
+    if (counters.learning_pending) {  // stopped during the pre-training or a DAgger round
       completed = false;
       break;
     }

@@ -137,8 +137,9 @@ TEST(Cli, DefaultGainSearchCoversDrawsOfAVaryingVibration) {
   EXPECT_EQ(read_json(dir / "tune" / "summary.json").at("gain").get<double>(), one_draw);
 }
 
-// The identification run of LQG and the predictive controller is 20 s or 8192 frames, whichever is longer: on the 18
-// Hz lab presets 20 s are 360 frames, in which the identification finds none of the vibrations.
+// The identification run of LQG and the predictive controller is 20 s or 8192 frames, whichever is longer (or 60
+// frames per frame of a predictive controller's history, below): on the 18 Hz lab presets 20 s are 360 frames, in
+// which the identification finds none of the vibrations.
 TEST(Cli, DefaultIdentificationLengthFollowsTheLoopRate) {
   const auto dir = fresh_dir("id_default");
   const auto run = [&dir](const std::string& name, const std::string& extra) {
@@ -152,6 +153,16 @@ TEST(Cli, DefaultIdentificationLengthFollowsTheLoopRate) {
   EXPECT_NEAR(by_default.at("identification").at("seconds").get<double>(), 8192.0 / 18.0, 1e-9);
   EXPECT_TRUE(by_default.at("gain").is_null());  // LQG has no loop gain
   EXPECT_LT(by_default.at("rms").get<double>(), 0.5 * short_run.at("rms").get<double>());  // 0.0090 against 0.0190
+}
+
+// A predictive controller's long history lengthens the default identification to 60 frames per frame of it.
+TEST(Cli, DefaultIdentificationLengthFollowsThePredictorsHistory) {
+  const auto dir = fresh_dir("id_history");
+  const CommandResult r = run_aorl("simulate --scenario lab-vibrations --controller predictive --history 200 "
+                                   "--seconds 1 --out " + dir.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NEAR(read_json(dir / "summary.json").at("identification").at("seconds").get<double>(), 60.0 * 200 / 18.0,
+              1e-9);
 }
 
 // --startup reaches the predictive controller's fit, and summary.json says how it was fitted.

@@ -319,6 +319,41 @@ TEST(Checkpoint, ADaggerRunResumesAsAnUninterruptedRun) {
   for (std::size_t i = 0; i < a.log.size(); ++i) EXPECT_EQ(a.log[i].actor_loss, c.log[i].actor_loss) << i;
 }
 
+// A stop during a DAgger round (2000 steps may take minutes) ends training at once; the resumed run does that
+// round again from its start and ends as an uninterrupted run.
+TEST(Checkpoint, AStopDuringADaggerRoundResumesAsAnUninterruptedRun) {
+  TempDir dir;
+  auto c = small(5);
+  c.teacher = Teacher::kPredictive;
+  c.dagger = true;
+  c.integrator_episodes = c.warmup_episodes;
+  c.dagger_lr = 3e-3;
+  ToyEnvironment env_a(toy());
+  Rdpg a(c, env_a);
+  a.teacher = std::make_unique<control::Integrator>(0.6);
+  a.train({dir.path() / "straight", false, {}, {}});
+  {
+    ToyEnvironment env(toy());
+    Rdpg first(c, env);
+    first.teacher = std::make_unique<control::Integrator>(0.6);
+    // polls: 1 after episode 0; episode 1: 3 pre-training, 4 DAgger steps, 1 after it (2-9); episode 2: 10-14;
+    // episode 3's round: stopped at its second step (poll 16)
+    int polls = 0;
+    EXPECT_FALSE(first.train({dir.path() / "resumed", false, {}, [&polls] { return ++polls > 15; }}));
+    EXPECT_EQ(polls, 16);
+    EXPECT_EQ(first.counters.episode, 4);
+    EXPECT_TRUE(first.counters.learning_pending);
+    EXPECT_TRUE(first.counters.pretrained);
+  }
+  ToyEnvironment env_c(toy());
+  Rdpg r(c, env_c);
+  r.teacher = std::make_unique<control::Integrator>(0.6);
+  EXPECT_TRUE(r.train({dir.path() / "resumed", true, {}, {}}));
+  EXPECT_FALSE(r.counters.learning_pending);
+  expect_the_same_run(a, r, dir.path() / "resumed");
+  for (std::size_t i = 0; i < a.log.size(); ++i) EXPECT_EQ(a.log[i].actor_loss, r.log[i].actor_loss) << i;
+}
+
 // bc_target = "initial_actor": the frozen initial actor is in the checkpoint; a run that asks for one cannot resume
 // a checkpoint whose run kept none.
 TEST(Checkpoint, TheInitialActorOfTheCloningTermRoundTrips) {

@@ -715,6 +715,34 @@ TEST(Rdpg, DaggerFitsTheTeacherOnThePolicysOwnEpisodesAndLeavesTheCritic) {
   EXPECT_LT(squared / n, 0.05 * variance) << squared / n << " " << variance;
 }
 
+// dagger_lr: 0 runs the rounds at pretrain_lr; another rate changes them, and only them (the pre-training is the
+// same).
+TEST(Rdpg, TheDaggerRoundsRunAtDaggerLr) {
+  auto c = pretraining_config(0.3);
+  c.teacher = Teacher::kPredictive;
+  c.dagger = true;
+  c.integrator_episodes = c.warmup_episodes;
+  c.pretrain_steps = 20;
+  c.train_steps_per_episode = 10;
+  auto rounds = [&c](double dagger_lr) {
+    auto config = c;
+    config.dagger_lr = dagger_lr;
+    ToyEnvironment env(toy());
+    Rdpg learner(config, env);
+    learner.teacher = std::make_unique<control::Integrator>(0.8);
+    std::vector<double> mse;
+    for (int k = 0; k < c.warmup_episodes + 2; ++k) mse.push_back(learner.train_episode().actor_loss);
+    return mse;
+  };
+  const auto by_default = rounds(0.0);
+  EXPECT_EQ(rounds(c.pretrain_lr), by_default);
+  const auto faster = rounds(30.0 * c.pretrain_lr);
+  ASSERT_EQ(faster.size(), by_default.size());
+  const auto first_round = static_cast<std::size_t>(c.warmup_episodes - 1);  // the pre-training's episode
+  EXPECT_NE(faster[first_round], by_default[first_round]);
+  EXPECT_NE(faster.back(), by_default.back());
+}
+
 TEST(Rdpg, APredictiveTeacherMustBeHandedIn) {
   auto c = small();
   c.teacher = Teacher::kPredictive;
@@ -853,6 +881,8 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
             std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(c, "tau", "2.0"); }).find("rdpg.tau must be in (0, 1]"), std::string::npos);
   EXPECT_EQ(c.tau, 1e-3);  // unchanged after the failed set
+  EXPECT_NE(message([&] { set_rdpg_key(c, "dagger_lr", "-1e-4"); }).find("rdpg.dagger_lr must be >= 0 (0 = "),
+            std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(c, "critic_head", "\"cubic\""); }).find("expected mlp or quadratic"),
             std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(c, "input_memory", "10"); }).find("rdpg.input_memory: expected an array"),
@@ -873,6 +903,17 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
     RdpgConfig plain;
     apply_rdpg_overrides(plain, {"input_memory=[10]", "command_integral=true"});
     EXPECT_EQ(plain.input_memory, std::vector<std::int64_t>{10});
+  }
+  {  // ... also across a scenario's [rdpg] table and the overrides on top of it (aorl train's --rdpg)
+    RdpgConfig plain;
+    const auto keys = apply_rdpg_table(plain, "[rdpg]\ninput_memory = [10, 100]\n", "s.toml", {"command_integral=true"});
+    EXPECT_EQ(keys, (std::vector<std::string>{"input_memory", "command_integral"}));
+    EXPECT_EQ(plain.input_memory, (std::vector<std::int64_t>{10, 100}));
+    EXPECT_TRUE(plain.command_integral);
+    const auto refused = message([&] { apply_rdpg_table(plain, "[rdpg]\ncommand_integral = true\n", "s.toml",
+                                                        {"command_integral=false"}); });
+    EXPECT_NE(refused.find("s.toml with the overrides: rdpg.input_memory"), std::string::npos) << refused;
+    EXPECT_TRUE(plain.command_integral);  // unchanged after the refusal
   }
   EXPECT_NE(message([&] { set_rdpg_key(c, "actor_optimizer", "\"rmsprop\""); }).find("expected adam or sgd"),
             std::string::npos);

@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -176,16 +177,21 @@ struct RdpgConfig {
   /// The predictive teacher has startup predictors (PredictorOptions::startup: shorter predictors while fewer than
   /// teacher_history frames have been seen since the episode start); false = the missing frames read as the mean.
   bool teacher_startup = false;
-  /// Seconds of the identification run the predictive teacher is fitted on; 0 = 20 s or 8192 frames, whichever is
-  /// longer (as `aorl simulate --controller predictive`). A long history needs more: ~60 frames per coefficient.
+  /// Seconds of the identification run the predictive teacher is fitted on; 0 = the longest of 20 s, 8192 frames and
+  /// 60 frames per frame of teacher_history (as `aorl simulate --controller predictive`; 60 s for 1000 frames at
+  /// 1 kHz, where 20 s left the teacher 1.3 points worse).
   double teacher_id_seconds = 0.0;
   /// DAgger (Ross et al. 2011) in place of RL: every episode stores the predictive teacher's command at each of its
   /// frames (Episode::labels; after the teacher's episodes, the teacher runs beside the acting policy on the policy's
   /// own trajectory), the pre-training fits those labels, and from the end of the warm-up on each episode is followed
-  /// by train_steps_per_episode supervised steps on the replay's episodes (a fresh Adam of pretrain_lr each time)
+  /// by train_steps_per_episode supervised steps on the replay's episodes (a fresh Adam of dagger_lr each time)
   /// instead of RL steps: the actor learns the teacher's answer on the states it visits itself, not only on the
   /// teacher's. Needs teacher = "predictive". false = RL (the paper's). Not in the paper.
   bool dagger = false;
+  /// Adam learning rate of the DAgger rounds; 0 = pretrain_lr. Measured: rounds at 1e-3 after a pre-training at 1e-3
+  /// jumped about, at 1e-4 they rose steadily (benchmarks/RESULTS.md).
+  double dagger_lr = 0.0;
+  double effective_dagger_lr() const { return dagger_lr > 0.0 ? dagger_lr : pretrain_lr; }
   std::int64_t critic_warmup_steps = 0;  ///< Training steps that update only the critic before the actor learns.
   /// Supervised collection: while some |o_j| exceeds this (lambda/D) the integrator (integrator_gain) plus the
   /// exploration noise drives, until supervise_frames frames in range (control::RangeGuard); the policy still steps
@@ -236,9 +242,11 @@ void set_rdpg_key(RdpgConfig& config, const std::string& key, const std::string&
 /// error `config` is unchanged.
 std::vector<std::string> apply_rdpg_overrides(RdpgConfig& config, const std::vector<std::string>& overrides);
 
-/// Applies the [rdpg] table of a TOML document (e.g. config::Scenario::extra_toml), if it has one; `source` names the
-/// document in errors. Validated once after all keys are set, as apply_rdpg_overrides. Returns the keys set.
-std::vector<std::string> apply_rdpg_table(RdpgConfig& config, const std::string& toml_text, const std::string& source);
+/// Applies the [rdpg] table of a TOML document (e.g. config::Scenario::extra_toml), if it has one, then `overrides`
+/// (as apply_rdpg_overrides) on top; `source` names the document in errors. Validated once after all keys of both
+/// are set, so a key of the table may depend on an override and the other way round. Returns the keys set.
+std::vector<std::string> apply_rdpg_table(RdpgConfig& config, const std::string& toml_text, const std::string& source,
+                                          const std::vector<std::string>& overrides = {});
 
 /// Sets torch's intra-op threads and glibc's malloc thresholds (keeps tensor buffers mapped: page faults made steps
 /// 1.3-1.8x slower). Called by the learner and the policy loader; harmless to call again.
@@ -348,14 +356,21 @@ class Rdpg {
   bool train(const TrainOptions& options = {});
 
   /// One outer iteration: collect an episode, then train (after the warm-up). Returns its log row. `stop_requested`
-  /// is polled during the actor pre-training, where one step may take tens of ms and a run tens of thousands: true
-  /// there abandons the pre-training (actor and sampler as before it) and sets counters.learning_pending; the next
-  /// call (e.g. after a checkpoint round trip) then does this episode's learning instead of collecting a new one.
+  /// is polled during the actor pre-training and the DAgger rounds, where one step may take tens of ms and a run tens
+  /// of thousands: true there abandons those steps (actor and sampler as before them) and sets
+  /// counters.learning_pending; the next call (e.g. after a checkpoint round trip) then does this episode's learning
+  /// instead of collecting a new one.
   EpisodeLog train_episode(const std::function<bool()>& stop_requested = {});
 
   /// The actor pre-training (pretrain_steps steps on the replay): true when done; false, with the actor and the
   /// replay's sampler as they were before, when `stop_requested` said so first.
   bool pretrain_actor(const std::function<bool()>& stop_requested = {});
+
+  /// `steps` supervised steps (pretrain_step, a fresh Adam of `lr`) on the replay, then the target actor set to the
+  /// actor; returns their mean MSE (rad^2), or nothing, with the actor and the replay's sampler as they were before,
+  /// when `stop_requested` said so first. `what` names them in the progress lines.
+  std::optional<double> supervised_steps(std::int64_t steps, double lr, const char* what,
+                                         const std::function<bool()>& stop_requested = {});
 
   /// Runs one episode with the policy (or the teacher when `use_teacher`) plus noise of `sigma_rad`, on the
   /// environment reset with `seed`. `offset` [action size], if given, is added to the command of frame
