@@ -285,11 +285,14 @@ void add_train(CLI::App& app) {
     std::signal(SIGTERM, SIG_DFL);
 
     // Summary: the final policy beside the integrator on the same evaluation episodes, and the milestones. A stop that
-    // ended the wait for a stalled bench leaves no bench to evaluate on: the evaluation is skipped, not run on silence.
+    // ended the wait for a stalled bench leaves no bench to evaluate on: the evaluation is skipped, not run on silence;
+    // so is that of an actor stopped before it learned anything (its random initialization; no policy is written).
     const bool bench_lost = environment.bench && environment.bench->faults().interrupted > 0;
-    const rl::EvaluationRms final_eval = bench_lost ? rl::EvaluationRms{} : learner.evaluation();
+    const bool untrained = !learner.actor_learned();
+    const bool skipped = bench_lost || untrained;
+    const rl::EvaluationRms final_eval = skipped ? rl::EvaluationRms{} : learner.evaluation();
     const double final_rms = final_eval.rms;
-    const auto or_null = [bench_lost](double value) { return bench_lost ? nlohmann::json() : nlohmann::json(value); };
+    const auto or_null = [skipped](double value) { return skipped ? nlohmann::json() : nlohmann::json(value); };
     const rl::EpisodeLog* best_row = rl::best_evaluated(learner.log, learner.counters.best_since_episode);
     const double best = best_row != nullptr ? best_row->eval_rms_lambda_d : -1.0;
     const std::int64_t best_iterations = best_row != nullptr ? best_row->iterations : 0;
@@ -321,18 +324,26 @@ void add_train(CLI::App& app) {
         {"episodes", learner.counters.episode},
         {"iterations", learner.counters.iterations},
         {"train_steps", learner.counters.train_steps},
+        {"dagger_steps", learner.counters.dagger_steps},
         {"wall_s", learner.counters.wall_s},
         {"wall_ms_per_train_step_incl_collection", ms_per_step},
         {"preset", options->preset},
         {"scenario", scenario.name},
         {"eval_episodes", config.eval_episodes},
-        {"policy", (dir / "policy").string()},
+        {"policy", untrained ? std::string{} : (dir / "policy").string()},
         {"policy_best", best >= 0.0 ? (dir / "policy_best").string() : std::string{}},
         {"units", {{"rms", "lambda/D"}, {"ratio", "rms_integrator / rms_rl"}}}};
     if (environment.bench) summary["bench"] = bench_summary(*environment.bench, options->bench);
-    if (bench_lost) summary["final_evaluation"] = "skipped: the bench stopped answering";
+    if (skipped) {
+      summary["final_evaluation"] = bench_lost ? "skipped: the bench stopped answering"
+                                               : "skipped: the actor has learned nothing yet";
+    }
     analysis::write_json(dir / "summary.json", summary);
-    if (bench_lost) {
+    if (untrained) {
+      std::printf("no policy: the actor has learned nothing yet (the run ended in the warm-up or the pre-training; "
+                  "rdpg.warmup_episodes = %lld)\n",
+                  static_cast<long long>(config.warmup_episodes));
+    } else if (bench_lost) {
       std::printf("final policy -> %s (not evaluated: the bench stopped answering; run aorl evaluate --bench when it "
                   "is back)\n",
                   (dir / "policy").string().c_str());

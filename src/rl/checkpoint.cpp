@@ -240,7 +240,7 @@ void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
   archive.write("rng.torch", torch_rng_state());
   archive.write("counters", torch::tensor({counters.episode, counters.iterations, counters.train_steps,
                                            static_cast<std::int64_t>(counters.pretrained), counters.best_since_episode,
-                                           static_cast<std::int64_t>(counters.learning_pending)},
+                                           static_cast<std::int64_t>(counters.learning_pending), counters.dagger_steps},
                                           torch::kInt64));
   archive.write("counters.wall_s", torch::tensor({counters.wall_s}, torch::kFloat64));
   archive.write("log", c10::IValue(log_csv(log)));
@@ -323,8 +323,9 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   } catch (const c10::Error& e) {
     fail("{}: incomplete checkpoint: {}", file.string(), e.what_without_backtrace());
   }
-  // (Checkpoints written before best_since_episode existed hold four counters, before learning_pending five.)
-  if (counts.numel() < 4 || counts.numel() > 6) fail("{}: corrupt counters", file.string());
+  // (Checkpoints written before best_since_episode existed hold four counters, before learning_pending five, before
+  // dagger_steps six.)
+  if (counts.numel() < 4 || counts.numel() > 7) fail("{}: corrupt counters", file.string());
   if (config.bc_target == BcTarget::kInitialActor && counts[3].item<std::int64_t>() != 0 && !new_reference) {
     fail("{}: rdpg.bc_target = \"initial_actor\", but the run that wrote it kept no initial actor (its bc_target was "
          "\"integrator\"; resume with that value)",
@@ -374,6 +375,7 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   counters.pretrained = counts[3].item<std::int64_t>() != 0;
   counters.best_since_episode = counts.numel() > 4 ? counts[4].item<std::int64_t>() : 0;
   counters.learning_pending = counts.numel() > 5 && counts[5].item<std::int64_t>() != 0;
+  counters.dagger_steps = counts.numel() > 6 ? counts[6].item<std::int64_t>() : 0;
   counters.wall_s = wall.item<double>();
   log = parse_log(log_text, file);
 }

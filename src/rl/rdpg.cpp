@@ -904,6 +904,10 @@ std::optional<double> Rdpg::supervised_steps(std::int64_t steps, double lr, cons
   return steps > 0 ? mse_sum / static_cast<double>(steps) : 0.0;
 }
 
+bool Rdpg::actor_learned() const {
+  return counters.pretrained || counters.train_steps > 0 || counters.dagger_steps > 0;
+}
+
 bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
   if (!supervised_steps(config.pretrain_steps, config.pretrain_lr, "pre-training", stop_requested)) return false;
   set_reference_actor();
@@ -1029,6 +1033,7 @@ EpisodeLog Rdpg::train_episode(const std::function<bool()>& stop_requested) {
                                       stop_requested);
     if (!mse) return pending();
     row.actor_loss = *mse;
+    counters.dagger_steps += config.train_steps_per_episode;
   }
 
   // train: critic, actor and targets on sampled windows
@@ -1051,8 +1056,7 @@ EpisodeLog Rdpg::train_episode(const std::function<bool()>& stop_requested) {
 
   // evaluate (not an actor that is still its random initialization: during the warm-up before any pre-training or
   // training step its RMS says nothing, and it must not become policy_best)
-  const bool actor_set = counters.pretrained || counters.train_steps > 0;
-  if (config.eval_every > 0 && counters.episode % config.eval_every == 0 && actor_set) {
+  if (config.eval_every > 0 && counters.episode % config.eval_every == 0 && actor_learned()) {
     const EvaluationRms e = evaluation();
     row.eval_rms_lambda_d = e.rms;
     row.eval_settled_rms_lambda_d = e.rms_settled;
@@ -1145,7 +1149,12 @@ bool Rdpg::train(const TrainOptions& options) {
   }
   if (!dir.empty()) {
     save_checkpoint(checkpoint);
-    save_policy(dir / "policy");
+    if (actor_learned()) {
+      save_policy(dir / "policy");
+    } else {
+      spdlog::info("rdpg: the actor has learned nothing yet: no policy written ({} resumes)",
+                   checkpoint.string());
+    }
   }
   return completed;
 }

@@ -211,6 +211,28 @@ TEST(TrainCli, EvalEveryZeroRunsNoEvaluationDuringTraining) {
   fs::remove_all(out);
 }
 
+// A run that ends inside its warm-up (here 2 episodes of a 3-episode warm-up) has an actor that is still its random
+// initialization: it is not evaluated and not written as a policy, and the run says so; the checkpoint resumes.
+TEST(TrainCli, ARunEndedInItsWarmUpWritesNoPolicy) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path out = fs::temp_directory_path() / ("aorl_train_warmup_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const auto r = run_aorl(joined(train_args(2, out)) + "--rdpg warmup_episodes=3");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("no policy: the actor has learned nothing yet"), std::string::npos) << r.output;
+  const nlohmann::json s = read_json(out / "summary.json");
+  EXPECT_TRUE(s.at("rms_rl").is_null());
+  EXPECT_EQ(s.at("final_evaluation"), "skipped: the actor has learned nothing yet");
+  EXPECT_EQ(s.at("policy"), "");
+  EXPECT_FALSE(fs::exists(out / "policy"));
+  EXPECT_TRUE(fs::exists(out / "checkpoint.pt"));
+  const auto resumed = run_aorl(joined(train_args(4, out)) + "--rdpg warmup_episodes=3 --resume");
+  ASSERT_EQ(resumed.status, 0) << resumed.output;
+  EXPECT_TRUE(fs::exists(out / "policy" / "policy.pt"));
+  EXPECT_GT(read_json(out / "summary.json").at("rms_rl").get<double>(), 0.0);
+  fs::remove_all(out);
+}
+
 TEST(TrainCli, BehaviourCloningShowsTheDistanceToTheIntegrator) {
   if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
   const fs::path out = fs::temp_directory_path() / ("aorl_train_bc_" + std::to_string(::getpid()));

@@ -284,7 +284,8 @@ TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
 }
 
 // A stop that comes while the bench is stalled (here the time budget, reached during a 60 s stall that begins in the
-// first training episode, at emulator frame 2800 as above) ends the wait at the next timeout: the run writes its
+// first episode, at emulator frame 2800 as above) ends the wait at the next timeout: the run learns from what it
+// collected (4 training steps; no pre-training, which would see the stop and be left for a resumed run), writes its
 // checkpoint and policy and does not evaluate the final policy on a silent bench.
 TEST_F(LabCli, TrainStoppedDuringABenchStallSkipsTheFinalEvaluation) {
   if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
@@ -300,7 +301,7 @@ TEST_F(LabCli, TrainStoppedDuringABenchStallSkipsTheFinalEvaluation) {
                           " --episodes 50 --tune-seconds 5 --time-budget 1 --rdpg warmup_episodes=1"
                           " --rdpg train_steps_per_episode=4 --rdpg batch_size=4 --rdpg sequence_length=10"
                           " --rdpg burn_in=5 --rdpg eval_every=0 --rdpg eval_episodes=1 --rdpg critic_warmup_steps=0"
-                          " --rdpg pretrain_steps=10"
+                          " --rdpg pretrain_steps=0"
                           " --no-report --out " + train.string());
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   ASSERT_EQ(r.status, 0) << r.output;

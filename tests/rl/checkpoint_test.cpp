@@ -277,7 +277,11 @@ TEST(Checkpoint, AStopDuringThePreTrainingResumesAsAnUninterruptedRun) {
     EXPECT_TRUE(first.counters.learning_pending);
     EXPECT_FALSE(first.counters.pretrained);
     EXPECT_EQ(first.counters.train_steps, 0);
+    EXPECT_FALSE(first.actor_learned());
   }
+  // The actor is still its random initialization: no policy is written (the checkpoint is).
+  EXPECT_TRUE(std::filesystem::exists(dir.path() / "resumed" / "checkpoint.pt"));
+  EXPECT_FALSE(std::filesystem::exists(dir.path() / "resumed" / "policy"));
   ToyEnvironment env_c(toy());
   Rdpg r(c, env_c);
   EXPECT_TRUE(r.train({dir.path() / "resumed", true, {}, {}}));
@@ -344,6 +348,7 @@ TEST(Checkpoint, AStopDuringADaggerRoundResumesAsAnUninterruptedRun) {
     EXPECT_EQ(first.counters.episode, 4);
     EXPECT_TRUE(first.counters.learning_pending);
     EXPECT_TRUE(first.counters.pretrained);
+    EXPECT_EQ(first.counters.dagger_steps, 8);  // the rounds of episodes 1 and 2
   }
   ToyEnvironment env_c(toy());
   Rdpg r(c, env_c);
@@ -352,6 +357,8 @@ TEST(Checkpoint, AStopDuringADaggerRoundResumesAsAnUninterruptedRun) {
   EXPECT_FALSE(r.counters.learning_pending);
   expect_the_same_run(a, r, dir.path() / "resumed");
   for (std::size_t i = 0; i < a.log.size(); ++i) EXPECT_EQ(a.log[i].actor_loss, r.log[i].actor_loss) << i;
+  EXPECT_EQ(a.counters.dagger_steps, 16);
+  EXPECT_EQ(r.counters.dagger_steps, 16);
 }
 
 // bc_target = "initial_actor": the frozen initial actor is in the checkpoint; a run that asks for one cannot resume

@@ -743,6 +743,28 @@ TEST(Rdpg, TheDaggerRoundsRunAtDaggerLr) {
   EXPECT_NE(faster.back(), by_default.back());
 }
 
+// Without a pre-training the actor learns in the DAgger rounds only: evaluated from the first round on, not before.
+TEST(Rdpg, ADaggerActorWithoutPreTrainingIsEvaluatedAfterItsFirstRound) {
+  auto c = pretraining_config(0.3);
+  c.teacher = Teacher::kPredictive;
+  c.dagger = true;
+  c.integrator_episodes = c.warmup_episodes;
+  c.pretrain_steps = 0;
+  c.train_steps_per_episode = 5;
+  c.eval_every = 1;
+  ToyEnvironment env(toy());
+  Rdpg learner(c, env);
+  learner.teacher = std::make_unique<control::Integrator>(0.8);
+  for (int k = 0; k < c.warmup_episodes + 1; ++k) {
+    const EpisodeLog row = learner.train_episode();
+    const bool warm = k + 1 >= c.warmup_episodes;
+    EXPECT_EQ(row.eval_rms_lambda_d >= 0.0, warm) << k;
+    EXPECT_EQ(learner.actor_learned(), warm) << k;
+  }
+  EXPECT_EQ(learner.counters.dagger_steps, 2 * c.train_steps_per_episode);
+  EXPECT_EQ(learner.counters.train_steps, 0);
+}
+
 TEST(Rdpg, APredictiveTeacherMustBeHandedIn) {
   auto c = small();
   c.teacher = Teacher::kPredictive;

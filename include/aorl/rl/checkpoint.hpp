@@ -10,7 +10,8 @@
 // with twin critics); the optimizers "actor_optimizer", "critic_optimizer" (and "twin_optimizer"; Adam moments and
 // step counts); the replay buffer under "replay/"; the random
 // states "rng.exploration", "rng.replay" (std::mt19937_64 text form) and "rng.torch" (torch's CPU generator); the
-// counters "counters" [episode, iterations, train_steps, pretrained] and "counters.wall_s"; and the log as CSV text
+// counters "counters" [episode, iterations, train_steps, pretrained, best_since_episode, learning_pending,
+// dagger_steps] and "counters.wall_s"; and the log as CSV text
 // "log". A policy holds the module "actor" only.
 // Files are written to a temporary name and renamed, so an interrupted write never replaces a good file. Reading a
 // truncated file, another kind, another version or another architecture is an aorl::Error naming the file.

@@ -332,14 +332,15 @@ struct Rollout {
 struct RdpgCounters {
   std::int64_t episode = 0;      ///< Episodes collected (the next episode's index).
   std::int64_t iterations = 0;   ///< Environment frames collected.
-  std::int64_t train_steps = 0;  ///< Training steps done.
-  bool pretrained = false;       ///< The actor pre-training has run.
+  std::int64_t train_steps = 0;  ///< Training (RL) steps done.
+  bool pretrained = false;       ///< The actor pre-training has run (or the actor started from init_policy).
   /// The last collected episode's learning (pre-training, training steps, evaluation) is still to do: training was
-  /// stopped during that pre-training. Its row is the log's last, not yet in train_log.csv.
+  /// stopped during that pre-training or DAgger round. Its row is the log's last, not yet in train_log.csv.
   bool learning_pending = false;
   double wall_s = 0.0;           ///< Training wall time so far.
   /// policy_best is the best evaluation from this episode on (TrainOptions::environment_changed); 0 = all.
   std::int64_t best_since_episode = 0;
+  std::int64_t dagger_steps = 0;  ///< Supervised steps of the DAgger rounds done.
 };
 
 /// The learner. Its parts are public so that tests, the benchmark and the checkpoint code can reach them; the
@@ -436,6 +437,10 @@ class Rdpg {
   /// restoration; see checkpoint.hpp for the format.
   void save_checkpoint(const std::filesystem::path& file) const;
   void load_checkpoint(const std::filesystem::path& file);
+
+  /// Whether the actor has learned anything yet (pre-training, init_policy, RL or DAgger steps): before, it is its
+  /// random initialization, which is neither evaluated nor written as a policy.
+  bool actor_learned() const;
 
   /// Writes the actor as a policy directory (policy.pt + rdpg.toml), loadable by RlPolicy.
   void save_policy(const std::filesystem::path& dir) const;
