@@ -678,14 +678,21 @@ TEST(Rdpg, DaggerLabelsEveryFrameWithTheTeachersCommandOnThePolicysTrajectory) {
   EXPECT_TRUE(plain.collect(7, 0.05, true).episode.labels.empty());
 }
 
-// After the pre-training, dagger follows each episode the policy collected with supervised steps toward the
-// teacher's labels: the actor ends up commanding as the teacher would on its own trajectory, and the critic is not
-// trained.
-TEST(Rdpg, DaggerFitsTheTeacherOnThePolicysOwnEpisodesAndLeavesTheCritic) {
+// DAgger on the toy loop, the predictive teacher's episodes over the whole warm-up (the tests hand in an integrator
+// as the teacher).
+RdpgConfig dagger_config() {
   auto c = pretraining_config(0.3);
   c.teacher = Teacher::kPredictive;
   c.dagger = true;
   c.integrator_episodes = c.warmup_episodes;
+  return c;
+}
+
+// After the pre-training, dagger follows each episode the policy collected with supervised steps toward the
+// teacher's labels: the actor ends up commanding as the teacher would on its own trajectory, and the critic is not
+// trained.
+TEST(Rdpg, DaggerFitsTheTeacherOnThePolicysOwnEpisodesAndLeavesTheCritic) {
+  auto c = dagger_config();
   c.pretrain_steps = 200;
   c.pretrain_lr = 3e-3;
   c.train_steps_per_episode = 150;
@@ -715,13 +722,9 @@ TEST(Rdpg, DaggerFitsTheTeacherOnThePolicysOwnEpisodesAndLeavesTheCritic) {
   EXPECT_LT(squared / n, 0.05 * variance) << squared / n << " " << variance;
 }
 
-// dagger_lr: 0 runs the rounds at pretrain_lr; another rate changes them, and only them (the pre-training is the
-// same).
+// dagger_lr: 0 runs the rounds at pretrain_lr; another rate changes them.
 TEST(Rdpg, TheDaggerRoundsRunAtDaggerLr) {
-  auto c = pretraining_config(0.3);
-  c.teacher = Teacher::kPredictive;
-  c.dagger = true;
-  c.integrator_episodes = c.warmup_episodes;
+  auto c = dagger_config();
   c.pretrain_steps = 20;
   c.train_steps_per_episode = 10;
   auto rounds = [&c](double dagger_lr) {
@@ -745,10 +748,7 @@ TEST(Rdpg, TheDaggerRoundsRunAtDaggerLr) {
 
 // Without a pre-training the actor learns in the DAgger rounds only: evaluated from the first round on, not before.
 TEST(Rdpg, ADaggerActorWithoutPreTrainingIsEvaluatedAfterItsFirstRound) {
-  auto c = pretraining_config(0.3);
-  c.teacher = Teacher::kPredictive;
-  c.dagger = true;
-  c.integrator_episodes = c.warmup_episodes;
+  auto c = dagger_config();
   c.pretrain_steps = 0;
   c.train_steps_per_episode = 5;
   c.eval_every = 1;
