@@ -62,6 +62,22 @@ void BM_Sample(benchmark::State& state) {
 }
 BENCHMARK(BM_Sample)->Unit(benchmark::kMillisecond);
 
+// Sampling from long episodes with long-memory inputs (the power-law imitation runs: 5000-frame episodes, command
+// integral, averages over 10, 100 and 1000 frames, 100 frames of burn-in), 10 episodes in the buffer.
+void BM_SampleLongEpisodesMemory(benchmark::State& state) {
+  auto params = paper_like_environment();
+  params.episode_length = 5000;
+  aorl::rl::ToyEnvironment env(params);
+  auto c = aorl::rl::RdpgConfig::paper();
+  c.command_integral = true;
+  c.input_memory = {10, 100, 1000};
+  c.burn_in = 100;
+  aorl::rl::Rdpg learner(c, env);
+  for (int k = 0; k < 10; ++k) learner.replay.add(learner.collect(static_cast<std::uint64_t>(k), 0.3, true).episode);
+  for (auto _ : state) benchmark::DoNotOptimize(learner.sample());
+}
+BENCHMARK(BM_SampleLongEpisodesMemory)->Unit(benchmark::kMillisecond);
+
 void BM_WindowStatesBurnIn(benchmark::State& state) {
   Fixture f(InitialState::kBurnIn);
   auto batch = f.learner.sample();

@@ -94,8 +94,39 @@ void ReplayBuffer::add(Episode episode) {
   if (!episodes_.empty() && stored_lstm_size(episodes_.front()) != lstm) {
     fail("replay episodes must all have stored LSTM states of the same size, or none");
   }
+  if (rows_span_the_episode()) {
+    std::vector<float> rows;
+    build_rows(episode, 0, episode.length, rows);
+    rows_.push_back(std::move(rows));
+  }
   episodes_.push_back(std::move(episode));
-  while (episodes_.size() > capacity_) episodes_.pop_front();
+  while (episodes_.size() > capacity_) {
+    episodes_.pop_front();
+    if (!rows_.empty()) rows_.pop_front();
+  }
+}
+
+bool ReplayBuffer::rows_span_the_episode() const {
+  return network_.command_integral || !network_.input_memory.empty();
+}
+
+void ReplayBuffer::build_rows(const Episode& e, std::int64_t first, std::int64_t last,
+                              std::vector<float>& rows) const {
+  const auto O = network_.observation_size;
+  const auto A = network_.action_size;
+  const auto F = network_.input_size();
+  rows.assign(static_cast<std::size_t>((last - first + 1) * F), 0.0F);
+  CommandHistory history(network_);
+  InputMemory memory(network_);
+  std::vector<float> x(static_cast<std::size_t>(F));
+  const auto from = rows_span_the_episode() ? 0 : std::max<std::int64_t>(0, first - network_.command_history);
+  for (auto t = from; t <= last; ++t) {
+    std::copy_n(e.observations.data() + t * O, O, x.data());
+    history.write(x.data() + O);
+    memory.apply(x.data());
+    if (t >= first) std::copy(x.begin(), x.end(), rows.begin() + (t - first) * F);
+    if (t < e.length) history.push(e.actions.data() + t * A);
+  }
 }
 
 std::int64_t ReplayBuffer::transitions() const {
@@ -136,7 +167,6 @@ SequenceBatch ReplayBuffer::sample(std::int64_t batch_size, std::int64_t length,
 SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, std::int64_t length,
                                        std::int64_t burn_in, const torch::Device& device) const {
   const auto N = static_cast<std::int64_t>(windows.size());
-  const auto O = network_.observation_size;
   const auto A = network_.action_size;
   const auto F = network_.input_size();
   const bool stored = has_stored_states();
@@ -166,6 +196,7 @@ SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, st
   float* burn = b.burn_in.data_ptr<float>();
   float* keep = b.burn_in_keep.data_ptr<float>();
 
+  std::vector<float> window_rows;
   for (std::int64_t n = 0; n < N; ++n) {
     const auto& w = windows[static_cast<std::size_t>(n)];
     if (w.episode >= episodes_.size()) fail("window episode {} out of range ({})", w.episode, episodes_.size());
@@ -175,24 +206,12 @@ SequenceBatch ReplayBuffer::make_batch(const std::vector<WindowRef>& windows, st
     if (s < 0 || s >= T) fail("window start {} out of range for an episode of {} transitions", s, T);
 
     // The rows x_t = (o_t, a_{t-1}, ..., a_{t-k}[, u_{t-1}][, the averages]) of the frames the window and its burn-in
-    // read, first <= t <= last, built frame by frame as an acting controller builds them (so in the same float
-    // order): from the episode start when a row depends on every earlier frame, else from k frames before `first`.
-    const auto first = std::max<std::int64_t>(0, s - burn_in);
+    // read, first <= t <= last: the episode's cached rows, or built here from k frames before `first`.
+    const bool cached = !rows_.empty();
+    const auto first = cached ? 0 : std::max<std::int64_t>(0, s - burn_in);
     const auto last = std::min(T, s + length);
-    std::vector<float> rows(static_cast<std::size_t>((last - first + 1) * F));
-    {
-      CommandHistory history(network_);
-      InputMemory memory(network_);
-      const bool whole = network_.command_integral || !network_.input_memory.empty();
-      std::vector<float> x(static_cast<std::size_t>(F));
-      for (auto t = whole ? 0 : std::max<std::int64_t>(0, first - network_.command_history); t <= last; ++t) {
-        std::copy_n(e.observations.data() + t * O, O, x.data());
-        history.write(x.data() + O);
-        memory.apply(x.data());
-        if (t >= first) std::copy(x.begin(), x.end(), rows.begin() + (t - first) * F);
-        if (t < T) history.push(e.actions.data() + t * A);
-      }
-    }
+    if (!cached) build_rows(e, first, last, window_rows);
+    const std::vector<float>& rows = cached ? rows_[w.episode] : window_rows;
     // Row x_t into `dst` ([F] floats), first <= t <= last.
     auto put_input = [&](std::int64_t t, float* dst) {
       std::copy_n(rows.begin() + (t - first) * F, F, dst);
@@ -363,6 +382,14 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::stri
     episodes.push_back(std::move(e));
   }
   episodes_ = std::move(episodes);
+  rows_.clear();
+  if (rows_span_the_episode()) {
+    for (const auto& e : episodes_) {
+      std::vector<float> rows;
+      build_rows(e, 0, e.length, rows);
+      rows_.push_back(std::move(rows));
+    }
+  }
 }
 
 }  // namespace aorl::rl

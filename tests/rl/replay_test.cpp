@@ -245,14 +245,15 @@ TEST(ReplayBuffer, RejectsInconsistentEpisodes) {
   EXPECT_THROW(other.add(make_episode(0, 5)), Error);
 }
 
-// `buffer` saved under "r/" and loaded into a new buffer of sizes (2, 1, 4); `in` keeps the archive read.
-ReplayBuffer round_trip(const ReplayBuffer& buffer, torch::serialize::InputArchive& in) {
+// `buffer` saved under "r/" and loaded into `copy` (by default an empty buffer of sizes (2, 1, 4)); `in` keeps the
+// archive read.
+ReplayBuffer round_trip(const ReplayBuffer& buffer, torch::serialize::InputArchive& in,
+                        ReplayBuffer copy = ReplayBuffer(2, 1, 4)) {
   torch::serialize::OutputArchive out;
   buffer.save(out, "r/");
   std::stringstream stream;
   out.save_to(stream);
   in.load_from(stream);
-  ReplayBuffer copy(2, 1, 4);
   copy.load(in, "r/");
   return copy;
 }
@@ -274,6 +275,24 @@ TEST(ReplayBuffer, SaveLoadRoundTrip) {
   }
   ReplayBuffer wrong(3, 1, 4);
   EXPECT_THROW(wrong.load(in, "r/"), Error);
+}
+
+// With rows that span the episode (here the command integral) the buffer keeps each episode's rows: they follow
+// their episode when the oldest is dropped and when the buffer is saved and loaded.
+TEST(ReplayBuffer, RowsOfWholeEpisodesFollowTheirEpisodes) {
+  ReplayBuffer buffer(2, 1, 2, 1, /*command_integral=*/true);
+  for (int e = 0; e < 3; ++e) buffer.add(make_episode(e, 8 + e));
+  ReplayBuffer expected(2, 1, 2, 1, /*command_integral=*/true);
+  for (int e = 1; e < 3; ++e) expected.add(make_episode(e, 8 + e));
+  const std::vector<WindowRef> windows{{0, 4}, {1, 7}, {1, 0}};
+  const auto batch = buffer.make_batch(windows, 3, 2);
+  EXPECT_TRUE(torch::equal(batch.inputs, expected.make_batch(windows, 3, 2).inputs));
+  EXPECT_EQ(batch.inputs[0][1][3].item<float>(), 2000.0F * 7 + 7 * 6 / 2);  // episode 2's sum at frame 7
+  torch::serialize::InputArchive in;
+  const ReplayBuffer copy = round_trip(buffer, in, ReplayBuffer(2, 1, 2, 1, /*command_integral=*/true));
+  const auto loaded = copy.make_batch(windows, 3, 2);
+  EXPECT_TRUE(torch::equal(loaded.inputs, batch.inputs));
+  EXPECT_TRUE(torch::equal(loaded.burn_in, batch.burn_in));
 }
 
 // The teacher's labels (RdpgConfig::dagger): in the batches where an episode has them (its commands elsewhere), kept

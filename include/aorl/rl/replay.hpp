@@ -108,9 +108,20 @@ class ReplayBuffer {
   void load(torch::serialize::InputArchive& archive, const std::string& prefix);
 
  private:
+  // Whether a row x_t depends on every earlier frame of its episode (command integral, input memory).
+  bool rows_span_the_episode() const;
+  // The rows x_0 .. x_T of `e` (T + 1 rows of NetworkConfig::input_size() floats), built frame by frame from the
+  // episode start as an acting controller builds them (so in the same float order), or only the frames
+  // first - command_history .. last when a row depends on the last command_history commands alone; `rows` then holds
+  // the rows first .. last.
+  void build_rows(const Episode& e, std::int64_t first, std::int64_t last, std::vector<float>& rows) const;
+
   NetworkConfig network_;  // the sizes and the layout of the inputs
   std::size_t capacity_;
   std::deque<Episode> episodes_;
+  // With rows_span_the_episode(), each episode's rows x_0 .. x_T, built once as it enters the buffer (else a window
+  // late in a 5000-frame episode rebuilt 5000 rows: 3.7 ms a batch, rl_step_bench); empty otherwise.
+  std::deque<std::vector<float>> rows_;
 };
 
 }  // namespace aorl::rl
