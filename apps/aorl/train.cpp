@@ -255,6 +255,10 @@ void add_train(CLI::App& app) {
                                    : std::string{};
       const std::string supervised =
           row.supervised_frames > 0 ? fmt::format(" ({} frames by the integrator)", row.supervised_frames) : "";
+      // Whose episode it was (the teacher's, before the policy collects) and, with dagger, the round's fit.
+      const std::string collector = row.collector != "policy" ? fmt::format(" (teacher: {})", row.collector) : "";
+      const std::string dagger =
+          config.dagger && row.actor_loss > 0.0 ? fmt::format(", DAgger MSE {:.3g} rad^2", row.actor_loss) : "";
       // bc_weight's term: how far the actor is from its target, the integrator or the initial actor (relative mean
       // square, train_log's bc_distance).
       const std::string cloning =
@@ -263,10 +267,10 @@ void add_train(CLI::App& app) {
                             config.bc_target == rl::BcTarget::kIntegrator ? "integrator" : "initial actor",
                             row.bc_distance)
               : "";
-      std::printf("episode %lld/%lld, %lld frames, %.0f s: rms %.4f lambda/D%s%s%s\n",
+      std::printf("episode %lld/%lld, %lld frames, %.0f s: rms %.4f lambda/D%s%s%s%s%s\n",
                   static_cast<long long>(row.episode + 1), static_cast<long long>(config.episodes),
-                  static_cast<long long>(row.iterations), row.wall_s, row.rms_lambda_d, supervised.c_str(),
-                  cloning.c_str(), eval.c_str());
+                  static_cast<long long>(row.iterations), row.wall_s, row.rms_lambda_d, collector.c_str(),
+                  supervised.c_str(), cloning.c_str(), dagger.c_str(), eval.c_str());
       std::fflush(stdout);
     };
     const double budget = options->time_budget;

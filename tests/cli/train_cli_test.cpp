@@ -299,6 +299,9 @@ TEST(TrainCli, DaggerWithTheInputMemoryTrainsAndExports) {
                           "--rdpg integrator_episodes=1 --rdpg dagger=true --rdpg 'input_memory=[10,100]' "
                           "--rdpg command_integral=true");
   ASSERT_EQ(r.status, 0) << r.output;
+  // The progress lines say whose episode it was and the round's supervised MSE.
+  EXPECT_NE(r.output.find("episode 1/3, 100 frames"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("lambda/D (teacher: predictive), DAgger MSE "), std::string::npos) << r.output;
   const std::vector<std::string> lines = log_lines_without_wall_time(out);
   ASSERT_EQ(lines.size(), 4u);
   for (std::size_t i = 1; i < lines.size(); ++i) {
