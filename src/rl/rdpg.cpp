@@ -909,12 +909,14 @@ bool Rdpg::actor_learned() const {
 }
 
 bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
-  if (!supervised_steps(config.pretrain_steps, config.pretrain_lr, "pre-training", stop_requested)) return false;
+  const auto mse = supervised_steps(config.pretrain_steps, config.pretrain_lr, "pre-training", stop_requested);
+  if (!mse) return false;
   set_reference_actor();
   counters.pretrained = true;
   const std::string whom = teacher ? fmt::format("the {} controller", teacher->name())
                                    : fmt::format("the integrator (g = {:.3g})", config.integrator_gain);
-  spdlog::info("rdpg: actor pre-trained to {} in {} steps", whom, config.pretrain_steps);
+  spdlog::info("rdpg: actor pre-trained to {} in {} steps, mean MSE over them {:.3g} rad^2", whom,
+               config.pretrain_steps, *mse);
   return true;
 }
 
