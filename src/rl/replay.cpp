@@ -94,16 +94,19 @@ void ReplayBuffer::add(Episode episode) {
   if (!episodes_.empty() && stored_lstm_size(episodes_.front()) != lstm) {
     fail("replay episodes must all have stored LSTM states of the same size, or none");
   }
-  if (rows_span_the_episode()) {
-    std::vector<float> rows;
-    build_rows(episode, 0, episode.length, rows);
-    rows_.push_back(std::move(rows));
-  }
+  cache_rows(episode);
   episodes_.push_back(std::move(episode));
   while (episodes_.size() > capacity_) {
     episodes_.pop_front();
     if (!rows_.empty()) rows_.pop_front();
   }
+}
+
+void ReplayBuffer::cache_rows(const Episode& e) {
+  if (!rows_span_the_episode()) return;
+  std::vector<float> rows;
+  build_rows(e, 0, e.length, rows);
+  rows_.push_back(std::move(rows));
 }
 
 bool ReplayBuffer::rows_span_the_episode() const {
@@ -383,13 +386,7 @@ void ReplayBuffer::load(torch::serialize::InputArchive& archive, const std::stri
   }
   episodes_ = std::move(episodes);
   rows_.clear();
-  if (rows_span_the_episode()) {
-    for (const auto& e : episodes_) {
-      std::vector<float> rows;
-      build_rows(e, 0, e.length, rows);
-      rows_.push_back(std::move(rows));
-    }
-  }
+  for (const auto& e : episodes_) cache_rows(e);
 }
 
 }  // namespace aorl::rl

@@ -115,6 +115,8 @@ class ReplayBuffer {
   // first - command_history .. last when a row depends on the last command_history commands alone; `rows` then holds
   // the rows first .. last.
   void build_rows(const Episode& e, std::int64_t first, std::int64_t last, std::vector<float>& rows) const;
+  // Appends the rows of `e` to rows_ when rows_span_the_episode() (add and load, so that rows_ follows episodes_).
+  void cache_rows(const Episode& e);
 
   NetworkConfig network_;  // the sizes and the layout of the inputs
   std::size_t capacity_;
