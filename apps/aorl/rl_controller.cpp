@@ -91,7 +91,7 @@ RlController load_rl_controller(const std::string& policy, const std::string& ru
   } else if (runtime == "torch") {
 #ifdef AORL_HAVE_TORCH
     auto loaded = std::make_unique<rl::RlPolicy>(rl::RlPolicy::load(policy));
-    observations = static_cast<std::size_t>(loaded->network().observation_size);
+    observations = static_cast<std::size_t>(loaded->observation_size());
     actions = static_cast<std::size_t>(loaded->network().action_size);
     out.controller = std::move(loaded);
     out.source = (fs::is_directory(policy) ? fs::path(policy) / kTorchFile : fs::path(policy)).string();

@@ -23,6 +23,7 @@
 #include "aorl/control/predictive.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/lab/bench_env.hpp"
+#include "aorl/loop/residual_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/rdpg.hpp"
 #include "commands.hpp"
@@ -212,7 +213,7 @@ void add_train(CLI::App& app) {
         recorded_gain_search(environment, scenario, options->tune_seconds, config.seed, gain_record,
                              train.resumes() ? gain_record : std::filesystem::path{});
     if (!gain_given) config.integrator_gain = search.gain;
-    rl::Rdpg learner(config, env);
+    std::unique_ptr<control::Controller> teacher;
     if (config.teacher == rl::Teacher::kPredictive) {
       // Fitted as `aorl simulate --controller predictive` fits it: on the simulated scenario, another seed.
       if (environment.bench) {
@@ -225,13 +226,28 @@ void add_train(CLI::App& app) {
       control::PredictorOptions predictor_options;
       predictor_options.history_frames = static_cast<int>(config.teacher_history);
       predictor_options.startup = config.teacher_startup;
-      learner.teacher = std::make_unique<control::PredictiveController>(
+      teacher = std::make_unique<control::PredictiveController>(
           control::fit_predictive(scenario, id_seconds, id_seed, predictor_options));
       progress_done();
       std::printf("teacher: predictive controller (%lld frames of past%s) fitted on %.0f s (seed %llu)\n",
                   static_cast<long long>(config.teacher_history), config.teacher_startup ? ", startup predictors" : "",
                   id_seconds, static_cast<unsigned long long>(id_seed));
     }
+    // Residual control: the learner's environment is the loop with the teacher (or the integrator) in it, and the
+    // actor learns the correction to add to its command.
+    std::unique_ptr<control::Controller> base;
+    std::optional<loop::ResidualEnvironment> residual_env;
+    if (config.residual) {
+      base = teacher ? std::move(teacher) : std::make_unique<control::Integrator>(config.integrator_gain);
+      residual_env.emplace(env, *base);
+      const std::string whom = config.teacher == rl::Teacher::kPredictive
+                                   ? std::string("the predictive controller")
+                                   : fmt::format("the integrator (g={:.3f})", config.integrator_gain);
+      std::printf("residual: the actor corrects %s; it starts at a zero correction\n", whom.c_str());
+    }
+    rl::Rdpg learner(config, residual_env ? static_cast<loop::Environment&>(*residual_env) : env);
+    learner.teacher = std::move(teacher);
+    learner.base = base.get();
     // A bad init_policy fails here, before the baseline episodes; a resumed run takes the actor from its checkpoint.
     if (!config.init_policy.empty() && !train.resumes()) learner.start_from_policy(config.init_policy);
     control::Integrator integrator(search.gain);
@@ -332,6 +348,7 @@ void add_train(CLI::App& app) {
         {"wall_s", learner.counters.wall_s},
         {"wall_ms_per_train_step_incl_collection", ms_per_step},
         {"preset", options->preset},
+        {"residual_base", base ? base->name() : std::string{}},
         {"scenario", scenario.name},
         {"eval_episodes", config.eval_episodes},
         {"policy", untrained ? std::string{} : (dir / "policy").string()},

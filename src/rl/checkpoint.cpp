@@ -10,6 +10,7 @@
 #include <fmt/ranges.h>
 #include <toml++/toml.h>
 
+#include "aorl/control/serialize.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/rl/rdpg.hpp"
 
@@ -387,6 +388,10 @@ void Rdpg::save_policy(const std::filesystem::path& dir) const {
   torch::serialize::OutputArchive sub;
   actor->save(sub);
   archive.write("actor", sub);
+  if (config.residual) {
+    if (base == nullptr) fail("rdpg.residual: no base controller to write with the policy {}", dir.string());
+    archive.write(kPolicyBaseKey, c10::IValue(control::controller_to_json(*base).dump()));
+  }
   save_archive(archive, dir / kPolicyFile);
   std::ofstream(dir / "rdpg.toml") << config.to_toml();
 }

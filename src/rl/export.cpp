@@ -80,6 +80,11 @@ rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
 
 rt::Model runtime_model_of_policy(const std::filesystem::path& policy) {
   RlPolicy loaded = RlPolicy::load(policy);
+  if (loaded.base() != nullptr) {
+    fail("{}: a residual policy (the actor corrects a {} controller): the real-time runtime runs an actor alone, "
+         "so it is not exported; run it with --runtime torch",
+         policy_file(policy).string(), loaded.base()->name());
+  }
   return to_runtime_model(loaded.actor(), "exported from " + std::filesystem::absolute(policy_file(policy)).string());
 }
 

@@ -2,19 +2,34 @@
 
 #include <cmath>
 
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "aorl/control/serialize.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/rl/checkpoint.hpp"
 #include "aorl/rl/rdpg.hpp"
 
 namespace aorl::rl {
 
-RlPolicy::RlPolicy(Actor actor, std::string name)
+RlPolicy::RlPolicy(Actor actor, std::string name, std::unique_ptr<control::Controller> base)
     : actor_(std::move(actor)),
       name_(std::move(name)),
+      base_(std::move(base)),
       history_(actor_->config()),
       memory_(actor_->config()) {
+  const auto A = static_cast<Eigen::Index>(actor_->config().action_size);
+  if (base_ && actor_->config().observation_size <= A) {
+    fail("a residual policy's actor reads {} observations: fewer than the base's {} commands and an observation",
+         actor_->config().observation_size, A);
+  }
+  base_command_ = last_base_command_ = correction_ = Eigen::VectorXd::Zero(A);
   input_ = torch::zeros({1, actor_->config().input_size()}, torch::kFloat32);
   reset();
+}
+
+std::int64_t RlPolicy::observation_size() const {
+  return actor_->config().observation_size - (base_ ? actor_->config().action_size : 0);
 }
 
 RlPolicy RlPolicy::load(const std::filesystem::path& path, const torch::Device& device) {
@@ -27,7 +42,20 @@ RlPolicy RlPolicy::load(const std::filesystem::path& path, const torch::Device& 
   load_module(archive, "actor", *actor, file);
   actor->to(device);
   actor->eval();
-  return RlPolicy(actor);
+  std::unique_ptr<control::Controller> base;
+  c10::IValue base_json;
+  if (archive.try_read(kPolicyBaseKey, base_json)) {
+    const std::string where = fmt::format("{} ({})", file.string(), kPolicyBaseKey);
+    if (!base_json.isString()) fail("{}: not JSON text", where);
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(base_json.toStringRef());
+    } catch (const nlohmann::json::exception& e) {
+      fail("{}: {}", where, e.what());
+    }
+    base = control::controller_from_json(j, where);
+  }
+  return RlPolicy(actor, "rdpg", std::move(base));
 }
 
 void RlPolicy::reset() {
@@ -35,6 +63,8 @@ void RlPolicy::reset() {
   state_ = actor_->lstm->zero_state(1);
   history_.clear();
   memory_.clear();
+  if (base_) base_->reset();
+  last_base_command_.setZero();
 }
 
 void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
@@ -43,13 +73,25 @@ void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
   const auto O = actor_->config().observation_size;
   const auto A = actor_->config().action_size;
   float* in = input_.data_ptr<float>();
-  for (std::int64_t i = 0; i < O; ++i) in[i] = static_cast<float>(observation[i]);
-  history_.push(previous_action);
+  if (base_) {
+    // (o_t, b_t) and the correction applied last frame, as loop::ResidualEnvironment gives them.
+    base_->act(observation, previous_action, base_command_);
+    correction_ = previous_action - last_base_command_;
+    last_base_command_ = base_command_;
+    const auto own = O - A;
+    for (std::int64_t i = 0; i < own; ++i) in[i] = static_cast<float>(observation[i]);
+    for (std::int64_t i = 0; i < A; ++i) in[own + i] = static_cast<float>(base_command_[i]);
+    history_.push(correction_);
+  } else {
+    for (std::int64_t i = 0; i < O; ++i) in[i] = static_cast<float>(observation[i]);
+    history_.push(previous_action);
+  }
   history_.write(in + O);
   memory_.apply(in);
   auto out = actor_->step(input_.to(state_.h.device()), state_).to(torch::kCPU);
   const float* p = out.data_ptr<float>();
   for (std::int64_t i = 0; i < A; ++i) action[i] = p[i];
+  if (base_) action += base_command_;
 }
 
 EvaluationRms evaluate(loop::Environment& env, control::Controller& controller, const std::vector<std::uint64_t>& seeds,

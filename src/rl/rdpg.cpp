@@ -182,8 +182,25 @@ void RdpgConfig::validate() const {
     if (teacher == Teacher::kIntegrator) fail("rdpg.dagger needs a teacher to label the episodes: rdpg.teacher");
     if (bc_weight > 0.0) fail("rdpg.dagger replaces RL by supervised steps: rdpg.bc_weight must be 0");
   }
-  if (bc_weight > 0.0 && bc_target == BcTarget::kInitialActor && pretrain_steps == 0 && init_policy.empty()) {
-    fail("rdpg.bc_target = \"initial_actor\" needs an actor to start from: pretrain_steps > 0 or init_policy");
+  if (residual) {
+    // The base controller (the teacher) is in the loop from the first frame: nothing to collect or fit it on. Every
+    // key in the way is named at once (the stabilised preset's integrator pre-training sets two of them).
+    std::vector<std::string> keys;
+    if (integrator_episodes > 0) keys.push_back("rdpg.integrator_episodes = 0");
+    if (pretrain_steps > 0) keys.push_back("rdpg.pretrain_steps = 0");
+    if (dagger) keys.push_back("rdpg.dagger = false");
+    if (bc_weight > 0.0 && bc_target == BcTarget::kIntegrator) {
+      keys.push_back("rdpg.bc_target = \"initial_actor\" (the zero correction) or rdpg.bc_weight = 0");
+    }
+    if (supervise_lambda_d > 0.0) keys.push_back("rdpg.supervise_lambda_d = 0");
+    if (!keys.empty()) {
+      fail("rdpg.residual = true starts the actor as the base controller (the teacher) and corrects it: set {}",
+           fmt::format("{}", fmt::join(keys, ", ")));
+    }
+  }
+  if (bc_weight > 0.0 && bc_target == BcTarget::kInitialActor && pretrain_steps == 0 && init_policy.empty() &&
+      !residual) {
+    fail("rdpg.bc_target = \"initial_actor\" needs an actor to start from: pretrain_steps > 0, init_policy or residual");
   }
   at_least("critic_warmup_steps", critic_warmup_steps, 0);
   non_negative("supervise_lambda_d", supervise_lambda_d, "off");
@@ -294,6 +311,7 @@ std::string RdpgConfig::to_toml() const {
   d("teacher_id_seconds", teacher_id_seconds);
   b("dagger", dagger);
   d("dagger_lr", dagger_lr);
+  b("residual", residual);
   i("critic_warmup_steps", critic_warmup_steps);
   d("supervise_lambda_d", supervise_lambda_d);
   i("supervise_frames", supervise_frames);
@@ -398,6 +416,7 @@ const std::map<std::string, Setter>& setters() {
       {"teacher_id_seconds", real(&RdpgConfig::teacher_id_seconds)},
       {"dagger", boolean(&RdpgConfig::dagger)},
       {"dagger_lr", real(&RdpgConfig::dagger_lr)},
+      {"residual", boolean(&RdpgConfig::residual)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
       {"supervise_lambda_d", real(&RdpgConfig::supervise_lambda_d)},
       {"supervise_frames", integer(&RdpgConfig::supervise_frames)},
@@ -615,6 +634,12 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
     twin = Critic(network);  // drawn after the others, so that the first critic is the same with and without it
     target_twin = Critic(network);
   }
+  if (config.residual) {
+    // A zero correction: the policy starts as the base controller.
+    torch::NoGradGuard no_grad;
+    actor->out->weight.zero_();
+    actor->out->bias.zero_();
+  }
   hard_update(*target_actor, *actor);
   hard_update(*target_critic, *critic);
   if (twin) hard_update(*target_twin, *twin);
@@ -625,6 +650,7 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
     targets.push_back(target_twin.get());
   }
   for (torch::nn::Module* m : modules) m->to(device);
+  if (config.residual) set_reference_actor();  // bc_target = "initial_actor": the zero correction
   for (torch::nn::Module* m : targets) {
     for (auto& p : m->parameters()) p.set_requires_grad(false);
   }
@@ -905,7 +931,8 @@ std::optional<double> Rdpg::supervised_steps(std::int64_t steps, double lr, cons
 }
 
 bool Rdpg::actor_learned() const {
-  return counters.pretrained || counters.train_steps > 0 || counters.dagger_steps > 0;
+  // A residual actor starts as the base controller: a policy worth evaluating and writing from the first frame.
+  return config.residual || counters.pretrained || counters.train_steps > 0 || counters.dagger_steps > 0;
 }
 
 bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {

@@ -320,6 +320,41 @@ TEST(TrainCli, DaggerWithTheInputMemoryTrainsAndExports) {
   fs::remove_all(out);
 }
 
+// Residual control end to end: the actor learns a correction of the predictive controller, the policy carries that
+// controller to aorl evaluate, and the real-time export refuses it.
+TEST(TrainCli, AResidualPolicyCorrectsItsBaseControllerAndEvaluatesWithIt) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path out = fs::temp_directory_path() / ("aorl_train_residual_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const std::string residual =
+      "--rdpg residual=true --rdpg teacher=predictive --rdpg teacher_history=16 --rdpg teacher_id_seconds=5 ";
+  // The stabilised preset's integrator pre-training has no place in a residual run: a clear error first.
+  const auto refused = run_aorl(joined(train_args(3, out)) + residual);
+  EXPECT_NE(refused.status, 0);
+  EXPECT_NE(refused.output.find("rdpg.residual = true starts the actor as the base controller (the teacher) and "
+                                "corrects it: set rdpg.integrator_episodes = 0, rdpg.pretrain_steps = 0"),
+            std::string::npos)
+      << refused.output;
+  const auto r = run_aorl(joined(train_args(3, out)) + residual +
+                          "--rdpg pretrain_steps=0 --rdpg integrator_episodes=0");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("residual: the actor corrects the predictive controller"), std::string::npos) << r.output;
+  const nlohmann::json summary = read_json(out / "summary.json");
+  EXPECT_EQ(summary.at("residual_base"), "predictive");
+  EXPECT_GT(summary.at("train_steps").get<int>(), 0);
+  const fs::path eval = out.string() + "_eval";
+  const auto evaluated = run_aorl("evaluate --scenario vibrations --policy " + (out / "policy").string() +
+                                  " --seconds 0.3 --tune-seconds 0.2 --no-report --out " + eval.string());
+  ASSERT_EQ(evaluated.status, 0) << evaluated.output;
+  EXPECT_GT(read_json(eval / "summary.json").at("rms_rl").get<double>(), 0.0);
+  const auto exported = run_aorl("export --policy " + (out / "policy").string());
+  EXPECT_NE(exported.status, 0);
+  EXPECT_NE(exported.output.find("a residual policy (the actor corrects a predictive controller)"), std::string::npos)
+      << exported.output;
+  fs::remove_all(out);
+  fs::remove_all(eval);
+}
+
 TEST(TrainCli, CriticCheckOfATrainingRun) {
   if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
   const fs::path out = fs::temp_directory_path() / ("aorl_train_critic_" + std::to_string(::getpid()));

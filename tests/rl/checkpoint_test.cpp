@@ -7,6 +7,9 @@
 
 #include "aorl/control/integrator.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/core/units.hpp"
+#include "aorl/loop/residual_env.hpp"
+#include "aorl/rl/export.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/rdpg.hpp"
 #include "aorl/rl/toy_environment.hpp"
@@ -605,6 +608,102 @@ TEST(Policy, LoadedPolicyActsLikeTheActor) {
   loaded.act(o, prev, a2);
   EXPECT_EQ(a1, a2);
   EXPECT_LE(a1.cwiseAbs().maxCoeff(), env.action_limit());
+}
+
+// A residual learner on the toy loop with an integrator as its base (small(), without teacher episodes and
+// pre-training), inputs with the command integral and one average.
+RdpgConfig residual_config(std::int64_t episodes) {
+  RdpgConfig c = small(episodes);
+  c.residual = true;
+  c.pretrain_steps = 0;
+  c.integrator_episodes = 0;
+  c.command_integral = true;
+  c.input_memory = {5};
+  return c;
+}
+
+TEST(Residual, TheActorStartsAsItsBaseController) {
+  ToyEnvironment inner(toy());
+  control::Integrator base(0.5);
+  loop::ResidualEnvironment env(inner, base);
+  Rdpg learner(residual_config(3), env);
+  learner.base = &base;
+  EXPECT_EQ(learner.network.observation_size, 4);  // o_t and the base's command
+  EXPECT_TRUE(learner.actor_learned());            // the base itself is a policy
+  control::Integrator alone(0.5);
+  EXPECT_EQ(learner.evaluation().rms, evaluate_rms(inner, alone, learner.eval_seeds()));
+  // Without exploration every correction is zero, and the base's command is in the observations.
+  const Episode e = learner.collect(3, 0.0, false).episode;
+  ASSERT_EQ(e.length, 40);
+  for (const float a : e.actions) EXPECT_EQ(a, 0.0F);
+  double largest = 0.0;
+  for (std::int64_t t = 0; t < e.length; ++t) {
+    const float* o = e.observations.data() + 4 * t;
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_FLOAT_EQ(o[2 + i], static_cast<float>(0.5 * units::kRadPerLambdaD * o[i])) << t;
+      largest = std::max(largest, std::abs(static_cast<double>(o[2 + i])));
+    }
+  }
+  EXPECT_GT(largest, 1e-3);
+}
+
+TEST(Residual, APolicyCarriesItsBaseAndActsAsInTraining) {
+  TempDir dir;
+  ToyEnvironment inner(toy());
+  control::Integrator base(0.5);
+  loop::ResidualEnvironment env(inner, base);
+  const RdpgConfig c = residual_config(4);
+  Rdpg learner(c, env);
+  learner.base = &base;
+  for (int k = 0; k < 4; ++k) learner.train_episode();
+  ASSERT_GT(learner.counters.train_steps, c.critic_warmup_steps);  // the actor has moved
+  const double trained = learner.evaluation().rms;
+  control::Integrator alone(0.5);
+  EXPECT_NE(trained, evaluate_rms(inner, alone, learner.eval_seeds()));
+  learner.save_policy(dir.path() / "p");
+  RlPolicy loaded = RlPolicy::load(dir.path() / "p");
+  ASSERT_NE(loaded.base(), nullptr);
+  EXPECT_EQ(loaded.base()->name(), "integrator");
+  EXPECT_EQ(loaded.observation_size(), 2);
+  // On the loop alone it adds the base's command to the correction as the residual environment did in training.
+  EXPECT_EQ(evaluate_rms(inner, loaded, learner.eval_seeds()), trained);
+  // The real-time runtime runs an actor alone: no export of a residual policy.
+  try {
+    runtime_model_of_policy(dir.path() / "p");
+    ADD_FAILURE() << "exported";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("residual policy"), std::string::npos) << e.what();
+  }
+  // A learner without its base cannot write a residual policy.
+  learner.base = nullptr;
+  EXPECT_THROW(learner.save_policy(dir.path() / "q"), Error);
+}
+
+TEST(Residual, TheConfigurationRefusesTeacherEpisodesPretrainingAndDagger) {
+  const auto message = [](RdpgConfig c) {
+    try {
+      c.validate();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("(valid)");
+  };
+  RdpgConfig c = residual_config(3);
+  EXPECT_EQ(message(c), "(valid)");
+  c.pretrain_steps = 10;
+  EXPECT_NE(message(c).find("set rdpg.pretrain_steps = 0"), std::string::npos) << message(c);
+  c = residual_config(3);
+  c.integrator_episodes = 2;
+  EXPECT_NE(message(c).find("set rdpg.integrator_episodes = 0"), std::string::npos) << message(c);
+  c = residual_config(3);
+  c.teacher = Teacher::kPredictive;
+  c.dagger = true;
+  EXPECT_NE(message(c).find("set rdpg.dagger = false"), std::string::npos) << message(c);
+  c = residual_config(3);
+  c.bc_weight = 0.1;
+  EXPECT_NE(message(c).find("initial_actor"), std::string::npos) << message(c);
+  c.bc_target = BcTarget::kInitialActor;  // the zero correction is the actor to stay near
+  EXPECT_EQ(message(c), "(valid)");
 }
 
 }  // namespace

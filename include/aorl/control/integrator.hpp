@@ -27,6 +27,7 @@ class Integrator final : public Controller {
 
   double gain() const { return gain_; }
   double leak() const { return leak_; }
+  std::size_t action_size() const { return static_cast<std::size_t>(integrated_.size()); }
 
  private:
   double gain_;

@@ -65,6 +65,7 @@ class PredictiveController final : public Controller {
            Eigen::Ref<Eigen::VectorXd> action) override;
 
   const std::vector<LinearPredictor>& predictors() const { return predictors_; }
+  int lag_frames() const { return lag_; }
 
  private:
   std::vector<LinearPredictor> predictors_;

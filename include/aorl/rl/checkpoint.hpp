@@ -12,7 +12,8 @@
 // states "rng.exploration", "rng.replay" (std::mt19937_64 text form) and "rng.torch" (torch's CPU generator); the
 // counters "counters" [episode, iterations, train_steps, pretrained, best_since_episode, learning_pending,
 // dagger_steps] and "counters.wall_s"; and the log as CSV text
-// "log". A policy holds the module "actor" only.
+// "log". A policy holds the module "actor", and a residual policy (RdpgConfig::residual) its base controller as JSON
+// text under "aorl.base".
 // Files are written to a temporary name and renamed, so an interrupted write never replaces a good file. Reading a
 // truncated file, another kind, another version or another architecture is an aorl::Error naming the file.
 
@@ -30,6 +31,8 @@ inline constexpr const char* kCheckpointKind = "rdpg-checkpoint";
 inline constexpr const char* kPolicyKind = "rl-policy";
 /// The file inside a policy directory.
 inline constexpr const char* kPolicyFile = "policy.pt";
+/// The key of a residual policy's base controller (control::controller_to_json, as JSON text).
+inline constexpr const char* kPolicyBaseKey = "aorl.base";
 
 /// The header of an aorl archive.
 struct ArchiveHeader {

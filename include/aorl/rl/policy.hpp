@@ -4,9 +4,13 @@
 // k > 1); reset() zeroes its memory and those commands. This LibTorch implementation
 // allocates small tensors on every call (about 20 us per step on one core); the torch-free runtime is the one for
 // real-time use.
+// A residual policy (RdpgConfig::residual) carries its base controller: act() returns the base's command b_t plus the
+// actor's correction, the actor reading (o_t, b_t) and the previous correction (the applied command minus b_{t-1}),
+// as loop::ResidualEnvironment hands them to the learner.
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -20,8 +24,9 @@ namespace aorl::rl {
 
 class RlPolicy final : public control::Controller {
  public:
-  /// Wraps `actor` (shared, not copied); acting runs on the actor's device.
-  explicit RlPolicy(Actor actor, std::string name = "rdpg");
+  /// Wraps `actor` (shared, not copied); acting runs on the actor's device. With a `base` the policy is residual: the
+  /// actor's observations are the environment's followed by the base's command.
+  explicit RlPolicy(Actor actor, std::string name = "rdpg", std::unique_ptr<control::Controller> base = nullptr);
 
   /// Loads a policy directory (dir/policy.pt) or a policy file onto `device`. Throws aorl::Error if the file is
   /// missing, truncated, of another kind or format version, or inconsistent with its declared architecture.
@@ -34,10 +39,18 @@ class RlPolicy final : public control::Controller {
 
   const NetworkConfig& network() const { return actor_->config(); }
   Actor& actor() { return actor_; }
+  /// The base controller of a residual policy, else null.
+  const control::Controller* base() const { return base_.get(); }
+  /// Observations the policy reads from its environment (the actor's, less the base's command of a residual policy).
+  std::int64_t observation_size() const;
 
  private:
   Actor actor_;
   std::string name_;
+  std::unique_ptr<control::Controller> base_;
+  Eigen::VectorXd base_command_;       // b_t
+  Eigen::VectorXd last_base_command_;  // b_{t-1}
+  Eigen::VectorXd correction_;         // the applied correction of the previous frame
   LstmState state_;
   CommandHistory history_;
   InputMemory memory_;

@@ -192,6 +192,13 @@ struct RdpgConfig {
   /// jumped about, at 1e-4 they rose steadily (benchmarks/RESULTS.md).
   double dagger_lr = 0.0;
   double effective_dagger_lr() const { return dagger_lr > 0.0 ? dagger_lr : pretrain_lr; }
+  /// Residual control (loop::ResidualEnvironment): the actor's action is a correction added to the command of a base
+  /// controller, the teacher (the integrator at integrator_gain, or the predictive controller), and its state holds
+  /// the base's command after o_t. The actor's output layer starts at zero, so that the policy starts as the base
+  /// itself and RL learns what to add to it. The caller wraps the environment and sets Rdpg::base; the policies
+  /// written carry the base (RlPolicy). Needs integrator_episodes = 0, pretrain_steps = 0 and dagger = false (the
+  /// base takes their place). false = the paper's (the actor's action is the command). Not in the paper.
+  bool residual = false;
   std::int64_t critic_warmup_steps = 0;  ///< Training steps that update only the critic before the actor learns.
   /// Supervised collection: while some |o_j| exceeds this (lambda/D) the integrator (integrator_gain) plus the
   /// exploration noise drives, until supervise_frames frames in range (control::RangeGuard); the policy still steps
@@ -457,6 +464,9 @@ class Rdpg {
   /// The teacher when it is not the integrator (config.teacher), set by the caller before training; null = the
   /// integrator a_t = g (pi/2) o_t. Not in checkpoints: a resumed run is handed it again.
   std::unique_ptr<control::Controller> teacher;
+  /// With config.residual: the base controller whose commands the actor corrects (that of the ResidualEnvironment
+  /// `env`), set by the caller and written with every policy. Not owned; not in checkpoints.
+  const control::Controller* base = nullptr;
   torch::Device device;
   RandomStreams streams;
 

@@ -1,0 +1,49 @@
+#pragma once
+// Residual control: an environment whose action is a correction added to a base controller's command, so that a
+// learner starts from the base (a zero correction is the base controller itself) and learns what to add to it.
+//
+// Frame t, with b_t the base's command for o_t (base.act(o_t, c_{t-1}), c the applied total commands):
+//   observation (o_t, b_t)   -> the learner's correction r_t -> the inner environment steps with c_t = b_t + r_t.
+// Step::applied is the applied correction, c_t - b_t (the total clipped by the inner environment, minus b_t); every
+// other field is the inner environment's. The base sees the applied totals, so a predictive base keeps track of the
+// corrector position the corrections moved. Rewards, residuals and episodes are those of the inner environment.
+
+#include "aorl/control/controller.hpp"
+#include "aorl/loop/environment.hpp"
+
+namespace aorl::loop {
+
+class ResidualEnvironment final : public Environment {
+ public:
+  /// Wraps `inner` and `base` (neither owned; both must outlive this). The base is reset with every episode.
+  ResidualEnvironment(Environment& inner, control::Controller& base);
+
+  /// The inner observation followed by the base's command: observation_size() = inner + action_size().
+  std::size_t observation_size() const override { return inner_.observation_size() + inner_.action_size(); }
+  std::size_t action_size() const override { return inner_.action_size(); }
+  double action_limit() const override { return inner_.action_limit(); }
+  std::size_t episode_length() const override { return inner_.episode_length(); }
+  double rate_hz() const override { return inner_.rate_hz(); }
+
+  const Eigen::VectorXd& reset(std::uint64_t seed) override;
+  const Step& step(const Eigen::Ref<const Eigen::VectorXd>& correction) override;
+  const Step& current() const override { return step_; }
+
+  Environment& inner() { return inner_; }
+  control::Controller& base() { return base_; }
+  /// b_t, the base's command for the current frame (action units).
+  const Eigen::VectorXd& base_command() const { return base_command_; }
+
+ private:
+  // Copies the inner step and appends b_t to its observation.
+  void take(const Step& inner_step);
+
+  Environment& inner_;
+  control::Controller& base_;
+  Step step_;
+  Eigen::VectorXd base_command_;  // b_t
+  Eigen::VectorXd total_;         // c_t = b_t + r_t
+  Eigen::VectorXd applied_;       // the applied c_t
+};
+
+}  // namespace aorl::loop
