@@ -16,14 +16,14 @@ RlPolicy::RlPolicy(Actor actor, std::string name, std::unique_ptr<control::Contr
     : actor_(std::move(actor)),
       name_(std::move(name)),
       base_(std::move(base)),
-      history_(actor_->config()),
-      memory_(actor_->config()) {
+      rows_(actor_->config()) {
   const auto A = static_cast<Eigen::Index>(actor_->config().action_size);
   if (base_ && actor_->config().observation_size <= A) {
     fail("a residual policy's actor reads {} observations: fewer than the base's {} commands and an observation",
          actor_->config().observation_size, A);
   }
   base_command_ = last_base_command_ = correction_ = Eigen::VectorXd::Zero(A);
+  observation_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(actor_->config().observation_size));
   input_ = torch::zeros({1, actor_->config().input_size()}, torch::kFloat32);
   reset();
 }
@@ -61,8 +61,7 @@ RlPolicy RlPolicy::load(const std::filesystem::path& path, const torch::Device& 
 void RlPolicy::reset() {
   torch::InferenceMode inference;
   state_ = actor_->lstm->zero_state(1);
-  history_.clear();
-  memory_.clear();
+  rows_.clear();
   if (base_) base_->reset();
   last_base_command_.setZero();
 }
@@ -70,27 +69,21 @@ void RlPolicy::reset() {
 void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
                    const Eigen::Ref<const Eigen::VectorXd>& previous_action, Eigen::Ref<Eigen::VectorXd> action) {
   torch::InferenceMode inference;
-  const auto O = actor_->config().observation_size;
-  const auto A = actor_->config().action_size;
-  float* in = input_.data_ptr<float>();
   if (base_) {
     // (o_t, b_t) and the correction applied last frame, as loop::ResidualEnvironment gives them.
     base_->act(observation, previous_action, base_command_);
     correction_ = previous_action - last_base_command_;
     last_base_command_ = base_command_;
-    const auto own = O - A;
-    for (std::int64_t i = 0; i < own; ++i) in[i] = static_cast<float>(observation[i]);
-    for (std::int64_t i = 0; i < A; ++i) in[own + i] = static_cast<float>(base_command_[i]);
-    history_.push(correction_);
+    observation_ << observation, base_command_;
+    rows_.push(correction_);
   } else {
-    for (std::int64_t i = 0; i < O; ++i) in[i] = static_cast<float>(observation[i]);
-    history_.push(previous_action);
+    observation_ = observation;
+    rows_.push(previous_action);
   }
-  history_.write(in + O);
-  memory_.apply(in);
+  rows_.write(observation_, input_.data_ptr<float>());
   auto out = actor_->step(input_.to(state_.h.device()), state_).to(torch::kCPU);
   const float* p = out.data_ptr<float>();
-  for (std::int64_t i = 0; i < A; ++i) action[i] = p[i];
+  for (std::int64_t i = 0; i < actor_->config().action_size; ++i) action[i] = p[i];
   if (base_) action += base_command_;
 }
 

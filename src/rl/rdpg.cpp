@@ -686,8 +686,7 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, co
   Eigen::VectorXd teacher_command(A);
   Eigen::VectorXd previous = Eigen::VectorXd::Zero(A);
   Eigen::VectorXd action(A);
-  CommandHistory history(network);
-  InputMemory memory(network);
+  InputRows row(network);
   auto input = torch::zeros({1, network.input_size()}, torch::kFloat32);
   float* in = input.data_ptr<float>();
   LstmState actor_state = actor->lstm->zero_state(1);
@@ -702,9 +701,7 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, co
 
   for (std::int64_t t = 0; t < T; ++t) {
     // The state s_t = (o_t, a_{t-1}, ..., a_{t-k}[, u_{t-1}][, the averages]).
-    for (std::int64_t i = 0; i < O; ++i) in[i] = static_cast<float>(observation[i]);
-    history.write(in + O);
-    memory.apply(in);
+    row.write(observation, in);
     if (stored) {
       append_row(e.actor_h, actor_state.h);
       append_row(e.actor_c, actor_state.c);
@@ -739,7 +736,7 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, co
       previous[i] = has_applied ? step.applied[i] : std::fmax(-limit, std::fmin(limit, action[i]));
       e.actions.push_back(static_cast<float>(previous[i]));
     }
-    history.push(previous);
+    row.push(previous);
     observation = step.observation;
     for (std::int64_t i = 0; i < O; ++i) e.observations.push_back(static_cast<float>(observation[i]));
     const double reward = config.reward_scale * step.reward;

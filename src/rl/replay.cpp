@@ -119,16 +119,13 @@ void ReplayBuffer::build_rows(const Episode& e, std::int64_t first, std::int64_t
   const auto A = network_.action_size;
   const auto F = network_.input_size();
   rows.assign(static_cast<std::size_t>((last - first + 1) * F), 0.0F);
-  CommandHistory history(network_);
-  InputMemory memory(network_);
+  InputRows row(network_);
   std::vector<float> x(static_cast<std::size_t>(F));
   const auto from = rows_span_the_episode() ? 0 : std::max<std::int64_t>(0, first - network_.command_history);
   for (auto t = from; t <= last; ++t) {
-    std::copy_n(e.observations.data() + t * O, O, x.data());
-    history.write(x.data() + O);
-    memory.apply(x.data());
+    row.write(e.observations.data() + t * O, x.data());
     if (t >= first) std::copy(x.begin(), x.end(), rows.begin() + (t - first) * F);
-    if (t < e.length) history.push(e.actions.data() + t * A);
+    if (t < e.length) row.push(e.actions.data() + t * A);
   }
 }
 

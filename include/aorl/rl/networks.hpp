@@ -177,6 +177,39 @@ class InputMemory {
   std::vector<float> weights_;    // w per time constant
 };
 
+/// The input rows x_t = (o_t, the commands of CommandHistory, the averages of InputMemory) of the networks of a
+/// NetworkConfig, built frame by frame: the one way collection, the replay buffer and an acting policy assemble them
+/// (bit-identical rows in all three). Per frame: write(o_t, x_t), act, then push(a_t).
+class InputRows {
+ public:
+  explicit InputRows(const NetworkConfig& config)
+      : observation_size_(config.observation_size), history_(config), memory_(config) {}
+
+  /// Writes x_t (input_size() floats) into `dst`: o_t (observation_size values, as float), the commands pushed since
+  /// the last clear(), and the averages updated with this row.
+  template <class Observation>
+  void write(const Observation& observation, float* dst) {
+    for (std::int64_t i = 0; i < observation_size_; ++i) dst[i] = static_cast<float>(observation[i]);
+    history_.write(dst + observation_size_);
+    memory_.apply(dst);
+  }
+  /// The command a_t [action_size] of the frame just written, the a_{t-1} of the next row.
+  template <class Vector>
+  void push(const Vector& command) {
+    history_.push(command);
+  }
+  /// The episode start: no command, no frame seen.
+  void clear() {
+    history_.clear();
+    memory_.clear();
+  }
+
+ private:
+  std::int64_t observation_size_;
+  CommandHistory history_;
+  InputMemory memory_;
+};
+
 /// The recurrent state of an LSTM: h and c, each [B, lstm_size].
 struct LstmState {
   torch::Tensor h;

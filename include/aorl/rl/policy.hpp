@@ -51,9 +51,9 @@ class RlPolicy final : public control::Controller {
   Eigen::VectorXd base_command_;       // b_t
   Eigen::VectorXd last_base_command_;  // b_{t-1}
   Eigen::VectorXd correction_;         // the applied correction of the previous frame
+  Eigen::VectorXd observation_;        // the actor's observation: o_t, then b_t for a residual policy
   LstmState state_;
-  CommandHistory history_;
-  InputMemory memory_;
+  InputRows rows_;
   torch::Tensor input_;  // [1, obs + k act], CPU float
 };
 
