@@ -64,6 +64,11 @@ void add_critic_check(CLI::App& app) {
     const config::Scenario scenario = config::load_scenario((run / "scenario.toml").string());
     rl::RdpgConfig config;
     rl::apply_rdpg_table(config, "[rdpg]\n" + read_text(run / "rdpg.toml"), (run / "rdpg.toml").string());
+    if (config.residual) {
+      fail("{}: a residual run (rdpg.residual = true): aorl critic-check measures the returns of commands given to the "
+           "loop alone, not of corrections to a base controller",
+           run.string());
+    }
     const RunEnvironment environment = open_environment(scenario, "", run);
     rl::Rdpg learner(config, *environment.env);
     learner.load_checkpoint(checkpoint);

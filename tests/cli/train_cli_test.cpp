@@ -351,6 +351,9 @@ TEST(TrainCli, AResidualPolicyCorrectsItsBaseControllerAndEvaluatesWithIt) {
   EXPECT_NE(exported.status, 0);
   EXPECT_NE(exported.output.find("a residual policy (the actor corrects a predictive controller)"), std::string::npos)
       << exported.output;
+  const auto checked = run_aorl("critic-check --run " + out.string());
+  EXPECT_NE(checked.status, 0);
+  EXPECT_NE(checked.output.find("a residual run (rdpg.residual = true)"), std::string::npos) << checked.output;
   fs::remove_all(out);
   fs::remove_all(eval);
 }
