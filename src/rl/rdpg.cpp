@@ -840,10 +840,12 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   auto q_pi = critic->head(features.detach(), pi);
   out.actor_loss = -mean_frames(q_pi);
   if (config.bc_weight > 0.0) {
-    // TD3+BC: -E[Q] / E|Q| + w E[(pi - a_bc)^2] / E[a_bc^2], both scales taken without gradient.
+    // TD3+BC: -E[Q] / E|Q| + w E[(pi - a_bc)^2] / E[a_bc^2], both scales taken without gradient. A residual actor's
+    // reference is the zero correction: its distance is relative to the base's commands b_t, E[b^2], instead.
     auto a_bc = behaviour_command(inputs, batch);
     auto q_scale = mean_frames(q_pi.abs()).detach().clamp_min(1e-12);
-    auto a_scale = mean_frames(a_bc.pow(2).sum(2, true)).clamp_min(1e-30);
+    const torch::Tensor scale_of = config.residual ? base_command(inputs) : a_bc;
+    auto a_scale = mean_frames(scale_of.pow(2).sum(2, true)).clamp_min(1e-30);
     auto distance = mean_frames((pi - a_bc).pow(2).sum(2, true)) / a_scale;
     out.actor_loss = out.actor_loss / q_scale + config.bc_weight * distance;
     out.bc_distance = distance.detach();
@@ -975,6 +977,11 @@ void Rdpg::set_reference_actor() {
   reference_actor->to(device);
   hard_update(*reference_actor, *actor);
   for (auto& p : reference_actor->parameters()) p.set_requires_grad(false);
+}
+
+torch::Tensor Rdpg::base_command(const torch::Tensor& inputs) const {
+  // The ResidualEnvironment's observation ends with b_t.
+  return inputs.narrow(2, network.observation_size - network.action_size, network.action_size);
 }
 
 torch::Tensor Rdpg::integrator_command(const torch::Tensor& inputs) const {

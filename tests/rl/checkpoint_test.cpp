@@ -679,6 +679,26 @@ TEST(Residual, APolicyCarriesItsBaseAndActsAsInTraining) {
   EXPECT_THROW(learner.save_policy(dir.path() / "q"), Error);
 }
 
+TEST(Residual, BehaviourCloningMeasuresTheCorrectionAgainstTheBasesCommands) {
+  ToyEnvironment inner(toy());
+  control::Integrator base(0.5);
+  loop::ResidualEnvironment env(inner, base);
+  RdpgConfig c = residual_config(5);
+  c.bc_weight = 0.5;
+  c.bc_target = BcTarget::kInitialActor;
+  Rdpg learner(c, env);
+  learner.base = &base;
+  for (int k = 0; k < 3; ++k) learner.train_episode();
+  // The distance E[pi^2] / E[b^2] of the zero correction is 0, then grows as the actor moves, still far below 1 (a
+  // correction as large as the base's command); a zero reference alone would give E[pi^2] / 1e-30.
+  ASSERT_GT(learner.counters.train_steps, c.critic_warmup_steps);
+  const double distance = learner.losses(learner.sample()).bc_distance.item<double>();
+  EXPECT_GT(distance, 0.0);
+  EXPECT_LT(distance, 0.1);
+  EXPECT_GE(learner.log.back().bc_distance, 0.0);
+  EXPECT_LT(learner.log.back().bc_distance, 0.1);
+}
+
 TEST(Residual, TheConfigurationRefusesTeacherEpisodesPretrainingAndDagger) {
   const auto message = [](RdpgConfig c) {
     try {

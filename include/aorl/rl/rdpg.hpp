@@ -401,6 +401,9 @@ class Rdpg {
   /// The integrator's command a_t = g (pi/2) o_t (config.integrator_gain) for the observations of `inputs`
   /// [l, N, input size], clamped inside the reach of the actor's tanh; [l, N, action size], rad.
   torch::Tensor integrator_command(const torch::Tensor& inputs) const;
+  /// A residual actor's base commands b_t in `inputs` [l, N, input size] (the end of its observation); [l, N, action
+  /// size], rad.
+  torch::Tensor base_command(const torch::Tensor& inputs) const;
   /// The target of the behaviour-cloning term at `inputs` [l, N, *] of `batch`: the integrator's command or, with
   /// bc_target = "initial_actor", reference_actor's (from the windows' initial states, without gradient).
   torch::Tensor behaviour_command(const torch::Tensor& inputs, const SequenceBatch& batch);
