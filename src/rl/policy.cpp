@@ -19,7 +19,7 @@ RlPolicy::RlPolicy(Actor actor, std::string name, std::unique_ptr<control::Contr
       rows_(actor_->config()) {
   const auto A = static_cast<Eigen::Index>(actor_->config().action_size);
   if (base_ && actor_->config().observation_size <= A) {
-    fail("a residual policy's actor reads {} observations: fewer than the base's {} commands and an observation",
+    fail("a residual policy's actor reads {} observations, too few for an observation and the base's {} commands",
          actor_->config().observation_size, A);
   }
   base_command_ = last_base_command_ = correction_ = Eigen::VectorXd::Zero(A);
