@@ -159,6 +159,10 @@ void add_evaluate(CLI::App& app) {
     const double ratio = rms_integrator / rms_rl;
     std::printf("  RL                   RMS %.4f lambda/D   (%.2fx %s than the integrator)\n", rms_rl,
                 ratio >= 1.0 ? ratio : 1.0 / ratio, ratio >= 1.0 ? "lower" : "higher");
+    if (!policy.residual_base.empty()) {
+      std::printf("    (a residual policy: the actor corrects the %s controller it carries)\n",
+                  policy.residual_base.c_str());
+    }
     if (supervisor) {
       const auto& c = supervisor->counters();
       std::printf("    supervised: the integrator took over %llu times, %llu of %llu frames (|o| > %.3g lambda/D)\n",

@@ -62,6 +62,7 @@ RuntimeModel load_runtime_model(const fs::path& policy) {
 
 nlohmann::json RlController::describe() const {
   nlohmann::json j{{"runtime", runtime}, {"policy_source", source}};
+  if (!residual_base.empty()) j["residual_base"] = residual_base;
   if (rt_policy) {
     const rt::Counters& c = rt_policy->policy().counters();
     j["rt_nonfinite_inputs"] = c.nonfinite_inputs;
@@ -92,6 +93,7 @@ RlController load_rl_controller(const std::string& policy, const std::string& ru
 #ifdef AORL_HAVE_TORCH
     auto loaded = std::make_unique<rl::RlPolicy>(rl::RlPolicy::load(policy));
     observations = static_cast<std::size_t>(loaded->observation_size());
+    if (loaded->base() != nullptr) out.residual_base = loaded->base()->name();
     actions = static_cast<std::size_t>(loaded->network().action_size);
     out.controller = std::move(loaded);
     out.source = (fs::is_directory(policy) ? fs::path(policy) / kTorchFile : fs::path(policy)).string();

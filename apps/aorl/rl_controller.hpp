@@ -37,8 +37,10 @@ struct RlController {
   std::string runtime;                       ///< "torch" or "rt".
   std::string source;                        ///< The file it was read from.
   rt::PolicyController* rt_policy = nullptr;  ///< The runtime controller when runtime == "rt", for its counters.
+  std::string residual_base;  ///< The base controller a residual policy corrects ("predictive", ...); "" = none.
 
-  /// {"runtime", "policy_source", and for rt the fault counters} for a summary file.
+  /// {"runtime", "policy_source", "residual_base" of a residual policy, and for rt the fault counters} for a summary
+  /// file.
   nlohmann::json describe() const;
 };
 

@@ -347,6 +347,10 @@ TEST(TrainCli, AResidualPolicyCorrectsItsBaseControllerAndEvaluatesWithIt) {
                                   " --seconds 0.3 --tune-seconds 0.2 --no-report --out " + eval.string());
   ASSERT_EQ(evaluated.status, 0) << evaluated.output;
   EXPECT_GT(read_json(eval / "summary.json").at("rms_rl").get<double>(), 0.0);
+  EXPECT_EQ(read_json(eval / "summary.json").at("residual_base"), "predictive");
+  EXPECT_NE(evaluated.output.find("(a residual policy: the actor corrects the predictive controller it carries)"),
+            std::string::npos)
+      << evaluated.output;
   const auto exported = run_aorl("export --policy " + (out / "policy").string());
   EXPECT_NE(exported.status, 0);
   EXPECT_NE(exported.output.find("a residual policy (the actor corrects a predictive controller)"), std::string::npos)
