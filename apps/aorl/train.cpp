@@ -33,7 +33,7 @@ namespace aorl::cli {
 
 namespace {
 
-// A milestone of summary.json (the first evaluation at or below a target, rl::first_evaluated_below):
+// A milestone of summary.json (the first evaluation below a target, rl::first_evaluated_below):
 // {iterations, episode, wall_s} of `row`, or nulls when there is none.
 nlohmann::json milestone(const rl::EpisodeLog* row) {
   if (row == nullptr) return {{"iterations", nullptr}, {"episode", nullptr}, {"wall_s", nullptr}};

@@ -545,7 +545,7 @@ const EpisodeLog* first_evaluated_below(const std::vector<EpisodeLog>& log, doub
                                         std::int64_t since_episode) {
   for (const auto& r : log) {
     const double rms = settled ? r.eval_settled_rms_lambda_d : r.eval_rms_lambda_d;
-    if (r.episode >= since_episode && rms >= 0.0 && rms <= target_lambda_d) return &r;
+    if (r.episode >= since_episode && rms >= 0.0 && rms < target_lambda_d) return &r;
   }
   return nullptr;
 }

@@ -432,6 +432,7 @@ TEST(EpisodeLogs, BestAndFirstBelowCountFromTheGivenEpisode) {
   EXPECT_EQ(first_evaluated_below(log, 0.26, false)->episode, 1);
   EXPECT_EQ(first_evaluated_below(log, 0.26, false, 2)->episode, 3);
   EXPECT_EQ(first_evaluated_below(log, 0.21, false, 2)->episode, 5);
+  EXPECT_EQ(first_evaluated_below(log, 0.25, false, 2)->episode, 5);  // 0.25 equals the target: not below it
   EXPECT_EQ(first_evaluated_below(log, 0.20, true, 2)->episode, 5);  // settled 0.15; unsettled 0.20 is not below 0.19
   EXPECT_EQ(first_evaluated_below(log, 0.19, false, 2), nullptr);
   EXPECT_EQ(first_evaluated_below(log, 0.05, true), nullptr);  // the unevaluated rows (-1) never count

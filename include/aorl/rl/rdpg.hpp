@@ -298,8 +298,9 @@ std::string episode_log_row(const EpisodeLog& log);
 /// nullptr if none was evaluated.
 const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log, std::int64_t since_episode = 0);
 
-/// The first episode in `log` from `since_episode` on whose evaluation RMS (the settled one if `settled`) is at most
-/// `target_lambda_d`; nullptr if none. (The milestones of summary.json: after a resume with another scenario the
+/// The first episode in `log` from `since_episode` on whose evaluation RMS (the settled one if `settled`) is below
+/// `target_lambda_d` (strictly: a residual actor at its zero correction equals its base and beats nothing); nullptr
+/// if none. (The milestones of summary.json: after a resume with another scenario the
 /// earlier evaluations were against another reference.)
 const EpisodeLog* first_evaluated_below(const std::vector<EpisodeLog>& log, double target_lambda_d, bool settled,
                                         std::int64_t since_episode = 0);
