@@ -200,7 +200,8 @@ void RdpgConfig::validate() const {
   }
   if (bc_weight > 0.0 && bc_target == BcTarget::kInitialActor && pretrain_steps == 0 && init_policy.empty() &&
       !residual) {
-    fail("rdpg.bc_target = \"initial_actor\" needs an actor to start from: pretrain_steps > 0, init_policy or residual");
+    fail("rdpg.bc_target = \"initial_actor\" needs an actor to start from: pretrain_steps > 0, init_policy or "
+         "residual");
   }
   at_least("critic_warmup_steps", critic_warmup_steps, 0);
   non_negative("supervise_lambda_d", supervise_lambda_d, "off");
