@@ -276,13 +276,12 @@ void add_train(CLI::App& app) {
       const std::string dagger =
           config.dagger && row.actor_loss > 0.0 ? fmt::format(", DAgger MSE {:.3g} rad^2", row.actor_loss) : "";
       // bc_weight's term: how far the actor is from its target, the integrator or the initial actor (relative mean
-      // square, train_log's bc_distance).
+      // square, train_log's bc_distance); a residual actor's initial actor is the zero correction.
+      const char* target = config.bc_target == rl::BcTarget::kIntegrator ? "integrator"
+                           : config.residual                             ? "zero correction"
+                                                                         : "initial actor";
       const std::string cloning =
-          row.bc_distance >= 0.0
-              ? fmt::format(", distance to the {} {:.3f}",
-                            config.bc_target == rl::BcTarget::kIntegrator ? "integrator" : "initial actor",
-                            row.bc_distance)
-              : "";
+          row.bc_distance >= 0.0 ? fmt::format(", distance to the {} {:.3f}", target, row.bc_distance) : "";
       std::printf("episode %lld/%lld, %lld frames, %.0f s: rms %.4f lambda/D%s%s%s%s%s\n",
                   static_cast<long long>(row.episode + 1), static_cast<long long>(config.episodes),
                   static_cast<long long>(row.iterations), row.wall_s, row.rms_lambda_d, collector.c_str(),

@@ -336,9 +336,11 @@ TEST(TrainCli, AResidualPolicyCorrectsItsBaseControllerAndEvaluatesWithIt) {
             std::string::npos)
       << refused.output;
   const auto r = run_aorl(joined(train_args(3, out)) + residual +
-                          "--rdpg pretrain_steps=0 --rdpg integrator_episodes=0");
+                          "--rdpg pretrain_steps=0 --rdpg integrator_episodes=0 --rdpg bc_weight=0.5 "
+                          "--rdpg bc_target=initial_actor");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("residual: the actor corrects the predictive controller"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(", distance to the zero correction "), std::string::npos) << r.output;
   const nlohmann::json summary = read_json(out / "summary.json");
   EXPECT_EQ(summary.at("residual_base"), "predictive");
   EXPECT_GT(summary.at("train_steps").get<int>(), 0);
