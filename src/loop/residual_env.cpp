@@ -4,20 +4,35 @@
 
 namespace aorl::loop {
 
+ResidualBase::ResidualBase(control::Controller& base, std::size_t action_size)
+    : base_(base),
+      command_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(action_size))),
+      correction_(command_) {}
+
+void ResidualBase::reset() {
+  base_.reset();
+  command_.setZero();
+}
+
+void ResidualBase::next(const Eigen::Ref<const Eigen::VectorXd>& observation,
+                        const Eigen::Ref<const Eigen::VectorXd>& applied) {
+  correction_ = applied - command_;
+  base_.act(observation, applied, command_);
+}
+
 ResidualEnvironment::ResidualEnvironment(Environment& inner, control::Controller& base)
     : inner_(inner),
-      base_(base),
-      base_command_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(inner.action_size()))),
-      total_(base_command_),
-      applied_(base_command_) {
+      base_(base, inner.action_size()),
+      total_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(inner.action_size()))),
+      applied_(total_) {
   step_.observation = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(observation_size()));
-  step_.applied = base_command_;
+  step_.applied = total_;
 }
 
 void ResidualEnvironment::take(const Step& inner_step) {
   const Eigen::Index O = static_cast<Eigen::Index>(inner_.observation_size());
   step_.observation.head(O) = inner_step.observation;
-  step_.observation.tail(base_command_.size()) = base_command_;
+  step_.observation.tail(applied_.size()) = base_.command();
   step_.reward = inner_step.reward;
   step_.done = inner_step.done;
   step_.runaway = inner_step.runaway;
@@ -30,15 +45,14 @@ const Eigen::VectorXd& ResidualEnvironment::reset(std::uint64_t seed) {
   const Eigen::VectorXd& o = inner_.reset(seed);
   base_.reset();
   applied_.setZero();
-  base_.act(o, applied_, base_command_);
+  base_.next(o, applied_);
   take(inner_.current());
-  step_.observation.head(o.size()) = o;
   step_.applied.setZero();
   return step_.observation;
 }
 
 const Step& ResidualEnvironment::step(const Eigen::Ref<const Eigen::VectorXd>& correction) {
-  total_ = base_command_ + correction;
+  total_ = base_.command() + correction;
   const Step& s = inner_.step(total_);
   if (s.applied.size() == total_.size()) {
     applied_ = s.applied;
@@ -46,8 +60,8 @@ const Step& ResidualEnvironment::step(const Eigen::Ref<const Eigen::VectorXd>& c
     const double limit = inner_.action_limit();
     for (Eigen::Index i = 0; i < total_.size(); ++i) applied_[i] = std::clamp(total_[i], -limit, limit);
   }
-  step_.applied = applied_ - base_command_;
-  base_.act(s.observation, applied_, base_command_);  // b_{t+1}
+  base_.next(s.observation, applied_);  // c_t - b_t, then b_{t+1}
+  step_.applied = base_.applied_correction();
   take(s);
   return step_;
 }

@@ -22,7 +22,7 @@ RlPolicy::RlPolicy(Actor actor, std::string name, std::unique_ptr<control::Contr
     fail("a residual policy's actor reads {} observations, too few for an observation and the base's {} commands",
          actor_->config().observation_size, A);
   }
-  base_command_ = last_base_command_ = correction_ = Eigen::VectorXd::Zero(A);
+  if (base_) residual_.emplace(*base_, static_cast<std::size_t>(A));
   observation_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(actor_->config().observation_size));
   input_ = torch::zeros({1, actor_->config().input_size()}, torch::kFloat32);
   reset();
@@ -62,20 +62,17 @@ void RlPolicy::reset() {
   torch::InferenceMode inference;
   state_ = actor_->lstm->zero_state(1);
   rows_.clear();
-  if (base_) base_->reset();
-  last_base_command_.setZero();
+  if (residual_) residual_->reset();
 }
 
 void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
                    const Eigen::Ref<const Eigen::VectorXd>& previous_action, Eigen::Ref<Eigen::VectorXd> action) {
   torch::InferenceMode inference;
-  if (base_) {
+  if (residual_) {
     // (o_t, b_t) and the correction applied last frame, as loop::ResidualEnvironment gives them.
-    base_->act(observation, previous_action, base_command_);
-    correction_ = previous_action - last_base_command_;
-    last_base_command_ = base_command_;
-    observation_ << observation, base_command_;
-    rows_.push(correction_);
+    residual_->next(observation, previous_action);
+    observation_ << observation, residual_->command();
+    rows_.push(residual_->applied_correction());
   } else {
     observation_ = observation;
     rows_.push(previous_action);
@@ -84,7 +81,7 @@ void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
   auto out = actor_->step(input_.to(state_.h.device()), state_).to(torch::kCPU);
   const float* p = out.data_ptr<float>();
   for (std::int64_t i = 0; i < actor_->config().action_size; ++i) action[i] = p[i];
-  if (base_) action += base_command_;
+  if (residual_) action += residual_->command();
 }
 
 EvaluationRms evaluate(loop::Environment& env, control::Controller& controller, const std::vector<std::uint64_t>& seeds,

@@ -13,6 +13,30 @@
 
 namespace aorl::loop {
 
+/// The base controller's side of residual control, one frame at a time, shared by the learner's environment and the
+/// acting policy (rl::RlPolicy) so that both compute b_t and the applied correction alike.
+class ResidualBase {
+ public:
+  /// `base` is not owned and must outlive this; `action_size` is that of the loop.
+  ResidualBase(control::Controller& base, std::size_t action_size);
+
+  /// The episode start: the base reset, no command yet (the next frame's applied total is zero).
+  void reset();
+  /// Frame t: from the applied total c_{t-1} (zero at the episode start) and o_t, the applied correction
+  /// c_{t-1} - b_{t-1} and the base's command b_t.
+  void next(const Eigen::Ref<const Eigen::VectorXd>& observation, const Eigen::Ref<const Eigen::VectorXd>& applied);
+
+  /// b_t (action units).
+  const Eigen::VectorXd& command() const { return command_; }
+  /// c_{t-1} - b_{t-1}, the correction the corrector took last frame (action units).
+  const Eigen::VectorXd& applied_correction() const { return correction_; }
+
+ private:
+  control::Controller& base_;
+  Eigen::VectorXd command_;     // b_t
+  Eigen::VectorXd correction_;  // c_{t-1} - b_{t-1}
+};
+
 class ResidualEnvironment final : public Environment {
  public:
   /// Wraps `inner` and `base` (neither owned; both must outlive this). The base is reset with every episode.
@@ -29,21 +53,15 @@ class ResidualEnvironment final : public Environment {
   const Step& step(const Eigen::Ref<const Eigen::VectorXd>& correction) override;
   const Step& current() const override { return step_; }
 
-  Environment& inner() { return inner_; }
-  control::Controller& base() { return base_; }
-  /// b_t, the base's command for the current frame (action units).
-  const Eigen::VectorXd& base_command() const { return base_command_; }
-
  private:
   // Copies the inner step and appends b_t to its observation.
   void take(const Step& inner_step);
 
   Environment& inner_;
-  control::Controller& base_;
+  ResidualBase base_;
   Step step_;
-  Eigen::VectorXd base_command_;  // b_t
-  Eigen::VectorXd total_;         // c_t = b_t + r_t
-  Eigen::VectorXd applied_;       // the applied c_t
+  Eigen::VectorXd total_;    // c_t = b_t + r_t
+  Eigen::VectorXd applied_;  // the applied c_t
 };
 
 }  // namespace aorl::loop

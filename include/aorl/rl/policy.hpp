@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,7 @@
 
 #include "aorl/control/controller.hpp"
 #include "aorl/loop/environment.hpp"
+#include "aorl/loop/residual_env.hpp"
 #include "aorl/rl/networks.hpp"
 
 namespace aorl::rl {
@@ -48,10 +50,8 @@ class RlPolicy final : public control::Controller {
   Actor actor_;
   std::string name_;
   std::unique_ptr<control::Controller> base_;
-  Eigen::VectorXd base_command_;       // b_t
-  Eigen::VectorXd last_base_command_;  // b_{t-1}
-  Eigen::VectorXd correction_;         // the applied correction of the previous frame
-  Eigen::VectorXd observation_;        // the actor's observation: o_t, then b_t for a residual policy
+  std::optional<loop::ResidualBase> residual_;  // over *base_, for a residual policy
+  Eigen::VectorXd observation_;                 // the actor's observation: o_t, then b_t for a residual policy
   LstmState state_;
   InputRows rows_;
   torch::Tensor input_;  // [1, obs + k act], CPU float
