@@ -19,6 +19,7 @@ void add_lab_sweep(CLI::App& app);
 void add_train(CLI::App& app);
 void add_evaluate(CLI::App& app);
 void add_critic_check(CLI::App& app);
+void add_es_tune(CLI::App& app);
 #endif
 #ifdef AORL_HAVE_TORCH
 void add_export(CLI::App& app);

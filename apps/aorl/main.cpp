@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   aorl::cli::add_train(app);
   aorl::cli::add_evaluate(app);
   aorl::cli::add_critic_check(app);
+  aorl::cli::add_es_tune(app);
 #endif
 #ifdef AORL_HAVE_TORCH
   aorl::cli::add_export(app);

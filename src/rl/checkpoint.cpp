@@ -381,19 +381,24 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   log = parse_log(log_text, file);
 }
 
-void Rdpg::save_policy(const std::filesystem::path& dir) const {
+void write_policy(const std::filesystem::path& dir, const torch::nn::Module& actor, const std::string& architecture,
+                  const std::string& config_toml, const control::Controller* base) {
   std::filesystem::create_directories(dir);
   torch::serialize::OutputArchive archive;
-  write_header(archive, {kPolicyKind, kPolicyFormatVersion, network.describe(), config.to_toml()});
+  write_header(archive, {kPolicyKind, kPolicyFormatVersion, architecture, config_toml});
   torch::serialize::OutputArchive sub;
-  actor->save(sub);
+  actor.save(sub);
   archive.write("actor", sub);
-  if (config.residual) {
-    if (base == nullptr) fail("rdpg.residual: no base controller to write with the policy {}", dir.string());
-    archive.write(kPolicyBaseKey, c10::IValue(control::controller_to_json(*base).dump()));
-  }
+  if (base != nullptr) archive.write(kPolicyBaseKey, c10::IValue(control::controller_to_json(*base).dump()));
   save_archive(archive, dir / kPolicyFile);
-  std::ofstream(dir / "rdpg.toml") << config.to_toml();
+  std::ofstream(dir / "rdpg.toml") << config_toml;
+}
+
+void Rdpg::save_policy(const std::filesystem::path& dir) const {
+  if (config.residual && base == nullptr) {
+    fail("rdpg.residual: no base controller to write with the policy {}", dir.string());
+  }
+  write_policy(dir, *actor, network.describe(), config.to_toml(), config.residual ? base : nullptr);
 }
 
 void Rdpg::start_from_policy(const std::filesystem::path& path) {

@@ -353,6 +353,22 @@ TEST(TrainCli, AResidualPolicyCorrectsItsBaseControllerAndEvaluatesWithIt) {
   EXPECT_NE(evaluated.output.find("(a residual policy: the actor corrects the predictive controller it carries)"),
             std::string::npos)
       << evaluated.output;
+  // Fine-tuned by the evolution strategy, the policy keeps its base.
+  const fs::path tuned = out.string() + "_es";
+  const auto es = run_aorl("es-tune --scenario vibrations --set loop.episode_length=100 --policy " +
+                           (out / "policy").string() + " --iterations 2 --pairs 2 --eval-every 1 --out " +
+                           tuned.string());
+  ASSERT_EQ(es.status, 0) << es.output;
+  EXPECT_NE(es.output.find("iteration 2/2"), std::string::npos) << es.output;
+  const nlohmann::json es_summary = read_json(tuned / "summary.json");
+  EXPECT_EQ(es_summary.at("iterations"), 2);
+  EXPECT_LE(es_summary.at("validation_rms_best").get<double>(), es_summary.at("validation_rms_start").get<double>());
+  const auto tuned_eval = run_aorl("evaluate --scenario vibrations --policy " + (tuned / "policy").string() +
+                                   " --seconds 0.3 --tune-seconds 0.2 --no-report --out " + eval.string());
+  ASSERT_EQ(tuned_eval.status, 0) << tuned_eval.output;
+  EXPECT_EQ(read_json(eval / "summary.json").at("residual_base"), "predictive");
+  fs::remove_all(tuned);
+
   const auto exported = run_aorl("export --policy " + (out / "policy").string());
   EXPECT_NE(exported.status, 0);
   EXPECT_NE(exported.output.find("a residual policy (the actor corrects a predictive controller)"), std::string::npos)

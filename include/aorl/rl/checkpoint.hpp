@@ -23,6 +23,10 @@
 
 #include <torch/torch.h>
 
+namespace aorl::control {
+class Controller;
+}
+
 namespace aorl::rl {
 
 inline constexpr std::int64_t kCheckpointFormatVersion = 1;
@@ -60,6 +64,11 @@ ArchiveHeader read_header(const std::filesystem::path& file);
 
 /// The policy file a user's path names: `policy` itself, or `policy`/kPolicyFile for a policy directory.
 std::filesystem::path policy_file(const std::filesystem::path& policy);
+
+/// Writes the policy directory `dir` (made if missing): dir/kPolicyFile with the header, the module `actor` and, for a
+/// residual policy, its `base` (control::controller_to_json) under kPolicyBaseKey; and dir/rdpg.toml (`config_toml`).
+void write_policy(const std::filesystem::path& dir, const torch::nn::Module& actor, const std::string& architecture,
+                  const std::string& config_toml, const control::Controller* base);
 
 /// Loads a module saved under `key` of `archive`; a shape or name mismatch becomes an aorl::Error naming `file`.
 void load_module(torch::serialize::InputArchive& archive, const std::string& key, torch::nn::Module& module,
