@@ -129,7 +129,7 @@ double tune_seconds_for(const config::Scenario& scenario, double requested, bool
 void add_id_seconds_option(CLI::App& app, double& seconds) {
   app.add_option("--id-seconds", seconds,
                  "Identification run of LQG and the predictive controller, s (default: the longest of 20 s, 8192 "
-                 "frames and 60 frames per frame of --history)")
+                 "frames and 60 frames per frame of --history or of the longest --averages)")
       ->check(CLI::NonNegativeNumber);
 }
 
@@ -138,6 +138,20 @@ void add_predictive_startup_option(CLI::App& app, bool& startup) {
                "Predictive controller: while fewer than --history frames have been seen since the episode start, "
                "predict from predictors fitted on 1, 2, 4, ... frames (default: the missing frames read as the mean, "
                "a transient of about --history frames)");
+}
+
+void add_predictive_averages_option(CLI::App& app, std::vector<double>& average_frames) {
+  app.add_option("--averages", average_frames,
+                 "Predictive controller: time constants (frames, >= 1) of exponential averages of the whole past used "
+                 "beside the --history past values, e.g. --averages 10,20,50,100,200,500,1000 (default: none)")
+      ->delimiter(',')
+      ->check(CLI::Range(1.0, 1e9));
+}
+
+std::int64_t memory_frames(const control::PredictorOptions& options) {
+  double longest = options.history_frames;
+  for (const double tau : options.average_frames) longest = std::max(longest, tau);
+  return static_cast<std::int64_t>(std::ceil(longest));
 }
 
 double id_seconds_for(const config::Scenario& scenario, double requested, std::int64_t history_frames) {

@@ -12,6 +12,7 @@
 
 #include "aorl/config/scenario.hpp"
 #include "aorl/control/integrator.hpp"
+#include "aorl/control/predictive.hpp"
 #include "aorl/lab/bench_env.hpp"
 #include "aorl/loop/closed_loop.hpp"
 
@@ -88,6 +89,13 @@ void add_id_seconds_option(CLI::App& app, double& seconds);
 /// Adds --startup: the predictive controller fits predictors of 1, 2, 4, ... frames for the frames after an episode
 /// start where fewer than --history frames have been seen (PredictorOptions::startup); off by default.
 void add_predictive_startup_option(CLI::App& app, bool& startup);
+
+/// Adds --averages: time constants (frames) of exponential averages of the whole past that the predictive controller
+/// uses beside its --history past values (PredictorOptions::average_frames).
+void add_predictive_averages_option(CLI::App& app, std::vector<double>& average_frames);
+
+/// The past a predictor reaches, frames: its history or its longest average, for id_seconds_for().
+std::int64_t memory_frames(const control::PredictorOptions& options);
 
 /// The length of the identification run, s: `requested`, or the default above for 0 (`history_frames`: the
 /// predictive controller's, 0 without one).

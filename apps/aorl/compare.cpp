@@ -49,6 +49,7 @@ void add_compare(CLI::App& app) {
     std::uint64_t seed = 1;
     std::int64_t id_seed = -1;
     int history = 64;
+    std::vector<double> averages;
     bool startup = false;
     double regularization = 1e-6;
     int turbulence_order = 2;
@@ -72,9 +73,11 @@ void add_compare(CLI::App& app) {
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
   add_predictive_startup_option(*cmd, options->startup);
-  cmd->add_option("--regularization", options->regularization, "Ridge regularisation of the predictor (relative)")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
+  add_predictive_averages_option(*cmd, options->averages);
+  CLI::Option* regularization = cmd->add_option(
+      "--regularization", options->regularization,
+      "Ridge regularisation of the predictor (relative; default 1e-6, with --averages 1e-9)");
+  regularization->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--turbulence-order", options->turbulence_order, "AR order of the LQG background model (1 or 2)")
       ->check(CLI::Range(1, 2))
       ->capture_default_str();
@@ -90,7 +93,10 @@ void add_compare(CLI::App& app) {
   add_no_report_option(*cmd, options->no_report);
   cmd->add_option("--out", options->out, "Output folder")->required();
 
-  cmd->callback([options] {
+  cmd->callback([options, regularization] {
+    if (regularization->count() == 0 && !options->averages.empty()) {
+      options->regularization = control::kAveragesRegularization;
+    }
     const config::Scenario scenario = options->scenario.load();
     const std::size_t frames = frames_for(scenario, options->seconds);
     const double settle_seconds =
@@ -116,20 +122,24 @@ void add_compare(CLI::App& app) {
     const control::GainSearch search =
         control::tune_integrator(scenario, tune_seconds_for(scenario, options->tune_seconds, false), id_seed);
     progress_line("identification run...");
-    const double id_seconds = id_seconds_for(scenario, options->id_seconds, options->history);
+    const control::PredictorOptions predictor_options{.history_frames = options->history,
+                                                      .regularization = options->regularization,
+                                                      .startup = options->startup,
+                                                      .average_frames = options->averages};
+    const double id_seconds = id_seconds_for(scenario, options->id_seconds, memory_frames(predictor_options));
     const loop::Telemetry id = control::identification_run(scenario, id_seconds, id_seed, search.gain);
     const Eigen::MatrixXd pol = control::pseudo_open_loop(id);
     control::IdentificationOptions id_options;
     id_options.turbulence_order = options->turbulence_order;
     const control::DisturbanceModel model = control::identify_disturbance(pol, scenario.loop.rate_hz, id_options);
     const std::vector<control::LinearPredictor> predictors =
-        control::fit_predictors(pol, lag, {options->history, options->regularization, options->startup});
+        control::fit_predictors(pol, lag, predictor_options);
     progress_done();
     analysis::write_json(dir / "lqg_model.json", model.to_json());
     Eigen::MatrixXd coefficients(options->history, static_cast<Eigen::Index>(predictors.size()) + 1);
     for (int k = 0; k < options->history; ++k) coefficients(k, 0) = k;
     for (std::size_t a = 0; a < predictors.size(); ++a) {
-      coefficients.col(static_cast<Eigen::Index>(a) + 1) = predictors[a].coefficients;
+      coefficients.col(static_cast<Eigen::Index>(a) + 1) = predictors[a].coefficients.head(options->history);
     }
     analysis::write_csv(dir / "predictor.csv", {"lag_k", "w_x", "w_y"}, coefficients);
 
@@ -143,10 +153,13 @@ void add_compare(CLI::App& app) {
       std::string label;
       control::Controller* controller;
     };
+    const std::string predictive_label =
+        fmt::format("predictive n={}{}", options->history,
+                    options->averages.empty() ? std::string() : fmt::format(" +{} averages", options->averages.size()));
     std::vector<Entry> entries{{"open_loop", "open loop", &open_loop},
                                {"integrator", fmt::format("integrator g={:.3f}", search.gain), &integrator},
                                {"lqg", "LQG", &lqg},
-                               {"predictive", fmt::format("predictive n={}", options->history), &predictive}};
+                               {"predictive", predictive_label, &predictive}};
 #ifdef AORL_COMPARE_RL
     if (rl.controller) entries.push_back({"rl", "RL", rl.controller.get()});
 #endif
@@ -174,6 +187,13 @@ void add_compare(CLI::App& app) {
     rows[2].json["turbulence_order"] = options->turbulence_order;
     rows[3].json["history_frames"] = options->history;
     rows[3].json["startup"] = options->startup;
+    rows[3].json["average_frames"] = options->averages;
+    nlohmann::json average_coefficients = nlohmann::json::array();  // per axis, one per average
+    for (const auto& p : predictors) {
+      const auto v = p.coefficients.tail(static_cast<Eigen::Index>(p.average_frames.size()));
+      average_coefficients.push_back(std::vector<double>(v.data(), v.data() + v.size()));
+    }
+    rows[3].json["average_coefficients"] = average_coefficients;
     rows[3].json["regularization"] = options->regularization;
 #ifdef AORL_COMPARE_RL
     if (rl.controller) {

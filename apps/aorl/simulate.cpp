@@ -25,6 +25,7 @@ void add_simulate(CLI::App& app) {
     double seconds = 10.0;
     double tune_seconds = 0.0;  // 0: tune_seconds_for()
     int history = 64;
+    std::vector<double> averages;
     bool startup = false;
     double id_seconds = 0.0;  // 0: id_seconds_for()
     std::int64_t id_seed = -1;
@@ -55,6 +56,7 @@ void add_simulate(CLI::App& app) {
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
   add_predictive_startup_option(*cmd, options->startup);
+  add_predictive_averages_option(*cmd, options->averages);
   add_id_seconds_option(*cmd, options->id_seconds);
   cmd->add_option("--id-seed", options->id_seed, "Seed of that identification run (default: seed + 1000)");
   add_bench_option(*cmd, options->bench);
@@ -92,17 +94,21 @@ void add_simulate(CLI::App& app) {
       // Fitted on an identification run with another seed than the evaluation (see docs/controllers.md).
       const std::uint64_t id_seed = id_seed_for(options->seed, options->id_seed);
       const bool predictive = options->controller == "predictive";
-      const double id_seconds = id_seconds_for(scenario, options->id_seconds, predictive ? options->history : 0);
+      control::PredictorOptions predictor_options;
+      predictor_options.history_frames = options->history;
+      predictor_options.startup = options->startup;
+      predictor_options.average_frames = options->averages;
+      if (!options->averages.empty()) predictor_options.regularization = control::kAveragesRegularization;
+      const double id_seconds =
+          id_seconds_for(scenario, options->id_seconds, predictive ? memory_frames(predictor_options) : 0);
       identification = {{"seed", id_seed}, {"seconds", id_seconds}};
       progress_line("identification run...");
       if (options->controller == "lqg") {
         controller = std::make_unique<control::Lqg>(control::fit_lqg(scenario, id_seconds, id_seed));
       } else {
-        control::PredictorOptions predictor_options;
-        predictor_options.history_frames = options->history;
-        predictor_options.startup = options->startup;
         identification["history_frames"] = options->history;
         identification["startup"] = options->startup;
+        identification["average_frames"] = options->averages;
         controller = std::make_unique<control::PredictiveController>(
             control::fit_predictive(scenario, id_seconds, id_seed, predictor_options));
       }

@@ -221,17 +221,24 @@ void add_train(CLI::App& app) {
              "--bench");
       }
       const std::uint64_t id_seed = id_seed_for(config.seed);
-      const double id_seconds = id_seconds_for(scenario, config.teacher_id_seconds, config.teacher_history);
-      progress_line("teacher: identification run...");
       control::PredictorOptions predictor_options;
       predictor_options.history_frames = static_cast<int>(config.teacher_history);
       predictor_options.startup = config.teacher_startup;
+      predictor_options.average_frames.assign(config.teacher_averages.begin(), config.teacher_averages.end());
+      if (!config.teacher_averages.empty()) predictor_options.regularization = control::kAveragesRegularization;
+      const double id_seconds = id_seconds_for(scenario, config.teacher_id_seconds, memory_frames(predictor_options));
+      progress_line("teacher: identification run...");
       teacher = std::make_unique<control::PredictiveController>(
           control::fit_predictive(scenario, id_seconds, id_seed, predictor_options));
       progress_done();
-      std::printf("teacher: predictive controller (%lld frames of past%s) fitted on %.0f s (seed %llu)\n",
-                  static_cast<long long>(config.teacher_history), config.teacher_startup ? ", startup predictors" : "",
-                  id_seconds, static_cast<unsigned long long>(id_seed));
+      const std::string averages =
+          config.teacher_averages.empty()
+              ? std::string()
+              : fmt::format(", averages over {} frames", fmt::join(config.teacher_averages, "/"));
+      std::printf("teacher: predictive controller (%lld frames of past%s%s) fitted on %.0f s (seed %llu)\n",
+                  static_cast<long long>(config.teacher_history), averages.c_str(),
+                  config.teacher_startup ? ", startup predictors" : "", id_seconds,
+                  static_cast<unsigned long long>(id_seed));
     }
     // Residual control: the learner's environment is the loop with the teacher (or the integrator) in it, and the
     // actor learns the correction to add to its command.

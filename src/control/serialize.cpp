@@ -11,22 +11,34 @@ namespace {
 nlohmann::json predictor_to_json(const LinearPredictor& p) {
   nlohmann::json startup = nlohmann::json::array();
   for (const LinearPredictor& s : p.startup) startup.push_back(predictor_to_json(s));
+  nlohmann::json settling = nlohmann::json::array();
+  for (const LinearPredictor& s : p.settling) settling.push_back(predictor_to_json(s));
   return {{"coefficients", std::vector<double>(p.coefficients.data(), p.coefficients.data() + p.coefficients.size())},
+          {"average_frames", p.average_frames},
           {"horizon_frames", p.horizon_frames},
           {"mean", p.mean},
           {"fit_error_variance", p.fit_error_variance},
-          {"startup", startup}};
+          {"startup", startup},
+          {"settling", settling}};
 }
 
 LinearPredictor predictor_from_json(const nlohmann::json& j) {
   LinearPredictor p;
   const auto w = j.at("coefficients").get<std::vector<double>>();
   p.coefficients = Eigen::Map<const Eigen::VectorXd>(w.data(), static_cast<Eigen::Index>(w.size()));
+  p.average_frames = j.value("average_frames", std::vector<double>{});
+  if (static_cast<Eigen::Index>(p.average_frames.size()) >= p.coefficients.size()) {
+    fail("a predictor with {} averages has {} coefficients: none for its past values", p.average_frames.size(),
+         p.coefficients.size());
+  }
   p.horizon_frames = j.at("horizon_frames").get<int>();
   p.mean = j.at("mean").get<double>();
   p.fit_error_variance = j.value("fit_error_variance", 0.0);
   if (j.contains("startup")) {
     for (const auto& s : j.at("startup")) p.startup.push_back(predictor_from_json(s));
+  }
+  if (j.contains("settling")) {
+    for (const auto& s : j.at("settling")) p.settling.push_back(predictor_from_json(s));
   }
   return p;
 }

@@ -165,6 +165,11 @@ void RdpgConfig::validate() const {
   non_negative("dagger_lr", dagger_lr, "rdpg.pretrain_lr");
   at_least("integrator_episodes", integrator_episodes, 0);
   at_least("teacher_history", teacher_history, 1);
+  for (const auto tau : teacher_averages) {
+    if (tau < 1 || tau > (1 << 30)) {
+      fail("rdpg.teacher_averages: time constants must be >= 1 frame and <= 2^30, got {}", tau);
+    }
+  }
   non_negative("teacher_id_seconds", teacher_id_seconds, "the default");
   if (teacher != Teacher::kIntegrator) {
     if (pretrain_steps > 0 && integrator_episodes < warmup_episodes) {
@@ -309,6 +314,7 @@ std::string RdpgConfig::to_toml() const {
   str("teacher", rl::to_string(teacher));
   i("teacher_history", teacher_history);
   b("teacher_startup", teacher_startup);
+  s += fmt::format("teacher_averages = [{}]\n", fmt::join(teacher_averages, ", "));
   d("teacher_id_seconds", teacher_id_seconds);
   b("dagger", dagger);
   d("dagger_lr", dagger_lr);
@@ -414,6 +420,7 @@ const std::map<std::string, Setter>& setters() {
       {"teacher", choice(&RdpgConfig::teacher, &parse_teacher)},
       {"teacher_history", integer(&RdpgConfig::teacher_history)},
       {"teacher_startup", boolean(&RdpgConfig::teacher_startup)},
+      {"teacher_averages", integers(&RdpgConfig::teacher_averages)},
       {"teacher_id_seconds", real(&RdpgConfig::teacher_id_seconds)},
       {"dagger", boolean(&RdpgConfig::dagger)},
       {"dagger_lr", real(&RdpgConfig::dagger_lr)},

@@ -175,6 +175,20 @@ TEST(Cli, SimulateRecordsThePredictiveControllersFit) {
   EXPECT_EQ(identification.at("history_frames").get<int>(), 48);
   EXPECT_TRUE(identification.at("startup").get<bool>());
   EXPECT_EQ(identification.at("seed").get<int>(), 1001);
+
+  // --averages: exponential averages of the past beside the history; an identification too short for them to
+  // settle is a clear error.
+  const CommandResult averaged = run_aorl("simulate --scenario powerlaw --controller predictive --history 8 "
+                                          "--averages 10,50 --startup --id-seconds 5 --seconds 0.5 --out " +
+                                          dir.string());
+  ASSERT_EQ(averaged.status, 0) << averaged.output;
+  EXPECT_EQ(read_json(dir / "summary.json").at("identification").at("average_frames"),
+            nlohmann::json::array({10.0, 50.0}));
+  const CommandResult too_short = run_aorl("simulate --scenario powerlaw --controller predictive --history 8 "
+                                           "--averages 1000 --id-seconds 5 --seconds 0.5 --out " + dir.string());
+  EXPECT_NE(too_short.status, 0);
+  EXPECT_NE(too_short.output.find("after 6000 frames for the averages to settle"), std::string::npos)
+      << too_short.output;
 }
 
 TEST(Cli, CalibrateWritesTheSensorResponse) {

@@ -1,8 +1,9 @@
 #include "aorl/control/predictive.hpp"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
 
 #include "aorl/analysis/bound.hpp"
 #include "aorl/analysis/statistics.hpp"
@@ -47,21 +48,22 @@ TEST(Predictor, ReachesTheInnovationVarianceOfAKnownAr2Process) {
   const double a1 = 1.6, a2 = -0.8;
   const Eigen::VectorXd train = ar2_series(a1, a2, 50000, 1);
   const Eigen::VectorXd test = ar2_series(a1, a2, 50000, 2);
-  const LinearPredictor one = fit_predictor(train, 1, {10, 1e-8});
+  const LinearPredictor one = fit_predictor(train, 1, {.history_frames = 10, .regularization = 1e-8});
   EXPECT_NEAR(one.coefficients[0], a1, 0.01);
   EXPECT_NEAR(one.coefficients[1], a2, 0.01);
   EXPECT_LT(one.coefficients.tail(8).cwiseAbs().maxCoeff(), 0.02);
   EXPECT_NEAR(test_error(one, test), 1.0, 0.03);
   EXPECT_NEAR(one.fit_error_variance, 1.0, 0.03);
   // Three frames ahead: var(e) (1 + psi_1^2 + psi_2^2) with psi_1 = a1, psi_2 = a1^2 + a2.
-  const LinearPredictor three = fit_predictor(train, 3, {10, 1e-8});
+  const LinearPredictor three = fit_predictor(train, 3, {.history_frames = 10, .regularization = 1e-8});
   const double psi2 = a1 * a1 + a2;
   EXPECT_NEAR(test_error(three, test), 1.0 + a1 * a1 + psi2 * psi2, 0.03 * (1.0 + a1 * a1 + psi2 * psi2));
 }
 
 TEST(Predictor, RejectsTooShortSeriesAndMismatchedHorizons) {
-  EXPECT_THROW(fit_predictor(Eigen::VectorXd::Zero(100), 3, {32, 1e-6}), Error);
-  const LinearPredictor p = fit_predictor(ar2_series(0.5, 0.0, 2000, 3), 2, {8, 1e-6});
+  EXPECT_THROW(fit_predictor(Eigen::VectorXd::Zero(100), 3, {.history_frames = 32, .regularization = 1e-6}), Error);
+  const LinearPredictor p =
+      fit_predictor(ar2_series(0.5, 0.0, 2000, 3), 2, {.history_frames = 8, .regularization = 1e-6});
   EXPECT_THROW(PredictiveController({p, p}, 3), Error);
   EXPECT_NO_THROW(PredictiveController({p, p}, 2));
 }
@@ -74,7 +76,8 @@ TEST(Predictive, ClosedLoopResidualIsThePredictionErrorTauFramesAhead) {
         config::load_scenario("powerlaw", {"sensor.model=linear", fmt::format("loop.lag_frames={}", lag)});
     const Eigen::MatrixXd pol = pseudo_open_loop(identification_run(s, 20.0, 21, 0.2));
     std::vector<LinearPredictor> predictors;
-    for (int axis = 0; axis < 2; ++axis) predictors.push_back(fit_predictor(pol.col(axis), lag, {32, 1e-6}));
+    for (int axis = 0; axis < 2; ++axis)
+      predictors.push_back(fit_predictor(pol.col(axis), lag, {.history_frames = 32, .regularization = 1e-6}));
     PredictiveController controller(predictors, lag);
     s.loop.episode_length = 20000;
     loop::TipTiltEnvironment env(s);
@@ -94,8 +97,9 @@ TEST(Predictive, StartupPredictorsRemoveTheTransientOfALongHistory) {
   const int n = 512, lag = 3;
   std::vector<LinearPredictor> plain, started;
   for (int axis = 0; axis < 2; ++axis) {
-    plain.push_back(fit_predictor(pol.col(axis), lag, {n, 1e-6}));
-    started.push_back(fit_predictor(pol.col(axis), lag, {n, 1e-6, true}));
+    plain.push_back(fit_predictor(pol.col(axis), lag, {.history_frames = n, .regularization = 1e-6}));
+    started.push_back(
+        fit_predictor(pol.col(axis), lag, {.history_frames = n, .regularization = 1e-6, .startup = true}));
   }
   ASSERT_EQ(plain[0].startup.size(), 0U);
   ASSERT_EQ(started[0].startup.size(), 9U);  // 1, 2, 4, .., 256
@@ -119,12 +123,70 @@ TEST(Predictive, StartupPredictorsRemoveTheTransientOfALongHistory) {
   EXPECT_LT((a.residual.bottomRows(later) - b.residual.bottomRows(later)).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+TEST(ExponentialAverages, AreBiasCorrectedWeightedMeansOfThePast) {
+  ExponentialAverages a({1.0, 10.0, 1000.0});
+  ASSERT_EQ(a.size(), 3U);
+  a.push(2.0);  // the first value is every average's value
+  for (std::size_t j = 0; j < 3; ++j) EXPECT_DOUBLE_EQ(a.value(j), 2.0);
+  for (int t = 0; t < 50; ++t) a.push(2.0);  // a constant stays itself
+  for (std::size_t j = 0; j < 3; ++j) EXPECT_NEAR(a.value(j), 2.0, 1e-12);
+  a.push(5.0);
+  EXPECT_DOUBLE_EQ(a.value(0), 5.0);  // tau = 1: the last value
+  // tau = 10 after 51 values of 2 and one of 5: weights 0.1 on the newest, (0.9^52 normalisation)
+  const double w = 1.0 - std::pow(0.9, 52);
+  EXPECT_NEAR(a.value(1), (0.1 * 5.0 + 2.0 * (w - 0.1)) / w, 1e-12);
+  a.reset();
+  a.push(-1.0);
+  EXPECT_DOUBLE_EQ(a.value(2), -1.0);
+  EXPECT_THROW(ExponentialAverages({0.5}), Error);
+}
+
+// A dozen averages between 10 and 1000 frames beside 20 past values carry the long past: on the power law the
+// predictor with them (and its settling predictors for the first 6000 frames) leaves, in closed loop over a minute,
+// within 3 % of the infinite-past bound and well below 20 past values alone, and its closed-loop residual is about its
+// own fit error (the controller computes the averages as the fit does).
+TEST(Predictive, AveragesOfThePastApproachTheBoundOnThePowerLaw) {
+  config::Scenario s = config::load_scenario("powerlaw", {"sensor.model=linear"});
+  const analysis::ScenarioBound bound = analysis::scenario_bound(s, {1 << 14, 1e-6, {}, 1 << 16, 1});
+  const Eigen::MatrixXd pol = pseudo_open_loop(identification_run(s, 60.0, 31, 0.3));
+  const std::vector<double> taus{1000, 10, 20, 30, 50, 70, 100, 150, 200, 300, 500, 700};  // sorted by the fit
+  std::vector<LinearPredictor> plain, averaged;
+  for (int axis = 0; axis < 2; ++axis) {
+    plain.push_back(fit_predictor(pol.col(axis), 3, {.history_frames = 20, .regularization = 1e-6, .startup = true}));
+    averaged.push_back(fit_predictor(
+        pol.col(axis), 3,
+        {.history_frames = 20, .regularization = kAveragesRegularization, .startup = true, .average_frames = taus}));
+  }
+  ASSERT_EQ(averaged[0].coefficients.size(), 20 + 12);
+  EXPECT_EQ(averaged[0].history(), 20);
+  EXPECT_EQ(averaged[0].average_frames.front(), 10.0);
+  EXPECT_EQ(averaged[0].settle_frames(), 6000);
+  ASSERT_EQ(averaged[0].settling.size(), 12U);  // with 0, 1, .., 11 of the averages
+  EXPECT_EQ(averaged[0].settling[3].average_frames.size(), 3U);
+  s.loop.episode_length = 60000;
+  const auto closed_loop = [&](const std::vector<LinearPredictor>& predictors) {
+    PredictiveController controller(predictors, 3);
+    loop::TipTiltEnvironment env(s);
+    return analysis::rms(loop::run_closed_loop(env, controller, 32, 60000).residual.bottomRows(59000)).total;
+  };
+  const double with = closed_loop(averaged), without = closed_loop(plain);
+  const double fitted = std::sqrt(averaged[0].fit_error_variance + averaged[1].fit_error_variance);
+  const double fitted_without = std::sqrt(plain[0].fit_error_variance + plain[1].fit_error_variance);
+  std::printf("bound %.4f, 20 past values %.4f (fit %.4f), with 12 averages %.4f (fit %.4f), integrator %.4f\n",
+              bound.bound_rms, without, fitted_without, with, fitted, bound.integrator_rms);
+  EXPECT_LT(with, 0.97 * without);
+  EXPECT_LT(fitted, 0.97 * fitted_without);
+  EXPECT_LT(with, 1.03 * bound.bound_rms);
+  EXPECT_NEAR(with, fitted, 0.06 * fitted);
+}
+
 TEST(Predictive, LongHistoryOnThePowerLawApproachesTheBound) {
   config::Scenario s = config::load_scenario("powerlaw", {"sensor.model=linear"});
   const analysis::ScenarioBound bound = analysis::scenario_bound(s, {1 << 14, 1e-6, {}, 1 << 16, 1});
   const Eigen::MatrixXd pol = pseudo_open_loop(identification_run(s, 60.0, 31, 0.3));
   std::vector<LinearPredictor> predictors;
-  for (int axis = 0; axis < 2; ++axis) predictors.push_back(fit_predictor(pol.col(axis), 3, {128, 1e-7}));
+  for (int axis = 0; axis < 2; ++axis)
+    predictors.push_back(fit_predictor(pol.col(axis), 3, {.history_frames = 128, .regularization = 1e-7}));
   PredictiveController controller(predictors, 3);
   s.loop.episode_length = 20000;
   loop::TipTiltEnvironment env(s);

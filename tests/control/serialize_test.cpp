@@ -21,13 +21,20 @@ Eigen::MatrixXd commands(Controller& controller) {
 
 TEST(ControllerJson, ReadsBackTheSameControllers) {
   config::Scenario s = config::load_scenario("powerlaw", {"sensor.model=linear"});
-  PredictiveController predictive = fit_predictive(s, 4.0, 2, {64, 1e-6, true});
+  PredictiveController predictive =
+      fit_predictive(s, 4.0, 2, {.history_frames = 64, .regularization = 1e-6, .startup = true});
   ASSERT_FALSE(predictive.predictors()[0].startup.empty());
   // Through text, as a policy file holds it.
   const auto text = controller_to_json(predictive).dump();
   auto back = controller_from_json(nlohmann::json::parse(text), "test");
   EXPECT_EQ(back->name(), "predictive");
   EXPECT_EQ(commands(*back), commands(predictive));
+
+  // With exponential averages of the past (PredictorOptions::average_frames).
+  PredictiveController averaged = fit_predictive(s, 4.0, 2, {8, 1e-6, true, {20.0, 100.0}});
+  ASSERT_EQ(averaged.predictors()[0].coefficients.size(), 8 + 2);
+  auto averaged_back = controller_from_json(nlohmann::json::parse(controller_to_json(averaged).dump()), "test");
+  EXPECT_EQ(commands(*averaged_back), commands(averaged));
 
   Integrator integrator(0.37, 0.01);
   auto integrator_back = controller_from_json(nlohmann::json::parse(controller_to_json(integrator).dump()), "test");
@@ -47,7 +54,9 @@ TEST(ControllerJson, BadDocumentsAreErrorsNamingTheSource) {
   EXPECT_EQ(message(R"({"kind": "integrator", "gain": 0.3})"), "(read)");
   for (const char* bad : {R"({"kind": "lqg"})", R"({"gain": 0.3})", R"({"kind": "integrator"})",
                           R"({"kind": "predictive", "lag_frames": 3, "predictors": [{"coefficients": "x"}]})",
-                          R"({"kind": "predictive", "lag_frames": 0, "predictors": []})"}) {
+                          R"({"kind": "predictive", "lag_frames": 0, "predictors": []})",
+                          R"({"kind": "predictive", "lag_frames": 3, "predictors": [{"coefficients": [0.5],
+                              "average_frames": [10], "horizon_frames": 3, "mean": 0}]})"}) {
     const std::string m = message(bad);
     EXPECT_EQ(m.rfind("policy.pt (aorl.base): ", 0), 0U) << bad << ": " << m;
   }

@@ -177,9 +177,12 @@ struct RdpgConfig {
   /// The predictive teacher has startup predictors (PredictorOptions::startup: shorter predictors while fewer than
   /// teacher_history frames have been seen since the episode start); false = the missing frames read as the mean.
   bool teacher_startup = false;
+  /// Time constants (frames) of exponential averages of the whole past the predictive teacher uses beside its
+  /// teacher_history past values (PredictorOptions::average_frames); empty = none. Not in the paper.
+  std::vector<std::int64_t> teacher_averages;
   /// Seconds of the identification run the predictive teacher is fitted on; 0 = the longest of 20 s, 8192 frames and
-  /// 60 frames per frame of teacher_history (as `aorl simulate --controller predictive`; 60 s for 1000 frames at
-  /// 1 kHz, where 20 s left the teacher 1.3 points worse).
+  /// 60 frames per frame of teacher_history or of the longest teacher_averages (as `aorl simulate --controller
+  /// predictive`; 60 s for 1000 frames at 1 kHz, where 20 s left the teacher 1.3 points worse).
   double teacher_id_seconds = 0.0;
   /// DAgger (Ross et al. 2011) in place of RL: every episode stores the predictive teacher's command at each of its
   /// frames (Episode::labels; after the teacher's episodes, the teacher runs beside the acting policy on the policy's
