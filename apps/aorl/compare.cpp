@@ -155,7 +155,7 @@ void add_compare(CLI::App& app) {
     };
     const std::string predictive_label =
         fmt::format("predictive n={}{}", options->history,
-                    options->averages.empty() ? std::string() : fmt::format(" +{} averages", options->averages.size()));
+                    options->averages.empty() ? std::string() : fmt::format("+{}av", options->averages.size()));
     std::vector<Entry> entries{{"open_loop", "open loop", &open_loop},
                                {"integrator", fmt::format("integrator g={:.3f}", search.gain), &integrator},
                                {"lqg", "LQG", &lqg},
