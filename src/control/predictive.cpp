@@ -37,8 +37,11 @@ Eigen::Index LinearPredictor::settle_frames() const {
   return static_cast<Eigen::Index>(std::ceil(kSettleTimeConstants * average_frames.back()));
 }
 
-LinearPredictor fit_predictor(const Eigen::Ref<const Eigen::VectorXd>& series, int horizon_frames,
-                              const PredictorOptions& options) {
+namespace {
+
+// One predictor, without its startup and settling predictors.
+LinearPredictor fit_single(const Eigen::Ref<const Eigen::VectorXd>& series, int horizon_frames,
+                           const PredictorOptions& options) {
   const int n = options.history_frames;
   const int h = horizon_frames;
   if (n < 1) fail("predictor: history_frames = {} must be at least 1", n);
@@ -71,7 +74,8 @@ LinearPredictor fit_predictor(const Eigen::Ref<const Eigen::VectorXd>& series, i
 
   // normal equations: rows t = max(n-1, settle) .. length-1-h, regressors x_t .. x_{t-n+1} and the averages at t,
   // target x_{t+h}; accumulated in blocks of rows so that the regression matrix is never held whole.
-  const Eigen::Index first = std::max<Eigen::Index>(n - 1, settle), last = length - 1 - h, rows = last - first + 1, m = n + na;
+  const Eigen::Index first = std::max<Eigen::Index>(n - 1, settle), last = length - 1 - h;
+  const Eigen::Index rows = last - first + 1, m = n + na;
   Eigen::MatrixXd gram = Eigen::MatrixXd::Zero(m, m);
   Eigen::VectorXd rhs = Eigen::VectorXd::Zero(m);
   double target_power = 0.0;
@@ -99,15 +103,24 @@ LinearPredictor fit_predictor(const Eigen::Ref<const Eigen::VectorXd>& series, i
   p.fit_error_variance =
       std::max(0.0, (target_power - 2.0 * p.coefficients.dot(rhs) + p.coefficients.dot(gram * p.coefficients)) /
                         static_cast<double>(rows));
+  return p;
+}
+
+}  // namespace
+
+LinearPredictor fit_predictor(const Eigen::Ref<const Eigen::VectorXd>& series, int horizon_frames,
+                              const PredictorOptions& options) {
+  LinearPredictor p = fit_single(series, horizon_frames, options);
   if (options.startup) {
-    for (int m = 1; m < n; m *= 2) {
-      p.startup.push_back(fit_predictor(series, h, {.history_frames = m, .regularization = options.regularization}));
+    for (int m = 1; m < options.history_frames; m *= 2) {
+      p.startup.push_back(
+          fit_single(series, horizon_frames, {.history_frames = m, .regularization = options.regularization}));
     }
-    for (std::size_t k = 0; k < p.average_frames.size(); ++k) {
-      PredictorOptions fewer{.history_frames = n, .regularization = options.regularization};
-      fewer.average_frames.assign(p.average_frames.begin(), p.average_frames.begin() + static_cast<std::ptrdiff_t>(k));
-      p.settling.push_back(fit_predictor(series, h, fewer));
-    }
+  }
+  for (std::size_t k = 0; k < p.average_frames.size(); ++k) {
+    PredictorOptions fewer{.history_frames = options.history_frames, .regularization = options.regularization};
+    fewer.average_frames.assign(p.average_frames.begin(), p.average_frames.begin() + static_cast<std::ptrdiff_t>(k));
+    p.settling.push_back(fit_single(series, horizon_frames, fewer));
   }
   return p;
 }

@@ -42,7 +42,7 @@ class ExponentialAverages {
 };
 
 /// The averages of a predictor count as settled after this many of their longest time constant: its fit uses the
-/// frames after that, and its settling predictors (PredictorOptions::startup) stand in before it.
+/// frames after that, and its settling predictors (LinearPredictor::settling) stand in before it.
 inline constexpr double kSettleTimeConstants = 6.0;
 
 /// A linear predictor x^_{t+horizon} = mean + sum_{k<n} w_k (x_{t-k} - mean) + sum_j v_j m_{j,t}, m_j the
@@ -56,8 +56,9 @@ struct LinearPredictor {
   /// Predictors of the same series and horizon from 1, 2, 4, ... (< n) past values (PredictorOptions::startup),
   /// shortest first; empty = none.
   std::vector<LinearPredictor> startup;
-  /// With averages and PredictorOptions::startup: the predictors with the same n and the first 0, 1, .., A-1 of the
-  /// averages, for the frames before settle_frames() after a reset (the longer averages are not settled then).
+  /// With averages: the predictors with the same n and the first 0, 1, .., A-1 of the averages, for the frames
+  /// before settle_frames() after a reset (the longer averages are not settled then; the predictor itself, fitted on
+  /// settled ones, would be far off: 1.06 lambda/D over the first 5 s of the power law).
   std::vector<LinearPredictor> settling;
 
   /// Frames after which the averages are settled: kSettleTimeConstants x the longest time constant, 0 without.
@@ -83,7 +84,7 @@ struct PredictorOptions {
   /// Time constants (frames, >= 1) of exponential averages of the whole past used beside the n past values
   /// (ExponentialAverages): a dozen of them between 10 and 1000 frames carry what a 1000-frame history does on the
   /// power law (benchmarks/RESULTS.md). Empty = none. The fit uses the frames after they are settled (settle_frames);
-  /// with `startup`, settling predictors stand in before.
+  /// settling predictors stand in before.
   std::vector<double> average_frames = {};
 };
 
