@@ -952,6 +952,13 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   set_rdpg_key(t, "teacher_startup", "true");
   EXPECT_TRUE(t.teacher_startup);
   EXPECT_NE(t.to_toml().find("teacher_startup = true"), std::string::npos);
+  set_rdpg_key(t, "teacher_averages", "[10, 100]");
+  EXPECT_EQ(t.teacher_averages, (std::vector<std::int64_t>{10, 100}));
+  EXPECT_NE(t.to_toml().find("teacher_averages = [10, 100]"), std::string::npos);
+  RdpgConfig bad_averages = t;
+  EXPECT_NE(message([&] { set_rdpg_key(bad_averages, "teacher_averages", "[0]"); })
+                .find("rdpg.teacher_averages: time constants must be >= 1 frame"),
+            std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(t, "teacher", "lqg"); }).find("expected integrator or predictive"),
             std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(t, "integrator_episodes", "2"); }).find("rdpg.integrator_episodes (2) must be"),
