@@ -148,6 +148,15 @@ void add_predictive_averages_option(CLI::App& app, std::vector<double>& average_
       ->check(CLI::Range(1.0, 1e9));
 }
 
+control::PredictorOptions predictor_options(int history, bool startup, std::vector<double> averages) {
+  control::PredictorOptions options;
+  options.history_frames = history;
+  options.startup = startup;
+  options.average_frames = std::move(averages);
+  if (!options.average_frames.empty()) options.regularization = control::kAveragesRegularization;
+  return options;
+}
+
 std::int64_t memory_frames(const control::PredictorOptions& options) {
   double longest = options.history_frames;
   for (const double tau : options.average_frames) longest = std::max(longest, tau);

@@ -94,6 +94,10 @@ void add_predictive_startup_option(CLI::App& app, bool& startup);
 /// uses beside its --history past values (PredictorOptions::average_frames).
 void add_predictive_averages_option(CLI::App& app, std::vector<double>& average_frames);
 
+/// The predictive controller's fitting options of the CLI: `history` past values, startup predictors, `averages`, and
+/// the ridge for them (control::kAveragesRegularization with averages, else PredictorOptions' default).
+control::PredictorOptions predictor_options(int history, bool startup, std::vector<double> averages);
+
 /// The past a predictor reaches, frames: its history or its longest average, for id_seconds_for().
 std::int64_t memory_frames(const control::PredictorOptions& options);
 

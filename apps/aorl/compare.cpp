@@ -94,9 +94,6 @@ void add_compare(CLI::App& app) {
   cmd->add_option("--out", options->out, "Output folder")->required();
 
   cmd->callback([options, regularization] {
-    if (regularization->count() == 0 && !options->averages.empty()) {
-      options->regularization = control::kAveragesRegularization;
-    }
     const config::Scenario scenario = options->scenario.load();
     const std::size_t frames = frames_for(scenario, options->seconds);
     const double settle_seconds =
@@ -122,10 +119,9 @@ void add_compare(CLI::App& app) {
     const control::GainSearch search =
         control::tune_integrator(scenario, tune_seconds_for(scenario, options->tune_seconds, false), id_seed);
     progress_line("identification run...");
-    const control::PredictorOptions predictor_options{.history_frames = options->history,
-                                                      .regularization = options->regularization,
-                                                      .startup = options->startup,
-                                                      .average_frames = options->averages};
+    control::PredictorOptions predictor_options =
+        cli::predictor_options(options->history, options->startup, options->averages);
+    if (regularization->count() > 0) predictor_options.regularization = options->regularization;
     const double id_seconds = id_seconds_for(scenario, options->id_seconds, memory_frames(predictor_options));
     const loop::Telemetry id = control::identification_run(scenario, id_seconds, id_seed, search.gain);
     const Eigen::MatrixXd pol = control::pseudo_open_loop(id);
@@ -194,7 +190,7 @@ void add_compare(CLI::App& app) {
       average_coefficients.push_back(std::vector<double>(v.data(), v.data() + v.size()));
     }
     rows[3].json["average_coefficients"] = average_coefficients;
-    rows[3].json["regularization"] = options->regularization;
+    rows[3].json["regularization"] = predictor_options.regularization;
 #ifdef AORL_COMPARE_RL
     if (rl.controller) {
       rows.back().json["policy"] = std::filesystem::absolute(options->policy).string();

@@ -110,8 +110,9 @@ void add_es_tune(CLI::App& app) {
       return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     };
     const double start_rms = tuner.validate();
-    double best_rms = start_rms;
-    std::int64_t best_iteration = 0;
+    double best_rms = start_rms, last_validation = start_rms;
+    std::int64_t best_iteration = 0, validated_at = 0;
+    save("policy");
     save("policy_best");
     std::printf("es-tune: %lld parameters (%s), %d pairs, %zu-frame episodes; validation %.5f lambda/D at the start\n",
                 static_cast<long long>(tuner.dimension()), options->layers.c_str(), es.pairs, env.episode_length(),
@@ -138,7 +139,8 @@ void add_es_tune(CLI::App& app) {
       std::string line = fmt::format("iteration {}/{}, {:.0f} s: candidates {:.5f} lambda/D, step {:.2e}",
                                      it.iteration, options->iterations, elapsed(), it.rms, it.step_norm);
       if (validate) {
-        validation = tuner.validate();
+        validation = last_validation = tuner.validate();
+        validated_at = it.iteration;
         if (validation < best_rms) {
           best_rms = validation;
           best_iteration = it.iteration;
@@ -156,13 +158,16 @@ void add_es_tune(CLI::App& app) {
     }
     std::signal(SIGINT, SIG_DFL);
     std::signal(SIGTERM, SIG_DFL);
-    // The last actor, validated again (a stop can come between validations), is DIR/policy.
-    const double final_rms = tuner.validate();
-    save("policy");
-    if (final_rms < best_rms) {
-      best_rms = final_rms;
-      best_iteration = tuner.iterations();
-      save("policy_best");
+    // The last actor is DIR/policy; a stop between validations leaves it unvalidated and unwritten until here.
+    double final_rms = last_validation;
+    if (validated_at != tuner.iterations()) {
+      final_rms = tuner.validate();
+      save("policy");
+      if (final_rms < best_rms) {
+        best_rms = final_rms;
+        best_iteration = tuner.iterations();
+        save("policy_best");
+      }
     }
     nlohmann::json summary{{"policy", std::filesystem::absolute(file).string()},
                            {"scenario", scenario.name},

@@ -94,11 +94,8 @@ void add_simulate(CLI::App& app) {
       // Fitted on an identification run with another seed than the evaluation (see docs/controllers.md).
       const std::uint64_t id_seed = id_seed_for(options->seed, options->id_seed);
       const bool predictive = options->controller == "predictive";
-      control::PredictorOptions predictor_options;
-      predictor_options.history_frames = options->history;
-      predictor_options.startup = options->startup;
-      predictor_options.average_frames = options->averages;
-      if (!options->averages.empty()) predictor_options.regularization = control::kAveragesRegularization;
+      const control::PredictorOptions predictor_options =
+          cli::predictor_options(options->history, options->startup, options->averages);
       const double id_seconds =
           id_seconds_for(scenario, options->id_seconds, predictive ? memory_frames(predictor_options) : 0);
       identification = {{"seed", id_seed}, {"seconds", id_seconds}};

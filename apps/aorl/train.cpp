@@ -221,11 +221,9 @@ void add_train(CLI::App& app) {
              "--bench");
       }
       const std::uint64_t id_seed = id_seed_for(config.seed);
-      control::PredictorOptions predictor_options;
-      predictor_options.history_frames = static_cast<int>(config.teacher_history);
-      predictor_options.startup = config.teacher_startup;
-      predictor_options.average_frames.assign(config.teacher_averages.begin(), config.teacher_averages.end());
-      if (!config.teacher_averages.empty()) predictor_options.regularization = control::kAveragesRegularization;
+      const control::PredictorOptions predictor_options =
+          cli::predictor_options(static_cast<int>(config.teacher_history), config.teacher_startup,
+                                 {config.teacher_averages.begin(), config.teacher_averages.end()});
       const double id_seconds = id_seconds_for(scenario, config.teacher_id_seconds, memory_frames(predictor_options));
       progress_line("teacher: identification run...");
       teacher = std::make_unique<control::PredictiveController>(

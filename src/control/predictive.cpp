@@ -48,13 +48,11 @@ LinearPredictor fit_single(const Eigen::Ref<const Eigen::VectorXd>& series, int 
   if (h < 1) fail("predictor: horizon_frames = {} must be at least 1", h);
   if (!(options.regularization >= 0.0)) fail("predictor: regularization = {} must be >= 0", options.regularization);
   const Eigen::Index length = series.size();
-  for (const double tau : options.average_frames) {
-    if (!(tau >= 1.0) || !std::isfinite(tau)) fail("predictor: average_frames: time constant {} must be >= 1", tau);
-  }
   LinearPredictor p;
   p.horizon_frames = h;
   p.average_frames = options.average_frames;
   std::sort(p.average_frames.begin(), p.average_frames.end());
+  ExponentialAverages averages(p.average_frames);  // (checks the time constants)
   const Eigen::Index settle = p.settle_frames();
   if (length - settle < 4 * (n + h)) {
     fail("predictor: {} frames of telemetry are too few for a history of {} and a horizon of {}{} (need {})", length,
@@ -64,7 +62,6 @@ LinearPredictor fit_single(const Eigen::Ref<const Eigen::VectorXd>& series, int 
   p.mean = series.mean();
   const Eigen::VectorXd x = series.array() - p.mean;
   // the averages at every frame, from the series' start, as the controller computes them from its reset.
-  ExponentialAverages averages(p.average_frames);
   const auto na = static_cast<Eigen::Index>(averages.size());
   Eigen::MatrixXd averaged(length, na);
   for (Eigen::Index t = 0; t < length; ++t) {

@@ -112,7 +112,7 @@ EsIteration EsTuner::step() {
 }
 
 double EsTuner::validate() {
-  write_parameters(theta_.detach());
+  // (the actor holds theta: step() writes it back after its candidates)
   return evaluate(env_, policy_, validation_seeds_, 0).rms;
 }
 

@@ -124,11 +124,13 @@ void RdpgConfig::validate() const {
   at_least("lstm_size", lstm_size, 1);
   at_least("hidden_size", hidden_size, 1);
   at_least("command_history", command_history, 1);
-  for (const auto tau : input_memory) {
-    if (tau < 1 || tau > (1 << 30)) {
-      fail("rdpg.input_memory: time constants must be >= 1 frame and <= 2^30, got {}", tau);
+  // Time constants of exponential averages, frames.
+  auto time_constants = [](const char* key, const std::vector<std::int64_t>& values) {
+    for (const auto tau : values) {
+      if (tau < 1 || tau > (1 << 30)) fail("rdpg.{}: time constants must be >= 1 frame and <= 2^30, got {}", key, tau);
     }
-  }
+  };
+  time_constants("input_memory", input_memory);
   if (!input_memory.empty() && !command_integral) {
     fail("rdpg.input_memory needs rdpg.command_integral = true (the averages are of o_t and of the command integral)");
   }
@@ -165,11 +167,7 @@ void RdpgConfig::validate() const {
   non_negative("dagger_lr", dagger_lr, "rdpg.pretrain_lr");
   at_least("integrator_episodes", integrator_episodes, 0);
   at_least("teacher_history", teacher_history, 1);
-  for (const auto tau : teacher_averages) {
-    if (tau < 1 || tau > (1 << 30)) {
-      fail("rdpg.teacher_averages: time constants must be >= 1 frame and <= 2^30, got {}", tau);
-    }
-  }
+  time_constants("teacher_averages", teacher_averages);
   non_negative("teacher_id_seconds", teacher_id_seconds, "the default");
   if (teacher != Teacher::kIntegrator) {
     if (pretrain_steps > 0 && integrator_episodes < warmup_episodes) {

@@ -70,7 +70,6 @@ class EsTuner {
   /// The number of tuned parameters.
   std::int64_t dimension() const { return theta_.numel(); }
   std::int64_t iterations() const { return iteration_; }
-  const EsConfig& config() const { return config_; }
 
  private:
   void write_parameters(const torch::Tensor& theta);
