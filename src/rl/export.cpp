@@ -39,6 +39,10 @@ std::vector<float> values(const torch::Tensor& t, std::initializer_list<std::int
 rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   torch::NoGradGuard no_grad;
   const NetworkConfig& n = actor->config();
+  if (n.actor_skip) {
+    fail("export: the actor has a skip path (rdpg.actor_skip), which the real-time runtime does not run; run it with "
+         "--runtime torch");
+  }
   const std::int64_t I = n.input_size(), H = n.lstm_size, F = n.hidden_size, A = n.action_size;
   rt::Model m;
   m.observation_size = static_cast<std::uint32_t>(n.observation_size);

@@ -45,6 +45,7 @@ std::string NetworkConfig::describe() const {
   if (command_history != 1) s += fmt::format(" hist={}", command_history);
   if (command_integral) s += " integral=1";
   if (!input_memory.empty()) s += fmt::format(" memory={}", fmt::join(input_memory, ","));
+  if (actor_skip) s += " skip=1";
   return s;
 }
 
@@ -78,14 +79,15 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
           c.input_memory.push_back(std::stoll(value.substr(from, comma - from)));
           from = comma + 1;
         }
-      } else fail("");
+      } else if (key == "skip") c.actor_skip = value == "1";
+      else fail("");
       ++seen;
     }
   } catch (const std::exception&) {
     seen = -1;
   }
   // describe() puts each key once, in its order, the optional ones only when they differ from the defaults.
-  if (seen < 6 || seen > 11 || c.describe() != text) fail("malformed network architecture '{}'", text);
+  if (seen < 6 || seen > 12 || c.describe() != text) fail("malformed network architecture '{}'", text);
   return c;
 }
 
@@ -255,19 +257,33 @@ ActorImpl::ActorImpl(const NetworkConfig& config) : config_(config) {
   out = register_module("out", torch::nn::Linear(config.hidden_size, config.action_size));
   keras_init(fc);
   output_init(out, config.output_init);
+  if (config.actor_skip) {
+    skip = register_module("skip", torch::nn::Linear(
+                                       torch::nn::LinearOptions(config.input_size(), config.action_size).bias(false)));
+    torch::NoGradGuard no_grad;
+    skip->weight.zero_();
+  }
 }
 
-torch::Tensor ActorImpl::head(const torch::Tensor& lstm_output) {
-  return config_.action_limit * torch::tanh(out(torch::relu(fc(lstm_output))));
+torch::Tensor ActorImpl::nonlinear(const torch::Tensor& lstm_output) { return out(torch::relu(fc(lstm_output))); }
+
+torch::Tensor ActorImpl::skip_inputs(const torch::Tensor& inputs) const {
+  return lstm->input_scale.defined() ? inputs * lstm->input_scale : inputs;
+}
+
+torch::Tensor ActorImpl::head(const torch::Tensor& lstm_output, const torch::Tensor& inputs) {
+  auto z = nonlinear(lstm_output);
+  if (skip) z = z + skip(skip_inputs(inputs));
+  return config_.action_limit * torch::tanh(z);
 }
 
 torch::Tensor ActorImpl::forward(const torch::Tensor& inputs, LstmState& state) {
-  return head(lstm->forward(inputs, state));
+  return head(lstm->forward(inputs, state), inputs);
 }
 
 torch::Tensor ActorImpl::step(const torch::Tensor& input, LstmState& state) {
   state = lstm->step(input, state);
-  return head(state.h);
+  return head(state.h, input);
 }
 
 CriticImpl::CriticImpl(const NetworkConfig& config) : config_(config) {

@@ -181,6 +181,13 @@ void RdpgConfig::validate() const {
            rl::to_string(teacher));
     }
   }
+  if (skip_fit) {
+    if (!actor_skip) fail("rdpg.skip_fit fits the actor's skip path: set rdpg.actor_skip = true");
+    if (pretrain_steps == 0 && !dagger) {
+      fail("rdpg.skip_fit fits the skip path to the supervised targets: it needs rdpg.pretrain_steps > 0 or "
+           "rdpg.dagger = true");
+    }
+  }
   if (dagger) {
     if (teacher == Teacher::kIntegrator) fail("rdpg.dagger needs a teacher to label the episodes: rdpg.teacher");
     if (bc_weight > 0.0) fail("rdpg.dagger replaces RL by supervised steps: rdpg.bc_weight must be 0");
@@ -231,6 +238,7 @@ NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
   n.command_history = command_history;
   n.command_integral = command_integral;
   n.input_memory = input_memory;
+  n.actor_skip = actor_skip;
   n.critic_head = critic_head;
   return n;
 }
@@ -277,6 +285,7 @@ std::string RdpgConfig::to_toml() const {
   i("command_history", command_history);
   b("command_integral", command_integral);
   s += fmt::format("input_memory = [{}]\n", fmt::join(input_memory, ", "));
+  b("actor_skip", actor_skip);
   str("critic_head", rl::to_string(critic_head));
   d("actor_lr", actor_lr);
   str("actor_optimizer", rl::to_string(actor_optimizer));
@@ -316,6 +325,7 @@ std::string RdpgConfig::to_toml() const {
   d("teacher_id_seconds", teacher_id_seconds);
   b("dagger", dagger);
   d("dagger_lr", dagger_lr);
+  b("skip_fit", skip_fit);
   b("residual", residual);
   i("critic_warmup_steps", critic_warmup_steps);
   d("supervise_lambda_d", supervise_lambda_d);
@@ -383,6 +393,7 @@ const std::map<std::string, Setter>& setters() {
       {"command_history", integer(&RdpgConfig::command_history)},
       {"command_integral", boolean(&RdpgConfig::command_integral)},
       {"input_memory", integers(&RdpgConfig::input_memory)},
+      {"actor_skip", boolean(&RdpgConfig::actor_skip)},
       {"critic_head", choice(&RdpgConfig::critic_head, &parse_critic_head)},
       {"actor_lr", real(&RdpgConfig::actor_lr)},
       {"actor_optimizer", choice(&RdpgConfig::actor_optimizer, &parse_actor_optimizer)},
@@ -422,6 +433,7 @@ const std::map<std::string, Setter>& setters() {
       {"teacher_id_seconds", real(&RdpgConfig::teacher_id_seconds)},
       {"dagger", boolean(&RdpgConfig::dagger)},
       {"dagger_lr", real(&RdpgConfig::dagger_lr)},
+      {"skip_fit", boolean(&RdpgConfig::skip_fit)},
       {"residual", boolean(&RdpgConfig::residual)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
       {"supervise_lambda_d", real(&RdpgConfig::supervise_lambda_d)},
@@ -941,6 +953,7 @@ bool Rdpg::actor_learned() const {
 }
 
 bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
+  if (config.skip_fit) fit_skip();
   const auto mse = supervised_steps(config.pretrain_steps, config.pretrain_lr, "pre-training", stop_requested);
   if (!mse) return false;
   set_reference_actor();
@@ -952,13 +965,57 @@ bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
   return true;
 }
 
+torch::Tensor Rdpg::supervised_target(const SequenceBatch& batch, const torch::Tensor& inputs) const {
+  return !teacher ? integrator_command(inputs)
+                  : within_reach(config.dagger ? batch.labels : batch.actions, network.action_limit);
+}
+
+double Rdpg::fit_skip() {
+  torch::NoGradGuard no_grad;
+  if (!actor->skip) fail("rdpg.skip_fit: the actor has no skip path (rdpg.actor_skip)");
+  const auto I = network.input_size();
+  const auto options = torch::TensorOptions().dtype(torch::kFloat64);
+  auto gram = torch::zeros({I, I}, options);
+  auto cross = torch::zeros({I, network.action_size}, options);
+  auto target_energy = torch::zeros({network.action_size, network.action_size}, options);
+  double frames = 0.0;
+  // tanh's inverse of a target at the actor's reach is infinite: such frames count as just inside it.
+  constexpr double kReach = 1.0 - 1e-6;
+  for (std::size_t e = 0; e < replay.size(); ++e) {
+    const auto T = replay.episode(e).length;
+    const SequenceBatch batch = replay.make_batch({WindowRef{e, 0}}, T, 0, device);
+    const auto inputs = batch.inputs.narrow(0, 0, T);
+    auto state = actor->lstm->zero_state(1);
+    const auto rest = actor->nonlinear(actor->lstm->forward(inputs, state));
+    const auto y = torch::atanh(torch::clamp(supervised_target(batch, inputs) / network.action_limit, -kReach, kReach));
+    const auto x = (actor->skip_inputs(inputs) * batch.mask).reshape({T, I}).to(torch::kCPU, torch::kFloat64);
+    const auto r = ((y - rest) * batch.mask).reshape({T, network.action_size}).to(torch::kCPU, torch::kFloat64);
+    gram += x.t().matmul(x);
+    cross += x.t().matmul(r);
+    target_energy += r.t().matmul(r);
+    frames += batch.mask.sum().item<double>();
+  }
+  if (frames < static_cast<double>(I)) {
+    fail("rdpg.skip_fit: {} frames in the replay for {} inputs of the skip path", frames, I);
+  }
+  // A ridge relative to each input's energy: the averages of input_memory are nearly collinear.
+  const auto ridge = torch::diag(torch::diag(gram).clamp_min(1e-300)) * kSkipFitRegularization;
+  const auto s = torch::linalg::solve(gram + ridge, cross, true);  // [I, A]
+  actor->skip->weight.copy_(s.t().to(actor->skip->weight.options()));
+  // residual energy = |r|^2 - 2 s^T X^T r + s^T X^T X s, summed over the action components
+  const double residual = (target_energy.trace() - 2.0 * (s * cross).sum() + (s * gram.matmul(s)).sum()).item<double>();
+  const double rms = std::sqrt(std::max(0.0, residual) / (frames * static_cast<double>(network.action_size)));
+  spdlog::info("rdpg: skip path fitted on {} frames of {} episodes, pre-activation residual RMS {:.3g}", frames,
+               replay.size(), rms);
+  return rms;
+}
+
 double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& optimizer) {
   const auto l = batch.actions.size(0);
   const auto inputs = batch.inputs.narrow(0, 0, l);
   auto state = initial_state(actor->lstm, batch, config.initial_state, batch.actor_state);
   auto pi = actor->forward(inputs, state);
-  auto target = !teacher ? integrator_command(inputs)
-                         : within_reach(config.dagger ? batch.labels : batch.actions, network.action_limit);
+  auto target = supervised_target(batch, inputs);
   auto loss = ((pi - target).pow(2) * batch.mask).sum() / (batch.mask.sum() * network.action_size);
   optimizer.zero_grad();
   loss.backward();
@@ -1068,6 +1125,7 @@ EpisodeLog Rdpg::train_episode(const std::function<bool()>& stop_requested) {
 
   // dagger: supervised steps toward the teacher's labels, on the policy's episodes too
   if (warm && config.dagger) {
+    if (config.skip_fit) fit_skip();
     const auto mse = supervised_steps(config.train_steps_per_episode, config.effective_dagger_lr(), "DAgger round",
                                       stop_requested);
     if (!mse) return pending();

@@ -370,5 +370,45 @@ TEST(NetworkConfig, TheInputMemoryWidensTheInputAndIsPartOfTheArchitecture) {
   EXPECT_THROW(Actor{bad}, Error);
 }
 
+TEST(Actor, TheSkipPathAddsALinearMapOfTheScaledInputsInsideTheTanh) {
+  auto c = small(2, 2);
+  c.command_integral = true;
+  c.input_memory = {10};
+  c.observation_scale = 0.5;
+  c.action_scale = 0.25;
+  const std::string without = c.describe();
+  c.actor_skip = true;
+  EXPECT_EQ(c.describe(), without + " skip=1");
+  EXPECT_TRUE(NetworkConfig::parse(c.describe()).actor_skip);
+  EXPECT_FALSE(NetworkConfig::parse(without).actor_skip);
+  EXPECT_THROW(NetworkConfig::parse(without + " skip=1 skip=1"), Error);
+  EXPECT_FALSE(Actor(small(2, 2))->skip);  // the paper's actor has none
+
+  torch::manual_seed(4);
+  Actor actor(c);
+  ASSERT_TRUE(actor->skip);
+  EXPECT_EQ(actor->skip->weight.sizes(), (std::vector<std::int64_t>{2, c.input_size()}));
+  EXPECT_EQ(actor->skip->weight.abs().sum().item<double>(), 0.0);  // zero at initialisation
+  const auto x = torch::randn({5, 3, c.input_size()});
+  LstmState s0 = actor->lstm->zero_state(3);
+  const auto h = actor->lstm->forward(x, s0);
+  LstmState s1 = actor->lstm->zero_state(3);
+  EXPECT_TRUE(torch::allclose(actor->forward(x, s1), 0.7 * torch::tanh(actor->nonlinear(h)), 1e-5, 1e-7));
+
+  {
+    torch::NoGradGuard no_grad;
+    actor->skip->weight.copy_(torch::randn({2, c.input_size()}));
+  }
+  // S reads the inputs as the LSTM reads them: o / observation_scale, commands and averages of u / action_scale.
+  const auto scaled = x * actor->lstm->input_scale;
+  EXPECT_FLOAT_EQ(actor->lstm->input_scale[0].item<float>(), 2.0F);
+  const auto expected = 0.7 * torch::tanh(actor->nonlinear(h) + torch::matmul(scaled, actor->skip->weight.t()));
+  LstmState s2 = actor->lstm->zero_state(3);
+  const auto sequence = actor->forward(x, s2);
+  EXPECT_TRUE(torch::allclose(sequence, expected, 1e-5, 1e-6));
+  LstmState s3 = actor->lstm->zero_state(3);
+  for (int t = 0; t < 5; ++t) EXPECT_TRUE(torch::allclose(actor->step(x[t], s3), sequence[t], 1e-5, 1e-6)) << t;
+}
+
 }  // namespace
 }  // namespace aorl::rl

@@ -640,6 +640,52 @@ TEST(Rdpg, PretrainingFitsTheTeachersCommands) {
   EXPECT_GT((fit.commands - 0.3 * fit.integrator_unit_gain).pow(2).mean().item<double>(), 0.2 * variance);
 }
 
+// rdpg.skip_fit: the skip path is the least-squares fit, in the tanh's pre-activation, of what the rest of the actor
+// leaves of the supervised target (here the integrator's command) over every replay frame, run from the episode start.
+TEST(Rdpg, TheSkipFitIsTheLeastSquaresFitOfWhatTheRestOfTheActorLeaves) {
+  auto c = pretraining_config(0.4);
+  c.actor_skip = true;
+  c.skip_fit = true;
+  c.pretrain_steps = 10;
+  ToyEnvironment env(toy());
+  Rdpg learner(c, env);
+  for (int k = 0; k < 3; ++k) learner.replay.add(learner.collect(static_cast<std::uint64_t>(k), 0.2, true).episode);
+  const double rms = learner.fit_skip();
+
+  // the residual r = atanh(y / limit) - z over all frames, computed directly
+  torch::NoGradGuard no_grad;
+  const auto I = learner.network.input_size();
+  std::vector<torch::Tensor> xs, rs, ys;
+  for (std::size_t e = 0; e < learner.replay.size(); ++e) {
+    const auto T = learner.replay.episode(e).length;
+    const auto batch = learner.replay.make_batch({WindowRef{e, 0}}, T, 0);
+    const auto inputs = batch.inputs.narrow(0, 0, T);
+    auto state = learner.actor->lstm->zero_state(1);
+    const auto pi = learner.actor->forward(inputs, state);
+    const auto y = 0.4 * units::kRadPerLambdaD * inputs.narrow(2, 0, 2);
+    const double limit = learner.network.action_limit;
+    ys.push_back(torch::atanh(y / limit).reshape({T, 2}).to(torch::kFloat64));
+    rs.push_back(ys.back() - torch::atanh(pi / limit).reshape({T, 2}).to(torch::kFloat64));
+    xs.push_back(learner.actor->skip_inputs(inputs).reshape({T, I}).to(torch::kFloat64));
+  }
+  const auto x = torch::cat(xs), r = torch::cat(rs);
+  EXPECT_NEAR(rms, std::sqrt(r.pow(2).mean().item<double>()), 1e-3 * rms);
+  // least squares: the residual is orthogonal to every input of the skip path
+  const auto correlation = x.t().matmul(r).abs() / (x.pow(2).sum(0).sqrt().unsqueeze(1) * r.pow(2).sum(0).sqrt());
+  EXPECT_LT(correlation.max().item<double>(), 1e-3);
+
+  // With the rest of the actor silenced, the fit is the integrator's gain on o (the targets, well inside the tanh's
+  // reach, are nearly linear) and about nothing on the commands.
+  learner.actor->out->weight.zero_();
+  learner.actor->out->bias.zero_();
+  EXPECT_LT(learner.fit_skip(), 0.05 * std::sqrt(torch::cat(ys).pow(2).mean().item<double>()));
+  const auto S = learner.actor->skip->weight;
+  const double gain = 0.4 * units::kRadPerLambdaD / learner.network.action_limit;
+  EXPECT_NEAR(S[0][0].item<double>(), gain, 0.05 * gain);
+  EXPECT_NEAR(S[1][1].item<double>(), gain, 0.05 * gain);
+  EXPECT_LT(S.slice(1, 2, I).abs().max().item<double>(), 0.05 * gain);
+}
+
 // dagger: every frame carries the teacher's command on the trajectory actually flown, the policy's included (the
 // teacher runs beside it), while the stored commands stay those applied.
 TEST(Rdpg, DaggerLabelsEveryFrameWithTheTeachersCommandOnThePolicysTrajectory) {
@@ -959,6 +1005,18 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_NE(message([&] { set_rdpg_key(bad_averages, "teacher_averages", "[0]"); })
                 .find("rdpg.teacher_averages: time constants must be >= 1 frame"),
             std::string::npos);
+  {  // The skip path and its fit: the fit needs the path and supervised steps to fit it for.
+    RdpgConfig skip = t;
+    apply_rdpg_overrides(skip, {"skip_fit=true", "actor_skip=true"});
+    EXPECT_TRUE(skip.actor_skip);
+    EXPECT_NE(skip.to_toml().find("actor_skip = true"), std::string::npos);
+    EXPECT_NE(skip.to_toml().find("skip_fit = true"), std::string::npos);
+    EXPECT_NE(message([&] { set_rdpg_key(skip, "actor_skip", "false"); }).find("set rdpg.actor_skip = true"),
+              std::string::npos);
+    EXPECT_NE(message([&] { set_rdpg_key(skip, "pretrain_steps", "0"); })
+                  .find("rdpg.pretrain_steps > 0 or rdpg.dagger"),
+              std::string::npos);
+  }
   EXPECT_NE(message([&] { set_rdpg_key(t, "teacher", "lqg"); }).find("expected integrator or predictive"),
             std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(t, "integrator_episodes", "2"); }).find("rdpg.integrator_episodes (2) must be"),

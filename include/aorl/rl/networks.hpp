@@ -87,6 +87,12 @@ struct NetworkConfig {
   /// see the disturbance's slow part over thousands of frames without carrying it through the LSTM and truncated BPTT.
   /// Empty = the paper's state. Not in the paper.
   std::vector<std::int64_t> input_memory;
+  /// Whether the actor adds a linear map of its inputs to its output layer's pre-activation (a skip path past the LSTM
+  /// and the FC layer, no bias, zero at initialisation): pi = limit * tanh(out(relu(fc(h_t))) + S x_t). With the
+  /// command integral and input memory, a linear predictive controller's command is nearly such a map of the inputs,
+  /// which the skip path then holds exactly while the LSTM learns what is not linear. The critic has none. false =
+  /// the paper's actor. Not in the paper.
+  bool actor_skip = false;
   /// The critic's layers after its LSTM (CriticHead); the actor does not depend on it. Not in describe().
   CriticHead critic_head = CriticHead::kMlp;
 
@@ -105,7 +111,8 @@ struct NetworkConfig {
 
   /// One line, e.g. "obs=2 act=2 lstm=64 fc=64 gate=hard_sigmoid_keras limit=1", followed by
   /// " obs_scale=.. act_scale=.." when inputs are scaled, " hist=k" when command_history is not 1, " integral=1"
-  /// with the command integral and " memory=10,100" with input_memory; equal strings mean compatible files. (The
+  /// with the command integral, " memory=10,100" with input_memory and " skip=1" with the actor's skip path; equal
+  /// strings mean compatible files. (The
   /// critic head is not part of it: a policy file is an actor, and checkpoints check the head from their
   /// configuration.)
   std::string describe() const;
@@ -264,8 +271,14 @@ class ActorImpl : public torch::nn::Module {
   /// Actions for a sequence of inputs (o_t, a_{t-1}) [T, B, input] -> [T, B, action]; `state` advances to the end.
   torch::Tensor forward(const torch::Tensor& inputs, LstmState& state);
 
-  /// The action from LSTM outputs [..., lstm] (the layers after the LSTM).
-  torch::Tensor head(const torch::Tensor& lstm_output);
+  /// The action from LSTM outputs [..., lstm] and the inputs of the same steps [..., input] (the layers after the
+  /// LSTM, and the skip path).
+  torch::Tensor head(const torch::Tensor& lstm_output, const torch::Tensor& inputs);
+
+  /// The output layer's pre-activation without the skip path, out(relu(fc(h))), from LSTM outputs [..., lstm].
+  torch::Tensor nonlinear(const torch::Tensor& lstm_output);
+  /// The inputs as the skip path reads them (scaled as the LSTM reads them), [..., input].
+  torch::Tensor skip_inputs(const torch::Tensor& inputs) const;
 
   /// One step for acting: input [B, input] -> action [B, action]; `state` advances by one step.
   torch::Tensor step(const torch::Tensor& input, LstmState& state);
@@ -275,6 +288,7 @@ class ActorImpl : public torch::nn::Module {
   LstmCell lstm{nullptr};
   torch::nn::Linear fc{nullptr};
   torch::nn::Linear out{nullptr};
+  torch::nn::Linear skip{nullptr};  ///< [action, input], no bias; only with NetworkConfig::actor_skip.
 
  private:
   NetworkConfig config_;

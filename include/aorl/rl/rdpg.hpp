@@ -32,6 +32,9 @@
 
 namespace aorl::rl {
 
+/// The ridge of rdpg.skip_fit, relative to each input's energy (the diagonal of the Gram matrix).
+inline constexpr double kSkipFitRegularization = 1e-9;
+
 /// How the LSTM state at the first frame of a sampled window is obtained.
 enum class InitialState {
   kZero,    ///< Zero, as if the episode started at the window (cheapest; biased for windows inside an episode).
@@ -97,6 +100,9 @@ struct RdpgConfig {
   /// over each, e.g. [10, 100, 1000]. Needs command_integral. Empty (the default) = the paper's state. Not in the
   /// paper.
   std::vector<std::int64_t> input_memory;
+  /// The actor's linear skip path from its inputs to its output's pre-activation (NetworkConfig::actor_skip). false =
+  /// the paper's actor. Not in the paper.
+  bool actor_skip = false;
   /// "mlp" (the paper's) or "quadratic": a critic head that is quadratic in the action (NetworkConfig::critic_head,
   /// CriticHead). Not in the paper.
   CriticHead critic_head = CriticHead::kMlp;
@@ -195,6 +201,12 @@ struct RdpgConfig {
   /// jumped about, at 1e-4 they rose steadily (benchmarks/RESULTS.md).
   double dagger_lr = 0.0;
   double effective_dagger_lr() const { return dagger_lr > 0.0 ? dagger_lr : pretrain_lr; }
+  /// Before the pre-training and before each DAgger round, set the actor's skip path (needs actor_skip) to the
+  /// least-squares fit of what the rest of the actor leaves of the supervised targets, in the tanh's pre-activation,
+  /// over every frame of the replay's episodes (each run from the episode start, as the policy acts): the linear part
+  /// of the teacher's map exactly, where gradient steps on the strongly correlated averages of input_memory creep
+  /// toward it. false = the skip path learns by gradient steps only. Not in the paper.
+  bool skip_fit = false;
   /// Residual control (loop::ResidualEnvironment): the actor's action is a correction added to the command of a base
   /// controller, the teacher (the integrator at integrator_gain, or the predictive controller), and its state holds
   /// the base's command after o_t. The actor's output layer starts at zero, so that the policy starts as the base
@@ -384,6 +396,11 @@ class Rdpg {
   std::optional<double> supervised_steps(std::int64_t steps, double lr, const char* what,
                                          const std::function<bool()>& stop_requested = {});
 
+  /// rdpg.skip_fit: sets the actor's skip path to the ridge least-squares solution S of
+  /// S x_t = atanh(y_t / limit) - out(relu(fc(h_t))) over every frame of the replay (y_t the supervised target, h_t
+  /// the actor's LSTM output from the episode start); returns the RMS of the fit's residual, in the pre-activation.
+  double fit_skip();
+
   /// Runs one episode with the policy (or the teacher when `use_teacher`) plus noise of `sigma_rad`, on the
   /// environment reset with `seed`. `offset` [action size], if given, is added to the command of frame
   /// `offset_frame` only (the critic check's perturbed episodes, critic_check.hpp).
@@ -401,6 +418,10 @@ class Rdpg {
   /// One supervised step fitting the actor to the teacher on `batch`: to the integrator a_t = g (pi/2) o_t, or, with a
   /// `teacher` set, to the batch's stored commands (those of the teacher's episodes); returns the MSE, rad^2.
   double pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& optimizer);
+
+  /// What the supervised steps fit at `inputs` [l, N, input size] of `batch`: the integrator's command without a
+  /// teacher, else the teacher's labels (dagger) or the stored commands, within the actor's reach; [l, N, action], rad.
+  torch::Tensor supervised_target(const SequenceBatch& batch, const torch::Tensor& inputs) const;
 
   /// The integrator's command a_t = g (pi/2) o_t (config.integrator_gain) for the observations of `inputs`
   /// [l, N, input size], clamped inside the reach of the actor's tanh; [l, N, action size], rad.
