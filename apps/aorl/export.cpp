@@ -34,6 +34,7 @@ void add_export(CLI::App& app) {
     for (std::size_t k = 0; k < model.input_memory.size(); ++k) {
       std::printf("%s%u", k == 0 ? " memory=" : ",", model.input_memory[k]);
     }
+    if (!model.skip_weight.empty()) std::printf(" skip=1");
     std::printf("\n");
   });
 }

@@ -39,10 +39,6 @@ std::vector<float> values(const torch::Tensor& t, std::initializer_list<std::int
 rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   torch::NoGradGuard no_grad;
   const NetworkConfig& n = actor->config();
-  if (n.actor_skip) {
-    fail("export: the actor has a skip path (rdpg.actor_skip), which the real-time runtime does not run; run it with "
-         "--runtime torch");
-  }
   const std::int64_t I = n.input_size(), H = n.lstm_size, F = n.hidden_size, A = n.action_size;
   rt::Model m;
   m.observation_size = static_cast<std::uint32_t>(n.observation_size);
@@ -74,6 +70,8 @@ rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   m.out_bias = values(actor->out->bias, {A}, "out.bias");
   m.output_scale.assign(static_cast<std::size_t>(A), static_cast<float>(n.action_limit));
   m.output_offset.assign(static_cast<std::size_t>(A), 0.0f);
+  // ActorImpl::head adds skip(x * lstm->input_scale), the runtime's skip_weight x' with a zero offset.
+  if (actor->skip) m.skip_weight = values(actor->skip->weight, {A, I}, "skip.weight");
   try {
     m.validate();
   } catch (const rt::Error& e) {

@@ -137,6 +137,20 @@ template <int W>
   return static_cast<std::uint32_t>((std::bit_cast<std::uint32_t>(v) & 0x7f800000u) == 0x7f800000u);
 }
 
+// s + row . v over n components, in kLanes partial sums (which vectorize without reassociating floating-point sums)
+// added to s in a fixed order, then the remainder.
+[[gnu::always_inline]] inline float dot_from(float s, const float* __restrict row, const float* __restrict v, int n) {
+  constexpr int kLanes = 16;
+  float partial[kLanes] = {};
+  int k = 0;
+  for (; k + kLanes <= n; k += kLanes) {
+    for (int l = 0; l < kLanes; ++l) partial[l] += row[k + l] * v[k + l];
+  }
+  for (int l = 0; l < kLanes; ++l) s += partial[l];
+  for (; k < n; ++k) s += row[k] * v[k];
+  return s;
+}
+
 // The step for registers of W lanes (see forward() in kernel.hpp).
 template <int W>
 [[gnu::always_inline]] inline bool forward_impl(const Network& net, const float* __restrict xh,
@@ -184,19 +198,11 @@ template <int W>
   for (int r = 0; r < F; ++r) bad |= non_finite(y[r]);
   apply(y, F, Relu{});
 
-  // u_j = scale_j tanh(W_out,j . y + b_out,j) + offset_j: one dot product per command, in kLanes partial sums
-  // (which vectorize without reassociating floating-point sums) added in a fixed order.
-  constexpr int kLanes = 16;
+  // u_j = scale_j tanh(W_out,j . y + b_out,j [+ S_j . x']) + offset_j: one dot product per command (and one more
+  // with the skip path).
   for (int j = 0; j < A; ++j) {
-    const float* __restrict row = net.out_weight + static_cast<std::ptrdiff_t>(j) * F;
-    float partial[kLanes] = {};
-    int k = 0;
-    for (; k + kLanes <= F; k += kLanes) {
-      for (int l = 0; l < kLanes; ++l) partial[l] += row[k + l] * y[k + l];
-    }
-    float s = net.out_bias[j];
-    for (int l = 0; l < kLanes; ++l) s += partial[l];
-    for (; k < F; ++k) s += row[k] * y[k];
+    float s = dot_from(net.out_bias[j], net.out_weight + static_cast<std::ptrdiff_t>(j) * F, y, F);
+    if (net.skip_weight != nullptr) s = dot_from(s, net.skip_weight + static_cast<std::ptrdiff_t>(j) * I, xh, I);
     bad |= non_finite(s);
     u[j] = net.output_scale[j] * tanh_f(s) + net.output_offset[j];
   }

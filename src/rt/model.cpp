@@ -49,7 +49,9 @@ std::size_t input_count(std::uint32_t obs, std::uint32_t act, std::uint32_t hist
 // Bytes of the input memory block: count and time constants, padded; none without the memory.
 std::size_t memory_bytes(std::size_t memory) { return memory == 0 ? 0 : padded(4 * (1 + memory)); }
 
-std::array<ArrayRef, 11> array_layout(std::size_t input, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc) {
+// The skip path's array has length 0 in a model without one.
+std::array<ArrayRef, 12> array_layout(std::size_t input, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc,
+                                      bool skip) {
   const std::size_t I = input, H = lstm, F = fc, A = act;
   return {{{"input_offset", I},
            {"input_scale", I},
@@ -61,13 +63,15 @@ std::array<ArrayRef, 11> array_layout(std::size_t input, std::uint32_t act, std:
            {"out_weight", A * F},
            {"out_bias", A},
            {"output_scale", A},
-           {"output_offset", A}}};
+           {"output_offset", A},
+           {"skip_weight", skip ? A * I : 0}}};
 }
 
 template <typename M>
 auto arrays_of(M& m) {
-  return std::array{&m.input_offset, &m.input_scale, &m.w_input,    &m.w_recurrent, &m.bias,         &m.fc_weight,
-                    &m.fc_bias,      &m.out_weight,  &m.out_bias,   &m.output_scale, &m.output_offset};
+  return std::array{&m.input_offset, &m.input_scale, &m.w_input,      &m.w_recurrent,   &m.bias,
+                    &m.fc_weight,    &m.fc_bias,     &m.out_weight,   &m.out_bias,      &m.output_scale,
+                    &m.output_offset, &m.skip_weight};
 }
 
 std::string where(std::string_view source) { return std::string(source) + ": "; }
@@ -102,9 +106,9 @@ void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::
 }
 
 std::size_t file_size(std::size_t input, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc,
-                      std::size_t description, std::size_t memory) {
+                      std::size_t description, std::size_t memory, bool skip) {
   std::size_t floats = 0;
-  for (const auto& a : array_layout(input, act, lstm, fc)) floats += a.length;
+  for (const auto& a : array_layout(input, act, lstm, fc, skip)) floats += a.length;
   return kHeaderBytes + padded(description) + memory_bytes(memory) + 4 * floats + kChecksumBytes;
 }
 
@@ -164,7 +168,8 @@ void Model::validate() const {
   if (gate != Gate::kHardSigmoidKeras && gate != Gate::kHardSigmoidTorch && gate != Gate::kSigmoid) {
     throw Error("model: unknown gate activation " + std::to_string(static_cast<std::uint32_t>(gate)));
   }
-  const auto layout = array_layout(input_size(), action_size, lstm_size, hidden_size);
+  // A skip path of any length is one (and then must have its full length); none is an empty array.
+  const auto layout = array_layout(input_size(), action_size, lstm_size, hidden_size, !skip_weight.empty());
   const auto arrays = arrays_of(*this);
   for (std::size_t k = 0; k < layout.size(); ++k) {
     if (arrays[k]->size() != layout[k].length) {
@@ -180,6 +185,7 @@ void Model::validate() const {
 }
 
 std::uint32_t format_version(const Model& model) {
+  if (!model.skip_weight.empty()) return 5;
   if (!model.input_memory.empty()) return 4;
   if (model.command_integral) return 3;
   return model.command_history == 1 ? 1 : 2;
@@ -188,14 +194,16 @@ std::uint32_t format_version(const Model& model) {
 std::vector<std::uint8_t> encode(const Model& model) {
   model.validate();
   const std::size_t total = file_size(model.input_size(), model.action_size, model.lstm_size, model.hidden_size,
-                                      model.description.size(), model.input_memory.size());
+                                      model.description.size(), model.input_memory.size(),
+                                      !model.skip_weight.empty());
   const std::uint32_t version = format_version(model);
   std::vector<std::uint8_t> out;
   out.reserve(total);
   put_bytes(out, kMagic, sizeof(kMagic));
   put32(out, version);
   put32(out, (model.command_integral ? kFlagCommandIntegral : 0) |
-                 (model.input_memory.empty() ? 0 : kFlagInputMemory));  // flags (versions 3 and 4 only)
+                 (model.input_memory.empty() ? 0 : kFlagInputMemory) |
+                 (model.skip_weight.empty() ? 0 : kFlagSkip));  // flags (versions 3 to 5 only)
   put64(out, total);
   put32(out, kArchitectureLstmFcTanh);
   put32(out, static_cast<std::uint32_t>(model.gate));
@@ -249,13 +257,14 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
   m.hidden_size = get32(p + 44);
   const std::uint32_t description = get32(p + 48);
   const std::uint32_t history = get32(p + 52);  // reserved (0) in version 1
-  const std::uint32_t known_flags =
-      (version >= 3 ? kFlagCommandIntegral : 0) | (version >= 4 ? kFlagInputMemory : 0);
+  const std::uint32_t known_flags = (version >= 3 ? kFlagCommandIntegral : 0) |
+                                    (version >= 4 ? kFlagInputMemory : 0) | (version >= 5 ? kFlagSkip : 0);
   if ((flags & ~known_flags) != 0 || (version == 1 && history != 0)) {
     throw Error(at + "unknown flags in the header (a newer writer?)");
   }
   m.command_history = version == 1 ? 1 : history;
   m.command_integral = (flags & kFlagCommandIntegral) != 0;
+  const bool skip = (flags & kFlagSkip) != 0;
   if (architecture != kArchitectureLstmFcTanh) {
     throw Error(at + "unknown architecture " + std::to_string(architecture) + " (this build knows 1 = lstm_fc_tanh)");
   }
@@ -285,7 +294,7 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
   const std::size_t expected = file_size(input_count(m.observation_size, m.action_size, m.command_history,
                                                     m.command_integral, m.input_memory.size()),
                                         m.action_size, m.lstm_size, m.hidden_size, description,
-                                        m.input_memory.size());
+                                        m.input_memory.size(), skip);
   if (total != expected) {
     throw Error(at + "corrupt header: declares " + std::to_string(total) + " bytes, its sizes need " +
                 std::to_string(expected));
@@ -304,7 +313,7 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
   std::size_t offset = kHeaderBytes;
   m.description.assign(reinterpret_cast<const char*>(p + offset), description);
   offset += padded(description) + memory_bytes(m.input_memory.size());
-  const auto layout = array_layout(m.input_size(), m.action_size, m.lstm_size, m.hidden_size);
+  const auto layout = array_layout(m.input_size(), m.action_size, m.lstm_size, m.hidden_size, skip);
   const auto arrays = arrays_of(m);
   for (std::size_t k = 0; k < layout.size(); ++k) {
     arrays[k]->resize(layout[k].length);

@@ -84,13 +84,15 @@ Policy::Policy(const Model& model, const Options& options)
 
   // One zeroed, 64-byte-aligned arena; every array starts on a 64-byte boundary.
   const std::size_t N = input_memory_.size(), M = N * (observation_size_ + A);
+  skip_path_ = !model.skip_weight.empty();
   float** arrays[] = {&input_offset_, &input_scale_, &w_,    &bias_,  &fc_weight_, &fc_bias_, &out_weight_,
                       &out_bias_,     &output_scale_, &output_offset_, &limit_,     &xh_,      &c_,
                       &last_,         &older_,        &z_,             &h_next_,    &c_next_,  &y_,
                       &u_,            &sum_,          &memory_alpha_,  &memory_m_,  &memory_w_, &memory_m_next_,
-                      &memory_w_next_};
+                      &memory_w_next_, &skip_};
   const std::size_t sizes[] = {I, I, std::size_t{w_stride_} * (I + H), 4 * H, std::size_t{fc_stride_} * H, F, A * F,
-                               A, A, A, A, I + H, H, A, older_size_, 4 * H, H, H, F, A, A, N, M, N, M, N};
+                               A, A, A, A, I + H, H, A, older_size_, 4 * H, H, H, F, A, A, N, M, N, M, N,
+                               skip_path_ ? A * I : 0};
   static_assert(std::size(arrays) == std::size(sizes));
   std::size_t total = 0;
   for (const std::size_t n : sizes) total += round_up(n);
@@ -118,6 +120,7 @@ Policy::Policy(const Model& model, const Options& options)
   std::copy_n(model.out_bias.data(), A, out_bias_);
   std::copy_n(model.output_scale.data(), A, output_scale_);
   std::copy_n(model.output_offset.data(), A, output_offset_);
+  if (skip_path_) std::copy_n(model.skip_weight.data(), A * I, skip_);
   for (std::size_t j = 0; j < A; ++j) {
     limit_[j] = options.command_limit > 0.0f ? options.command_limit : model.output_bound(j);
   }
@@ -149,6 +152,7 @@ detail::Network Policy::network() const noexcept {
   n.out_bias = out_bias_;
   n.output_scale = output_scale_;
   n.output_offset = output_offset_;
+  n.skip_weight = skip_path_ ? skip_ : nullptr;
   return n;
 }
 

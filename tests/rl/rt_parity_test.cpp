@@ -176,9 +176,9 @@ TEST(RtExport, ModelMatchesTheActorsArchitecture) {
 }
 
 // A command history travels in the file (format version 2), with the command integral too (version 3) and with
-// an input memory (version 4), and the runtime keeps the older commands, their sum and the averages as the torch
-// policy does, input scaling included.
-enum class StateExtras { kHistory, kIntegral, kMemory };
+// an input memory (version 4), with the actor's skip path too (version 5), and the runtime keeps the older commands,
+// their sum and the averages and adds the skip path as the torch policy does, input scaling included.
+enum class StateExtras { kHistory, kIntegral, kMemory, kSkip };
 
 class RtExportCommands : public ::testing::TestWithParam<StateExtras> {};
 
@@ -190,12 +190,18 @@ TEST_P(RtExportCommands, MatchTheTorchPolicy) {
   n.action_limit = 0.5;
   n.command_history = 3;
   n.command_integral = GetParam() != StateExtras::kHistory;
-  if (GetParam() == StateExtras::kMemory) n.input_memory = {5, 40};
+  if (GetParam() >= StateExtras::kMemory) n.input_memory = {5, 40};
+  n.actor_skip = GetParam() == StateExtras::kSkip;
   n.observation_scale = 0.5;
   n.action_scale = 0.2;
   n.output_init = 0.5;  // commands large enough for the history to matter
   Actor actor(n);
+  if (n.actor_skip) {
+    torch::NoGradGuard no_grad;
+    actor->skip->weight.uniform_(-0.5, 0.5);
+  }
   const rt::Model m = rt::decode(rt::encode(to_runtime_model(actor)));
+  EXPECT_EQ(m.skip_weight.size(), n.actor_skip ? static_cast<std::size_t>(2 * n.input_size()) : 0u);
   EXPECT_EQ(m.command_history, 3u);
   EXPECT_EQ(m.command_integral, n.command_integral);
   EXPECT_EQ(std::vector<std::int64_t>(m.input_memory.begin(), m.input_memory.end()), n.input_memory);
@@ -222,7 +228,8 @@ TEST_P(RtExportCommands, MatchTheTorchPolicy) {
 }
 
 INSTANTIATE_TEST_SUITE_P(HistoryIntegralAndMemory, RtExportCommands,
-                         ::testing::Values(StateExtras::kHistory, StateExtras::kIntegral, StateExtras::kMemory));
+                         ::testing::Values(StateExtras::kHistory, StateExtras::kIntegral, StateExtras::kMemory,
+                                           StateExtras::kSkip));
 
 TEST(RtExport, PolicyDirectoryToRuntimeFile) {
   const fs::path dir = fs::temp_directory_path() / ("aorl_rt_export_" + std::to_string(std::random_device{}()));

@@ -209,6 +209,52 @@ TEST(RtModel, TheInputMemoryIsFormatVersion4) {
   EXPECT_THAT(error_of(bytes), HasSubstr("unknown flags"));
 }
 
+// The skip path is flag bit 2 of a version 5 file: skip_weight [A, I] follows output_offset.
+TEST(RtModel, TheSkipPathIsFormatVersion5) {
+  auto get32 = [](const std::vector<std::uint8_t>& b, std::size_t at) {
+    return std::uint32_t{b[at]} | std::uint32_t{b[at + 1]} << 8 | std::uint32_t{b[at + 2]} << 16 |
+           std::uint32_t{b[at + 3]} << 24;
+  };
+  const Model plain = random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1, 1, true, {10});
+  Model m = plain;
+  m.skip_weight.resize(2 * m.input_size());
+  for (std::size_t k = 0; k < m.skip_weight.size(); ++k) m.skip_weight[k] = 0.01f * static_cast<float>(k);
+  EXPECT_EQ(format_version(plain), 4u);
+  EXPECT_EQ(format_version(m), 5u);
+  auto bytes = encode(m);
+  EXPECT_EQ(get32(bytes, 8), 5u);
+  EXPECT_EQ(get32(bytes, 12), kFlagCommandIntegral | kFlagInputMemory | kFlagSkip);
+  EXPECT_EQ(bytes.size(), encode(plain).size() + 4 * m.skip_weight.size());
+  const Model back = decode(bytes);
+  EXPECT_EQ(back.skip_weight, m.skip_weight);
+  EXPECT_EQ(back.out_weight, m.out_weight);
+  EXPECT_TRUE(decode(encode(plain)).skip_weight.empty());
+  // a skip path of the wrong length, or a non-finite weight, is named
+  Model bad = m;
+  bad.skip_weight.pop_back();
+  EXPECT_THROW(
+      {
+        try {
+          bad.validate();
+        } catch (const Error& e) {
+          EXPECT_THAT(e.what(), HasSubstr("skip_weight has"));
+          throw;
+        }
+      },
+      Error);
+  bad = m;
+  bad.skip_weight[3] = std::numeric_limits<float>::infinity();
+  EXPECT_THROW(bad.validate(), Error);
+  // the flag in a version 4 file is unknown; a file without the flag's bytes does not match its header
+  put32(bytes, 8, 4);
+  reseal(bytes);
+  EXPECT_THAT(error_of(bytes), HasSubstr("unknown flags"));
+  auto no_flag = encode(m);
+  put32(no_flag, 12, kFlagCommandIntegral | kFlagInputMemory);
+  reseal(no_flag);
+  EXPECT_THAT(error_of(no_flag), HasSubstr("corrupt header"));
+}
+
 TEST(RtModel, EveryTruncationIsRejected) {
   const auto bytes = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
   for (std::size_t n = 8; n < bytes.size(); ++n) {
@@ -225,7 +271,7 @@ TEST(RtModel, NewerVersionIsRejectedByName) {
   auto bytes = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
   put32(bytes, 8, kFormatVersion + 1);
   reseal(bytes);
-  EXPECT_THAT(error_of(bytes), HasSubstr("format version 5 is newer than this build reads (up to 4)"));
+  EXPECT_THAT(error_of(bytes), HasSubstr("format version 6 is newer than this build reads (up to 5)"));
   // Even a newer file that is also truncated reports the version first: that is what the user must fix.
   EXPECT_THAT(error_of(std::span(bytes).first(20)), HasSubstr("newer"));
   put32(bytes, 8, 0);

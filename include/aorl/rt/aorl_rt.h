@@ -22,8 +22,9 @@ extern "C" {
 #endif
 
 /** The newest file format version this library reads and writes (2: policies with a command history, 3: with the
- *  command integral, 4: with an input memory; a policy of the paper's state is still written as version 1). */
-#define AORL_RT_FORMAT_VERSION 4
+ *  command integral, 4: with an input memory, 5: with a skip path; a policy of the paper's state is still written as
+ *  version 1). */
+#define AORL_RT_FORMAT_VERSION 5
 
 /** An opened policy (opaque). */
 typedef struct aorl_rt_policy aorl_rt_policy;

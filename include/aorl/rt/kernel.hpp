@@ -27,6 +27,7 @@ struct Network {
   const float* out_bias = nullptr;    ///< [A].
   const float* output_scale = nullptr;   ///< [A].
   const float* output_offset = nullptr;  ///< [A].
+  const float* skip_weight = nullptr;    ///< [A, I] row-major, multiplies x' (the head of xh); null: no skip path.
 };
 
 /// Scratch buffers, sized by the Policy once.
@@ -35,7 +36,8 @@ struct Scratch {
   float* y = nullptr;  ///< [F].
 };
 
-/// From xh = (x', h) [I + H] and c [H], computes c_next, h_next [H] and the command before clamping u [A]. Returns
+/// From xh = (x', h) [I + H] and c [H], computes c_next, h_next [H] and the command before clamping u [A] (with the
+/// skip path's skip_weight x' added inside the output tanh). Returns
 /// false if any pre-activation (z, y, u) is NaN or infinite; the outputs are then meaningless. State components
 /// below 1e-30 in magnitude are set to zero (no subnormal arithmetic). Never allocates.
 bool forward(const Network& net, const float* xh, const float* c, Scratch scratch, float* c_next, float* h_next,

@@ -3,14 +3,14 @@
 // LibTorch. The byte layout is specified in docs/runtime.md ("File format"); in short, all little-endian:
 //
 //   magic "\x89AORLRT\n" (8 bytes), u32 format version, u32 flags (0; version 3: bit 0 = the command integral;
-//   version 4: bit 1 = input memory),
+//   version 4: bit 1 = input memory; version 5: bit 2 = the skip path),
 //   u64 total file size,
 //   u32 architecture (1 = LSTM -> FC + ReLU -> linear -> tanh), u32 gate activation, u32 observation_size,
 //   u32 action_size, u32 lstm_size, u32 hidden_size, u32 description length, u32 command history (version 2; 0 in
 //   version 1, which means 1),
 //   the description (UTF-8, zero-padded to a multiple of 8 bytes), with flag bit 1 the input memory (u32 count n,
 //   then n u32 time constants, zero-padded to a multiple of 8 bytes), the float32 arrays in the order of the Model
-//   fields below, and a CRC-32 (IEEE 802.3, as zlib's crc32) of every byte before it.
+//   fields below (skip_weight only with flag bit 2), and a CRC-32 (IEEE 802.3, as zlib's crc32) of every byte before it.
 //
 // Reading a file that is not a runtime policy, is truncated or corrupt, or has a newer format version throws
 // aorl::rt::Error naming the file and what is wrong. This module depends on the C++ standard library only.
@@ -28,15 +28,18 @@ namespace aorl::rt {
 
 /// The newest format version this build reads and writes. A model with command_history = 1 is written as version 1
 /// (the field at byte 52 then 0, bytes as before), so that older readers still read it; version 2 adds the history,
-/// version 3 the command integral (flag kFlagCommandIntegral), version 4 the input memory (flag kFlagInputMemory).
-/// Each model is written in the oldest version that holds it.
-inline constexpr std::uint32_t kFormatVersion = 4;
+/// version 3 the command integral (flag kFlagCommandIntegral), version 4 the input memory (flag kFlagInputMemory),
+/// version 5 the skip path (flag kFlagSkip). Each model is written in the oldest version that holds it.
+inline constexpr std::uint32_t kFormatVersion = 5;
 
 /// Header flag (version 3): the inputs end with the sum of the commands since the reset (Model::command_integral).
 inline constexpr std::uint32_t kFlagCommandIntegral = 1;
 
 /// Header flag (version 4): the inputs end with the long-memory averages (Model::input_memory).
 inline constexpr std::uint32_t kFlagInputMemory = 2;
+
+/// Header flag (version 5): the model has a skip path, Model::skip_weight, after output_offset.
+inline constexpr std::uint32_t kFlagSkip = 4;
 
 /// Most time constants of an input memory, and the longest one, frames (sanity bounds against corrupt files).
 inline constexpr std::uint32_t kMaxInputMemory = 64;
@@ -78,7 +81,7 @@ std::string to_string(Gate gate);
 ///   z     = w_input x' + w_recurrent h + bias              blocks of lstm_size rows in the order i, f, o, g
 ///   i,f,o = gate(z_i, z_f, z_o);  g = tanh(z_g);  c' = f c + i g;  h' = o tanh(c')
 ///   y     = relu(fc_weight h' + fc_bias)
-///   a_j   = output_scale_j * tanh(out_weight_j . y + out_bias_j) + output_offset_j
+///   a_j   = output_scale_j * tanh(out_weight_j . y + out_bias_j [+ skip_weight_j . x']) + output_offset_j
 /// Matrices are row-major ([rows, columns] below); units of x and a are the loop's (lambda/D, rad RMS for aorl).
 struct Model {
   std::uint32_t observation_size = 0;  ///< Components of o_t.
@@ -104,6 +107,9 @@ struct Model {
   std::vector<float> out_bias;       ///< [action_size].
   std::vector<float> output_scale;   ///< [action_size], the tanh's scale (the actor's action limit), action units.
   std::vector<float> output_offset;  ///< [action_size], added last, action units.
+  /// [action_size, input_size()]: the skip path, a linear map of the scaled inputs x' added inside the tanh
+  /// (aorl::rl::NetworkConfig::actor_skip); empty: none.
+  std::vector<float> skip_weight;
 
   /// observation_size + (command_history + command_integral) * action_size + input_memory.size() *
   /// (observation_size + action_size).
@@ -120,7 +126,7 @@ struct Model {
   void validate() const;
 };
 
-/// The format version `model` is written in: 4 with an input memory, else 3 with the command integral, else 1 for
+/// The format version `model` is written in: 5 with a skip path, else 4 with an input memory, else 3 with the command integral, else 1 for
 /// command_history = 1, else 2.
 std::uint32_t format_version(const Model& model);
 

@@ -153,6 +153,8 @@ class Policy {
   float* out_bias_ = nullptr;       // [A]
   float* output_scale_ = nullptr;   // [A]
   float* output_offset_ = nullptr;  // [A]
+  float* skip_ = nullptr;           // [A, I] row-major, the skip path (Model::skip_weight); unused without one
+  bool skip_path_ = false;          // the model has a skip path
   float* limit_ = nullptr;          // [A]
   float* memory_alpha_ = nullptr;   // [n], 1 / tau per time constant of the input memory
 
