@@ -44,6 +44,7 @@ std::string NetworkConfig::describe() const {
   if (scales_inputs()) s += fmt::format(" obs_scale={} act_scale={}", observation_scale, action_scale);
   if (command_history != 1) s += fmt::format(" hist={}", command_history);
   if (command_integral) s += " integral=1";
+  if (observation_history != 1) s += fmt::format(" obs_hist={}", observation_history);
   if (!input_memory.empty()) s += fmt::format(" memory={}", fmt::join(input_memory, ","));
   if (actor_skip) s += " skip=1";
   return s;
@@ -73,6 +74,7 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
       else if (key == "act_scale") c.action_scale = std::stod(value);
       else if (key == "hist") c.command_history = std::stoll(value);
       else if (key == "integral") c.command_integral = value == "1";
+      else if (key == "obs_hist") c.observation_history = std::stoll(value);
       else if (key == "memory") {
         for (std::size_t from = 0; from <= value.size();) {
           const auto comma = std::min(value.find(',', from), value.size());
@@ -87,7 +89,7 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
     seen = -1;
   }
   // describe() puts each key once, in its order, the optional ones only when they differ from the defaults.
-  if (seen < 6 || seen > 12 || c.describe() != text) fail("malformed network architecture '{}'", text);
+  if (seen < 6 || seen > 13 || c.describe() != text) fail("malformed network architecture '{}'", text);
   return c;
 }
 
@@ -224,7 +226,8 @@ void output_init(torch::nn::Linear& layer, double bound) {
 }
 
 void check(const NetworkConfig& c) {
-  if (c.observation_size < 1 || c.action_size < 1 || c.lstm_size < 1 || c.hidden_size < 1 || c.command_history < 1) {
+  if (c.observation_size < 1 || c.action_size < 1 || c.lstm_size < 1 || c.hidden_size < 1 || c.command_history < 1 ||
+      c.observation_history < 1) {
     fail("invalid network sizes ({})", c.describe());
   }
   static_cast<void>(InputMemory(c));  // throws on an invalid input memory
@@ -239,7 +242,9 @@ void check(const NetworkConfig& c) {
 std::vector<double> lstm_input_scale(const NetworkConfig& c) {
   if (!c.scales_inputs()) return {};
   std::vector<double> s(static_cast<std::size_t>(c.observation_size), 1.0 / c.observation_scale);
-  s.resize(static_cast<std::size_t>(c.recent_input_size()), 1.0 / c.action_scale);  // the commands and their sum
+  const auto older = static_cast<std::size_t>((c.observation_history - 1) * c.observation_size);
+  s.resize(static_cast<std::size_t>(c.recent_input_size()) - older, 1.0 / c.action_scale);  // the commands, their sum
+  s.resize(s.size() + older, 1.0 / c.observation_scale);  // the older observations
   for (std::size_t k = 0; k < c.input_memory.size(); ++k) {  // the averages of o and u
     s.resize(s.size() + static_cast<std::size_t>(c.observation_size), 1.0 / c.observation_scale);
     s.resize(s.size() + static_cast<std::size_t>(c.action_size), 1.0 / c.action_scale);

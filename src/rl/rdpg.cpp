@@ -124,6 +124,7 @@ void RdpgConfig::validate() const {
   at_least("lstm_size", lstm_size, 1);
   at_least("hidden_size", hidden_size, 1);
   at_least("command_history", command_history, 1);
+  at_least("observation_history", observation_history, 1);
   // Time constants of exponential averages, frames.
   auto time_constants = [](const char* key, const std::vector<std::int64_t>& values) {
     for (const auto tau : values) {
@@ -236,6 +237,7 @@ NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
   n.observation_scale = observation_scale;
   n.action_scale = action_scale;
   n.command_history = command_history;
+  n.observation_history = observation_history;
   n.command_integral = command_integral;
   n.input_memory = input_memory;
   n.actor_skip = actor_skip;
@@ -283,6 +285,7 @@ std::string RdpgConfig::to_toml() const {
   d("observation_scale", observation_scale);
   d("action_scale", action_scale);
   i("command_history", command_history);
+  i("observation_history", observation_history);
   b("command_integral", command_integral);
   s += fmt::format("input_memory = [{}]\n", fmt::join(input_memory, ", "));
   b("actor_skip", actor_skip);
@@ -391,6 +394,7 @@ const std::map<std::string, Setter>& setters() {
       {"observation_scale", real(&RdpgConfig::observation_scale)},
       {"action_scale", real(&RdpgConfig::action_scale)},
       {"command_history", integer(&RdpgConfig::command_history)},
+      {"observation_history", integer(&RdpgConfig::observation_history)},
       {"command_integral", boolean(&RdpgConfig::command_integral)},
       {"input_memory", integers(&RdpgConfig::input_memory)},
       {"actor_skip", boolean(&RdpgConfig::actor_skip)},

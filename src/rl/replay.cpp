@@ -121,7 +121,10 @@ void ReplayBuffer::build_rows(const Episode& e, std::int64_t first, std::int64_t
   rows.assign(static_cast<std::size_t>((last - first + 1) * F), 0.0F);
   InputRows row(network_);
   std::vector<float> x(static_cast<std::size_t>(F));
-  const auto from = rows_span_the_episode() ? 0 : std::max<std::int64_t>(0, first - network_.command_history);
+  const auto from = rows_span_the_episode()
+                        ? 0
+                        : std::max<std::int64_t>(0, first - std::max(network_.command_history,
+                                                                     network_.observation_history));
   for (auto t = from; t <= last; ++t) {
     row.write(e.observations.data() + t * O, x.data());
     if (t >= first) std::copy(x.begin(), x.end(), rows.begin() + (t - first) * F);

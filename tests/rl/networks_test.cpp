@@ -410,5 +410,46 @@ TEST(Actor, TheSkipPathAddsALinearMapOfTheScaledInputsInsideTheTanh) {
   for (int t = 0; t < 5; ++t) EXPECT_TRUE(torch::allclose(actor->step(x[t], s3), sequence[t], 1e-5, 1e-6)) << t;
 }
 
+TEST(InputRows, OlderObservationsFollowTheCommandsNewestFirstWithZerosBeforeTheStart) {
+  auto c = small(2, 2);
+  c.command_history = 2;
+  c.command_integral = true;
+  c.observation_history = 3;
+  c.input_memory = {4};
+  c.observation_scale = 0.5;
+  c.action_scale = 0.25;
+  EXPECT_EQ(c.recent_input_size(), 2 + 3 * 2 + 2 * 2);
+  EXPECT_EQ(c.input_size(), 12 + 4);
+  EXPECT_NE(c.describe().find(" obs_hist=3"), std::string::npos) << c.describe();
+  EXPECT_EQ(NetworkConfig::parse(c.describe()).observation_history, 3);
+  EXPECT_EQ(small(2, 2).describe().find("obs_hist"), std::string::npos);  // the paper's o_t only
+  InputRows rows(c);
+  std::vector<float> x(static_cast<std::size_t>(c.input_size()));
+  const std::vector<std::vector<double>> o = {{1, 2}, {3, 4}, {5, 6}, {7, 8}};
+  const std::vector<double> a = {0.5, -0.5};
+  for (std::size_t t = 0; t < o.size(); ++t) {
+    rows.write(o[t], x.data());
+    // o_t, a_{t-1}, a_{t-2}, u_{t-1}, then o_{t-1}, o_{t-2}
+    EXPECT_EQ(x[0], o[t][0]);
+    for (std::size_t j = 0; j < 2; ++j) {
+      const std::size_t k = 8 + 2 * j;
+      EXPECT_EQ(x[k], t > j ? o[t - 1 - j][0] : 0.0) << t << " " << j;
+      EXPECT_EQ(x[k + 1], t > j ? o[t - 1 - j][1] : 0.0) << t << " " << j;
+    }
+    EXPECT_EQ(x[6], static_cast<float>(0.5 * static_cast<double>(t)));  // the integral after the older commands
+    rows.push(a);
+  }
+  rows.clear();
+  rows.write(o[0], x.data());
+  for (std::size_t k = 8; k < 12; ++k) EXPECT_EQ(x[k], 0.0F) << k;
+  // the older observations are scaled as observations
+  Actor actor(c);
+  for (int k = 8; k < 12; ++k) EXPECT_FLOAT_EQ(actor->lstm->input_scale[k].item<float>(), 2.0F) << k;
+  EXPECT_FLOAT_EQ(actor->lstm->input_scale[7].item<float>(), 4.0F);
+  auto bad = c;
+  bad.observation_history = 0;
+  EXPECT_THROW(Actor{bad}, Error);
+}
+
 }  // namespace
 }  // namespace aorl::rl

@@ -312,6 +312,7 @@ void expect_the_commands_alike_in_collection_replay_and_the_policy(RdpgConfig c)
   ToyEnvironment env(toy());
   Rdpg L(c, env);
   ASSERT_EQ(L.network.input_size(), 2 + (c.command_history + (c.command_integral ? 1 : 0)) * 2 +
+                                        (c.observation_history - 1) * 2 +
                                         static_cast<std::int64_t>(c.input_memory.size()) * (2 + 2));
   const Episode e = L.collect(5, 0.0, false).episode;
   ASSERT_EQ(e.length, 40);
@@ -363,6 +364,15 @@ TEST(Rdpg, TheInputMemoryReachesTheActorAlikeInCollectionReplayAndThePolicy) {
   RdpgConfig c = small();
   c.command_integral = true;
   c.input_memory = {2, 30};
+  expect_the_commands_alike_in_collection_replay_and_the_policy(c);
+}
+
+TEST(Rdpg, AnObservationHistoryReachesTheActorAlikeInCollectionReplayAndThePolicy) {
+  RdpgConfig c = small();
+  c.observation_history = 4;
+  expect_the_commands_alike_in_collection_replay_and_the_policy(c);
+  c.command_integral = true;
+  c.input_memory = {3};
   expect_the_commands_alike_in_collection_replay_and_the_policy(c);
 }
 

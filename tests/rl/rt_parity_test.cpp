@@ -231,6 +231,20 @@ INSTANTIATE_TEST_SUITE_P(HistoryIntegralAndMemory, RtExportCommands,
                          ::testing::Values(StateExtras::kHistory, StateExtras::kIntegral, StateExtras::kMemory,
                                            StateExtras::kSkip));
 
+TEST(RtExport, AnObservationHistoryIsRefusedByName) {
+  NetworkConfig n;
+  n.lstm_size = 4;
+  n.hidden_size = 4;
+  n.observation_history = 2;
+  Actor actor(n);
+  try {
+    to_runtime_model(actor);
+    ADD_FAILURE() << "exported";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("rdpg.observation_history"), std::string::npos) << e.what();
+  }
+}
+
 TEST(RtExport, PolicyDirectoryToRuntimeFile) {
   const fs::path dir = fs::temp_directory_path() / ("aorl_rt_export_" + std::to_string(std::random_device{}()));
   fs::create_directories(dir / "policy");

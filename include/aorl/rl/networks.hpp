@@ -77,6 +77,10 @@ struct NetworkConfig {
   /// only). Commands before the episode start are zero. With k >= the servo lag, the commands not yet seen in o_t
   /// are inputs instead of something the LSTM must remember.
   std::int64_t command_history = 1;
+  /// Past observations in the state: with k = observation_history > 1 the state also holds o_{t-1}, ..., o_{t-k+1}
+  /// (zero before the episode start), after the commands (and their sum), so that a predictor of the disturbance
+  /// from its last k values is a linear function of the inputs. 1 (the paper's) = o_t only. Not in the paper.
+  std::int64_t observation_history = 1;
   /// Whether the state also holds the sum of the commands since the episode start, u_{t-1} = a_0 + ... + a_{t-1}
   /// (scaled as an action): the corrector's position as the controller commanded it. With it the pseudo-open-loop
   /// measurement (o_t plus the correction in place, the disturbance itself) is a linear function of the inputs, where
@@ -100,9 +104,10 @@ struct NetworkConfig {
   bool scales_inputs() const { return observation_scale != 1.0 || action_scale != 1.0; }
 
   /// Inputs of the LSTMs before the averages of input_memory: observation_size + (command_history +
-  /// command_integral) * action_size.
+  /// command_integral) * action_size + (observation_history - 1) * observation_size.
   std::int64_t recent_input_size() const {
-    return observation_size + (command_history + (command_integral ? 1 : 0)) * action_size;
+    return observation_size + (command_history + (command_integral ? 1 : 0)) * action_size +
+           (observation_history - 1) * observation_size;
   }
   /// Inputs of the LSTMs: recent_input_size() + input_memory.size() * (observation_size + action_size).
   std::int64_t input_size() const {
@@ -111,7 +116,8 @@ struct NetworkConfig {
 
   /// One line, e.g. "obs=2 act=2 lstm=64 fc=64 gate=hard_sigmoid_keras limit=1", followed by
   /// " obs_scale=.. act_scale=.." when inputs are scaled, " hist=k" when command_history is not 1, " integral=1"
-  /// with the command integral, " memory=10,100" with input_memory and " skip=1" with the actor's skip path; equal
+  /// with the command integral, " obs_hist=k" when observation_history is not 1, " memory=10,100" with
+  /// input_memory and " skip=1" with the actor's skip path; equal
   /// strings mean compatible files. (The
   /// critic head is not part of it: a policy file is an actor, and checkpoints check the head from their
   /// configuration.)
@@ -184,20 +190,31 @@ class InputMemory {
   std::vector<float> weights_;    // w per time constant
 };
 
-/// The input rows x_t = (o_t, the commands of CommandHistory, the averages of InputMemory) of the networks of a
-/// NetworkConfig, built frame by frame: the one way collection, the replay buffer and an acting policy assemble them
-/// (bit-identical rows in all three). Per frame: write(o_t, x_t), act, then push(a_t).
+/// The input rows x_t = (o_t, the commands of CommandHistory, the older observations, the averages of InputMemory)
+/// of the networks of a NetworkConfig, built frame by frame: the one way collection, the replay buffer and an acting
+/// policy assemble them (bit-identical rows in all three). Per frame: write(o_t, x_t), act, then push(a_t).
 class InputRows {
  public:
   explicit InputRows(const NetworkConfig& config)
-      : observation_size_(config.observation_size), history_(config), memory_(config) {}
+      : observation_size_(config.observation_size),
+        older_offset_(config.observation_size + (config.command_history + (config.command_integral ? 1 : 0)) *
+                                                    config.action_size),
+        older_(static_cast<std::size_t>((config.observation_history - 1) * config.observation_size), 0.0F),
+        history_(config),
+        memory_(config) {}
 
   /// Writes x_t (input_size() floats) into `dst`: o_t (observation_size values, as float), the commands pushed since
-  /// the last clear(), and the averages updated with this row.
+  /// the last clear(), the observations o_{t-1} .. o_{t-k+1} written since then (zero before), and the averages
+  /// updated with this row; o_t then becomes the newest older observation.
   template <class Observation>
   void write(const Observation& observation, float* dst) {
     for (std::int64_t i = 0; i < observation_size_; ++i) dst[i] = static_cast<float>(observation[i]);
     history_.write(dst + observation_size_);
+    if (!older_.empty()) {
+      std::copy(older_.begin(), older_.end(), dst + older_offset_);
+      std::copy_backward(older_.begin(), older_.end() - observation_size_, older_.end());
+      std::copy(dst, dst + observation_size_, older_.begin());
+    }
     memory_.apply(dst);
   }
   /// The command a_t [action_size] of the frame just written, the a_{t-1} of the next row.
@@ -208,11 +225,14 @@ class InputRows {
   /// The episode start: no command, no frame seen.
   void clear() {
     history_.clear();
+    std::fill(older_.begin(), older_.end(), 0.0F);
     memory_.clear();
   }
 
  private:
   std::int64_t observation_size_;
+  std::int64_t older_offset_;   // where o_{t-1} goes in a row
+  std::vector<float> older_;    // o_{t-1} .. o_{t-k+1}, newest first
   CommandHistory history_;
   InputMemory memory_;
 };

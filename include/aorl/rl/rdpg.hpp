@@ -92,6 +92,9 @@ struct RdpgConfig {
   /// k past commands in the state, s_t = (o_t, a_{t-1}, ..., a_{t-k}) (NetworkConfig::command_history); 1 = the
   /// paper's (o_t, a_{t-1}). Not in the paper.
   std::int64_t command_history = 1;
+  /// k observations in the state, o_t, ..., o_{t-k+1} (NetworkConfig::observation_history); 1 = the paper's o_t.
+  /// Not in the paper.
+  std::int64_t observation_history = 1;
   /// The sum of the commands since the episode start in the state too (NetworkConfig::command_integral): with it the
   /// networks see the corrector's commanded position, so the disturbance (o_t plus the correction in place) is a
   /// linear function of their inputs. false = the paper's state. Not in the paper.
