@@ -51,6 +51,14 @@ Teacher parse_teacher(std::string_view name) {
   return parse_name("teacher", name, {Teacher::kIntegrator, Teacher::kPredictive});
 }
 
+std::string to_string(SkipFitTarget target) {
+  return target == SkipFitTarget::kHindsight ? "hindsight" : "teacher";
+}
+
+SkipFitTarget parse_skip_fit_target(std::string_view name) {
+  return parse_name("skip fit target", name, {SkipFitTarget::kTeacher, SkipFitTarget::kHindsight});
+}
+
 std::string to_string(BcTarget target) {
   switch (target) {
     case BcTarget::kIntegrator: return "integrator";
@@ -182,6 +190,13 @@ void RdpgConfig::validate() const {
            rl::to_string(teacher));
     }
   }
+  at_least("hindsight_frames", hindsight_frames, 1);
+  if (skip_only) {
+    if (!skip_fit || !dagger || pretrain_steps > 0 || train_steps_per_episode > 0) {
+      fail("rdpg.skip_only makes the actor the linear map that the skip fit sets in each DAgger round: set "
+           "rdpg.skip_fit = true, rdpg.dagger = true, rdpg.pretrain_steps = 0 and rdpg.train_steps_per_episode = 0");
+    }
+  }
   if (skip_fit) {
     if (!actor_skip) fail("rdpg.skip_fit fits the actor's skip path: set rdpg.actor_skip = true");
     if (pretrain_steps == 0 && !dagger) {
@@ -190,7 +205,9 @@ void RdpgConfig::validate() const {
     }
   }
   if (dagger) {
-    if (teacher == Teacher::kIntegrator) fail("rdpg.dagger needs a teacher to label the episodes: rdpg.teacher");
+    if (teacher == Teacher::kIntegrator && !(skip_fit && skip_fit_target == SkipFitTarget::kHindsight)) {
+      fail("rdpg.dagger needs a teacher to label the episodes: rdpg.teacher (or the hindsight skip fit)");
+    }
     if (bc_weight > 0.0) fail("rdpg.dagger replaces RL by supervised steps: rdpg.bc_weight must be 0");
   }
   if (residual) {
@@ -329,6 +346,9 @@ std::string RdpgConfig::to_toml() const {
   b("dagger", dagger);
   d("dagger_lr", dagger_lr);
   b("skip_fit", skip_fit);
+  str("skip_fit_target", rl::to_string(skip_fit_target));
+  i("hindsight_frames", hindsight_frames);
+  b("skip_only", skip_only);
   b("residual", residual);
   i("critic_warmup_steps", critic_warmup_steps);
   d("supervise_lambda_d", supervise_lambda_d);
@@ -438,6 +458,9 @@ const std::map<std::string, Setter>& setters() {
       {"dagger", boolean(&RdpgConfig::dagger)},
       {"dagger_lr", real(&RdpgConfig::dagger_lr)},
       {"skip_fit", boolean(&RdpgConfig::skip_fit)},
+      {"skip_fit_target", choice(&RdpgConfig::skip_fit_target, &parse_skip_fit_target)},
+      {"hindsight_frames", integer(&RdpgConfig::hindsight_frames)},
+      {"skip_only", boolean(&RdpgConfig::skip_only)},
       {"residual", boolean(&RdpgConfig::residual)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
       {"supervise_lambda_d", real(&RdpgConfig::supervise_lambda_d)},
@@ -656,8 +679,8 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
     twin = Critic(network);  // drawn after the others, so that the first critic is the same with and without it
     target_twin = Critic(network);
   }
-  if (config.residual) {
-    // A zero correction: the policy starts as the base controller.
+  if (config.residual || config.skip_only) {
+    // A zero correction: the policy starts as the base controller (or, skip_only, as its skip path alone).
     torch::NoGradGuard no_grad;
     actor->out->weight.zero_();
     actor->out->bias.zero_();
@@ -953,7 +976,8 @@ std::optional<double> Rdpg::supervised_steps(std::int64_t steps, double lr, cons
 
 bool Rdpg::actor_learned() const {
   // A residual actor starts as the base controller: a policy worth evaluating and writing from the first frame.
-  return config.residual || counters.pretrained || counters.train_steps > 0 || counters.dagger_steps > 0;
+  return config.residual || counters.pretrained || counters.train_steps > 0 || counters.dagger_steps > 0 ||
+         (config.skip_only && counters.episode >= config.warmup_episodes);
 }
 
 bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
@@ -974,9 +998,26 @@ torch::Tensor Rdpg::supervised_target(const SequenceBatch& batch, const torch::T
                   : within_reach(config.dagger ? batch.labels : batch.actions, network.action_limit);
 }
 
+torch::Tensor Rdpg::hindsight_target(const SequenceBatch& batch, torch::Tensor& mask) const {
+  const auto T = batch.actions.size(0);
+  const auto k = config.hindsight_frames;
+  const auto A = network.action_size;
+  // o_{t+k} for t + k <= T (the inputs hold o_0 .. o_T); later frames have no such observation and leave the fit
+  auto later = torch::zeros_like(batch.actions);
+  const auto known = std::clamp<std::int64_t>(T + 1 - k, 0, T);
+  if (known > 0) later.narrow(0, 0, known).copy_(batch.inputs.narrow(0, k, known).narrow(2, 0, A));
+  mask = batch.mask.clone();
+  if (known < T) mask.narrow(0, known, T - known).zero_();
+  return within_reach(batch.actions + units::kRadPerLambdaD * later, network.action_limit);
+}
+
 double Rdpg::fit_skip() {
   torch::NoGradGuard no_grad;
   if (!actor->skip) fail("rdpg.skip_fit: the actor has no skip path (rdpg.actor_skip)");
+  if (config.skip_only) {  // the layers after the LSTM stay silent
+    actor->out->weight.zero_();
+    actor->out->bias.zero_();
+  }
   const auto I = network.input_size();
   const auto options = torch::TensorOptions().dtype(torch::kFloat64);
   auto gram = torch::zeros({I, I}, options);
@@ -991,13 +1032,16 @@ double Rdpg::fit_skip() {
     const auto inputs = batch.inputs.narrow(0, 0, T);
     auto state = actor->lstm->zero_state(1);
     const auto rest = actor->nonlinear(actor->lstm->forward(inputs, state));
-    const auto y = torch::atanh(torch::clamp(supervised_target(batch, inputs) / network.action_limit, -kReach, kReach));
-    const auto x = (actor->skip_inputs(inputs) * batch.mask).reshape({T, I}).to(torch::kCPU, torch::kFloat64);
-    const auto r = ((y - rest) * batch.mask).reshape({T, network.action_size}).to(torch::kCPU, torch::kFloat64);
+    torch::Tensor mask = batch.mask;
+    const auto target = config.skip_fit_target == SkipFitTarget::kHindsight ? hindsight_target(batch, mask)
+                                                                             : supervised_target(batch, inputs);
+    const auto y = torch::atanh(torch::clamp(target / network.action_limit, -kReach, kReach));
+    const auto x = (actor->skip_inputs(inputs) * mask).reshape({T, I}).to(torch::kCPU, torch::kFloat64);
+    const auto r = ((y - rest) * mask).reshape({T, network.action_size}).to(torch::kCPU, torch::kFloat64);
     gram += x.t().matmul(x);
     cross += x.t().matmul(r);
     target_energy += r.t().matmul(r);
-    frames += batch.mask.sum().item<double>();
+    frames += mask.sum().item<double>();
   }
   if (frames < static_cast<double>(I)) {
     fail("rdpg.skip_fit: {} frames in the replay for {} inputs of the skip path", frames, I);
@@ -1129,11 +1173,12 @@ EpisodeLog Rdpg::train_episode(const std::function<bool()>& stop_requested) {
 
   // dagger: supervised steps toward the teacher's labels, on the policy's episodes too
   if (warm && config.dagger) {
-    if (config.skip_fit) fit_skip();
+    const double fit_rms = config.skip_fit ? fit_skip() : 0.0;
     const auto mse = supervised_steps(config.train_steps_per_episode, config.effective_dagger_lr(), "DAgger round",
                                       stop_requested);
     if (!mse) return pending();
-    row.actor_loss = *mse;
+    // with no supervised steps the round is the fit: its mean squared residual (pre-activation, about rad^2)
+    row.actor_loss = config.train_steps_per_episode > 0 ? *mse : fit_rms * fit_rms;
     counters.dagger_steps += config.train_steps_per_episode;
   }
 

@@ -696,6 +696,65 @@ TEST(Rdpg, TheSkipFitIsTheLeastSquaresFitOfWhatTheRestOfTheActorLeaves) {
   EXPECT_LT(S.slice(1, 2, I).abs().max().item<double>(), 0.05 * gain);
 }
 
+// The hindsight target is the increment that would have zeroed the residual hindsight_frames later: replayed with it
+// in place of the command flown (the later commands unchanged), the toy loop's observation k frames on is zero.
+TEST(Rdpg, TheHindsightTargetIsTheCommandThatWouldHaveZeroedTheResidualLagFramesLater) {
+  auto c = small();
+  c.hindsight_frames = 2;  // toy(): lag 2
+  ToyEnvironment env(toy());
+  Rdpg learner(c, env);
+  const Episode e = learner.collect(7, 0.2, true).episode;  // the integrator plus noise
+  learner.replay.add(e);
+  const auto batch = learner.replay.make_batch({WindowRef{0, 0}}, e.length, 0);
+  torch::Tensor mask;
+  const auto target = learner.hindsight_target(batch, mask);
+  // the last transition has no o_{t+2}: out of the fit
+  EXPECT_EQ(mask.sum().item<double>(), static_cast<double>(e.length - 1));
+  EXPECT_EQ(mask[e.length - 1][0][0].item<float>(), 0.0F);
+  for (const std::int64_t t0 : {0, 10, 37}) {
+    Eigen::VectorXd observation = env.reset(7), a(2);
+    for (std::int64_t t = 0; t <= t0 + 2; ++t) {
+      for (int i = 0; i < 2; ++i) {
+        a[i] = t == t0 ? target[t0][0][i].item<double>() : e.actions[static_cast<std::size_t>(2 * t + i)];
+      }
+      observation = env.step(a).observation;  // o_{t+1}
+      if (t == t0 + 1) EXPECT_LT(observation.cwiseAbs().maxCoeff(), 1e-5) << t0;
+    }
+  }
+}
+
+// A linear policy on past observations and commands, refitted in closed loop on its own episodes toward the
+// hindsight target (no teacher), learns to cancel the toy's two vibrations far below the integrator.
+TEST(Rdpg, AHindsightSkipOnlyPolicyLearnsToCancelVibrationsWithoutATeacher) {
+  auto c = small();
+  c.actor_skip = true;
+  c.skip_fit = true;
+  c.skip_fit_target = SkipFitTarget::kHindsight;
+  c.hindsight_frames = 2;
+  c.skip_only = true;
+  c.dagger = true;
+  c.pretrain_steps = 0;
+  c.train_steps_per_episode = 0;
+  c.observation_history = 6;
+  c.command_history = 8;
+  c.integrator_gain = 0.4;
+  c.integrator_episodes = 2;
+  c.warmup_episodes = 2;
+  c.sigma0_rad = 0.05;
+  c.eval_episodes = 2;
+  c.eval_settle_frames = 50;
+  auto p = toy();
+  p.episode_length = 300;
+  ToyEnvironment env(p);
+  Rdpg learner(c, env);
+  for (int k = 0; k < 6; ++k) learner.train_episode();
+  EXPECT_EQ(learner.actor->out->weight.abs().sum().item<double>(), 0.0);  // the layers after the LSTM stay silent
+  control::Integrator integrator(0.4);
+  const double rl = learner.evaluate();
+  const double baseline = rl::evaluate(env, integrator, learner.eval_seeds(), 50).rms;
+  EXPECT_LT(rl, 0.2 * baseline) << rl << " vs the integrator's " << baseline;
+}
+
 // dagger: every frame carries the teacher's command on the trajectory actually flown, the policy's included (the
 // teacher runs beside it), while the stored commands stay those applied.
 TEST(Rdpg, DaggerLabelsEveryFrameWithTheTeachersCommandOnThePolicysTrajectory) {
@@ -1026,6 +1085,22 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
     EXPECT_NE(message([&] { set_rdpg_key(skip, "pretrain_steps", "0"); })
                   .find("rdpg.pretrain_steps > 0 or rdpg.dagger"),
               std::string::npos);
+    set_rdpg_key(skip, "skip_fit_target", "hindsight");
+    EXPECT_EQ(skip.skip_fit_target, SkipFitTarget::kHindsight);
+    EXPECT_NE(skip.to_toml().find("skip_fit_target = \"hindsight\""), std::string::npos);
+    EXPECT_NE(message([&] { set_rdpg_key(skip, "skip_fit_target", "oracle"); }).find("expected teacher or hindsight"),
+              std::string::npos);
+    EXPECT_NE(message([&] { set_rdpg_key(skip, "hindsight_frames", "0"); }).find("rdpg.hindsight_frames"),
+              std::string::npos);
+    EXPECT_NE(message([&] { set_rdpg_key(skip, "skip_only", "true"); }).find("rdpg.train_steps_per_episode = 0"),
+              std::string::npos);
+  }
+  {  // the hindsight skip fit needs no teacher to label DAgger's episodes
+    RdpgConfig plain;
+    apply_rdpg_overrides(plain, {"dagger=true", "actor_skip=true", "skip_fit=true", "skip_fit_target=hindsight",
+                                 "pretrain_steps=0", "train_steps_per_episode=0", "skip_only=true"});
+    EXPECT_TRUE(plain.skip_only);
+    EXPECT_EQ(plain.teacher, Teacher::kIntegrator);
   }
   EXPECT_NE(message([&] { set_rdpg_key(t, "teacher", "lqg"); }).find("expected integrator or predictive"),
             std::string::npos);

@@ -58,6 +58,21 @@ std::string to_string(Teacher teacher);
 /// Inverse of to_string; throws aorl::Error naming the accepted values.
 Teacher parse_teacher(std::string_view name);
 
+/// What rdpg.skip_fit fits the actor's skip path to.
+enum class SkipFitTarget {
+  /// The supervised target: the teacher's labels (dagger), its stored commands, or the integrator's command.
+  kTeacher,
+  /// In hindsight, the increment that would have zeroed the residual hindsight_frames later:
+  /// a*_t = a_t + (pi/2) o_{t+k} (the integrator's calibration, as integrator_command), for a loop whose o_{t+k}
+  /// first shows a_t and falls by a_t / (pi/2) with it. Needs no teacher.
+  kHindsight,
+};
+
+/// "teacher" or "hindsight".
+std::string to_string(SkipFitTarget target);
+/// Inverse of to_string; throws aorl::Error naming the accepted values.
+SkipFitTarget parse_skip_fit_target(std::string_view name);
+
 /// What rdpg.bc_weight's behaviour-cloning term pulls the actor toward.
 enum class BcTarget {
   kIntegrator,    ///< a_t = g (pi/2) o_t of integrator_gain.
@@ -210,6 +225,17 @@ struct RdpgConfig {
   /// of the teacher's map exactly, where gradient steps on the strongly correlated averages of input_memory creep
   /// toward it. false = the skip path learns by gradient steps only. Not in the paper.
   bool skip_fit = false;
+  /// What the skip fit fits (SkipFitTarget): "teacher" (the supervised targets) or "hindsight" (the increment that
+  /// would have zeroed the residual hindsight_frames later: closed-loop least squares with no teacher, model-free but
+  /// for the lag and the integrator's calibration). Not in the paper.
+  SkipFitTarget skip_fit_target = SkipFitTarget::kTeacher;
+  /// k of the hindsight target: the frames from a command to the first observation that shows it (the servo lag: 3
+  /// in the paper's simulation, 2 in the toy environment of the tests).
+  std::int64_t hindsight_frames = 3;
+  /// The actor is its skip path alone: the layers after the LSTM give zero (their output layer is zero and kept
+  /// there), so that the policy is the linear map the skip fit sets. Needs skip_fit, dagger (its rounds refit the
+  /// map on the policy's own episodes), pretrain_steps = 0 and train_steps_per_episode = 0. Not in the paper.
+  bool skip_only = false;
   /// Residual control (loop::ResidualEnvironment): the actor's action is a correction added to the command of a base
   /// controller, the teacher (the integrator at integrator_gain, or the predictive controller), and its state holds
   /// the base's command after o_t. The actor's output layer starts at zero, so that the policy starts as the base
@@ -425,6 +451,11 @@ class Rdpg {
   /// What the supervised steps fit at `inputs` [l, N, input size] of `batch`: the integrator's command without a
   /// teacher, else the teacher's labels (dagger) or the stored commands, within the actor's reach; [l, N, action], rad.
   torch::Tensor supervised_target(const SequenceBatch& batch, const torch::Tensor& inputs) const;
+
+  /// rdpg.skip_fit_target = "hindsight": a*_t = a_t + (pi/2) o_{t+k} (k = config.hindsight_frames), within the
+  /// actor's reach, [l, N, action]; `mask` becomes batch.mask without the last k - 1 transitions of each window, which
+  /// have no o_{t+k} in it.
+  torch::Tensor hindsight_target(const SequenceBatch& batch, torch::Tensor& mask) const;
 
   /// The integrator's command a_t = g (pi/2) o_t (config.integrator_gain) for the observations of `inputs`
   /// [l, N, input size], clamped inside the reach of the actor's tanh; [l, N, action size], rad.
