@@ -208,6 +208,10 @@ void RdpgConfig::validate() const {
     if (teacher == Teacher::kIntegrator && !(skip_fit && skip_fit_target == SkipFitTarget::kHindsight)) {
       fail("rdpg.dagger needs a teacher to label the episodes: rdpg.teacher (or the hindsight skip fit)");
     }
+    if (teacher == Teacher::kIntegrator && train_steps_per_episode > 0) {
+      fail("rdpg.dagger without a teacher refits only the skip path (the hindsight skip fit): its rounds have no "
+           "labels to step toward, so rdpg.train_steps_per_episode must be 0");
+    }
     if (bc_weight > 0.0) fail("rdpg.dagger replaces RL by supervised steps: rdpg.bc_weight must be 0");
   }
   if (residual) {

@@ -1101,6 +1101,10 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
                                  "pretrain_steps=0", "train_steps_per_episode=0", "skip_only=true"});
     EXPECT_TRUE(plain.skip_only);
     EXPECT_EQ(plain.teacher, Teacher::kIntegrator);
+    // ... but then its rounds have no labels for gradient steps
+    EXPECT_NE(message([&] { apply_rdpg_overrides(plain, {"skip_only=false", "train_steps_per_episode=10"}); })
+                  .find("rounds have no labels to step toward"),
+              std::string::npos);
   }
   EXPECT_NE(message([&] { set_rdpg_key(t, "teacher", "lqg"); }).find("expected integrator or predictive"),
             std::string::npos);
