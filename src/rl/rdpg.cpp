@@ -191,6 +191,7 @@ void RdpgConfig::validate() const {
     }
   }
   at_least("hindsight_frames", hindsight_frames, 1);
+  non_negative("skip_fit_ridge", skip_fit_ridge, "none");
   if (skip_only) {
     if (!skip_fit || !dagger || pretrain_steps > 0 || train_steps_per_episode > 0) {
       fail("rdpg.skip_only makes the actor the linear map that the skip fit sets in each DAgger round: set "
@@ -351,6 +352,7 @@ std::string RdpgConfig::to_toml() const {
   d("dagger_lr", dagger_lr);
   b("skip_fit", skip_fit);
   str("skip_fit_target", rl::to_string(skip_fit_target));
+  d("skip_fit_ridge", skip_fit_ridge);
   i("hindsight_frames", hindsight_frames);
   b("skip_only", skip_only);
   b("residual", residual);
@@ -463,6 +465,7 @@ const std::map<std::string, Setter>& setters() {
       {"dagger_lr", real(&RdpgConfig::dagger_lr)},
       {"skip_fit", boolean(&RdpgConfig::skip_fit)},
       {"skip_fit_target", choice(&RdpgConfig::skip_fit_target, &parse_skip_fit_target)},
+      {"skip_fit_ridge", real(&RdpgConfig::skip_fit_ridge)},
       {"hindsight_frames", integer(&RdpgConfig::hindsight_frames)},
       {"skip_only", boolean(&RdpgConfig::skip_only)},
       {"residual", boolean(&RdpgConfig::residual)},
@@ -1051,8 +1054,15 @@ double Rdpg::fit_skip() {
     fail("rdpg.skip_fit: {} frames in the replay for {} inputs of the skip path", frames, I);
   }
   // A ridge relative to each input's energy: the averages of input_memory are nearly collinear.
-  const auto ridge = torch::diag(torch::diag(gram).clamp_min(1e-300)) * kSkipFitRegularization;
-  const auto s = torch::linalg::solve(gram + ridge, cross, true);  // [I, A]
+  const auto ridge = torch::diag(torch::diag(gram).clamp_min(1e-300)) * config.skip_fit_ridge;
+  torch::Tensor s;  // [I, A]
+  try {
+    s = torch::linalg::solve(gram + ridge, cross, true);
+  } catch (const c10::Error&) {
+    fail("rdpg.skip_fit: the inputs of the skip path are linearly dependent over the replay's {} frames; set "
+         "rdpg.skip_fit_ridge > 0 (it is {})",
+         frames, config.skip_fit_ridge);
+  }
   actor->skip->weight.copy_(s.t().to(actor->skip->weight.options()));
   // residual energy = |r|^2 - 2 s^T X^T r + s^T X^T X s, summed over the action components
   const double residual = (target_energy.trace() - 2.0 * (s * cross).sum() + (s * gram.matmul(s)).sum()).item<double>();

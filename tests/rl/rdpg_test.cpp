@@ -1092,6 +1092,10 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
               std::string::npos);
     EXPECT_NE(message([&] { set_rdpg_key(skip, "hindsight_frames", "0"); }).find("rdpg.hindsight_frames"),
               std::string::npos);
+    set_rdpg_key(skip, "skip_fit_ridge", "1e-6");
+    EXPECT_NE(skip.to_toml().find("skip_fit_ridge = 1e-06"), std::string::npos) << skip.to_toml();
+    EXPECT_NE(message([&] { set_rdpg_key(skip, "skip_fit_ridge", "-1"); }).find("rdpg.skip_fit_ridge must be >= 0"),
+              std::string::npos);
     EXPECT_NE(message([&] { set_rdpg_key(skip, "skip_only", "true"); }).find("rdpg.train_steps_per_episode = 0"),
               std::string::npos);
   }

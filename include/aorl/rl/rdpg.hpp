@@ -32,8 +32,6 @@
 
 namespace aorl::rl {
 
-/// The ridge of rdpg.skip_fit, relative to each input's energy (the diagonal of the Gram matrix).
-inline constexpr double kSkipFitRegularization = 1e-9;
 
 /// How the LSTM state at the first frame of a sampled window is obtained.
 enum class InitialState {
@@ -229,6 +227,9 @@ struct RdpgConfig {
   /// would have zeroed the residual hindsight_frames later: closed-loop least squares with no teacher, model-free but
   /// for the lag and the integrator's calibration). Not in the paper.
   SkipFitTarget skip_fit_target = SkipFitTarget::kTeacher;
+  /// The skip fit's ridge, relative to each input's energy (the diagonal of the Gram matrix): the averages of
+  /// input_memory are nearly collinear.
+  double skip_fit_ridge = 1e-9;
   /// k of the hindsight target: the frames from a command to the first observation that shows it (the servo lag: 3
   /// in the paper's simulation, 2 in the toy environment of the tests).
   std::int64_t hindsight_frames = 3;
