@@ -31,6 +31,7 @@ void add_export(CLI::App& app) {
                 rt::to_string(model.gate).c_str());
     if (model.command_history != 1) std::printf(" hist=%u", model.command_history);
     if (model.command_integral) std::printf(" integral=1");
+    if (model.observation_history != 1) std::printf(" obs_hist=%u", model.observation_history);
     for (std::size_t k = 0; k < model.input_memory.size(); ++k) {
       std::printf("%s%u", k == 0 ? " memory=" : ",", model.input_memory[k]);
     }

@@ -39,11 +39,6 @@ std::vector<float> values(const torch::Tensor& t, std::initializer_list<std::int
 rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   torch::NoGradGuard no_grad;
   const NetworkConfig& n = actor->config();
-  if (n.observation_history != 1) {
-    fail("export: the actor's state holds {} observations (rdpg.observation_history); the real-time runtime keeps "
-         "only o_t, so it is not exported: run it with --runtime torch",
-         n.observation_history);
-  }
   const std::int64_t I = n.input_size(), H = n.lstm_size, F = n.hidden_size, A = n.action_size;
   rt::Model m;
   m.observation_size = static_cast<std::uint32_t>(n.observation_size);
@@ -52,11 +47,13 @@ rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   m.hidden_size = static_cast<std::uint32_t>(n.hidden_size);
   m.command_history = static_cast<std::uint32_t>(n.command_history);
   m.command_integral = n.command_integral;
+  m.observation_history = static_cast<std::uint32_t>(n.observation_history);
   m.input_memory.assign(n.input_memory.begin(), n.input_memory.end());
   m.gate = to_runtime_gate(n.gate_activation);
   m.description = n.describe();
   if (!provenance.empty()) m.description += "\n" + provenance;
-  // ActorImpl::step feeds (o_t, a_{t-1}, ..., a_{t-k}[, the integral][, the averages]) to the LSTM without an offset.
+  // ActorImpl::step feeds (o_t, a_{t-1}, ..., a_{t-k}[, the integral][, o_{t-1}, ...][, the averages]) to the LSTM
+  // without an offset.
   m.input_offset.assign(static_cast<std::size_t>(I), 0.0f);
   // The actor's LSTM multiplies its inputs by lstm->input_scale (NetworkConfig::observation_scale, action_scale) when
   // they are scaled.

@@ -144,6 +144,9 @@ int aorl_rt_hidden_size(const aorl_rt_policy* policy) {
 int aorl_rt_command_history(const aorl_rt_policy* policy) {
   return policy ? static_cast<int>(policy->policy.command_history()) : 0;
 }
+int aorl_rt_observation_history(const aorl_rt_policy* policy) {
+  return policy ? static_cast<int>(policy->policy.observation_history()) : 0;
+}
 int aorl_rt_command_integral(const aorl_rt_policy* policy) {
   return policy && policy->policy.command_integral() ? 1 : 0;
 }

@@ -39,12 +39,16 @@ struct ArrayRef {
   std::size_t length;
 };
 
-// The network's inputs, observation_size + (command_history + command_integral) * action_size + memory *
-// (observation_size + action_size) (no overflow).
+// The network's inputs, observation_size + (command_history + command_integral) * action_size +
+// (observation_history - 1) * observation_size + memory * (observation_size + action_size) (no overflow).
 std::size_t input_count(std::uint32_t obs, std::uint32_t act, std::uint32_t history, bool integral,
-                        std::size_t memory) {
-  return std::size_t{obs} + (std::size_t{history} + (integral ? 1 : 0)) * act + memory * (std::size_t{obs} + act);
+                        std::uint32_t observations, std::size_t memory) {
+  return std::size_t{obs} + (std::size_t{history} + (integral ? 1 : 0)) * act +
+         (std::size_t{observations} - 1) * obs + memory * (std::size_t{obs} + act);
 }
+
+// Bytes of the observation history block (u32 k, u32 0); none for k = 1.
+std::size_t observation_history_bytes(std::uint32_t observations) { return observations == 1 ? 0 : 8; }
 
 // Bytes of the input memory block: count and time constants, padded; none without the memory.
 std::size_t memory_bytes(std::size_t memory) { return memory == 0 ? 0 : padded(4 * (1 + memory)); }
@@ -77,10 +81,12 @@ auto arrays_of(M& m) {
 std::string where(std::string_view source) { return std::string(source) + ": "; }
 
 void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc, std::uint32_t history,
-                 bool integral, const std::vector<std::uint32_t>& memory, std::string_view source) {
-  const std::pair<const char*, std::uint32_t> sizes[] = {{"observation_size", obs}, {"action_size", act},
-                                                         {"lstm_size", lstm},       {"hidden_size", fc},
-                                                         {"command_history", history}};
+                 bool integral, std::uint32_t observations, const std::vector<std::uint32_t>& memory,
+                 std::string_view source) {
+  const std::pair<const char*, std::uint32_t> sizes[] = {{"observation_size", obs},       {"action_size", act},
+                                                         {"lstm_size", lstm},             {"hidden_size", fc},
+                                                         {"command_history", history},    {"observation_history",
+                                                                                            observations}};
   for (const auto& [name, value] : sizes) {
     if (value < 1 || value > kMaxSize) {
       throw Error(where(source) + name + " = " + std::to_string(value) + " is out of range (1.." +
@@ -98,18 +104,20 @@ void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::
     }
   }
   if (!memory.empty() && !integral) throw Error(where(source) + "an input memory needs the command integral");
-  if (const std::size_t input = input_count(obs, act, history, integral, memory.size()); input > kMaxSize) {
+  if (const std::size_t input = input_count(obs, act, history, integral, observations, memory.size());
+      input > kMaxSize) {
     throw Error(where(source) + "input size " + std::to_string(input) +
-                " (observation_size + (command_history + command_integral) * action_size + input memory) is out of "
-                "range (1.." + std::to_string(kMaxSize) + ")");
+                " (observation_size + (command_history + command_integral) * action_size + older observations + "
+                "input memory) is out of range (1.." + std::to_string(kMaxSize) + ")");
   }
 }
 
 std::size_t file_size(std::size_t input, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc,
-                      std::size_t description, std::size_t memory, bool skip) {
+                      std::size_t description, std::size_t memory, bool skip, std::uint32_t observations) {
   std::size_t floats = 0;
   for (const auto& a : array_layout(input, act, lstm, fc, skip)) floats += a.length;
-  return kHeaderBytes + padded(description) + memory_bytes(memory) + 4 * floats + kChecksumBytes;
+  return kHeaderBytes + padded(description) + memory_bytes(memory) + observation_history_bytes(observations) +
+         4 * floats + kChecksumBytes;
 }
 
 // Little-endian writer and bounds-checked reader over a byte buffer.
@@ -163,8 +171,8 @@ std::uint32_t crc32(std::span<const std::uint8_t> bytes) {
 }
 
 void Model::validate() const {
-  check_sizes(observation_size, action_size, lstm_size, hidden_size, command_history, command_integral, input_memory,
-              "model");
+  check_sizes(observation_size, action_size, lstm_size, hidden_size, command_history, command_integral,
+              observation_history, input_memory, "model");
   if (gate != Gate::kHardSigmoidKeras && gate != Gate::kHardSigmoidTorch && gate != Gate::kSigmoid) {
     throw Error("model: unknown gate activation " + std::to_string(static_cast<std::uint32_t>(gate)));
   }
@@ -185,6 +193,7 @@ void Model::validate() const {
 }
 
 std::uint32_t format_version(const Model& model) {
+  if (model.observation_history != 1) return 6;
   if (!model.skip_weight.empty()) return 5;
   if (!model.input_memory.empty()) return 4;
   if (model.command_integral) return 3;
@@ -195,7 +204,7 @@ std::vector<std::uint8_t> encode(const Model& model) {
   model.validate();
   const std::size_t total = file_size(model.input_size(), model.action_size, model.lstm_size, model.hidden_size,
                                       model.description.size(), model.input_memory.size(),
-                                      !model.skip_weight.empty());
+                                      !model.skip_weight.empty(), model.observation_history);
   const std::uint32_t version = format_version(model);
   std::vector<std::uint8_t> out;
   out.reserve(total);
@@ -203,7 +212,8 @@ std::vector<std::uint8_t> encode(const Model& model) {
   put32(out, version);
   put32(out, (model.command_integral ? kFlagCommandIntegral : 0) |
                  (model.input_memory.empty() ? 0 : kFlagInputMemory) |
-                 (model.skip_weight.empty() ? 0 : kFlagSkip));  // flags (versions 3 to 5 only)
+                 (model.skip_weight.empty() ? 0 : kFlagSkip) |
+                 (model.observation_history == 1 ? 0 : kFlagObservationHistory));  // flags (versions 3 to 6 only)
   put64(out, total);
   put32(out, kArchitectureLstmFcTanh);
   put32(out, static_cast<std::uint32_t>(model.gate));
@@ -220,6 +230,10 @@ std::vector<std::uint8_t> encode(const Model& model) {
     put32(out, static_cast<std::uint32_t>(model.input_memory.size()));
     for (const std::uint32_t tau : model.input_memory) put32(out, tau);
     out.resize(at + memory_bytes(model.input_memory.size()), 0);
+  }
+  if (model.observation_history != 1) {
+    put32(out, model.observation_history);
+    put32(out, 0);
   }
   for (const std::vector<float>* a : arrays_of(model)) put_bytes(out, a->data(), 4 * a->size());
   put32(out, crc32(out));
@@ -258,7 +272,8 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
   const std::uint32_t description = get32(p + 48);
   const std::uint32_t history = get32(p + 52);  // reserved (0) in version 1
   const std::uint32_t known_flags = (version >= 3 ? kFlagCommandIntegral : 0) |
-                                    (version >= 4 ? kFlagInputMemory : 0) | (version >= 5 ? kFlagSkip : 0);
+                                    (version >= 4 ? kFlagInputMemory : 0) | (version >= 5 ? kFlagSkip : 0) |
+                                    (version >= 6 ? kFlagObservationHistory : 0);
   if ((flags & ~known_flags) != 0 || (version == 1 && history != 0)) {
     throw Error(at + "unknown flags in the header (a newer writer?)");
   }
@@ -289,12 +304,25 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
     }
     for (std::uint32_t k = 0; k < count; ++k) m.input_memory.push_back(get32(p + memory_at + 4 * (1 + k)));
   }
+  // The observation history k, after the input memory.
+  const std::size_t observations_at = memory_at + memory_bytes(m.input_memory.size());
+  if ((flags & kFlagObservationHistory) != 0) {
+    if (bytes.size() < observations_at + 8) {
+      throw Error(at + "truncated: " + std::to_string(bytes.size()) + " bytes, before the observation history");
+    }
+    m.observation_history = get32(p + observations_at);
+    if (m.observation_history < 2) {
+      throw Error(at + "corrupt observation history " + std::to_string(m.observation_history) + " (a file with the "
+                  "flag holds k >= 2)");
+    }
+  }
   check_sizes(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, m.command_history, m.command_integral,
-              m.input_memory, source);
+              m.observation_history, m.input_memory, source);
   const std::size_t expected = file_size(input_count(m.observation_size, m.action_size, m.command_history,
-                                                    m.command_integral, m.input_memory.size()),
+                                                    m.command_integral, m.observation_history,
+                                                    m.input_memory.size()),
                                         m.action_size, m.lstm_size, m.hidden_size, description,
-                                        m.input_memory.size(), skip);
+                                        m.input_memory.size(), skip, m.observation_history);
   if (total != expected) {
     throw Error(at + "corrupt header: declares " + std::to_string(total) + " bytes, its sizes need " +
                 std::to_string(expected));
@@ -312,7 +340,7 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
 
   std::size_t offset = kHeaderBytes;
   m.description.assign(reinterpret_cast<const char*>(p + offset), description);
-  offset += padded(description) + memory_bytes(m.input_memory.size());
+  offset += padded(description) + memory_bytes(m.input_memory.size()) + observation_history_bytes(m.observation_history);
   const auto layout = array_layout(m.input_size(), m.action_size, m.lstm_size, m.hidden_size, skip);
   const auto arrays = arrays_of(m);
   for (std::size_t k = 0; k < layout.size(); ++k) {

@@ -70,6 +70,8 @@ Policy::Policy(const Model& model, const Options& options)
       action_size_(model.action_size),
       command_history_(model.command_history),
       older_size_((command_history_ - 1) * action_size_),
+      observation_history_(model.observation_history),
+      older_observations_size_((observation_history_ - 1) * observation_size_),
       command_integral_(model.command_integral),
       input_memory_(model.input_memory),
       input_size_(model.input_size()),
@@ -89,10 +91,10 @@ Policy::Policy(const Model& model, const Options& options)
                       &out_bias_,     &output_scale_, &output_offset_, &limit_,     &xh_,      &c_,
                       &last_,         &older_,        &z_,             &h_next_,    &c_next_,  &y_,
                       &u_,            &sum_,          &memory_alpha_,  &memory_m_,  &memory_w_, &memory_m_next_,
-                      &memory_w_next_, &skip_};
+                      &memory_w_next_, &skip_,        &older_obs_};
   const std::size_t sizes[] = {I, I, std::size_t{w_stride_} * (I + H), 4 * H, std::size_t{fc_stride_} * H, F, A * F,
                                A, A, A, A, I + H, H, A, older_size_, 4 * H, H, H, F, A, A, N, M, N, M, N,
-                               skip_path_ ? A * I : 0};
+                               skip_path_ ? A * I : 0, older_observations_size_};
   static_assert(std::size(arrays) == std::size(sizes));
   std::size_t total = 0;
   for (const std::size_t n : sizes) total += round_up(n);
@@ -162,6 +164,7 @@ void Policy::reset() noexcept {
   std::fill_n(last_, action_size_, 0.0f);
   std::fill_n(older_, older_size_, 0.0f);
   std::fill_n(sum_, action_size_, 0.0f);
+  std::fill_n(older_obs_, older_observations_size_, 0.0f);
   std::fill_n(memory_m_, input_memory_.size() * (observation_size_ + action_size_), 0.0f);
   std::fill_n(memory_w_, input_memory_.size(), 0.0f);
   engaged_ = false;
@@ -195,10 +198,17 @@ Status Policy::step(const float* observation, const float* previous_command, flo
     }
   }
   if (!finite) return fallback(observation, command, Status::kNonFiniteInput);
+  // o_{t-1} .. o_{t-k+1}, kept from earlier steps, after the commands (and their sum)
+  const Index observations_at = O + A + older + (command_integral_ ? A : 0);
+  const Index older_observations = older_observations_size_;
+  for (Index k = 0; k < older_observations; ++k) {
+    const Index at = observations_at + k;
+    x[at] = (older_obs_[k] - offset[at]) * scale[at];
+  }
   // The input memory: the averages of z = (o_t, u_{t-1}) into memory_*_next_ and, scaled, the tail of x.
   if (!input_memory_.empty()) {
     const Index Z = O + A;
-    Index k = O + A + older + A;  // after u_{t-1}, which x holds scaled: z takes it unscaled
+    Index k = observations_at + older_observations;  // after u_{t-1} (which z takes unscaled) and the observations
     for (std::size_t f = 0; f < input_memory_.size(); ++f) {
       const float a = memory_alpha_[f];
       const float w = memory_w_[f] + a * (1.0f - memory_w_[f]);
@@ -227,6 +237,10 @@ Status Policy::step(const float* observation, const float* previous_command, flo
   }
   if (command_integral_) {
     for (Index j = 0; j < A; ++j) sum_[j] += previous_command[j];
+  }
+  if (older_observations > 0) {
+    std::copy_backward(older_obs_, older_obs_ + older_observations - O, older_obs_ + older_observations);
+    std::copy_n(observation, O, older_obs_);
   }
   if (!input_memory_.empty()) {
     std::swap(memory_m_, memory_m_next_);

@@ -176,9 +176,10 @@ TEST(RtExport, ModelMatchesTheActorsArchitecture) {
 }
 
 // A command history travels in the file (format version 2), with the command integral too (version 3) and with
-// an input memory (version 4), with the actor's skip path too (version 5), and the runtime keeps the older commands,
-// their sum and the averages and adds the skip path as the torch policy does, input scaling included.
-enum class StateExtras { kHistory, kIntegral, kMemory, kSkip };
+// an input memory (version 4), with the actor's skip path too (version 5) and with older observations (version 6), and
+// the runtime keeps the older commands, their sum, the older observations and the averages and adds the skip path as
+// the torch policy does, input scaling included.
+enum class StateExtras { kHistory, kIntegral, kMemory, kSkip, kObservations };
 
 class RtExportCommands : public ::testing::TestWithParam<StateExtras> {};
 
@@ -191,7 +192,8 @@ TEST_P(RtExportCommands, MatchTheTorchPolicy) {
   n.command_history = 3;
   n.command_integral = GetParam() != StateExtras::kHistory;
   if (GetParam() >= StateExtras::kMemory) n.input_memory = {5, 40};
-  n.actor_skip = GetParam() == StateExtras::kSkip;
+  n.actor_skip = GetParam() >= StateExtras::kSkip;
+  n.observation_history = GetParam() == StateExtras::kObservations ? 4 : 1;
   n.observation_scale = 0.5;
   n.action_scale = 0.2;
   n.output_init = 0.5;  // commands large enough for the history to matter
@@ -229,21 +231,7 @@ TEST_P(RtExportCommands, MatchTheTorchPolicy) {
 
 INSTANTIATE_TEST_SUITE_P(HistoryIntegralAndMemory, RtExportCommands,
                          ::testing::Values(StateExtras::kHistory, StateExtras::kIntegral, StateExtras::kMemory,
-                                           StateExtras::kSkip));
-
-TEST(RtExport, AnObservationHistoryIsRefusedByName) {
-  NetworkConfig n;
-  n.lstm_size = 4;
-  n.hidden_size = 4;
-  n.observation_history = 2;
-  Actor actor(n);
-  try {
-    to_runtime_model(actor);
-    ADD_FAILURE() << "exported";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("rdpg.observation_history"), std::string::npos) << e.what();
-  }
-}
+                                           StateExtras::kSkip, StateExtras::kObservations));
 
 TEST(RtExport, PolicyDirectoryToRuntimeFile) {
   const fs::path dir = fs::temp_directory_path() / ("aorl_rt_export_" + std::to_string(std::random_device{}()));

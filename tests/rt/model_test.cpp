@@ -255,6 +255,37 @@ TEST(RtModel, TheSkipPathIsFormatVersion5) {
   EXPECT_THAT(error_of(no_flag), HasSubstr("corrupt header"));
 }
 
+// An observation history is flag bit 3 of a version 6 file: u32 k and u32 0 after the input memory.
+TEST(RtModel, AnObservationHistoryIsFormatVersion6) {
+  const Model plain = random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1, 3, true, {10});
+  Model m = random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1, 3, true, {10});
+  m.observation_history = 4;
+  const std::size_t I = m.input_size();
+  EXPECT_EQ(I, plain.input_size() + 3u * 2u);
+  // widen the arrays that span the inputs (random_model sized them for k = 1)
+  m.input_offset.assign(I, 0.0f);
+  m.input_scale.assign(I, 1.0f);
+  m.w_input.assign(4u * 4u * I, 0.01f);
+  EXPECT_EQ(format_version(m), 6u);
+  auto bytes = encode(m);
+  const std::size_t at = 56 + (m.description.size() + 7) / 8 * 8 + 8;  // after the one-constant memory block
+  EXPECT_EQ(bytes[8], 6u);
+  EXPECT_EQ(bytes[12], kFlagCommandIntegral | kFlagInputMemory | kFlagObservationHistory);
+  EXPECT_EQ(bytes[at], 4u);
+  const Model back = decode(bytes);
+  EXPECT_EQ(back.observation_history, 4u);
+  EXPECT_EQ(back.w_input, m.w_input);
+  EXPECT_EQ(decode(encode(plain)).observation_history, 1u);
+  for (std::size_t n = at; n < at + 8; ++n) EXPECT_THAT(error_of(std::span(bytes).first(n)), HasSubstr("truncated"));
+  auto corrupt = bytes;
+  put32(corrupt, at, 1);
+  reseal(corrupt);
+  EXPECT_THAT(error_of(corrupt), HasSubstr("corrupt observation history 1"));
+  put32(bytes, 8, 5);  // the flag in a version 5 file
+  reseal(bytes);
+  EXPECT_THAT(error_of(bytes), HasSubstr("unknown flags"));
+}
+
 TEST(RtModel, EveryTruncationIsRejected) {
   const auto bytes = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
   for (std::size_t n = 8; n < bytes.size(); ++n) {
@@ -271,7 +302,7 @@ TEST(RtModel, NewerVersionIsRejectedByName) {
   auto bytes = encode(random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1));
   put32(bytes, 8, kFormatVersion + 1);
   reseal(bytes);
-  EXPECT_THAT(error_of(bytes), HasSubstr("format version 6 is newer than this build reads (up to 5)"));
+  EXPECT_THAT(error_of(bytes), HasSubstr("format version 7 is newer than this build reads (up to 6)"));
   // Even a newer file that is also truncated reports the version first: that is what the user must fix.
   EXPECT_THAT(error_of(std::span(bytes).first(20)), HasSubstr("newer"));
   put32(bytes, 8, 0);

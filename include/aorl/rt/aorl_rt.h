@@ -22,9 +22,9 @@ extern "C" {
 #endif
 
 /** The newest file format version this library reads and writes (2: policies with a command history, 3: with the
- *  command integral, 4: with an input memory, 5: with a skip path; a policy of the paper's state is still written as
- *  version 1). */
-#define AORL_RT_FORMAT_VERSION 5
+ *  command integral, 4: with an input memory, 5: with a skip path, 6: with an observation history; a policy of the
+ *  paper's state is still written as version 1). */
+#define AORL_RT_FORMAT_VERSION 6
 
 /** An opened policy (opaque). */
 typedef struct aorl_rt_policy aorl_rt_policy;
@@ -113,6 +113,9 @@ int aorl_rt_command_integral(const aorl_rt_policy* policy);
  *  that its state also holds (format version 4; kept by the policy); 0 for k out of range, a policy without one, or
  *  NULL. */
 int aorl_rt_input_memory(const aorl_rt_policy* policy, int k);
+/** How many observations the policy's state holds, k (o_t .. o_{t-k+1}; format version 6, the older ones kept by the
+ *  policy; 1 otherwise). 0 for NULL. */
+int aorl_rt_observation_history(const aorl_rt_policy* policy);
 
 /** The clamp of command component j, command units (0 for NULL or j out of range). */
 float aorl_rt_command_limit(const aorl_rt_policy* policy, int j);

@@ -3,13 +3,14 @@
 // LibTorch. The byte layout is specified in docs/runtime.md ("File format"); in short, all little-endian:
 //
 //   magic "\x89AORLRT\n" (8 bytes), u32 format version, u32 flags (0; version 3: bit 0 = the command integral;
-//   version 4: bit 1 = input memory; version 5: bit 2 = the skip path),
+//   version 4: bit 1 = input memory; version 5: bit 2 = the skip path; version 6: bit 3 = an observation history),
 //   u64 total file size,
 //   u32 architecture (1 = LSTM -> FC + ReLU -> linear -> tanh), u32 gate activation, u32 observation_size,
 //   u32 action_size, u32 lstm_size, u32 hidden_size, u32 description length, u32 command history (version 2; 0 in
 //   version 1, which means 1),
 //   the description (UTF-8, zero-padded to a multiple of 8 bytes), with flag bit 1 the input memory (u32 count n,
-//   then n u32 time constants, zero-padded to a multiple of 8 bytes), the float32 arrays in the order of the Model
+//   then n u32 time constants, zero-padded to a multiple of 8 bytes), with flag bit 3 the observation history (u32 k,
+//   u32 0), the float32 arrays in the order of the Model
 //   fields below (skip_weight only with flag bit 2), and a CRC-32 (IEEE 802.3, as zlib's crc32) of every byte before it.
 //
 // Reading a file that is not a runtime policy, is truncated or corrupt, or has a newer format version throws
@@ -29,8 +30,9 @@ namespace aorl::rt {
 /// The newest format version this build reads and writes. A model with command_history = 1 is written as version 1
 /// (the field at byte 52 then 0, bytes as before), so that older readers still read it; version 2 adds the history,
 /// version 3 the command integral (flag kFlagCommandIntegral), version 4 the input memory (flag kFlagInputMemory),
-/// version 5 the skip path (flag kFlagSkip). Each model is written in the oldest version that holds it.
-inline constexpr std::uint32_t kFormatVersion = 5;
+/// version 5 the skip path (flag kFlagSkip), version 6 an observation history (flag kFlagObservationHistory). Each
+/// model is written in the oldest version that holds it.
+inline constexpr std::uint32_t kFormatVersion = 6;
 
 /// Header flag (version 3): the inputs end with the sum of the commands since the reset (Model::command_integral).
 inline constexpr std::uint32_t kFlagCommandIntegral = 1;
@@ -40,6 +42,9 @@ inline constexpr std::uint32_t kFlagInputMemory = 2;
 
 /// Header flag (version 5): the model has a skip path, Model::skip_weight, after output_offset.
 inline constexpr std::uint32_t kFlagSkip = 4;
+
+/// Header flag (version 6): the inputs hold the older observations o_{t-1} .. o_{t-k+1} (Model::observation_history).
+inline constexpr std::uint32_t kFlagObservationHistory = 8;
 
 /// Most time constants of an input memory, and the longest one, frames (sanity bounds against corrupt files).
 inline constexpr std::uint32_t kMaxInputMemory = 64;
@@ -72,8 +77,8 @@ enum class Gate : std::uint32_t {
 /// "hard_sigmoid_keras", "hard_sigmoid_torch" or "sigmoid".
 std::string to_string(Gate gate);
 
-/// A trained actor, everything the runtime needs. With x = (o_t, a_{t-1}, ..., a_{t-k}[, u_{t-1}][, averages]) of
-/// input_size() components (k = command_history, 1 is the paper's (o_t, a_{t-1}); u_{t-1} = a_0 + ... + a_{t-1} with
+/// A trained actor, everything the runtime needs. With x = (o_t, a_{t-1}, ..., a_{t-k}[, u_{t-1}][, o_{t-1}, ...]
+/// [, averages]) of input_size() components (k = command_history, 1 is the paper's (o_t, a_{t-1}); u_{t-1} = a_0 + ... + a_{t-1} with
 /// command_integral; for each time constant tau of input_memory the averages of (o_t, u_{t-1}) z_t / m_t / w_t with
 /// m_t = m_{t-1} + (z_t - m_{t-1}) / tau and w_t = w_{t-1} + (1 - w_{t-1}) / tau from zero at the reset, as
 /// aorl::rl::InputMemory computes them):
@@ -90,6 +95,9 @@ struct Model {
   std::uint32_t hidden_size = 0;       ///< F, units of the fully connected layer.
   std::uint32_t command_history = 1;   ///< k, commands in x: the policy keeps a_{t-2} .. a_{t-k} itself.
   bool command_integral = false;       ///< x ends with u_{t-1}, the commands' sum since reset (kept by the policy).
+  /// k: x also holds o_{t-1} .. o_{t-k+1} after the commands and their sum (kept by the policy, zero after a reset);
+  /// 1 = o_t only.
+  std::uint32_t observation_history = 1;
   /// Time constants (frames, 1..kMaxTimeConstant) of the averages of (o_t, u_{t-1}) that end x (kept by the
   /// policy); needs command_integral. Empty: none.
   std::vector<std::uint32_t> input_memory;
@@ -111,10 +119,11 @@ struct Model {
   /// (aorl::rl::NetworkConfig::actor_skip); empty: none.
   std::vector<float> skip_weight;
 
-  /// observation_size + (command_history + command_integral) * action_size + input_memory.size() *
-  /// (observation_size + action_size).
+  /// observation_size + (command_history + command_integral) * action_size + (observation_history - 1) *
+  /// observation_size + input_memory.size() * (observation_size + action_size).
   std::uint32_t input_size() const {
     return observation_size + (command_history + (command_integral ? 1u : 0u)) * action_size +
+           (observation_history - 1) * observation_size +
            static_cast<std::uint32_t>(input_memory.size()) * (observation_size + action_size);
   }
 
@@ -126,7 +135,7 @@ struct Model {
   void validate() const;
 };
 
-/// The format version `model` is written in: 5 with a skip path, else 4 with an input memory, else 3 with the command integral, else 1 for
+/// The format version `model` is written in: 6 with an observation history, else 5 with a skip path, else 4 with an input memory, else 3 with the command integral, else 1 for
 /// command_history = 1, else 2.
 std::uint32_t format_version(const Model& model);
 

@@ -109,6 +109,8 @@ class Policy {
   std::uint32_t lstm_size() const noexcept { return lstm_size_; }
   std::uint32_t hidden_size() const noexcept { return hidden_size_; }
   std::uint32_t command_history() const noexcept { return command_history_; }
+  /// k of the observation history (Model::observation_history); 1 = o_t only.
+  std::uint32_t observation_history() const noexcept { return observation_history_; }
   bool command_integral() const noexcept { return command_integral_; }
   /// Time constants of the input memory (Model::input_memory), frames; empty without one.
   const std::vector<std::uint32_t>& input_memory() const noexcept { return input_memory_; }
@@ -135,6 +137,8 @@ class Policy {
   // Constant after construction.
   std::uint32_t observation_size_, action_size_, command_history_;
   std::uint32_t older_size_;  // (command_history_ - 1) * action_size_: the older commands kept in older_
+  std::uint32_t observation_history_;
+  std::uint32_t older_observations_size_;  // (observation_history_ - 1) * observation_size_, kept in older_obs_
   bool command_integral_;
   std::vector<std::uint32_t> input_memory_;
   std::uint32_t input_size_, lstm_size_, hidden_size_;
@@ -164,6 +168,7 @@ class Policy {
   float* last_ = nullptr;  // [A], the last command returned
   float* older_ = nullptr; // [(k - 1) A], the previous commands a_{t-2} .. a_{t-k}, unscaled, newest first
   float* sum_ = nullptr;   // [A], a_0 + ... + a_{t-2}, unscaled (with the command integral)
+  float* older_obs_ = nullptr;  // [(k_o - 1) O], o_{t-1} .. o_{t-k_o+1}, unscaled, newest first
   float* memory_m_ = nullptr;  // [n (O + A)], the input memory's m_{t-1} per time constant, unscaled
   float* memory_w_ = nullptr;  // [n], its w_{t-1}
   bool engaged_ = false;   // the supervisor has the loop
