@@ -53,8 +53,8 @@ void add_es_tune(CLI::App& app) {
       "es-tune", "Fine-tune a trained policy by an evolution strategy on the closed-loop residual (no critic)");
   options->scenario.add_to(*cmd);
   cmd->add_option("--policy", options->policy, "Policy folder written by `aorl train` (DIR/policy)")->required();
-  cmd->add_option("--layers", options->layers, "Parameters tuned: output (the output layer), head (the layers after "
-                                               "the LSTM) or all")
+  cmd->add_option("--layers", options->layers, "Parameters tuned: output (the output layer and a skip path), head "
+                                               "(the layers after the LSTM) or all")
       ->check(CLI::IsMember({"output", "head", "all"}))
       ->capture_default_str();
   cmd->add_option("--iterations", options->iterations, "Iterations (each runs 2 x --pairs episodes)")

@@ -48,6 +48,8 @@ EsTuner::EsTuner(RlPolicy& policy, loop::Environment& env, EsConfig config)
       break;
     case EsLayers::kAll: parameters_ = actor->parameters(); break;
   }
+  // the skip path feeds the output's pre-activation too: part of the output layer
+  if (actor->skip && config_.layers != EsLayers::kAll) parameters_.push_back(actor->skip->weight);
   std::vector<torch::Tensor> flat;
   for (const auto& p : parameters_) flat.push_back(p.detach().to(torch::kCPU, torch::kFloat64).flatten());
   theta_ = torch::cat(flat).set_requires_grad(true);

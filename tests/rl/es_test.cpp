@@ -25,12 +25,13 @@ ToyEnvironment easy_loop() {
 }
 
 // A small actor whose output layer is zero: it starts as the open loop.
-RlPolicy open_loop_policy() {
+RlPolicy open_loop_policy(bool skip = false) {
   NetworkConfig n;
   n.observation_size = 1;
   n.action_size = 1;
   n.lstm_size = 8;
   n.hidden_size = 8;
+  n.actor_skip = skip;
   torch::manual_seed(7);
   Actor actor(n);
   torch::NoGradGuard no_grad;
@@ -101,6 +102,22 @@ TEST(EvolutionStrategy, TunesOnlyTheChosenLayersAndRerunsBitIdentically) {
   EsTuner t2(other, env, c);
   for (int k = 0; k < 3; ++k) t2.step();
   EXPECT_FALSE(all_equal(copies(a.actor()->out->parameters()), other.actor()->out->parameters()));
+}
+
+TEST(EvolutionStrategy, TheOutputLayersIncludeTheSkipPath) {
+  ToyEnvironment env = easy_loop();
+  RlPolicy policy = open_loop_policy(true);
+  const auto fc_before = copies(policy.actor()->fc->parameters());
+  EsConfig c = small_config();
+  c.layers = EsLayers::kOutput;
+  EsTuner tuner(policy, env, c);
+  EXPECT_EQ(tuner.dimension(), 8 + 1 + 2);  // out, and the skip path's weights on o_t and a_{t-1}
+  for (int k = 0; k < 3; ++k) tuner.step();
+  EXPECT_GT(policy.actor()->skip->weight.abs().sum().item<double>(), 0.0);
+  EXPECT_TRUE(all_equal(fc_before, policy.actor()->fc->parameters()));
+  c.layers = EsLayers::kHead;
+  RlPolicy head = open_loop_policy(true);
+  EXPECT_EQ(EsTuner(head, env, c).dimension(), 8 * 8 + 8 + 8 + 1 + 2);
 }
 
 TEST(EvolutionStrategy, TheTunedPolicyIsWrittenAndLoadsBack) {

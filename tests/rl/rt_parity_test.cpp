@@ -229,7 +229,7 @@ TEST_P(RtExportCommands, MatchTheTorchPolicy) {
   EXPECT_GT(largest, 1e-2);
 }
 
-INSTANTIATE_TEST_SUITE_P(HistoryIntegralAndMemory, RtExportCommands,
+INSTANTIATE_TEST_SUITE_P(StateExtrasAndSkip, RtExportCommands,
                          ::testing::Values(StateExtras::kHistory, StateExtras::kIntegral, StateExtras::kMemory,
                                            StateExtras::kSkip, StateExtras::kObservations));
 

@@ -26,8 +26,8 @@ namespace aorl::rl {
 
 /// Which of the actor's parameters an evolution strategy tunes.
 enum class EsLayers {
-  kOutput,  ///< The output layer only (weights and bias).
-  kHead,    ///< The layers after the LSTM (the fully connected layer and the output layer).
+  kOutput,  ///< The output layer only (weights and bias, and the skip path's weights if the actor has one).
+  kHead,    ///< The layers after the LSTM (the fully connected layer and the output layer, with the skip path).
   kAll,     ///< Every parameter, the LSTM's included.
 };
 std::string to_string(EsLayers layers);
