@@ -201,8 +201,8 @@ void RdpgConfig::validate() const {
   if (skip_fit) {
     if (!actor_skip) fail("rdpg.skip_fit fits the actor's skip path: set rdpg.actor_skip = true");
     if (pretrain_steps == 0 && !dagger) {
-      fail("rdpg.skip_fit fits the skip path to the supervised targets: it needs rdpg.pretrain_steps > 0 or "
-           "rdpg.dagger = true");
+      fail("rdpg.skip_fit fits the skip path before the pre-training and each DAgger round: it needs "
+           "rdpg.pretrain_steps > 0 or rdpg.dagger = true");
     }
   }
   if (dagger) {
@@ -1029,8 +1029,7 @@ double Rdpg::fit_skip() {
   const auto options = torch::TensorOptions().dtype(torch::kFloat64);
   auto gram = torch::zeros({I, I}, options);
   auto cross = torch::zeros({I, network.action_size}, options);
-  auto target_energy = torch::zeros({network.action_size, network.action_size}, options);
-  double frames = 0.0;
+  double target_energy = 0.0, frames = 0.0;
   // tanh's inverse of a target at the actor's reach is infinite: such frames count as just inside it.
   constexpr double kReach = 1.0 - 1e-6;
   for (std::size_t e = 0; e < replay.size(); ++e) {
@@ -1047,7 +1046,7 @@ double Rdpg::fit_skip() {
     const auto r = ((y - rest) * mask).reshape({T, network.action_size}).to(torch::kCPU, torch::kFloat64);
     gram += x.t().matmul(x);
     cross += x.t().matmul(r);
-    target_energy += r.t().matmul(r);
+    target_energy += r.pow(2).sum().item<double>();
     frames += mask.sum().item<double>();
   }
   if (frames < static_cast<double>(I)) {
@@ -1065,7 +1064,7 @@ double Rdpg::fit_skip() {
   }
   actor->skip->weight.copy_(s.t().to(actor->skip->weight.options()));
   // residual energy = |r|^2 - 2 s^T X^T r + s^T X^T X s, summed over the action components
-  const double residual = (target_energy.trace() - 2.0 * (s * cross).sum() + (s * gram.matmul(s)).sum()).item<double>();
+  const double residual = target_energy - (2.0 * (s * cross).sum() - (s * gram.matmul(s)).sum()).item<double>();
   const double rms = std::sqrt(std::max(0.0, residual) / (frames * static_cast<double>(network.action_size)));
   spdlog::info("rdpg: skip path fitted on {} frames of {} episodes, pre-activation residual RMS {:.3g}", frames,
                replay.size(), rms);
