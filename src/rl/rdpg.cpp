@@ -191,6 +191,7 @@ void RdpgConfig::validate() const {
     }
   }
   at_least("hindsight_frames", hindsight_frames, 1);
+  non_negative("hindsight_next_weight", hindsight_next_weight, "a fixed delay");
   non_negative("skip_fit_ridge", skip_fit_ridge, "none");
   if (skip_only) {
     if (!skip_fit || !dagger || pretrain_steps > 0 || train_steps_per_episode > 0) {
@@ -354,6 +355,7 @@ std::string RdpgConfig::to_toml() const {
   str("skip_fit_target", rl::to_string(skip_fit_target));
   d("skip_fit_ridge", skip_fit_ridge);
   i("hindsight_frames", hindsight_frames);
+  d("hindsight_next_weight", hindsight_next_weight);
   b("skip_only", skip_only);
   b("residual", residual);
   i("critic_warmup_steps", critic_warmup_steps);
@@ -467,6 +469,7 @@ const std::map<std::string, Setter>& setters() {
       {"skip_fit_target", choice(&RdpgConfig::skip_fit_target, &parse_skip_fit_target)},
       {"skip_fit_ridge", real(&RdpgConfig::skip_fit_ridge)},
       {"hindsight_frames", integer(&RdpgConfig::hindsight_frames)},
+      {"hindsight_next_weight", real(&RdpgConfig::hindsight_next_weight)},
       {"skip_only", boolean(&RdpgConfig::skip_only)},
       {"residual", boolean(&RdpgConfig::residual)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
@@ -1015,7 +1018,12 @@ torch::Tensor Rdpg::hindsight_target(const SequenceBatch& batch, torch::Tensor& 
   if (known > 0) later.narrow(0, 0, known).copy_(batch.inputs.narrow(0, k, known).narrow(2, 0, A));
   mask = batch.mask.clone();
   if (known < T) mask.narrow(0, known, T - known).zero_();
-  return within_reach(batch.actions + units::kRadPerLambdaD * later, network.action_limit);
+  auto target = batch.actions + units::kRadPerLambdaD * later;
+  if (config.hindsight_next_weight > 0.0 && T > 1) {  // + w a_{t+1}; the last frame has none and leaves the fit
+    target.narrow(0, 0, T - 1).add_(batch.actions.narrow(0, 1, T - 1), config.hindsight_next_weight);
+    mask.narrow(0, T - 1, 1).zero_();
+  }
+  return within_reach(target, network.action_limit);
 }
 
 double Rdpg::fit_skip() {

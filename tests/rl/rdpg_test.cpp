@@ -723,6 +723,30 @@ TEST(Rdpg, TheHindsightTargetIsTheCommandThatWouldHaveZeroedTheResidualLagFrames
   }
 }
 
+// hindsight_next_weight w: a*_t = a_t + (pi/2) o_{t+k} + w a_{t+1}, and the last frame (no a_{t+1}) leaves the fit.
+TEST(Rdpg, TheHindsightTargetAddsTheWeightedNextCommand) {
+  auto c = small();
+  c.hindsight_frames = 1;
+  ToyEnvironment env(toy());
+  Rdpg learner(c, env);
+  const Episode e = learner.collect(7, 0.2, true).episode;
+  learner.replay.add(e);
+  const auto batch = learner.replay.make_batch({WindowRef{0, 0}}, e.length, 0);
+  torch::Tensor plain_mask, mask;
+  const auto plain = learner.hindsight_target(batch, plain_mask);
+  EXPECT_EQ(plain_mask.sum().item<double>(), static_cast<double>(e.length));  // k = 1: o_{t+1} known for every t
+  learner.config.hindsight_next_weight = 0.5;
+  const auto target = learner.hindsight_target(batch, mask);
+  EXPECT_EQ(mask.sum().item<double>(), static_cast<double>(e.length - 1));
+  EXPECT_EQ(mask[e.length - 1][0][0].item<float>(), 0.0F);
+  for (const std::int64_t t : {0, 10, 37}) {
+    for (int i = 0; i < 2; ++i) {
+      const double next = e.actions[static_cast<std::size_t>(2 * (t + 1) + i)];
+      EXPECT_NEAR(target[t][0][i].item<double>(), plain[t][0][i].item<double>() + 0.5 * next, 1e-6) << t;
+    }
+  }
+}
+
 // A linear policy on past observations and commands, refitted in closed loop on its own episodes toward the
 // hindsight target (no teacher), learns to cancel the toy's two vibrations far below the integrator.
 TEST(Rdpg, AHindsightSkipOnlyPolicyLearnsToCancelVibrationsWithoutATeacher) {
@@ -1091,6 +1115,11 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
     EXPECT_NE(message([&] { set_rdpg_key(skip, "skip_fit_target", "oracle"); }).find("expected teacher or hindsight"),
               std::string::npos);
     EXPECT_NE(message([&] { set_rdpg_key(skip, "hindsight_frames", "0"); }).find("rdpg.hindsight_frames"),
+              std::string::npos);
+    set_rdpg_key(skip, "hindsight_next_weight", "0.5");
+    EXPECT_NE(skip.to_toml().find("hindsight_next_weight = 0.5"), std::string::npos) << skip.to_toml();
+    EXPECT_NE(message([&] { set_rdpg_key(skip, "hindsight_next_weight", "-1"); })
+                  .find("rdpg.hindsight_next_weight must be >= 0"),
               std::string::npos);
     set_rdpg_key(skip, "skip_fit_ridge", "1e-6");
     EXPECT_NE(skip.to_toml().find("skip_fit_ridge = 1e-06"), std::string::npos) << skip.to_toml();

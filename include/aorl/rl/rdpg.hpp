@@ -233,6 +233,10 @@ struct RdpgConfig {
   /// k of the hindsight target: the frames from a command to the first observation that shows it (the servo lag: 3
   /// in the paper's simulation, 2 in the toy environment of the tests).
   std::int64_t hindsight_frames = 3;
+  /// w in the hindsight target a*_t = a_t + (pi/2) o_{t+k} + w a_{t+1}: for a delay that varies by a frame per
+  /// command, the chance that the next command already shows in o_{t+k}, which the target then does not make a_t
+  /// cancel (1/2 for the lab bench's delay of 2 or 3 frames with k = 3). 0 = a fixed delay. Not in the paper.
+  double hindsight_next_weight = 0.0;
   /// The actor is its skip path alone: the layers after the LSTM give zero (their output layer is zero and kept
   /// there), so that the policy is the linear map the skip fit sets. Needs skip_fit, dagger (its rounds refit the
   /// map on the policy's own episodes), pretrain_steps = 0 and train_steps_per_episode = 0. Not in the paper.
@@ -453,9 +457,9 @@ class Rdpg {
   /// teacher, else the teacher's labels (dagger) or the stored commands, within the actor's reach; [l, N, action], rad.
   torch::Tensor supervised_target(const SequenceBatch& batch, const torch::Tensor& inputs) const;
 
-  /// rdpg.skip_fit_target = "hindsight": a*_t = a_t + (pi/2) o_{t+k} (k = config.hindsight_frames), within the
-  /// actor's reach, [l, N, action]; `mask` becomes batch.mask without the last k - 1 transitions of each window, which
-  /// have no o_{t+k} in it.
+  /// rdpg.skip_fit_target = "hindsight": a*_t = a_t + (pi/2) o_{t+k} (+ w a_{t+1}, k = config.hindsight_frames,
+  /// w = config.hindsight_next_weight), within the actor's reach, [l, N, action]; `mask` becomes batch.mask without
+  /// the last k - 1 transitions of each window (and the last one with w > 0), which have no o_{t+k} (a_{t+1}) in it.
   torch::Tensor hindsight_target(const SequenceBatch& batch, torch::Tensor& mask) const;
 
   /// The integrator's command a_t = g (pi/2) o_t (config.integrator_gain) for the observations of `inputs`
