@@ -49,7 +49,7 @@ bool has_column(const CsvInfo& info, const std::string& name) {
 const std::vector<std::pair<std::string, std::string>>& known_series() {
   static const std::vector<std::pair<std::string, std::string>> series{
       {"open_loop", "open loop"}, {"integrator", "optimal integrator"}, {"lqg", "LQG"},
-      {"predictive", "predictive"}, {"rl", "RL (RDPG)"}, {"bound", "bound (optimal prediction)"}};
+      {"predictive", "predictive"}, {"rl", "learned policy"}, {"bound", "bound (optimal prediction)"}};
   return series;
 }
 

@@ -67,7 +67,7 @@ TEST(Report, RendersEveryFigureWithContent) {
   EXPECT_EQ(by_name["training_curve.png"]->series.size(), 3u);  // training, evaluation, integrator line
   EXPECT_EQ(by_name["psd.png"]->points, 3u * 512u);
   EXPECT_EQ(by_name["psd.png"]->series,
-            (std::vector<std::string>{"open loop", "optimal integrator", "RL (RDPG)"}));
+            (std::vector<std::string>{"open loop", "optimal integrator", "learned policy"}));
   EXPECT_EQ(by_name["timeseries.png"]->points, 3u * 501u);
   EXPECT_EQ(by_name["rms_vs_frequency.png"]->points, 6u);
   for (const Figure& f : r.figures) {
