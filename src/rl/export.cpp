@@ -39,6 +39,11 @@ std::vector<float> values(const torch::Tensor& t, std::initializer_list<std::int
 rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
   torch::NoGradGuard no_grad;
   const NetworkConfig& n = actor->config();
+  if (n.pseudo_open_loop > 0) {
+    fail("the runtime format has no pseudo-open-loop inputs (rdpg.pseudo_open_loop = {}): run this policy through "
+         "LibTorch",
+         n.pseudo_open_loop);
+  }
   const std::int64_t I = n.input_size(), H = n.lstm_size, F = n.hidden_size, A = n.action_size;
   rt::Model m;
   m.observation_size = static_cast<std::uint32_t>(n.observation_size);

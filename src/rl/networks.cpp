@@ -5,6 +5,7 @@
 
 #include "aorl/core/error.hpp"
 #include "aorl/core/names.hpp"
+#include "aorl/core/units.hpp"
 
 namespace aorl::rl {
 
@@ -46,6 +47,7 @@ std::string NetworkConfig::describe() const {
   if (command_integral) s += " integral=1";
   if (observation_history != 1) s += fmt::format(" obs_hist={}", observation_history);
   if (!input_memory.empty()) s += fmt::format(" memory={}", fmt::join(input_memory, ","));
+  if (pseudo_open_loop != 0) s += fmt::format(" pol={}", pseudo_open_loop);
   if (actor_skip) s += " skip=1";
   return s;
 }
@@ -81,7 +83,8 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
           c.input_memory.push_back(std::stoll(value.substr(from, comma - from)));
           from = comma + 1;
         }
-      } else if (key == "skip") c.actor_skip = value == "1";
+      } else if (key == "pol") c.pseudo_open_loop = std::stoll(value);
+      else if (key == "skip") c.actor_skip = value == "1";
       else fail("");
       ++seen;
     }
@@ -89,7 +92,7 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
     seen = -1;
   }
   // describe() puts each key once, in its order, the optional ones only when they differ from the defaults.
-  if (seen < 6 || seen > 13 || c.describe() != text) fail("malformed network architecture '{}'", text);
+  if (seen < 6 || seen > 14 || c.describe() != text) fail("malformed network architecture '{}'", text);
   return c;
 }
 
@@ -98,7 +101,7 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
 
 InputMemory::InputMemory(const NetworkConfig& config)
     : observation_size_(config.observation_size),
-      action_size_(config.action_size),
+      block_size_(config.memory_block_size()),
       integral_offset_(config.observation_size + config.command_history * config.action_size),
       memory_offset_(config.recent_input_size()) {
   if (!config.input_memory.empty() && !config.command_integral) fail("input memory needs the command integral");
@@ -106,12 +109,12 @@ InputMemory::InputMemory(const NetworkConfig& config)
     if (tau < 1) fail("input memory time constants must be >= 1 frame, got {}", tau);
     alpha_.push_back(static_cast<float>(1.0 / static_cast<double>(tau)));
   }
-  sums_.assign(alpha_.size() * static_cast<std::size_t>(observation_size_ + action_size_), 0.0F);
+  sums_.assign(alpha_.size() * static_cast<std::size_t>(block_size_), 0.0F);
   weights_.assign(alpha_.size(), 0.0F);
 }
 
-void InputMemory::apply(float* x) {
-  const auto Z = observation_size_ + action_size_;
+void InputMemory::apply(float* x, const float* observation) {
+  const auto Z = block_size_;
   float* out = x + memory_offset_;
   for (std::size_t k = 0; k < alpha_.size(); ++k) {
     const float a = alpha_[k];
@@ -119,7 +122,7 @@ void InputMemory::apply(float* x) {
     w += a * (1.0F - w);
     float* m = sums_.data() + static_cast<std::int64_t>(k) * Z;
     for (std::int64_t i = 0; i < Z; ++i) {
-      const float z = i < observation_size_ ? x[i] : x[integral_offset_ + i - observation_size_];
+      const float z = i < observation_size_ ? observation[i] : x[integral_offset_ + i - observation_size_];
       m[i] += a * (z - m[i]);
       *out++ = m[i] / w;
     }
@@ -129,6 +132,37 @@ void InputMemory::apply(float* x) {
 void InputMemory::clear() {
   std::fill(sums_.begin(), sums_.end(), 0.0F);
   std::fill(weights_.begin(), weights_.end(), 0.0F);
+}
+
+InputRows::InputRows(const NetworkConfig& config)
+    : observation_size_(config.observation_size),
+      action_size_(config.action_size),
+      older_offset_(config.observation_size +
+                    (config.command_history + (config.command_integral ? 1 : 0)) * config.action_size),
+      pol_lag_(config.pseudo_open_loop),
+      pol_(static_cast<std::size_t>(config.pseudo_open_loop > 0 ? config.observation_size : 0), 0.0F),
+      older_(static_cast<std::size_t>((config.observation_history - 1) * config.observation_size), 0.0F),
+      history_(config),
+      memory_(config) {
+  if (pol_lag_ > 0 && (!config.command_integral || config.command_history < pol_lag_ - 1 ||
+                       config.observation_size != config.action_size)) {
+    fail("pseudo-open-loop inputs with a lag of {} frames need the command integral, >= {} past commands and as "
+         "many observations as actions ({})",
+         pol_lag_, pol_lag_ - 1, config.describe());
+  }
+}
+
+const float* InputRows::pseudo_open_loop(const float* x) {
+  // u_{t-k} = u_{t-1} - (a_{t-1} + ... + a_{t-k+1}): the integral less the k - 1 newest commands
+  const float* commands = x + observation_size_;
+  const float* integral = commands + (older_offset_ - observation_size_ - action_size_);
+  constexpr auto kLambdaDPerRad = static_cast<float>(1.0 / units::kRadPerLambdaD);
+  for (std::int64_t i = 0; i < observation_size_; ++i) {
+    float u = integral[i];
+    for (std::int64_t j = 0; j + 1 < pol_lag_; ++j) u -= commands[j * action_size_ + i];
+    pol_[static_cast<std::size_t>(i)] = x[i] + kLambdaDPerRad * u;
+  }
+  return pol_.data();
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -230,7 +264,8 @@ void check(const NetworkConfig& c) {
       c.observation_history < 1) {
     fail("invalid network sizes ({})", c.describe());
   }
-  static_cast<void>(InputMemory(c));  // throws on an invalid input memory
+  static_cast<void>(InputRows(c));  // throws on an invalid input memory or pseudo-open-loop lag
+  if (c.pseudo_open_loop < 0) fail("network pseudo-open-loop lag must be >= 0, got {}", c.pseudo_open_loop);
   if (!(c.action_limit > 0.0)) fail("network action_limit must be > 0, got {}", c.action_limit);
   if (!(c.observation_scale > 0.0) || !(c.action_scale > 0.0)) {
     fail("network input scales must be > 0, got observation_scale {} and action_scale {}", c.observation_scale,
@@ -245,9 +280,9 @@ std::vector<double> lstm_input_scale(const NetworkConfig& c) {
   const auto older = static_cast<std::size_t>((c.observation_history - 1) * c.observation_size);
   s.resize(static_cast<std::size_t>(c.recent_input_size()) - older, 1.0 / c.action_scale);  // the commands, their sum
   s.resize(s.size() + older, 1.0 / c.observation_scale);  // the older observations
-  for (std::size_t k = 0; k < c.input_memory.size(); ++k) {  // the averages of o and u
+  for (std::size_t k = 0; k < c.input_memory.size(); ++k) {  // the averages of o (or p) and u
     s.resize(s.size() + static_cast<std::size_t>(c.observation_size), 1.0 / c.observation_scale);
-    s.resize(s.size() + static_cast<std::size_t>(c.action_size), 1.0 / c.action_scale);
+    s.resize(s.size() + static_cast<std::size_t>(c.memory_block_size() - c.observation_size), 1.0 / c.action_scale);
   }
   return s;
 }

@@ -133,6 +133,12 @@ void RdpgConfig::validate() const {
   at_least("hidden_size", hidden_size, 1);
   at_least("command_history", command_history, 1);
   at_least("observation_history", observation_history, 1);
+  at_least("pseudo_open_loop", pseudo_open_loop, 0);
+  if (pseudo_open_loop > 0 && (!command_integral || command_history < pseudo_open_loop - 1)) {
+    fail("rdpg.pseudo_open_loop = {} builds p_t from the command integral and the last {} commands: set "
+         "rdpg.command_integral = true and rdpg.command_history >= {} (it is {})",
+         pseudo_open_loop, pseudo_open_loop - 1, pseudo_open_loop - 1, command_history);
+  }
   // Time constants of exponential averages, frames.
   auto time_constants = [](const char* key, const std::vector<std::int64_t>& values) {
     for (const auto tau : values) {
@@ -261,6 +267,7 @@ NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
   n.action_scale = action_scale;
   n.command_history = command_history;
   n.observation_history = observation_history;
+  n.pseudo_open_loop = pseudo_open_loop;
   n.command_integral = command_integral;
   n.input_memory = input_memory;
   n.actor_skip = actor_skip;
@@ -309,6 +316,7 @@ std::string RdpgConfig::to_toml() const {
   d("action_scale", action_scale);
   i("command_history", command_history);
   i("observation_history", observation_history);
+  i("pseudo_open_loop", pseudo_open_loop);
   b("command_integral", command_integral);
   s += fmt::format("input_memory = [{}]\n", fmt::join(input_memory, ", "));
   b("actor_skip", actor_skip);
@@ -423,6 +431,7 @@ const std::map<std::string, Setter>& setters() {
       {"action_scale", real(&RdpgConfig::action_scale)},
       {"command_history", integer(&RdpgConfig::command_history)},
       {"observation_history", integer(&RdpgConfig::observation_history)},
+      {"pseudo_open_loop", integer(&RdpgConfig::pseudo_open_loop)},
       {"command_integral", boolean(&RdpgConfig::command_integral)},
       {"input_memory", integers(&RdpgConfig::input_memory)},
       {"actor_skip", boolean(&RdpgConfig::actor_skip)},

@@ -2,7 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
+#include <random>
+
 #include "aorl/core/error.hpp"
+#include "aorl/core/units.hpp"
 
 namespace aorl::rl {
 namespace {
@@ -448,6 +453,62 @@ TEST(InputRows, OlderObservationsFollowTheCommandsNewestFirstWithZerosBeforeTheS
   EXPECT_FLOAT_EQ(actor->lstm->input_scale[7].item<float>(), 4.0F);
   auto bad = c;
   bad.observation_history = 0;
+  EXPECT_THROW(Actor{bad}, Error);
+}
+
+// pseudo_open_loop = k: on a loop whose o_t = d_t - u_{t-k} / (pi/2), the older observations and the averages hold
+// the disturbance d itself, whatever the commands, while o_t stays as measured.
+TEST(InputRows, PseudoOpenLoopValuesAreTheDisturbanceWhateverTheCommands) {
+  auto c = small(2, 2);
+  c.command_history = 4;
+  c.command_integral = true;
+  c.observation_history = 3;
+  c.input_memory = {4};
+  c.pseudo_open_loop = 3;
+  EXPECT_EQ(c.memory_block_size(), 2);  // the averages of p, not of u
+  EXPECT_EQ(c.input_size(), 2 + 5 * 2 + 2 * 2 + 2);
+  EXPECT_NE(c.describe().find(" pol=3"), std::string::npos) << c.describe();
+  EXPECT_EQ(NetworkConfig::parse(c.describe()).pseudo_open_loop, 3);
+  InputRows rows(c);
+  std::vector<float> x(static_cast<std::size_t>(c.input_size()));
+  std::vector<std::array<double, 2>> d, u;  // u[t] = a_0 + ... + a_t
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  for (int t = 0; t < 40; ++t) {
+    d.push_back({std::sin(0.3 * t), std::cos(0.2 * t) + 0.5});
+    std::vector<double> o(2);
+    for (int i = 0; i < 2; ++i) {
+      const double position = t >= 3 ? u[static_cast<std::size_t>(t - 3)][static_cast<std::size_t>(i)] : 0.0;
+      o[static_cast<std::size_t>(i)] = d.back()[static_cast<std::size_t>(i)] - position / units::kRadPerLambdaD;
+    }
+    rows.write(o, x.data());
+    EXPECT_FLOAT_EQ(x[0], static_cast<float>(o[0]));
+    for (std::size_t j = 0; j < 2; ++j) {  // p_{t-1}, p_{t-2} after the commands and their sum
+      for (std::size_t i = 0; i < 2; ++i) {
+        const double want = static_cast<std::size_t>(t) > j ? d[static_cast<std::size_t>(t) - 1 - j][i] : 0.0;
+        EXPECT_NEAR(x[12 + 2 * j + i], want, 1e-5) << t << " " << j << " " << i;
+      }
+    }
+    for (std::size_t i = 0; i < 2; ++i) {  // the average over 4 frames of d
+      double weighted = 0.0, total = 0.0;
+      for (int k = 0; k <= t; ++k) {
+        const double w = std::pow(0.75, t - k);
+        weighted += w * d[static_cast<std::size_t>(k)][i];
+        total += w;
+      }
+      EXPECT_NEAR(x[16 + i], weighted / total, 1e-5) << t << " " << i;
+    }
+    const std::array<double, 2> a{noise(rng), noise(rng)};
+    rows.push(a);
+    u.push_back({(t > 0 ? u.back()[0] : 0.0) + a[0], (t > 0 ? u.back()[1] : 0.0) + a[1]});
+  }
+  // k - 1 past commands and the integral are what p is built from
+  auto bad = c;
+  bad.command_history = 1;
+  EXPECT_THROW(Actor{bad}, Error);
+  bad = c;
+  bad.command_integral = false;
+  bad.input_memory.clear();
   EXPECT_THROW(Actor{bad}, Error);
 }
 

@@ -1121,6 +1121,11 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
     EXPECT_NE(message([&] { set_rdpg_key(skip, "hindsight_next_weight", "-1"); })
                   .find("rdpg.hindsight_next_weight must be >= 0"),
               std::string::npos);
+    RdpgConfig pol = skip;
+    apply_rdpg_overrides(pol, {"command_integral=true", "command_history=3", "pseudo_open_loop=3"});
+    EXPECT_NE(pol.to_toml().find("pseudo_open_loop = 3"), std::string::npos) << pol.to_toml();
+    EXPECT_NE(message([&] { set_rdpg_key(pol, "command_history", "1"); }).find("rdpg.command_history >= 2"),
+              std::string::npos);
     set_rdpg_key(skip, "skip_fit_ridge", "1e-6");
     EXPECT_NE(skip.to_toml().find("skip_fit_ridge = 1e-06"), std::string::npos) << skip.to_toml();
     EXPECT_NE(message([&] { set_rdpg_key(skip, "skip_fit_ridge", "-1"); }).find("rdpg.skip_fit_ridge must be >= 0"),

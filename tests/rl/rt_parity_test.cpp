@@ -139,6 +139,25 @@ TEST(RtParityScaled, InputScalingMatches) {
   EXPECT_GT((ca - cb).cwiseAbs().maxCoeff(), 1e-6);
 }
 
+// The runtime format has no pseudo-open-loop inputs: exporting such an actor is an error that says so.
+TEST(RtExport, RefusesPseudoOpenLoopInputs) {
+  NetworkConfig n;
+  n.observation_size = 2;
+  n.action_size = 2;
+  n.lstm_size = 4;
+  n.hidden_size = 3;
+  n.command_history = 2;
+  n.command_integral = true;
+  n.pseudo_open_loop = 3;
+  Actor actor(n);
+  try {
+    static_cast<void>(to_runtime_model(actor, ""));
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("pseudo-open-loop"), std::string::npos) << e.what();
+  }
+}
+
 TEST(RtExport, ModelMatchesTheActorsArchitecture) {
   torch::manual_seed(3);
   NetworkConfig n;

@@ -91,6 +91,13 @@ struct NetworkConfig {
   /// see the disturbance's slow part over thousands of frames without carrying it through the LSTM and truncated BPTT.
   /// Empty = the paper's state. Not in the paper.
   std::vector<std::int64_t> input_memory;
+  /// Pseudo-open-loop inputs: with k > 0 the older observations and the averages of input_memory hold
+  /// p_t = o_t + u_{t-k} / (pi/2), the observation plus the correction in place (the command integral k frames back,
+  /// in lambda/D by the integrator's calibration): the disturbance itself where o_t first shows a command k frames
+  /// later, whatever the controller. The averages then hold p alone, not the commands'. Needs command_integral,
+  /// command_history >= k - 1 and observation_size = action_size. 0 = the observations as measured. Not in the
+  /// paper.
+  std::int64_t pseudo_open_loop = 0;
   /// Whether the actor adds a linear map of its inputs to its output layer's pre-activation (a skip path past the LSTM
   /// and the FC layer, no bias, zero at initialisation): pi = limit * tanh(out(relu(fc(h_t))) + S x_t). With the
   /// command integral and input memory, a linear predictive controller's command is nearly such a map of the inputs,
@@ -109,15 +116,17 @@ struct NetworkConfig {
     return observation_size + (command_history + (command_integral ? 1 : 0)) * action_size +
            (observation_history - 1) * observation_size;
   }
-  /// Inputs of the LSTMs: recent_input_size() + input_memory.size() * (observation_size + action_size).
+  /// Inputs per time constant of input_memory: the averages of o (or p) and, unless pseudo_open_loop, of u.
+  std::int64_t memory_block_size() const { return observation_size + (pseudo_open_loop > 0 ? 0 : action_size); }
+  /// Inputs of the LSTMs: recent_input_size() + input_memory.size() * memory_block_size().
   std::int64_t input_size() const {
-    return recent_input_size() + static_cast<std::int64_t>(input_memory.size()) * (observation_size + action_size);
+    return recent_input_size() + static_cast<std::int64_t>(input_memory.size()) * memory_block_size();
   }
 
   /// One line, e.g. "obs=2 act=2 lstm=64 fc=64 gate=hard_sigmoid_keras limit=1", followed by
   /// " obs_scale=.. act_scale=.." when inputs are scaled, " hist=k" when command_history is not 1, " integral=1"
   /// with the command integral, " obs_hist=k" when observation_history is not 1, " memory=10,100" with
-  /// input_memory and " skip=1" with the actor's skip path; equal
+  /// input_memory, " pol=k" with pseudo_open_loop and " skip=1" with the actor's skip path; equal
   /// strings mean compatible files. (The
   /// critic head is not part of it: a policy file is an actor, and checkpoints check the head from their
   /// configuration.)
@@ -176,17 +185,20 @@ class InputMemory {
 
   /// Updates the averages with row x's o_t and u_{t-1} and writes them after its recent inputs, (m_tau1(o),
   /// m_tau1(u), m_tau2(o), ...); x holds config.input_size() floats. Nothing to do without input_memory.
-  void apply(float* x);
+  void apply(float* x) { apply(x, x); }
+  /// The same with the observation values taken from `observation` (observation_size floats): with
+  /// pseudo_open_loop, p_t, and then the averages are (m_tau1(p), m_tau2(p), ...).
+  void apply(float* x, const float* observation);
   /// The episode start: no frame seen.
   void clear();
 
  private:
   std::int64_t observation_size_;
-  std::int64_t action_size_;
+  std::int64_t block_size_;       // averages per time constant
   std::int64_t integral_offset_;  // where u_{t-1} is in a row
   std::int64_t memory_offset_;    // where the averages go
   std::vector<float> alpha_;      // 1 / tau per time constant
-  std::vector<float> sums_;       // m, (O + A) per time constant
+  std::vector<float> sums_;       // m, block_size_ per time constant
   std::vector<float> weights_;    // w per time constant
 };
 
@@ -195,27 +207,23 @@ class InputMemory {
 /// policy assemble them (bit-identical rows in all three). Per frame: write(o_t, x_t), act, then push(a_t).
 class InputRows {
  public:
-  explicit InputRows(const NetworkConfig& config)
-      : observation_size_(config.observation_size),
-        older_offset_(config.observation_size + (config.command_history + (config.command_integral ? 1 : 0)) *
-                                                    config.action_size),
-        older_(static_cast<std::size_t>((config.observation_history - 1) * config.observation_size), 0.0F),
-        history_(config),
-        memory_(config) {}
+  explicit InputRows(const NetworkConfig& config);
 
   /// Writes x_t (input_size() floats) into `dst`: o_t (observation_size values, as float), the commands pushed since
   /// the last clear(), the observations o_{t-1} .. o_{t-k+1} written since then (zero before), and the averages
-  /// updated with this row; o_t then becomes the newest older observation.
+  /// updated with this row; o_t then becomes the newest older observation. With pseudo_open_loop the older
+  /// observations and the averages are of p_t (NetworkConfig::pseudo_open_loop) in place of o_t.
   template <class Observation>
   void write(const Observation& observation, float* dst) {
     for (std::int64_t i = 0; i < observation_size_; ++i) dst[i] = static_cast<float>(observation[i]);
     history_.write(dst + observation_size_);
+    const float* seen = pol_.empty() ? dst : pseudo_open_loop(dst);
     if (!older_.empty()) {
       std::copy(older_.begin(), older_.end(), dst + older_offset_);
       std::copy_backward(older_.begin(), older_.end() - observation_size_, older_.end());
-      std::copy(dst, dst + observation_size_, older_.begin());
+      std::copy(seen, seen + observation_size_, older_.begin());
     }
-    memory_.apply(dst);
+    memory_.apply(dst, seen);
   }
   /// The command a_t [action_size] of the frame just written, the a_{t-1} of the next row.
   template <class Vector>
@@ -230,9 +238,15 @@ class InputRows {
   }
 
  private:
+  // p_t of the row x whose o_t and commands are written, into pol_.
+  const float* pseudo_open_loop(const float* x);
+
   std::int64_t observation_size_;
+  std::int64_t action_size_;
   std::int64_t older_offset_;   // where o_{t-1} goes in a row
-  std::vector<float> older_;    // o_{t-1} .. o_{t-k+1}, newest first
+  std::int64_t pol_lag_;        // k of NetworkConfig::pseudo_open_loop
+  std::vector<float> pol_;      // p_t, empty without pseudo_open_loop
+  std::vector<float> older_;    // o_{t-1} .. o_{t-k+1} (or p), newest first
   CommandHistory history_;
   InputMemory memory_;
 };

@@ -108,6 +108,10 @@ struct RdpgConfig {
   /// k observations in the state, o_t, ..., o_{t-k+1} (NetworkConfig::observation_history); 1 = the paper's o_t.
   /// Not in the paper.
   std::int64_t observation_history = 1;
+  /// k of NetworkConfig::pseudo_open_loop: the older observations and the averages of input_memory hold
+  /// p_t = o_t + u_{t-k} / (pi/2) (the disturbance, by the lag and the integrator's calibration) in place of o_t, and
+  /// the averages are of p alone. 0 = the observations as measured. Not in the paper.
+  std::int64_t pseudo_open_loop = 0;
   /// The sum of the commands since the episode start in the state too (NetworkConfig::command_integral): with it the
   /// networks see the corrector's commanded position, so the disturbance (o_t plus the correction in place) is a
   /// linear function of their inputs. false = the paper's state. Not in the paper.
