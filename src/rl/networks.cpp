@@ -155,7 +155,7 @@ InputRows::InputRows(const NetworkConfig& config)
 const float* InputRows::pseudo_open_loop(const float* x) {
   // u_{t-k} = u_{t-1} - (a_{t-1} + ... + a_{t-k+1}): the integral less the k - 1 newest commands
   const float* commands = x + observation_size_;
-  const float* integral = commands + (older_offset_ - observation_size_ - action_size_);
+  const float* integral = x + older_offset_ - action_size_;  // the last action_size values before o_{t-1}
   constexpr auto kLambdaDPerRad = static_cast<float>(1.0 / units::kRadPerLambdaD);
   for (std::int64_t i = 0; i < observation_size_; ++i) {
     float u = integral[i];
@@ -264,8 +264,8 @@ void check(const NetworkConfig& c) {
       c.observation_history < 1) {
     fail("invalid network sizes ({})", c.describe());
   }
-  static_cast<void>(InputRows(c));  // throws on an invalid input memory or pseudo-open-loop lag
   if (c.pseudo_open_loop < 0) fail("network pseudo-open-loop lag must be >= 0, got {}", c.pseudo_open_loop);
+  static_cast<void>(InputRows(c));  // throws on an invalid input memory or pseudo-open-loop lag
   if (!(c.action_limit > 0.0)) fail("network action_limit must be > 0, got {}", c.action_limit);
   if (!(c.observation_scale > 0.0) || !(c.action_scale > 0.0)) {
     fail("network input scales must be > 0, got observation_scale {} and action_scale {}", c.observation_scale,
