@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include <fmt/format.h>
+
 #include "aorl/analysis/bound.hpp"
 #include "aorl/analysis/writers.hpp"
 #include "commands.hpp"
@@ -64,13 +66,20 @@ void add_bound(CLI::App& app) {
     summary["notes"] =
         "Stationary bound: the error of the best predictor of the disturbance lag frames ahead from its infinite past "
         "(Kolmogorov-Szego and Wold), sinusoidal lines perfectly predictable, sensor noise white. integrator_rms is "
-        "the "
-        "optimal integrator on the same spectral model. See docs/controllers.md.";
+        "the optimal integrator on the same spectral model. With a jittering lag (loop.lag_jitter_frames) the bound "
+        "is that of the lag mixture for a controller that knows the past disturbance (a floor), no residual PSD is "
+        "computed (bound_psd.csv has NaN there) and the integrator is tuned by simulation (integrator_method). See "
+        "docs/controllers.md.";
     analysis::write_json(dir / "summary.json", summary);
 
-    std::printf("%s, lag %d frames (%s): bound %.4f lambda/D, optimal integrator %.4f (gain %.3f): %.1f%% lower\n",
-                scenario.name.c_str(), b.horizon_frames, b.method.c_str(), b.bound_rms, b.integrator_rms,
-                b.integrator_gain, summary["reduction_percent"].get<double>());
+    const std::string lag = b.lag_jitter_frames > 0
+                                ? fmt::format("lag {}-{} frames", b.horizon_frames, b.horizon_frames + b.lag_jitter_frames)
+                                : fmt::format("lag {} frames", b.horizon_frames);
+    const std::string integrator =
+        b.integrator_method == "simulated" ? fmt::format(", simulated {:.0f} s", b.integrator_seconds) : "";
+    std::printf("%s, %s (%s): bound %.4f lambda/D, optimal integrator %.4f (gain %.3f%s): %.1f%% lower\n",
+                scenario.name.c_str(), lag.c_str(), b.method.c_str(), b.bound_rms, b.integrator_rms, b.integrator_gain,
+                integrator.c_str(), summary["reduction_percent"].get<double>());
     for (std::size_t i = 0; i < b.memories_frames.size(); ++i) {
       std::printf("  memory %5d frames: %.4f lambda/D\n", b.memories_frames[i], b.finite_memory_rms[i]);
     }

@@ -221,6 +221,7 @@ void add_compare(CLI::App& app) {
     for (std::size_t i = 0; i < rows.size(); ++i) {
       table.col(static_cast<Eigen::Index>(i) + 1) = rows[i].psd.rowwise().sum();
       columns.push_back(rows[i].key);
+      if (!rows[i].psd.allFinite()) continue;  // the bound of a jittering lag has no PSD: no figure line
       Eigen::MatrixXd per_axis(frequency.size(), 3);
       per_axis << frequency, rows[i].psd;
       analysis::write_csv(dir / ("psd_" + rows[i].key + ".csv"), {"frequency_hz", "psd_x", "psd_y"}, per_axis);

@@ -10,6 +10,7 @@
 #include <unsupported/Eigen/FFT>
 
 #include "aorl/analysis/statistics.hpp"
+#include "aorl/control/integrator.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/random.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
@@ -107,6 +108,28 @@ Eigen::VectorXd one_sided(const Eigen::VectorXd& two_sided, double rate_hz) {
   p[0] *= 0.5;
   if (m % 2 == 0) p[bins - 1] *= 0.5;
   return p;
+}
+
+/// The optimal tau-step residual's one-sided PSD: sigma^2 |Psi|^2 - 2 s_n^2 Re(Psi / H) + s_n^2, with
+/// Psi = sum_{k<tau} psi_k z^-k and H = exp(sum_{k>=1} c_k z^-k) the normalised minimum-phase factor.
+Eigen::VectorXd optimal_residual_psd(const SpectralFactor& factor, double noise_variance, int tau, double rate_hz) {
+  const Eigen::Index m = factor.cepstrum.size();
+  std::vector<std::complex<double>> causal(static_cast<std::size_t>(m), 0.0);
+  for (Eigen::Index k = 1; k < m / 2; ++k) causal[static_cast<std::size_t>(k)] = factor.cepstrum[k];
+  causal[static_cast<std::size_t>(m / 2)] = 0.5 * factor.cepstrum[m / 2];
+  Eigen::FFT<double> fft;
+  std::vector<std::complex<double>> log_h;
+  fft.fwd(log_h, causal);
+  Eigen::VectorXd residual(m);
+  for (Eigen::Index k = 0; k < m; ++k) {
+    const double omega = kTwoPi * static_cast<double>(k) / static_cast<double>(m);
+    std::complex<double> psi = 0.0;
+    for (int j = 0; j < tau; ++j) psi += factor.wold[j] * std::polar(1.0, -omega * j);
+    const std::complex<double> h = std::exp(log_h[static_cast<std::size_t>(k)]);
+    residual[k] = std::max(0.0, factor.innovation_variance * std::norm(psi) -
+                                    2.0 * noise_variance * (psi / h).real() + noise_variance);
+  }
+  return one_sided(residual, rate_hz);
 }
 
 /// The analytic spectral models of a scenario's sources, or false if one of them has none.
@@ -231,12 +254,55 @@ Eigen::VectorXd autocovariance_from_spectrum(const Eigen::Ref<const Eigen::Vecto
 
 double finite_memory_prediction_error(const Eigen::Ref<const Eigen::VectorXd>& signal, double noise_variance,
                                       int horizon_frames, int memory_frames) {
-  if (horizon_frames < 1 || memory_frames < 1) {
-    fail("finite_memory_prediction_error: horizon {} and memory {} must be at least 1", horizon_frames, memory_frames);
+  return finite_memory_mixture_error(signal, noise_variance, horizon_frames, {1.0}, memory_frames);
+}
+
+std::vector<double> shown_lag_probabilities(int lag_min_frames, int jitter_frames) {
+  if (lag_min_frames < 0 || jitter_frames < 0) {
+    fail("shown_lag_probabilities: lag {} and jitter {} frames must not be negative", lag_min_frames, jitter_frames);
   }
-  if (signal.size() < memory_frames + horizon_frames) {
-    fail("finite_memory_prediction_error: needs {} autocovariance lags, got {}", memory_frames + horizon_frames,
-         signal.size());
+  // A frame shows lag lag_min + i when the i newer commands are all still in flight and this one has arrived.
+  const double values = jitter_frames + 1.0;
+  std::vector<double> q;
+  double in_flight = 1.0;
+  for (int i = 0; i <= jitter_frames; ++i) {
+    q.push_back(in_flight * (i + 1.0) / values);  // P(d <= lag_min + i)
+    in_flight *= (jitter_frames - i) / values;    // P(d > lag_min + i)
+  }
+  return q;
+}
+
+double mixture_prediction_error_variance(const SpectralFactor& factor, int lag_min_frames,
+                                         const std::vector<double>& probabilities) {
+  const auto lags = static_cast<Eigen::Index>(probabilities.size());
+  const Eigen::Index terms = factor.wold.size();
+  if (lag_min_frames < 1 || lags < 1 || terms <= lag_min_frames + lags) {
+    fail("mixture_prediction_error_variance: lags {} .. {} need more than {} Wold coefficients (got {})",
+         lag_min_frames, lag_min_frames + lags - 1, lag_min_frames + lags, terms);
+  }
+  const Eigen::Map<const Eigen::VectorXd> q(probabilities.data(), lags);
+  const Eigen::VectorXd& psi = factor.wold;
+  // The innovations still to come when the prediction is made, then the spread of the predictions across the lags.
+  double error = 0.0;
+  for (Eigen::Index i = 0; i < lags; ++i) error += q[i] * psi.head(lag_min_frames + i).squaredNorm();
+  for (Eigen::Index k = 0; k + lag_min_frames + lags <= terms; ++k) {
+    const Eigen::VectorXd row = psi.segment(lag_min_frames + k, lags);
+    const double mean = q.dot(row);
+    error += q.dot((row.array() - mean).square().matrix());
+  }
+  return factor.innovation_variance * error;
+}
+
+double finite_memory_mixture_error(const Eigen::Ref<const Eigen::VectorXd>& signal, double noise_variance,
+                                   int lag_min_frames, const std::vector<double>& probabilities, int memory_frames) {
+  const auto lags = static_cast<int>(probabilities.size());
+  if (lag_min_frames < 1 || memory_frames < 1 || lags < 1) {
+    fail("finite_memory_prediction_error: horizon {} and memory {} must be at least 1, with at least one lag",
+         lag_min_frames, memory_frames);
+  }
+  if (signal.size() < memory_frames + lag_min_frames + lags - 1) {
+    fail("finite_memory_prediction_error: needs {} autocovariance lags, got {}",
+         memory_frames + lag_min_frames + lags - 1, signal.size());
   }
   const double r0 = signal[0];
   if (!(r0 > 0.0)) return 0.0;
@@ -245,7 +311,8 @@ double finite_memory_prediction_error(const Eigen::Ref<const Eigen::VectorXd>& s
     for (int j = 0; j < memory_frames; ++j) toeplitz(i, j) = signal[std::abs(i - j)];
   }
   toeplitz.diagonal().array() += noise_variance + 1e-12 * r0;
-  const Eigen::VectorXd r = signal.segment(horizon_frames, memory_frames);
+  Eigen::VectorXd r = Eigen::VectorXd::Zero(memory_frames);
+  for (int i = 0; i < lags; ++i) r += probabilities[static_cast<std::size_t>(i)] * signal.segment(lag_min_frames + i, memory_frames);
   const Eigen::VectorXd w = toeplitz.ldlt().solve(r);
   return std::max(0.0, r0 - r.dot(w));
 }
@@ -267,6 +334,16 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
   b.noise_rms = scenario.sensor.noise_rms;
   b.psd_floor = options.psd_floor;
   const int tau = b.horizon_frames;
+  const int jitter = scenario.loop.lag_jitter_frames;
+  if (jitter > 0 && scenario.loop.lag_jitter_dwell_frames > 1.0) {
+    fail("bound: loop.lag_jitter_dwell_frames = {} > 1 holds a lag over several commands, which a controller can "
+         "learn from the past; the bound covers a lag drawn anew for every command (dwell 1) only",
+         scenario.loop.lag_jitter_dwell_frames);
+  }
+  b.lag_jitter_frames = jitter;
+  b.shown_lag_probabilities = shown_lag_probabilities(tau, jitter);
+  b.residual_psd_computed = jitter == 0;
+  const std::vector<double>& lag_probabilities = b.shown_lag_probabilities;
 
   std::vector<AxisModel> models;
   b.method = analytic_models(scenario, options.grid_points, models) ? "model" : "estimated";
@@ -277,7 +354,7 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
   // Finite memories must fit the autocovariance the grid resolves (an estimated spectrum has a short grid).
   for (int memory : options.memories_frames) {
     if (memory < 1) fail("bound: a memory of {} frames must be at least 1", memory);
-    if (memory + tau <= m / 2) b.memories_frames.push_back(memory);
+    if (memory + tau + jitter <= m / 2) b.memories_frames.push_back(memory);
   }
   const int max_memory =
       b.memories_frames.empty() ? 0 : *std::max_element(b.memories_frames.begin(), b.memories_frames.end());
@@ -308,42 +385,27 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
       for (Eigen::Index k = 0; k < m; ++k) {
         if (!(observed[k] > 0.0)) observed[k] = floor;
       }
-      const SpectralFactor factor = spectral_factor(observed, tau);
+      const SpectralFactor factor = spectral_factor(observed, jitter > 0 ? static_cast<int>(m / 2) : tau);
       a.innovation_variance = factor.innovation_variance;
-      a.error_variance = std::max(0.0, prediction_error_variance(factor, tau) - model.noise_variance);
-
-      // The optimal residual's spectrum: sigma^2 |Psi|^2 - 2 s_n^2 Re(Psi / H) + s_n^2, with Psi = sum_{k<tau} psi_k
-      // z^-k and H = exp(sum_{k>=1} c_k z^-k) the normalised minimum-phase factor.
-      std::vector<std::complex<double>> causal(static_cast<std::size_t>(m), 0.0);
-      for (Eigen::Index k = 1; k < m / 2; ++k) causal[static_cast<std::size_t>(k)] = factor.cepstrum[k];
-      causal[static_cast<std::size_t>(m / 2)] = 0.5 * factor.cepstrum[m / 2];
-      Eigen::FFT<double> fft;
-      std::vector<std::complex<double>> log_h;
-      fft.fwd(log_h, causal);
-      Eigen::VectorXd residual(m);
-      for (Eigen::Index k = 0; k < m; ++k) {
-        const double omega = kTwoPi * static_cast<double>(k) / static_cast<double>(m);
-        std::complex<double> psi = 0.0;
-        for (int j = 0; j < tau; ++j) psi += factor.wold[j] * std::polar(1.0, -omega * j);
-        const std::complex<double> h = std::exp(log_h[static_cast<std::size_t>(k)]);
-        residual[k] = std::max(0.0, factor.innovation_variance * std::norm(psi) -
-                                        2.0 * model.noise_variance * (psi / h).real() + model.noise_variance);
-      }
-      a.residual_psd = one_sided(residual, b.rate_hz);
-    } else {
+      const double error = jitter > 0 ? mixture_prediction_error_variance(factor, tau, lag_probabilities)
+                                      : prediction_error_variance(factor, tau);
+      a.error_variance = std::max(0.0, error - model.noise_variance);
+      if (jitter == 0) a.residual_psd = optimal_residual_psd(factor, model.noise_variance, tau, b.rate_hz);
+    } else if (jitter == 0) {
       a.residual_psd = Eigen::VectorXd::Zero(m / 2 + 1);
     }
 
     // finite memory: exact, from the unfloored autocovariance with the lines added.
     if (max_memory > 0) {
-      Eigen::VectorXd r = autocovariance_from_spectrum(model.continuous, max_memory + tau);
+      Eigen::VectorXd r = autocovariance_from_spectrum(model.continuous, max_memory + tau + jitter);
       for (const Line& line : model.lines) {
         for (Eigen::Index k = 0; k < r.size(); ++k) {
           r[k] += line.variance * std::cos(line.omega * static_cast<double>(k));
         }
       }
       for (std::size_t i = 0; i < b.memories_frames.size(); ++i) {
-        const double e = finite_memory_prediction_error(r, model.noise_variance, tau, b.memories_frames[i]);
+        const double e =
+            finite_memory_mixture_error(r, model.noise_variance, tau, lag_probabilities, b.memories_frames[i]);
         a.finite_memory_error_variance.push_back(e);
         finite_total[i] += e;
       }
@@ -354,7 +416,17 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
   b.bound_rms = std::sqrt(total);
   for (double e : finite_total) b.finite_memory_rms.push_back(std::sqrt(e));
 
-  // The optimal integrator on the same model: one gain for both axes.
+  // The optimal integrator: with a jittering lag by simulation (no longer time-invariant), else on the same model.
+  if (jitter > 0) {
+    b.integrator_method = "simulated";
+    b.integrator_seconds = options.estimate_frames / b.rate_hz;
+    const control::GainSearch search =
+        control::tune_integrator(scenario, b.integrator_seconds, options.estimate_seed);
+    b.integrator_gain = search.gain;
+    b.integrator_rms = search.rms;
+    return b;
+  }
+  b.integrator_method = "model";
   std::vector<IntegratorError> errors;
   for (const AxisModel& model : models) errors.emplace_back(model, tau);
   const auto [gain, error] = minimise_gain(
@@ -380,7 +452,8 @@ Eigen::MatrixXd resample_psd(const ScenarioBound& bound, std::size_t axis,
     const double x = std::clamp(frequency_hz[i] / df, 0.0, static_cast<double>(bins - 1));
     const auto j = std::min<Eigen::Index>(static_cast<Eigen::Index>(x), bins - 2);
     const double t = x - static_cast<double>(j);
-    out(i, 0) = (1.0 - t) * a.residual_psd[j] + t * a.residual_psd[j + 1];
+    out(i, 0) = bound.residual_psd_computed ? (1.0 - t) * a.residual_psd[j] + t * a.residual_psd[j + 1]
+                                            : std::numeric_limits<double>::quiet_NaN();
     out(i, 1) = (1.0 - t) * a.disturbance_psd[j] + t * a.disturbance_psd[j + 1];
   }
   return out;
@@ -404,11 +477,15 @@ nlohmann::json to_json(const ScenarioBound& b) {
                    {"integrator_gain", b.integrator_gain},
                    {"reduction_percent", reduction},
                    {"horizon_frames", b.horizon_frames},
+                   {"lag_jitter_frames", b.lag_jitter_frames},
+                   {"shown_lag_probabilities", b.shown_lag_probabilities},
+                   {"integrator_method", b.integrator_method},
                    {"method", b.method},
                    {"psd_floor", b.psd_floor},
                    {"noise_rms", b.noise_rms},
                    {"finite_memory", finite},
                    {"axes", axes}};
+  if (b.integrator_method == "simulated") j["integrator_seconds"] = b.integrator_seconds;
   if (b.axes.size() >= 2) {
     j["bound_rms_x"] = std::sqrt(b.axes[0].error_variance);
     j["bound_rms_y"] = std::sqrt(b.axes[1].error_variance);

@@ -7,6 +7,7 @@
 #include <numbers>
 #include <string>
 
+#include <Eigen/QR>
 #include <gtest/gtest.h>
 
 #include "aorl/analysis/statistics.hpp"
@@ -14,6 +15,9 @@
 #include "aorl/config/scenario.hpp"
 #include "../support/command.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/core/random.hpp"
+#include "aorl/core/units.hpp"
+#include "aorl/loop/tiptilt_env.hpp"
 
 namespace aorl::analysis {
 namespace {
@@ -51,6 +55,138 @@ TEST(Bound, Ar1PredictionErrorEqualsTheClosedForm) {
       EXPECT_NEAR(finite_memory_prediction_error(r, 0.0, tau, 20), exact, 1e-8 * exact);
     }
   }
+}
+
+TEST(Bound, ShownLagProbabilitiesAreThoseOfTheSimulatorsJitteringLag) {
+  EXPECT_EQ(shown_lag_probabilities(3, 0), std::vector<double>{1.0});
+  const std::vector<std::vector<double>> expected{{0.5, 0.5}, {1.0 / 3.0, 4.0 / 9.0, 2.0 / 9.0}};
+  for (const int jitter : {1, 2}) {
+    const std::vector<double> q = shown_lag_probabilities(2, jitter);
+    ASSERT_EQ(q.size(), expected[jitter - 1].size());
+    for (std::size_t i = 0; i < q.size(); ++i) EXPECT_NEAR(q[i], expected[jitter - 1][i], 1e-15);
+
+    // Every command moves the corrector by 1 mrad, so the position a frame shows names the command behind it.
+    const int frames = 20000;
+    const config::Scenario s = config::load_scenario(
+        "lab-powerlaw", {"loop.lag_jitter_frames=" + std::to_string(jitter), "loop.episode_length=" +
+                         std::to_string(frames), "loop.stroke_limit_rad=1000", "loop.action_limit_rad=1"});
+    loop::TipTiltEnvironment env(s);
+    env.reset(7);
+    std::vector<double> shown(q.size(), 0.0);
+    double counted = 0.0;
+    const Eigen::Vector2d step_rad(1e-3, 0.0);
+    for (int t = 0; t < frames; ++t) {
+      const loop::Step& step = env.step(step_rad);
+      const long command = std::lround(step.correction[0] / 1e-3) - 1;  // P_k = (k + 1) mrad
+      if (command < 0) continue;
+      const long lag = (t + 1) - command;
+      ASSERT_GE(lag, 2);
+      ASSERT_LE(lag, 2 + jitter);
+      shown[static_cast<std::size_t>(lag - 2)] += 1.0;
+      counted += 1.0;
+    }
+    for (std::size_t i = 0; i < q.size(); ++i) EXPECT_NEAR(shown[i] / counted, q[i], 0.015) << "jitter " << jitter;
+  }
+}
+
+TEST(Bound, Ar1MixtureErrorEqualsTheClosedForm) {
+  // psi_k = phi^k: the error is var(e) / (1 - phi^2) [sum_i q_i (1 - phi^(2 j_i)) + Var_q(phi^j)], j_i = 2 + i.
+  const double phi = 0.9, innovation = 0.7;
+  const Eigen::VectorXd s = ar1_spectrum(phi, innovation, 1 << 14);
+  const SpectralFactor f = spectral_factor(s, 2000);
+  const Eigen::VectorXd r = autocovariance_from_spectrum(s, 40);
+  EXPECT_DOUBLE_EQ(mixture_prediction_error_variance(f, 3, {1.0}), prediction_error_variance(f, 3));
+  for (const int jitter : {1, 2}) {
+    const std::vector<double> q = shown_lag_probabilities(2, jitter);
+    double future = 0.0, mean = 0.0, square = 0.0;
+    for (std::size_t i = 0; i < q.size(); ++i) {
+      const double lead = std::pow(phi, 2.0 + static_cast<double>(i));
+      future += q[i] * (1.0 - lead * lead);
+      mean += q[i] * lead;
+      square += q[i] * lead * lead;
+    }
+    const double exact = innovation / (1.0 - phi * phi) * (future + square - mean * mean);
+    EXPECT_NEAR(mixture_prediction_error_variance(f, 2, q), exact, 1e-8 * exact) << "jitter " << jitter;
+    // The best prediction is a multiple of x_t: one frame of memory is enough.
+    EXPECT_NEAR(finite_memory_mixture_error(r, 0.0, 2, q, 1), exact, 1e-8 * exact);
+    EXPECT_NEAR(finite_memory_mixture_error(r, 0.0, 2, q, 20), exact, 1e-8 * exact);
+    // It lies above the lags' q-weighted errors by the spread of the predictions.
+    EXPECT_GT(exact, q[0] * ar1_prediction_error_variance(phi, innovation, 2) +
+                         q[1] * ar1_prediction_error_variance(phi, innovation, 3));
+  }
+}
+
+TEST(Bound, AControllerThatKnowsThePastDisturbanceReachesTheJitterBound) {
+  // lab-powerlaw without noise, the lag fixed at 2 frames and jittering in 2-3. The 10-frame predictor of each,
+  // P_s = w^T (d_s .. d_{s-9}) fitted by least squares to d_{s+2}, or to (d_{s+2} + d_{s+3}) / 2 for the jitter, on an
+  // open-loop realization, flies the simulator on another one with the past disturbance known: its residual is the
+  // finite-memory bound's. Each realization is scaled to the preset's RMS, which moves its high frequencies by several
+  // per cent: the two lags fly the same realization and their ratio is checked tightly, each level loosely.
+  const int frames = 1 << 15, memory = 10;
+  config::Scenario s = config::load_scenario(
+      "lab-powerlaw", {"sensor.noise_rms=0", "loop.episode_length=" + std::to_string(frames),
+                       "loop.stroke_limit_rad=1000", "loop.action_limit_rad=1000"});
+  BoundOptions options;
+  options.memories_frames = {memory};
+  options.estimate_frames = 4096;  // the integrator's simulation, not needed here
+
+  disturbance::Sum source = loop::make_disturbance(s.disturbance);
+  source.reset(RandomStreams(11), static_cast<std::size_t>(frames), s.loop.rate_hz);
+  Eigen::VectorXd d(frames), value(2);
+  for (int t = 0; t < frames; ++t) {
+    source.value(static_cast<std::size_t>(t), value);
+    d[t] = value[0];
+  }
+  const auto fit = [&](int jitter) {
+    const std::vector<double> q = shown_lag_probabilities(2, jitter);
+    const int rows = frames - memory - 3;
+    Eigen::MatrixXd x(rows, memory);
+    Eigen::VectorXd y = Eigen::VectorXd::Zero(rows);
+    for (int i = 0; i < rows; ++i) {
+      const int t = i + memory - 1;
+      for (int k = 0; k < memory; ++k) x(i, k) = d[t - k];
+      for (std::size_t j = 0; j < q.size(); ++j) y[i] += q[j] * d[t + 2 + static_cast<int>(j)];
+    }
+    return Eigen::VectorXd(x.colPivHouseholderQr().solve(y));
+  };
+  const auto fly = [&](const config::Scenario& scenario, const Eigen::VectorXd& w) {
+    loop::TipTiltEnvironment env(scenario);
+    std::vector<double> past{env.reset(12)[0]};  // no noise, nothing shown yet: o_0 = d_0
+    double position = 0.0, sum = 0.0, count = 0.0;
+    for (int t = 0; t < frames - 1; ++t) {
+      double next = 0.0;
+      for (int k = 0; k < memory && k < static_cast<int>(past.size()); ++k) next += w[k] * past[past.size() - 1 - k];
+      const Eigen::Vector2d action(units::lambda_d_to_rad(next - position), 0.0);
+      position = next;
+      const loop::Step& step = env.step(action);
+      past.push_back(step.disturbance[0]);
+      if (t >= 100) {
+        sum += step.residual[0] * step.residual[0];
+        count += 1.0;
+      }
+    }
+    return sum / count;
+  };
+
+  const double fixed_floor = scenario_bound(s, options).axes[0].finite_memory_error_variance[0];
+  const double fixed = fly(s, fit(0));
+  s.loop.lag_jitter_frames = 1;
+  const double jitter_floor = scenario_bound(s, options).axes[0].finite_memory_error_variance[0];
+  const double jitter = fly(s, fit(1));
+  std::printf("10-frame floor / measured: lag 2 %.3e / %.3e, lag 2-3 %.3e / %.3e\n", fixed_floor, fixed, jitter_floor,
+              jitter);
+  EXPECT_GT(jitter_floor, 1.3 * fixed_floor);  // the jitter costs a lot: the check below tells the two apart
+  EXPECT_NEAR(jitter / fixed, jitter_floor / fixed_floor, 0.03 * jitter_floor / fixed_floor);
+  for (const auto& [measured, floor] : {std::pair{fixed, fixed_floor}, std::pair{jitter, jitter_floor}}) {
+    EXPECT_GT(measured, 0.8 * floor);
+    EXPECT_LT(measured, 1.25 * floor);
+  }
+}
+
+TEST(Bound, ALagHeldOverSeveralCommandsIsRefused) {
+  const config::Scenario s =
+      config::load_scenario("lab-powerlaw", {"loop.lag_jitter_frames=1", "loop.lag_jitter_dwell_frames=10"});
+  EXPECT_THROW(scenario_bound(s), Error);
 }
 
 TEST(Bound, Ma1ErrorIsTheInnovationThenTheVariance) {
@@ -172,6 +308,19 @@ TEST(BoundCli, WritesTheBoundAndTheIntegrator) {
   EXPECT_EQ(s.at("horizon_frames"), 3);
   EXPECT_TRUE(std::filesystem::exists(dir / "bound_psd.csv"));
   EXPECT_NE(run_aorl("bound --scenario powerlaw --psd-floor 0 --out " + dir.string()), 0);
+}
+
+TEST(BoundCli, AJitteringLagSimulatesTheIntegrator) {
+  const auto dir = fresh_dir("bound_jitter");
+  ASSERT_EQ(run_aorl("bound --scenario lab-powerlaw --set loop.lag_jitter_frames=1 --estimate-frames 4096 --out " +
+                     dir.string()),
+            0);
+  const nlohmann::json s = read_json(dir / "summary.json");
+  EXPECT_EQ(s.at("lag_jitter_frames"), 1);
+  EXPECT_EQ(s.at("integrator_method"), "simulated");
+  EXPECT_NEAR(s.at("integrator_seconds").get<double>(), 4096 / 18.0, 1e-9);
+  EXPECT_EQ(s.at("shown_lag_probabilities"), (std::vector<double>{0.5, 0.5}));
+  EXPECT_GT(s.at("integrator_rms").get<double>(), s.at("bound_rms").get<double>());
 }
 
 TEST(CompareCli, OneRowPerControllerOnTheSameRealization) {

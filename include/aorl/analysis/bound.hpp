@@ -59,6 +59,31 @@ Eigen::VectorXd autocovariance_from_spectrum(const Eigen::Ref<const Eigen::Vecto
 double finite_memory_prediction_error(const Eigen::Ref<const Eigen::VectorXd>& signal, double noise_variance,
                                       int horizon_frames, int memory_frames);
 
+/// The probabilities q_i that a frame shows the position commanded lag_min + i frames before it (i = 0 .. jitter),
+/// when every command draws its own delay uniformly in [lag_min, lag_min + jitter] frames, independently of the others,
+/// and the corrector shows the newest position that has arrived (loop::TipTiltEnvironment with loop.lag_jitter_frames,
+/// the bench emulator): q_i = P(d > lag_min) ... P(d > lag_min + i - 1) P(d <= lag_min + i). They sum to 1; jitter 0
+/// gives {1}. For a delay of 2 or 3 frames, {1/2, 1/2}.
+std::vector<double> shown_lag_probabilities(int lag_min_frames, int jitter_frames);
+
+/// The error variance of the best predictor from the infinite past when the prediction is shown at a random lag:
+/// horizon lag_min + i with probability probabilities[i], the lag unknown when the prediction is made (it is drawn
+/// after). The best prediction is then P = sum_i q_i E[x_{t+lag_min+i} | past], and with the Wold coefficients psi
+///
+///   error = var(e) [ sum_i q_i sum_{k < lag_min+i} psi_k^2 + sum_{k >= 0} Var_q(psi_{lag_min+i+k}) ],
+///
+/// the q-weighted fixed-lag errors plus the spread of the predictions between the lags. One probability is the
+/// fixed-lag prediction_error_variance. Needs factor.wold.size() > lag_min + probabilities.size(); the second sum runs
+/// over the Wold coefficients given (it converges as the coefficients' differences decay).
+double mixture_prediction_error_variance(const SpectralFactor& factor, int lag_min_frames,
+                                         const std::vector<double>& probabilities);
+
+/// The finite-memory version of the mixture: the predictor w^T (x_t .. x_{t-memory+1}) minimising
+/// sum_i q_i E[(x_{t+lag_min+i} - w^T x)^2] is T^{-1} rbar with rbar = sum_i q_i r(lag_min + i), and the error is
+/// R(0) - rbar^T (T + noise I)^{-1} rbar. `signal` needs R(0 .. memory + lag_min + probabilities.size() - 1).
+double finite_memory_mixture_error(const Eigen::Ref<const Eigen::VectorXd>& signal, double noise_variance,
+                                   int lag_min_frames, const std::vector<double>& probabilities, int memory_frames);
+
 /// The closed form for the AR(1) process x_t = phi x_{t-1} + e_t, |phi| < 1: the tau-step prediction error
 /// var(e) (1 - phi^{2 tau}) / (1 - phi^2), units^2.
 double ar1_prediction_error_variance(double phi, double innovation_variance, int horizon_frames);
@@ -95,7 +120,11 @@ struct AxisBound {
 struct ScenarioBound {
   std::string scenario;                   ///< Scenario name.
   std::string method;                     ///< "model" (analytic spectra) or "estimated" (Welch PSD of a long run).
-  int horizon_frames = 0;                 ///< tau, the loop's lag.
+  int horizon_frames = 0;                 ///< tau, the loop's lag (the shortest one when it jitters).
+  int lag_jitter_frames = 0;              ///< J: each command's lag in tau .. tau + J (loop.lag_jitter_frames).
+  std::vector<double> shown_lag_probabilities;  ///< q_i of a frame showing lag tau + i (shown_lag_probabilities).
+  bool residual_psd_computed = true;      ///< False with a jittering lag: the axes' residual_psd are then empty.
+  std::string integrator_method;          ///< "model" (exact on the spectral model) or "simulated" (jittering lag).
   double rate_hz = 0.0;                   ///< Loop rate, Hz.
   double noise_rms = 0.0;                 ///< Sensor noise per axis, lambda/D.
   double psd_floor = 0.0;                 ///< BoundOptions::psd_floor used.
@@ -105,6 +134,7 @@ struct ScenarioBound {
   std::vector<double> finite_memory_rms;  ///< Total RMS of the finite-memory bound, one per memory, lambda/D.
   double integrator_gain = 0.0;           ///< The integrator gain with the lowest stationary RMS on this model.
   double integrator_rms = 0.0;            ///< Its RMS, sum |E(f)|^2 S(f) over frequencies and axes, lambda/D.
+  double integrator_seconds = 0.0;        ///< "simulated": closed-loop seconds of the gain search, s.
   Eigen::VectorXd frequency_hz;           ///< 0 .. rate/2 (M/2 + 1 points), Hz.
 };
 
@@ -113,7 +143,15 @@ struct ScenarioBound {
 /// axis; the varying vibration and replay have no stationary model and switch the whole scenario to "estimated": the
 /// result is then the bound of a Gaussian stationary process with the same PSD, which a process that is neither (the
 /// varying vibration is deterministic within each segment) can beat.
-/// Throws aorl::Error for a scenario it cannot bound (no disturbance at all is fine: the bound is zero).
+/// With loop.lag_jitter_frames = J > 0 (each command's lag drawn in tau .. tau + J, the bench's delay) the bound is
+/// that of the lag mixture (mixture_prediction_error_variance with shown_lag_probabilities; finite memories by
+/// finite_memory_mixture_error): it lets the controller know the past disturbance itself, which a real one has to
+/// infer from observations of unknown delay, so it is a floor, not necessarily reachable. No residual PSD is computed
+/// then, and the integrator, no longer a time-invariant loop, is tuned by simulation (control::tune_integrator on
+/// estimate_frames frames of the scenario, seed estimate_seed; its true residual RMS).
+/// Throws aorl::Error for a scenario it cannot bound (no disturbance at all is fine: the bound is zero), and for a
+/// jittering lag that holds over several commands (loop.lag_jitter_dwell_frames > 1: the controller could then learn
+/// the lag from the past, which the mixture bound does not cover).
 ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOptions& options = {});
 
 /// The scalars of a bound as JSON: bound_rms (and _x, _y), integrator_rms, integrator_gain, reduction_percent
@@ -122,7 +160,7 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
 nlohmann::json to_json(const ScenarioBound& bound);
 
 /// The bound's residual PSD and the continuous disturbance PSD of one axis, resampled (linearly) at `frequency_hz`,
-/// (lambda/D)^2/Hz. Columns: residual_psd, disturbance_psd.
+/// (lambda/D)^2/Hz. Columns: residual_psd (NaN where bound.residual_psd_computed is false), disturbance_psd.
 Eigen::MatrixXd resample_psd(const ScenarioBound& bound, std::size_t axis,
                              const Eigen::Ref<const Eigen::VectorXd>& frequency_hz);
 
