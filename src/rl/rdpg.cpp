@@ -15,6 +15,7 @@
 #include <spdlog/spdlog.h>
 #include <toml++/toml.h>
 
+#include "aorl/analysis/bound.hpp"
 #include "aorl/control/supervisor.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/names.hpp"
@@ -198,6 +199,12 @@ void RdpgConfig::validate() const {
   }
   at_least("hindsight_frames", hindsight_frames, 1);
   non_negative("hindsight_next_weight", hindsight_next_weight, "a fixed delay");
+  at_least("hindsight_jitter_frames", hindsight_jitter_frames, 0);
+  if (hindsight_jitter_frames > 0 && hindsight_next_weight > 0.0) {
+    fail("rdpg.hindsight_jitter_frames = {} weighs the lags of a varying delay itself: set rdpg.hindsight_next_weight "
+         "= 0 (it is {})",
+         hindsight_jitter_frames, hindsight_next_weight);
+  }
   non_negative("skip_fit_ridge", skip_fit_ridge, "none");
   if (skip_only) {
     if (!skip_fit || !dagger || pretrain_steps > 0 || train_steps_per_episode > 0) {
@@ -364,6 +371,7 @@ std::string RdpgConfig::to_toml() const {
   d("skip_fit_ridge", skip_fit_ridge);
   i("hindsight_frames", hindsight_frames);
   d("hindsight_next_weight", hindsight_next_weight);
+  i("hindsight_jitter_frames", hindsight_jitter_frames);
   b("skip_only", skip_only);
   b("residual", residual);
   i("critic_warmup_steps", critic_warmup_steps);
@@ -479,6 +487,7 @@ const std::map<std::string, Setter>& setters() {
       {"skip_fit_ridge", real(&RdpgConfig::skip_fit_ridge)},
       {"hindsight_frames", integer(&RdpgConfig::hindsight_frames)},
       {"hindsight_next_weight", real(&RdpgConfig::hindsight_next_weight)},
+      {"hindsight_jitter_frames", integer(&RdpgConfig::hindsight_jitter_frames)},
       {"skip_only", boolean(&RdpgConfig::skip_only)},
       {"residual", boolean(&RdpgConfig::residual)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
@@ -1021,6 +1030,28 @@ torch::Tensor Rdpg::hindsight_target(const SequenceBatch& batch, torch::Tensor& 
   const auto T = batch.actions.size(0);
   const auto k = config.hindsight_frames;
   const auto A = network.action_size;
+  if (const auto J = config.hindsight_jitter_frames; J > 0) {
+    // C_n = P_{n-1} = sum_{i<n} a_i with J zeros before C_0 (no command before the episode): C_n sits at n + J.
+    const auto B = batch.actions.size(1);
+    const auto integral = torch::cat({torch::zeros({J + 1, B, A}, batch.actions.options()), batch.actions.cumsum(0)});
+    const auto known = std::clamp<std::int64_t>(T + 1 - (k + J), 0, T);
+    const std::vector<double> q = analysis::shown_lag_probabilities(static_cast<int>(k), static_cast<int>(J));
+    auto target = torch::zeros_like(batch.actions);
+    if (known > 0) {
+      auto head = target.narrow(0, 0, known);
+      head.sub_(integral.narrow(0, J, known));  // - P_{t-1}
+      for (std::int64_t j = 0; j <= J; ++j) {
+        const double qj = q[static_cast<std::size_t>(j)];
+        head.add_(batch.inputs.narrow(0, k + j, known).narrow(2, 0, A), qj * units::kRadPerLambdaD);
+        for (std::int64_t m = 0; m <= J; ++m) {  // P_{t+j-m} = C_{t+j-m+1}
+          head.add_(integral.narrow(0, J + j - m + 1, known), qj * q[static_cast<std::size_t>(m)]);
+        }
+      }
+    }
+    mask = batch.mask.clone();
+    if (known < T) mask.narrow(0, known, T - known).zero_();
+    return within_reach(target, network.action_limit);
+  }
   // o_{t+k} for t + k <= T (the inputs hold o_0 .. o_T); later frames have no such observation and leave the fit
   auto later = torch::zeros_like(batch.actions);
   const auto known = std::clamp<std::int64_t>(T + 1 - k, 0, T);

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <Eigen/QR>
 
 #include <cmath>
 #include <limits>
@@ -12,6 +13,8 @@
 #include "aorl/core/units.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/toy_environment.hpp"
+#include "aorl/config/scenario.hpp"
+#include "aorl/loop/tiptilt_env.hpp"
 
 namespace aorl::rl {
 namespace {
@@ -747,6 +750,59 @@ TEST(Rdpg, TheHindsightTargetAddsTheWeightedNextCommand) {
   }
 }
 
+// hindsight_jitter_frames J: under a delay drawn in k .. k + J per command (the bench's 2-3 frames), the target
+// reconstructs the q-average of the disturbance k .. k + J frames on, less the position in place, without bias:
+// what it leaves of that is uncorrelated with the commands. The plain lag-2 target is not: it counts a_t as shown in
+// o_{t+2} when half the time it is not (slope 1/2), and its fit over-corrects.
+TEST(Rdpg, TheJitterHindsightTargetIsUnbiasedUnderTheBenchDelay) {
+  const config::Scenario s = config::load_scenario(
+      "lab-powerlaw", {"loop.lag_jitter_frames=1", "sensor.noise_rms=0", "loop.episode_length=4000",
+                       "loop.stroke_limit_rad=1000", "loop.action_limit_rad=1000"});
+  loop::TipTiltEnvironment env(s);
+  auto c = small();
+  c.hindsight_frames = 2;
+  c.hindsight_jitter_frames = 1;
+  c.integrator_gain = 0.4;
+  Rdpg learner(c, env);
+  const Episode e = learner.collect(5, 0.01, true).episode;  // the integrator plus noise, rad
+  const auto T = e.length;
+  learner.replay.add(e);
+  const auto batch = learner.replay.make_batch({WindowRef{0, 0}}, T, 0);
+
+  // The disturbance itself, by flying the same commands on the same seed.
+  loop::TipTiltEnvironment again(s);
+  std::vector<double> d{again.reset(5)[0]};  // no noise, nothing shown yet: o_0 = d_0
+  for (std::int64_t t = 0; t < T; ++t) {
+    d.push_back(again.step(Eigen::Vector2d(e.actions[static_cast<std::size_t>(2 * t)],
+                                           e.actions[static_cast<std::size_t>(2 * t + 1)]))
+                    .disturbance[0]);
+  }
+  // Least-squares slopes of (target - ideal) on a_t and a_{t+1}, x axis, ideal = (pi/2) (d_{t+2} + d_{t+3}) / 2 - P_{t-1}.
+  const auto slopes = [&](const torch::Tensor& target, std::int64_t last) {
+    Eigen::MatrixXd x(last, 3);
+    Eigen::VectorXd y(last);
+    double position = 0.0;
+    for (std::int64_t t = 0; t < last; ++t) {
+      const double a = e.actions[static_cast<std::size_t>(2 * t)];
+      const double ideal = units::kRadPerLambdaD * 0.5 * (d[static_cast<std::size_t>(t + 2)] +
+                                                          d[static_cast<std::size_t>(t + 3)]) - position;
+      x.row(t) << 1.0, a, e.actions[static_cast<std::size_t>(2 * (t + 1))];
+      y[t] = target[t][0][0].item<double>() - ideal;
+      position += a;
+    }
+    return Eigen::Vector3d(x.colPivHouseholderQr().solve(y));
+  };
+  torch::Tensor mask;
+  const auto mixture = learner.hindsight_target(batch, mask);
+  EXPECT_EQ(mask.sum().item<double>(), static_cast<double>(T - 2));  // the last k + J - 1 = 2 frames leave the fit
+  const Eigen::Vector3d unbiased = slopes(mixture, T - 3);
+  EXPECT_LT(std::abs(unbiased[1]), 0.05) << unbiased.transpose();
+  EXPECT_LT(std::abs(unbiased[2]), 0.05) << unbiased.transpose();
+  learner.config.hindsight_jitter_frames = 0;
+  const Eigen::Vector3d plain = slopes(learner.hindsight_target(batch, mask), T - 3);
+  EXPECT_NEAR(plain[1], 0.5, 0.05) << plain.transpose();
+}
+
 // A linear policy on past observations and commands, refitted in closed loop on its own episodes toward the
 // hindsight target (no teacher), learns to cancel the toy's two vibrations far below the integrator.
 TEST(Rdpg, AHindsightSkipOnlyPolicyLearnsToCancelVibrationsWithoutATeacher) {
@@ -1120,6 +1176,15 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
     EXPECT_NE(skip.to_toml().find("hindsight_next_weight = 0.5"), std::string::npos) << skip.to_toml();
     EXPECT_NE(message([&] { set_rdpg_key(skip, "hindsight_next_weight", "-1"); })
                   .find("rdpg.hindsight_next_weight must be >= 0"),
+              std::string::npos);
+    EXPECT_NE(message([&] { set_rdpg_key(skip, "hindsight_jitter_frames", "1"); })  // next weight 0.5 still set
+                  .find("set rdpg.hindsight_next_weight = 0"),
+              std::string::npos);
+    RdpgConfig jitter = skip;
+    apply_rdpg_overrides(jitter, {"hindsight_next_weight=0", "hindsight_jitter_frames=1"});
+    EXPECT_NE(jitter.to_toml().find("hindsight_jitter_frames = 1"), std::string::npos);
+    EXPECT_NE(message([&] { set_rdpg_key(jitter, "hindsight_jitter_frames", "-1"); })
+                  .find("rdpg.hindsight_jitter_frames"),
               std::string::npos);
     RdpgConfig pol = skip;
     apply_rdpg_overrides(pol, {"command_integral=true", "command_history=3", "pseudo_open_loop=3"});

@@ -241,6 +241,15 @@ struct RdpgConfig {
   /// command, the chance that the next command already shows in o_{t+k}, which the target then does not make a_t
   /// cancel (1/2 for the lab bench's delay of 2 or 3 frames with k = 3). 0 = a fixed delay. Not in the paper.
   double hindsight_next_weight = 0.0;
+  /// J of a hindsight target for a delay drawn per command in hindsight_frames .. hindsight_frames + J (the lab
+  /// bench's 2-3 frames: k = 2, J = 1), the newest arrived command shown. A frame then shows lag k + i with probability
+  /// q_i (analysis::shown_lag_probabilities), the best command makes the position the q-average of the disturbance
+  /// k .. k + J frames on, and the target is its unbiased reconstruction from the observations and the commands:
+  /// a*_t = sum_j q_j (pi/2) o_{t+j} + sum_{j,m} q_j q_m (P_{t+j-m} - P_{t-1}) with j, m in k .. k + J and P the
+  /// integral of the commands (the episode's, zero before it): the positions each o_{t+j} may show, weighted as
+  /// likely. J = 0 is a*_t = a_t + (pi/2) o_{t+k}; the last k + J - 1 frames of an episode leave the fit. Excludes
+  /// hindsight_next_weight. Not in the paper.
+  std::int64_t hindsight_jitter_frames = 0;
   /// The actor is its skip path alone: the layers after the LSTM give zero (their output layer is zero and kept
   /// there), so that the policy is the linear map the skip fit sets. Needs skip_fit, dagger (its rounds refit the
   /// map on the policy's own episodes), pretrain_steps = 0 and train_steps_per_episode = 0. Not in the paper.
@@ -462,8 +471,9 @@ class Rdpg {
   torch::Tensor supervised_target(const SequenceBatch& batch, const torch::Tensor& inputs) const;
 
   /// rdpg.skip_fit_target = "hindsight": a*_t = a_t + (pi/2) o_{t+k} (+ w a_{t+1}, k = config.hindsight_frames,
-  /// w = config.hindsight_next_weight), within the actor's reach, [l, N, action]; `mask` becomes batch.mask without
-  /// the last k - 1 transitions of each window (and the last one with w > 0), which have no o_{t+k} (a_{t+1}) in it.
+  /// w = config.hindsight_next_weight), or the lag mixture of config.hindsight_jitter_frames, within the actor's
+  /// reach, [l, N, action]; `mask` becomes batch.mask without the last k + J - 1 transitions of each window (and the
+  /// last one with w > 0), which have no o_{t+k+J} (a_{t+1}) in it. Each window is taken to start an episode.
   torch::Tensor hindsight_target(const SequenceBatch& batch, torch::Tensor& mask) const;
 
   /// The integrator's command a_t = g (pi/2) o_t (config.integrator_gain) for the observations of `inputs`
