@@ -394,6 +394,18 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
     } else if (jitter == 0) {
       a.residual_psd = Eigen::VectorXd::Zero(m / 2 + 1);
     }
+    // A line is known exactly from the infinite past, but under a jittering lag its values at the lags still differ:
+    // the best position, their q-average, leaves sum_j q_j R(0) - sum_{j,m} q_j q_m R(j - m), R(h) = v cos(omega h).
+    for (const Line& line : jitter > 0 ? model.lines : std::vector<Line>{}) {
+      double kept = 0.0;
+      for (int j = 0; j <= jitter; ++j) {
+        for (int i = 0; i <= jitter; ++i) {
+          kept += lag_probabilities[static_cast<std::size_t>(j)] * lag_probabilities[static_cast<std::size_t>(i)] *
+                  std::cos(line.omega * (j - i));
+        }
+      }
+      a.error_variance += line.variance * (1.0 - kept);
+    }
 
     // finite memory: exact, from the unfloored autocovariance with the lines added.
     if (max_memory > 0) {

@@ -221,6 +221,27 @@ TEST(Bound, NoiseFreeVibrationsArePerfectlyPredictable) {
   EXPECT_NEAR(b.integrator_rms, 0.38, 0.02);
 }
 
+TEST(Bound, VibrationsUnderAJitteringLagLeaveTheSpreadOfTheirValues) {
+  // Known exactly from the past, each line still differs between the two lags a position may be shown at: with
+  // q = {1/2, 1/2} it leaves E[(x_{t+2} - x_{t+3})^2] / 4 = v (1 - cos omega) / 2, v = a^2 / 2.
+  config::Scenario s = config::load_scenario("lab-vibrations", {"sensor.noise_rms=0", "loop.lag_jitter_frames=1"});
+  BoundOptions options;
+  options.memories_frames = {1000};
+  options.estimate_frames = 4096;
+  const ScenarioBound b = scenario_bound(s, options);
+  double expected = 0.0;
+  for (const auto& v : s.disturbance.vibration) {
+    if (v.axis != 0) continue;
+    const double omega = kTwoPi * v.frequency_hz / s.loop.rate_hz;
+    expected += 0.5 * v.amplitude * v.amplitude * (1.0 - std::cos(omega)) / 2.0;
+  }
+  ASSERT_GT(expected, 0.0);
+  EXPECT_NEAR(b.axes[0].error_variance, expected, 1e-12 * expected);
+  // A long memory comes down to it (the finite-memory solve knows nothing of the closed form).
+  EXPECT_GE(b.axes[0].finite_memory_error_variance[0], (1.0 - 1e-6) * expected);
+  EXPECT_LT(b.axes[0].finite_memory_error_variance[0], 1.02 * expected);
+}
+
 TEST(Bound, IntegratorModelMatchesTheRejectionTransferFunction) {
   // Lines only: the stationary residual is sum a^2/2 |E(f)|^2 with the tested integrator_rejection.
   const config::Scenario s = config::load_scenario("vibrations", {"sensor.model=linear"});

@@ -145,7 +145,8 @@ struct ScenarioBound {
 /// varying vibration is deterministic within each segment) can beat.
 /// With loop.lag_jitter_frames = J > 0 (each command's lag drawn in tau .. tau + J, the bench's delay) the bound is
 /// that of the lag mixture (mixture_prediction_error_variance with shown_lag_probabilities; finite memories by
-/// finite_memory_mixture_error): it lets the controller know the past disturbance itself, which a real one has to
+/// finite_memory_mixture_error; a line of variance v leaves v (1 - sum_{j,m} q_j q_m cos(omega (j - m))), the spread
+/// of its values between the lags): it lets the controller know the past disturbance itself, which a real one has to
 /// infer from observations of unknown delay, so it is a floor, not necessarily reachable. No residual PSD is computed
 /// then, and the integrator, no longer a time-invariant loop, is tuned by simulation (control::tune_integrator on
 /// estimate_frames frames of the scenario, seed estimate_seed; its true residual RMS).
