@@ -721,7 +721,9 @@ TEST(Rdpg, TheHindsightTargetIsTheCommandThatWouldHaveZeroedTheResidualLagFrames
         a[i] = t == t0 ? target[t0][0][i].item<double>() : e.actions[static_cast<std::size_t>(2 * t + i)];
       }
       observation = env.step(a).observation;  // o_{t+1}
-      if (t == t0 + 1) EXPECT_LT(observation.cwiseAbs().maxCoeff(), 1e-5) << t0;
+      if (t == t0 + 1) {
+        EXPECT_LT(observation.cwiseAbs().maxCoeff(), 1e-5) << t0;
+      }
     }
   }
 }
