@@ -72,9 +72,9 @@ void add_bound(CLI::App& app) {
         "docs/controllers.md.";
     analysis::write_json(dir / "summary.json", summary);
 
-    const std::string lag = b.lag_jitter_frames > 0
-                                ? fmt::format("lag {}-{} frames", b.horizon_frames, b.horizon_frames + b.lag_jitter_frames)
-                                : fmt::format("lag {} frames", b.horizon_frames);
+    const int longest = b.horizon_frames + b.lag_jitter_frames;
+    const std::string lag = b.lag_jitter_frames > 0 ? fmt::format("lag {}-{} frames", b.horizon_frames, longest)
+                                                    : fmt::format("lag {} frames", b.horizon_frames);
     const std::string integrator =
         b.integrator_method == "simulated" ? fmt::format(", simulated {:.0f} s", b.integrator_seconds) : "";
     std::printf("%s, %s (%s): bound %.4f lambda/D, optimal integrator %.4f (gain %.3f%s): %.1f%% lower\n",

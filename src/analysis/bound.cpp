@@ -297,11 +297,11 @@ double finite_memory_mixture_error(const Eigen::Ref<const Eigen::VectorXd>& sign
                                    int lag_min_frames, const std::vector<double>& probabilities, int memory_frames) {
   const auto lags = static_cast<int>(probabilities.size());
   if (lag_min_frames < 1 || memory_frames < 1 || lags < 1) {
-    fail("finite_memory_prediction_error: horizon {} and memory {} must be at least 1, with at least one lag",
+    fail("finite-memory prediction: horizon {} and memory {} must be at least 1, with at least one lag",
          lag_min_frames, memory_frames);
   }
   if (signal.size() < memory_frames + lag_min_frames + lags - 1) {
-    fail("finite_memory_prediction_error: needs {} autocovariance lags, got {}",
+    fail("finite-memory prediction: needs {} autocovariance lags, got {}",
          memory_frames + lag_min_frames + lags - 1, signal.size());
   }
   const double r0 = signal[0];
@@ -312,7 +312,9 @@ double finite_memory_mixture_error(const Eigen::Ref<const Eigen::VectorXd>& sign
   }
   toeplitz.diagonal().array() += noise_variance + 1e-12 * r0;
   Eigen::VectorXd r = Eigen::VectorXd::Zero(memory_frames);
-  for (int i = 0; i < lags; ++i) r += probabilities[static_cast<std::size_t>(i)] * signal.segment(lag_min_frames + i, memory_frames);
+  for (int i = 0; i < lags; ++i) {
+    r += probabilities[static_cast<std::size_t>(i)] * signal.segment(lag_min_frames + i, memory_frames);
+  }
   const Eigen::VectorXd w = toeplitz.ldlt().solve(r);
   return std::max(0.0, r0 - r.dot(w));
 }
