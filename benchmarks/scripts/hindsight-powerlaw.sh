@@ -2,7 +2,8 @@
 # The linear hindsight policy on the powerlaw preset (benchmarks/RESULTS.md, "A skip path, past observations and
 # hindsight least squares"): trains runs/NAME, then evaluates it over 10 s and 60 s (seed 1).
 #   benchmarks/scripts/hindsight-powerlaw.sh NAME EPISODES [more aorl train options]
-# AORL (default build/aorl) is the binary, EPISODE_LENGTH (default 10000) the training episodes' frames.
+# AORL (default build/aorl) is the binary, EPISODE_LENGTH (default 10000) the training episodes' frames, SEED
+# (default 1) the training seed (the evaluations use seed 1).
 set -euo pipefail
 name=$1 episodes=$2
 shift 2
@@ -15,7 +16,7 @@ mkdir -p runs
   --rdpg dagger=true --rdpg pretrain_steps=0 --rdpg train_steps_per_episode=0 --rdpg command_integral=true \
   --rdpg command_history=23 --rdpg observation_history=20 \
   --rdpg 'input_memory=[10,20,30,50,70,100,150,200,300,500,700,1000]' --rdpg replay_capacity=10 \
-  --seed 1 --out "$out" "$@" > "$out.train.log" 2>&1
+  --seed "${SEED:-1}" --out "$out" "$@" > "$out.train.log" 2>&1
 for seconds in 10 60; do
   "$aorl" evaluate --scenario powerlaw --policy "$out/policy" --seconds $seconds --seed 1 --out "$out/eval$seconds" \
     > "$out.eval$seconds.log" 2>&1

@@ -3,6 +3,8 @@
 #include <cstring>
 #include <sstream>
 
+#include <fmt/ranges.h>
+
 #include "aorl/core/error.hpp"
 #include "aorl/rl/checkpoint.hpp"
 #include "aorl/rl/policy.hpp"
@@ -43,6 +45,10 @@ rt::Model to_runtime_model(const Actor& actor, const std::string& provenance) {
     fail("the runtime format has no pseudo-open-loop inputs (rdpg.pseudo_open_loop = {}): run this policy through "
          "LibTorch",
          n.pseudo_open_loop);
+  }
+  if (!n.input_segments.empty()) {
+    fail("the runtime format has no episode segments (rdpg.input_segments = [{}]): run this policy through LibTorch",
+         fmt::join(n.input_segments, ", "));
   }
   const std::int64_t I = n.input_size(), H = n.lstm_size, F = n.hidden_size, A = n.action_size;
   rt::Model m;

@@ -1,5 +1,7 @@
 #include "aorl/rl/networks.hpp"
 
+#include <algorithm>
+
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
@@ -48,9 +50,25 @@ std::string NetworkConfig::describe() const {
   if (observation_history != 1) s += fmt::format(" obs_hist={}", observation_history);
   if (!input_memory.empty()) s += fmt::format(" memory={}", fmt::join(input_memory, ","));
   if (pseudo_open_loop != 0) s += fmt::format(" pol={}", pseudo_open_loop);
+  if (!input_segments.empty()) s += fmt::format(" seg={}", fmt::join(input_segments, ","));
   if (actor_skip) s += " skip=1";
   return s;
 }
+
+namespace {
+
+// "10,100,1000" as numbers (std::stoll throws on anything else).
+std::vector<std::int64_t> integer_list(const std::string& value) {
+  std::vector<std::int64_t> list;
+  for (std::size_t from = 0; from <= value.size();) {
+    const auto comma = std::min(value.find(',', from), value.size());
+    list.push_back(std::stoll(value.substr(from, comma - from)));
+    from = comma + 1;
+  }
+  return list;
+}
+
+}  // namespace
 
 NetworkConfig NetworkConfig::parse(std::string_view description) {
   NetworkConfig c;
@@ -77,13 +95,9 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
       else if (key == "hist") c.command_history = std::stoll(value);
       else if (key == "integral") c.command_integral = value == "1";
       else if (key == "obs_hist") c.observation_history = std::stoll(value);
-      else if (key == "memory") {
-        for (std::size_t from = 0; from <= value.size();) {
-          const auto comma = std::min(value.find(',', from), value.size());
-          c.input_memory.push_back(std::stoll(value.substr(from, comma - from)));
-          from = comma + 1;
-        }
-      } else if (key == "pol") c.pseudo_open_loop = std::stoll(value);
+      else if (key == "memory") c.input_memory = integer_list(value);
+      else if (key == "pol") c.pseudo_open_loop = std::stoll(value);
+      else if (key == "seg") c.input_segments = integer_list(value);
       else if (key == "skip") c.actor_skip = value == "1";
       else fail("");
       ++seen;
@@ -92,7 +106,7 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
     seen = -1;
   }
   // describe() puts each key once, in its order, the optional ones only when they differ from the defaults.
-  if (seen < 6 || seen > 14 || c.describe() != text) fail("malformed network architecture '{}'", text);
+  if (seen < 6 || seen > 15 || c.describe() != text) fail("malformed network architecture '{}'", text);
   return c;
 }
 
@@ -142,14 +156,32 @@ InputRows::InputRows(const NetworkConfig& config)
       pol_lag_(config.pseudo_open_loop),
       pol_(static_cast<std::size_t>(config.pseudo_open_loop > 0 ? config.observation_size : 0), 0.0F),
       older_(static_cast<std::size_t>((config.observation_history - 1) * config.observation_size), 0.0F),
+      segments_(config.input_segments),
+      block_size_(config.block_input_size()),
       history_(config),
       memory_(config) {
+  for (std::size_t i = 0; i < segments_.size(); ++i) {
+    if (segments_[i] < 1 || (i > 0 && segments_[i] <= segments_[i - 1])) {
+      fail("input segment boundaries must be ascending frames >= 1, got [{}]", fmt::join(segments_, ", "));
+    }
+  }
   if (pol_lag_ > 0 && (!config.command_integral || config.command_history < pol_lag_ - 1 ||
                        config.observation_size != config.action_size)) {
     fail("pseudo-open-loop inputs with a lag of {} frames need the command integral, >= {} past commands and as "
          "many observations as actions ({})",
          pol_lag_, pol_lag_ - 1, config.describe());
   }
+}
+
+void InputRows::place_in_segment(float* x) {
+  const auto segment = std::upper_bound(segments_.begin(), segments_.end(), frame_) - segments_.begin();
+  ++frame_;
+  float* block = x + segment * block_size_;
+  if (segment > 0) {
+    std::copy(x, x + block_size_, block);
+    std::fill(x, block, 0.0F);
+  }
+  std::fill(block + block_size_, x + static_cast<std::int64_t>(segments_.size() + 1) * block_size_, 0.0F);
 }
 
 const float* InputRows::pseudo_open_loop(const float* x) {
@@ -284,6 +316,8 @@ std::vector<double> lstm_input_scale(const NetworkConfig& c) {
     s.resize(s.size() + static_cast<std::size_t>(c.observation_size), 1.0 / c.observation_scale);
     s.resize(s.size() + static_cast<std::size_t>(c.memory_block_size() - c.observation_size), 1.0 / c.action_scale);
   }
+  const std::vector<double> block = s;  // each segment's block is scaled as the first
+  for (std::size_t i = 0; i < c.input_segments.size(); ++i) s.insert(s.end(), block.begin(), block.end());
   return s;
 }
 

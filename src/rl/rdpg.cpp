@@ -147,6 +147,11 @@ void RdpgConfig::validate() const {
     }
   };
   time_constants("input_memory", input_memory);
+  for (std::size_t i = 0; i < input_segments.size(); ++i) {
+    if (input_segments[i] < 1 || (i > 0 && input_segments[i] <= input_segments[i - 1])) {
+      fail("rdpg.input_segments must be ascending frames >= 1, got [{}]", fmt::join(input_segments, ", "));
+    }
+  }
   if (!input_memory.empty() && !command_integral) {
     fail("rdpg.input_memory needs rdpg.command_integral = true (the averages are of o_t and of the command integral)");
   }
@@ -277,6 +282,7 @@ NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
   n.pseudo_open_loop = pseudo_open_loop;
   n.command_integral = command_integral;
   n.input_memory = input_memory;
+  n.input_segments = input_segments;
   n.actor_skip = actor_skip;
   n.critic_head = critic_head;
   return n;
@@ -326,6 +332,7 @@ std::string RdpgConfig::to_toml() const {
   i("pseudo_open_loop", pseudo_open_loop);
   b("command_integral", command_integral);
   s += fmt::format("input_memory = [{}]\n", fmt::join(input_memory, ", "));
+  s += fmt::format("input_segments = [{}]\n", fmt::join(input_segments, ", "));
   b("actor_skip", actor_skip);
   str("critic_head", rl::to_string(critic_head));
   d("actor_lr", actor_lr);
@@ -442,6 +449,7 @@ const std::map<std::string, Setter>& setters() {
       {"pseudo_open_loop", integer(&RdpgConfig::pseudo_open_loop)},
       {"command_integral", boolean(&RdpgConfig::command_integral)},
       {"input_memory", integers(&RdpgConfig::input_memory)},
+      {"input_segments", integers(&RdpgConfig::input_segments)},
       {"actor_skip", boolean(&RdpgConfig::actor_skip)},
       {"critic_head", choice(&RdpgConfig::critic_head, &parse_critic_head)},
       {"actor_lr", real(&RdpgConfig::actor_lr)},
@@ -1042,7 +1050,7 @@ torch::Tensor Rdpg::hindsight_target(const SequenceBatch& batch, torch::Tensor& 
       head.sub_(integral.narrow(0, J, known));  // - P_{t-1}
       for (std::int64_t j = 0; j <= J; ++j) {
         const double qj = q[static_cast<std::size_t>(j)];
-        head.add_(batch.inputs.narrow(0, k + j, known).narrow(2, 0, A), qj * units::kRadPerLambdaD);
+        head.add_(observed(batch.inputs.narrow(0, k + j, known), 0, A), qj * units::kRadPerLambdaD);
         for (std::int64_t m = 0; m <= J; ++m) {  // P_{t+j-m} = C_{t+j-m+1}
           head.add_(integral.narrow(0, J + j - m + 1, known), qj * q[static_cast<std::size_t>(m)]);
         }
@@ -1055,7 +1063,7 @@ torch::Tensor Rdpg::hindsight_target(const SequenceBatch& batch, torch::Tensor& 
   // o_{t+k} for t + k <= T (the inputs hold o_0 .. o_T); later frames have no such observation and leave the fit
   auto later = torch::zeros_like(batch.actions);
   const auto known = std::clamp<std::int64_t>(T + 1 - k, 0, T);
-  if (known > 0) later.narrow(0, 0, known).copy_(batch.inputs.narrow(0, k, known).narrow(2, 0, A));
+  if (known > 0) later.narrow(0, 0, known).copy_(observed(batch.inputs.narrow(0, k, known), 0, A));
   mask = batch.mask.clone();
   if (known < T) mask.narrow(0, known, T - known).zero_();
   auto target = batch.actions + units::kRadPerLambdaD * later;
@@ -1100,8 +1108,10 @@ double Rdpg::fit_skip() {
   if (frames < static_cast<double>(I)) {
     fail("rdpg.skip_fit: {} frames in the replay for {} inputs of the skip path", frames, I);
   }
-  // A ridge relative to each input's energy: the averages of input_memory are nearly collinear.
-  const auto ridge = torch::diag(torch::diag(gram).clamp_min(1e-300)) * config.skip_fit_ridge;
+  // A ridge relative to each input's energy: the averages of input_memory are nearly collinear. An input that is
+  // zero on every frame (a segment the episodes never reach) gets a unit one: its weight stays zero.
+  const auto energy = torch::diag(gram);
+  const auto ridge = torch::diag(torch::where(energy > 0.0, energy, torch::ones_like(energy))) * config.skip_fit_ridge;
   torch::Tensor s;  // [I, A]
   try {
     s = torch::linalg::solve(gram + ridge, cross, true);
@@ -1153,11 +1163,21 @@ void Rdpg::set_reference_actor() {
 
 torch::Tensor Rdpg::base_command(const torch::Tensor& inputs) const {
   // The ResidualEnvironment's observation ends with b_t.
-  return inputs.narrow(2, network.observation_size - network.action_size, network.action_size);
+  return observed(inputs, network.observation_size - network.action_size, network.action_size);
+}
+
+torch::Tensor Rdpg::observed(const torch::Tensor& inputs, std::int64_t first, std::int64_t count) const {
+  // With input_segments one block per frame is not zero: their sum is that block.
+  const auto block = network.block_input_size();
+  auto part = inputs.narrow(2, first, count);
+  for (std::size_t s = 1; s <= network.input_segments.size(); ++s) {
+    part = part + inputs.narrow(2, static_cast<std::int64_t>(s) * block + first, count);
+  }
+  return part;
 }
 
 torch::Tensor Rdpg::integrator_command(const torch::Tensor& inputs) const {
-  return within_reach(config.integrator_gain * units::kRadPerLambdaD * inputs.narrow(2, 0, network.action_size),
+  return within_reach(config.integrator_gain * units::kRadPerLambdaD * observed(inputs, 0, network.action_size),
                       network.action_limit);
 }
 

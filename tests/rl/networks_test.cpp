@@ -458,6 +458,45 @@ TEST(InputRows, OlderObservationsFollowTheCommandsNewestFirstWithZerosBeforeTheS
 
 // pseudo_open_loop = k: on a loop whose o_t = d_t - u_{t-k} / (pi/2), the older observations and the averages hold
 // the disturbance d itself, whatever the commands, while o_t stays as measured.
+TEST(InputRows, EachSegmentOfTheEpisodeHasItsOwnBlock) {
+  auto c = small(2, 2);
+  c.command_history = 2;
+  c.command_integral = true;
+  c.observation_history = 2;
+  c.input_memory = {3};
+  NetworkConfig plain = c;
+  c.input_segments = {3, 5};
+  const auto B = plain.input_size();
+  EXPECT_EQ(c.block_input_size(), B);
+  EXPECT_EQ(c.input_size(), 3 * B);
+  EXPECT_NE(c.describe().find(" seg=3,5"), std::string::npos) << c.describe();
+  EXPECT_EQ(NetworkConfig::parse(c.describe()).input_segments, (std::vector<std::int64_t>{3, 5}));
+  // Two episodes: the rows of the segmented state are the plain rows, moved to the block of the frame's segment.
+  InputRows rows(c), reference(plain);
+  std::vector<float> x(static_cast<std::size_t>(c.input_size()), 7.0F), y(static_cast<std::size_t>(B));
+  for (int episode = 0; episode < 2; ++episode) {
+    rows.clear();
+    reference.clear();
+    for (int t = 0; t < 8; ++t) {
+      const std::array<double, 2> o{std::sin(0.4 * t + episode), 0.1 * t}, a{0.01 * t, -0.02 * t};
+      rows.write(o, x.data());
+      reference.write(o, y.data());
+      const int segment = t < 3 ? 0 : (t < 5 ? 1 : 2);
+      for (int s = 0; s < 3; ++s) {
+        for (std::int64_t i = 0; i < B; ++i) {
+          const float want = s == segment ? y[static_cast<std::size_t>(i)] : 0.0F;
+          ASSERT_EQ(x[static_cast<std::size_t>(s * B + i)], want) << episode << " " << t << " " << s << " " << i;
+        }
+      }
+      rows.push(a);
+      reference.push(a);
+    }
+  }
+  auto bad = c;
+  bad.input_segments = {5, 5};
+  EXPECT_THROW(InputRows{bad}, Error);
+}
+
 TEST(InputRows, PseudoOpenLoopValuesAreTheDisturbanceWhateverTheCommands) {
   auto c = small(2, 2);
   c.command_history = 4;

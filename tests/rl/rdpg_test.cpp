@@ -752,6 +752,31 @@ TEST(Rdpg, TheHindsightTargetAddsTheWeightedNextCommand) {
   }
 }
 
+// With input_segments the observation sits in the block of the frame's segment: the targets read from the inputs
+// (hindsight, the integrator's command) are those of the same episode without segments.
+TEST(Rdpg, TargetsReadTheObservationFromTheFramesSegment) {
+  auto c = small();
+  c.hindsight_frames = 2;
+  c.command_integral = true;
+  ToyEnvironment env(toy());
+  Rdpg plain(c, env);
+  c.input_segments = {10, 25};
+  Rdpg segmented(c, env);
+  const Episode e = plain.collect(7, 0.2, true).episode;  // the integrator plus noise: no actor involved
+  plain.replay.add(e);
+  segmented.replay.add(e);
+  const auto a = plain.replay.make_batch({WindowRef{0, 0}}, e.length, 0);
+  const auto b = segmented.replay.make_batch({WindowRef{0, 0}}, e.length, 0);
+  ASSERT_EQ(b.inputs.size(2), 3 * a.inputs.size(2));
+  torch::Tensor mask_a, mask_b;
+  const auto target_a = plain.hindsight_target(a, mask_a);
+  const auto target_b = segmented.hindsight_target(b, mask_b);
+  EXPECT_TRUE(torch::equal(target_a, target_b));
+  EXPECT_TRUE(torch::equal(mask_a, mask_b));
+  EXPECT_TRUE(torch::equal(plain.integrator_command(a.inputs), segmented.integrator_command(b.inputs)));
+  EXPECT_GT(target_a.abs().sum().item<double>(), 0.0);
+}
+
 // hindsight_jitter_frames J: under a delay drawn in k .. k + J per command (the bench's 2-3 frames), the target
 // reconstructs the q-average of the disturbance k .. k + J frames on, less the position in place, without bias:
 // what it leaves of that is uncorrelated with the commands. The plain lag-2 target is not: it counts a_t as shown in
@@ -1187,6 +1212,11 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
     EXPECT_NE(jitter.to_toml().find("hindsight_jitter_frames = 1"), std::string::npos);
     EXPECT_NE(message([&] { set_rdpg_key(jitter, "hindsight_jitter_frames", "-1"); })
                   .find("rdpg.hindsight_jitter_frames"),
+              std::string::npos);
+    set_rdpg_key(jitter, "input_segments", "[6000]");
+    EXPECT_NE(jitter.to_toml().find("input_segments = [6000]"), std::string::npos);
+    EXPECT_NE(message([&] { set_rdpg_key(jitter, "input_segments", "[600, 300]"); })
+                  .find("rdpg.input_segments must be ascending frames >= 1, got [600, 300]"),
               std::string::npos);
     RdpgConfig pol = skip;
     apply_rdpg_overrides(pol, {"command_integral=true", "command_history=3", "pseudo_open_loop=3"});

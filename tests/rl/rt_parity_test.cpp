@@ -158,6 +158,22 @@ TEST(RtExport, RefusesPseudoOpenLoopInputs) {
   }
 }
 
+TEST(RtExport, RefusesEpisodeSegments) {
+  NetworkConfig n;
+  n.observation_size = 2;
+  n.action_size = 2;
+  n.lstm_size = 4;
+  n.hidden_size = 3;
+  n.input_segments = {100};
+  Actor actor(n);
+  try {
+    static_cast<void>(to_runtime_model(actor, ""));
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("rdpg.input_segments = [100]"), std::string::npos) << e.what();
+  }
+}
+
 TEST(RtExport, ModelMatchesTheActorsArchitecture) {
   torch::manual_seed(3);
   NetworkConfig n;

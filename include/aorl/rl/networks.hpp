@@ -98,6 +98,12 @@ struct NetworkConfig {
   /// command_history >= k - 1 and observation_size = action_size. 0 = the observations as measured. Not in the
   /// paper.
   std::int64_t pseudo_open_loop = 0;
+  /// Segments of the episode: with boundaries b_1 < ... < b_n (frames since the episode start) the state is n + 1
+  /// blocks of the inputs above, and in frames b_{s-1} <= t < b_s (b_0 = 0, b_{n+1} = infinity) block s holds them and
+  /// the others are zero. A linear map of the state is then one map per segment: e.g. with [6000] one for the frames
+  /// where the averages of input_memory (up to 1000 frames) are still settling and one for the settled frames, which
+  /// a single map for all frames fits only as a compromise. Empty = one block for every frame. Not in the paper.
+  std::vector<std::int64_t> input_segments;
   /// Whether the actor adds a linear map of its inputs to its output layer's pre-activation (a skip path past the LSTM
   /// and the FC layer, no bias, zero at initialisation): pi = limit * tanh(out(relu(fc(h_t))) + S x_t). With the
   /// command integral and input memory, a linear predictive controller's command is nearly such a map of the inputs,
@@ -118,15 +124,20 @@ struct NetworkConfig {
   }
   /// Inputs per time constant of input_memory: the averages of o (or p) and, unless pseudo_open_loop, of u.
   std::int64_t memory_block_size() const { return observation_size + (pseudo_open_loop > 0 ? 0 : action_size); }
-  /// Inputs of the LSTMs: recent_input_size() + input_memory.size() * memory_block_size().
-  std::int64_t input_size() const {
+  /// Inputs of one block: recent_input_size() + input_memory.size() * memory_block_size().
+  std::int64_t block_input_size() const {
     return recent_input_size() + static_cast<std::int64_t>(input_memory.size()) * memory_block_size();
+  }
+  /// Inputs of the LSTMs: block_input_size() * (1 + input_segments.size()).
+  std::int64_t input_size() const {
+    return block_input_size() * (1 + static_cast<std::int64_t>(input_segments.size()));
   }
 
   /// One line, e.g. "obs=2 act=2 lstm=64 fc=64 gate=hard_sigmoid_keras limit=1", followed by
   /// " obs_scale=.. act_scale=.." when inputs are scaled, " hist=k" when command_history is not 1, " integral=1"
   /// with the command integral, " obs_hist=k" when observation_history is not 1, " memory=10,100" with
-  /// input_memory, " pol=k" with pseudo_open_loop and " skip=1" with the actor's skip path; equal
+  /// input_memory, " pol=k" with pseudo_open_loop, " seg=6000" with input_segments and " skip=1" with the actor's
+  /// skip path; equal
   /// strings mean compatible files. (The
   /// critic head is not part of it: a policy file is an actor, and checkpoints check the head from their
   /// configuration.)
@@ -212,7 +223,8 @@ class InputRows {
   /// Writes x_t (input_size() floats) into `dst`: o_t (observation_size values, as float), the commands pushed since
   /// the last clear(), the observations o_{t-1} .. o_{t-k+1} written since then (zero before), and the averages
   /// updated with this row; o_t then becomes the newest older observation. With pseudo_open_loop the older
-  /// observations and the averages are of p_t (NetworkConfig::pseudo_open_loop) in place of o_t.
+  /// observations and the averages are of p_t (NetworkConfig::pseudo_open_loop) in place of o_t. With input_segments
+  /// that block goes to this row's segment (rows count from clear()), the others zero.
   template <class Observation>
   void write(const Observation& observation, float* dst) {
     for (std::int64_t i = 0; i < observation_size_; ++i) dst[i] = static_cast<float>(observation[i]);
@@ -224,6 +236,7 @@ class InputRows {
       std::copy(seen, seen + observation_size_, older_.begin());
     }
     memory_.apply(dst, seen);
+    if (!segments_.empty()) place_in_segment(dst);
   }
   /// The command a_t [action_size] of the frame just written, the a_{t-1} of the next row.
   template <class Vector>
@@ -235,11 +248,15 @@ class InputRows {
     history_.clear();
     std::fill(older_.begin(), older_.end(), 0.0F);
     memory_.clear();
+    frame_ = 0;
   }
 
  private:
   // p_t of the row x whose o_t and commands are written, into pol_.
   const float* pseudo_open_loop(const float* x);
+  // Moves the block written at the start of x to the block of this frame's segment (NetworkConfig::input_segments)
+  // and zeroes the others.
+  void place_in_segment(float* x);
 
   std::int64_t observation_size_;
   std::int64_t action_size_;
@@ -247,6 +264,9 @@ class InputRows {
   std::int64_t pol_lag_;        // k of NetworkConfig::pseudo_open_loop
   std::vector<float> pol_;      // p_t, empty without pseudo_open_loop
   std::vector<float> older_;    // o_{t-1} .. o_{t-k+1} (or p), newest first
+  std::vector<std::int64_t> segments_;  // NetworkConfig::input_segments
+  std::int64_t block_size_;     // NetworkConfig::block_input_size()
+  std::int64_t frame_ = 0;      // rows written since clear()
   CommandHistory history_;
   InputMemory memory_;
 };

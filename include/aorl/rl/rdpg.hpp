@@ -120,6 +120,10 @@ struct RdpgConfig {
   /// over each, e.g. [10, 100, 1000]. Needs command_integral. Empty (the default) = the paper's state. Not in the
   /// paper.
   std::vector<std::int64_t> input_memory;
+  /// Segments of the episode (NetworkConfig::input_segments), frames since the episode start, ascending, e.g. [6000]:
+  /// one block of the inputs per segment, so that the skip fit sets one map per segment. Empty (the default) = one
+  /// state for every frame. Not in the paper.
+  std::vector<std::int64_t> input_segments;
   /// The actor's linear skip path from its inputs to its output's pre-activation (NetworkConfig::actor_skip). false =
   /// the paper's actor. Not in the paper.
   bool actor_skip = false;
@@ -475,6 +479,10 @@ class Rdpg {
   /// reach, [l, N, action]; `mask` becomes batch.mask without the last k + J - 1 transitions of each window (and the
   /// last one with w > 0), which have no o_{t+k+J} (a_{t+1}) in it. Each window is taken to start an episode.
   torch::Tensor hindsight_target(const SequenceBatch& batch, torch::Tensor& mask) const;
+
+  /// Columns first .. first + count - 1 of the observation o_t in `inputs` [l, N, input size] (the observation of the
+  /// frame's segment with NetworkConfig::input_segments, whose other blocks are zero); [l, N, count].
+  torch::Tensor observed(const torch::Tensor& inputs, std::int64_t first, std::int64_t count) const;
 
   /// The integrator's command a_t = g (pi/2) o_t (config.integrator_gain) for the observations of `inputs`
   /// [l, N, input size], clamped inside the reach of the actor's tanh; [l, N, action size], rad.
