@@ -397,8 +397,9 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
       a.residual_psd = Eigen::VectorXd::Zero(m / 2 + 1);
     }
     // A line is known exactly from the infinite past, but under a jittering lag its values at the lags still differ:
-    // the best position, their q-average, leaves sum_j q_j R(0) - sum_{j,m} q_j q_m R(j - m), R(h) = v cos(omega h).
-    for (const Line& line : jitter > 0 ? model.lines : std::vector<Line>{}) {
+    // the best position, their q-average, leaves sum_j q_j R(0) - sum_{j,m} q_j q_m R(j - m), R(h) = v cos(omega h)
+    // (exactly zero at a fixed lag, q = {1}).
+    for (const Line& line : model.lines) {
       double kept = 0.0;
       for (int j = 0; j <= jitter; ++j) {
         for (int i = 0; i <= jitter; ++i) {

@@ -1037,14 +1037,18 @@ torch::Tensor Rdpg::supervised_target(const SequenceBatch& batch, const torch::T
 torch::Tensor Rdpg::hindsight_target(const SequenceBatch& batch, torch::Tensor& mask) const {
   const auto T = batch.actions.size(0);
   const auto k = config.hindsight_frames;
+  const auto J = config.hindsight_jitter_frames;
   const auto A = network.action_size;
-  if (const auto J = config.hindsight_jitter_frames; J > 0) {
+  // o_{t+k+J} for t + k + J <= T (the inputs hold o_0 .. o_T); later frames have no such observation and leave the fit
+  const auto known = std::clamp<std::int64_t>(T + 1 - (k + J), 0, T);
+  mask = batch.mask.clone();
+  if (known < T) mask.narrow(0, known, T - known).zero_();
+  auto target = torch::zeros_like(batch.actions);
+  if (J > 0) {
     // C_n = P_{n-1} = sum_{i<n} a_i with J zeros before C_0 (no command before the episode): C_n sits at n + J.
     const auto B = batch.actions.size(1);
     const auto integral = torch::cat({torch::zeros({J + 1, B, A}, batch.actions.options()), batch.actions.cumsum(0)});
-    const auto known = std::clamp<std::int64_t>(T + 1 - (k + J), 0, T);
     const std::vector<double> q = analysis::shown_lag_probabilities(static_cast<int>(k), static_cast<int>(J));
-    auto target = torch::zeros_like(batch.actions);
     if (known > 0) {
       auto head = target.narrow(0, 0, known);
       head.sub_(integral.narrow(0, J, known));  // - P_{t-1}
@@ -1056,17 +1060,10 @@ torch::Tensor Rdpg::hindsight_target(const SequenceBatch& batch, torch::Tensor& 
         }
       }
     }
-    mask = batch.mask.clone();
-    if (known < T) mask.narrow(0, known, T - known).zero_();
     return within_reach(target, network.action_limit);
   }
-  // o_{t+k} for t + k <= T (the inputs hold o_0 .. o_T); later frames have no such observation and leave the fit
-  auto later = torch::zeros_like(batch.actions);
-  const auto known = std::clamp<std::int64_t>(T + 1 - k, 0, T);
-  if (known > 0) later.narrow(0, 0, known).copy_(observed(batch.inputs.narrow(0, k, known), 0, A));
-  mask = batch.mask.clone();
-  if (known < T) mask.narrow(0, known, T - known).zero_();
-  auto target = batch.actions + units::kRadPerLambdaD * later;
+  if (known > 0) target.narrow(0, 0, known).copy_(observed(batch.inputs.narrow(0, k, known), 0, A));
+  target = batch.actions + units::kRadPerLambdaD * target;
   if (config.hindsight_next_weight > 0.0 && T > 1) {  // + w a_{t+1}; the last frame has none and leaves the fit
     target.narrow(0, 0, T - 1).add_(batch.actions.narrow(0, 1, T - 1), config.hindsight_next_weight);
     mask.narrow(0, T - 1, 1).zero_();
