@@ -104,8 +104,8 @@ TEST(ShackHartmann, InteractionMatrixSingularValuesFollowHcipy) {
     ShackHartmann sh(hcipy_params(on_axis), aperture, 64);
     const Eigen::MatrixXd m = aorl::optics::interaction_matrix(dm, sh, 0.7e-6, 7e-9) * (50 * 0.7e-6);
     const Eigen::VectorXd sv = Eigen::JacobiSVD<Eigen::MatrixXd>(m).singularValues();
-    const Eigen::VectorXd ref = aorl::test::read_table(
-        highorder_reference(std::string("sh_") + variant + "_interaction_singular_values.csv")).column("singular_value");
+    const std::string file = std::string("sh_") + variant + "_interaction_singular_values.csv";
+    const Eigen::VectorXd ref = aorl::test::read_table(highorder_reference(file)).column("singular_value");
     ASSERT_EQ(sv.size(), ref.size()) << variant;  // full row rank: 90 and 104
     // The spectrum has hcipy's shape; its scale carries the same ~10 % gain difference as the slopes.
     const double gain = sv.dot(ref) / ref.squaredNorm();
