@@ -39,18 +39,31 @@ struct ArrayRef {
   std::size_t length;
 };
 
-// The network's inputs, observation_size + (command_history + command_integral) * action_size +
-// (observation_history - 1) * observation_size + memory * (observation_size + action_size) (no overflow).
+// The network's inputs, (observation_size + (command_history + command_integral) * action_size +
+// (observation_history - 1) * observation_size + memory * (observation_size [+ action_size without pseudo-open-loop
+// inputs])) * (1 + segments) (no overflow).
 std::size_t input_count(std::uint32_t obs, std::uint32_t act, std::uint32_t history, bool integral,
-                        std::uint32_t observations, std::size_t memory) {
-  return std::size_t{obs} + (std::size_t{history} + (integral ? 1 : 0)) * act +
-         (std::size_t{observations} - 1) * obs + memory * (std::size_t{obs} + act);
+                        std::uint32_t observations, std::size_t memory, bool pseudo_open_loop = false,
+                        std::size_t segments = 0) {
+  const std::size_t block = std::size_t{obs} + (std::size_t{history} + (integral ? 1 : 0)) * act +
+                            (std::size_t{observations} - 1) * obs +
+                            memory * (std::size_t{obs} + (pseudo_open_loop ? 0 : act));
+  return block * (1 + segments);
 }
+
+std::size_t input_count(const Model& m) {
+  return input_count(m.observation_size, m.action_size, m.command_history, m.command_integral, m.observation_history,
+                     m.input_memory.size(), m.pseudo_open_loop > 0, m.input_segments.size());
+}
+
+// Bytes of the pseudo-open-loop block (u32 k, u32 0); none for k = 0.
+std::size_t pseudo_open_loop_bytes(std::uint32_t k) { return k == 0 ? 0 : 8; }
 
 // Bytes of the observation history block (u32 k, u32 0); none for k = 1.
 std::size_t observation_history_bytes(std::uint32_t observations) { return observations == 1 ? 0 : 8; }
 
-// Bytes of the input memory block: count and time constants, padded; none without the memory.
+// Bytes of the input memory block: count and time constants, padded; none without the memory. The segment block
+// has the same shape.
 std::size_t memory_bytes(std::size_t memory) { return memory == 0 ? 0 : padded(4 * (1 + memory)); }
 
 // The skip path's array has length 0 in a model without one.
@@ -80,11 +93,24 @@ auto arrays_of(M& m) {
 
 std::string where(std::string_view source) { return std::string(source) + ": "; }
 
-void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc, std::uint32_t history,
-                 bool integral, std::uint32_t observations, const std::vector<std::uint32_t>& memory,
-                 std::string_view source) {
+void check_sizes(const Model& m, std::string_view source) {
+  const std::uint32_t obs = m.observation_size, act = m.action_size, history = m.command_history;
+  const std::uint32_t observations = m.observation_history;
+  const bool integral = m.command_integral;
+  const std::vector<std::uint32_t>& memory = m.input_memory;
+  if (m.architecture != kArchitectureLstmFcTanh && m.architecture != kArchitectureLinear) {
+    throw Error(where(source) + "unknown architecture " + std::to_string(m.architecture) +
+                " (this build knows 1 = lstm_fc_tanh, 2 = linear)");
+  }
+  // A linear model has no LSTM and no FC layer.
+  const bool linear = m.architecture == kArchitectureLinear;
+  if (linear && (m.lstm_size != 0 || m.hidden_size != 0)) {
+    throw Error(where(source) + "a linear model has lstm_size = hidden_size = 0, not " + std::to_string(m.lstm_size) +
+                " and " + std::to_string(m.hidden_size));
+  }
   const std::pair<const char*, std::uint32_t> sizes[] = {{"observation_size", obs},       {"action_size", act},
-                                                         {"lstm_size", lstm},             {"hidden_size", fc},
+                                                         {"lstm_size", linear ? 1 : m.lstm_size},
+                                                         {"hidden_size", linear ? 1 : m.hidden_size},
                                                          {"command_history", history},    {"observation_history",
                                                                                             observations}};
   for (const auto& [name, value] : sizes) {
@@ -104,20 +130,42 @@ void check_sizes(std::uint32_t obs, std::uint32_t act, std::uint32_t lstm, std::
     }
   }
   if (!memory.empty() && !integral) throw Error(where(source) + "an input memory needs the command integral");
-  if (const std::size_t input = input_count(obs, act, history, integral, observations, memory.size());
-      input > kMaxSize) {
+  if (m.input_segments.size() > kMaxSegments) {
+    throw Error(where(source) + std::to_string(m.input_segments.size()) + " segment boundaries (at most " +
+                std::to_string(kMaxSegments) + ")");
+  }
+  for (std::size_t k = 0; k < m.input_segments.size(); ++k) {
+    if (m.input_segments[k] < 1 || (k > 0 && m.input_segments[k] <= m.input_segments[k - 1])) {
+      throw Error(where(source) + "segment boundaries must be ascending frames >= 1 (boundary " + std::to_string(k) +
+                  " = " + std::to_string(m.input_segments[k]) + ")");
+    }
+  }
+  if (m.pseudo_open_loop > 0 && (!integral || history + 1 < m.pseudo_open_loop || obs != act)) {
+    throw Error(where(source) + "pseudo-open-loop inputs of lag " + std::to_string(m.pseudo_open_loop) +
+                " need the command integral, command_history >= " + std::to_string(m.pseudo_open_loop - 1) +
+                " and observation_size = action_size");
+  }
+  if (m.pseudo_open_loop > kMaxTimeConstant) {
+    throw Error(where(source) + "pseudo-open-loop lag " + std::to_string(m.pseudo_open_loop) + " is out of range");
+  }
+  if (const std::size_t input = input_count(m); input > kMaxSize) {
     throw Error(where(source) + "input size " + std::to_string(input) +
                 " (observation_size + (command_history + command_integral) * action_size + older observations + "
                 "input memory) is out of range (1.." + std::to_string(kMaxSize) + ")");
   }
 }
 
-std::size_t file_size(std::size_t input, std::uint32_t act, std::uint32_t lstm, std::uint32_t fc,
-                      std::size_t description, std::size_t memory, bool skip, std::uint32_t observations) {
+// The bytes between the description and the arrays: input memory, observation history, pseudo-open-loop lag,
+// segments.
+std::size_t block_bytes(const Model& m) {
+  return memory_bytes(m.input_memory.size()) + observation_history_bytes(m.observation_history) +
+         pseudo_open_loop_bytes(m.pseudo_open_loop) + memory_bytes(m.input_segments.size());
+}
+
+std::size_t file_size(const Model& m, std::size_t description, bool skip) {
   std::size_t floats = 0;
-  for (const auto& a : array_layout(input, act, lstm, fc, skip)) floats += a.length;
-  return kHeaderBytes + padded(description) + memory_bytes(memory) + observation_history_bytes(observations) +
-         4 * floats + kChecksumBytes;
+  for (const auto& a : array_layout(input_count(m), m.action_size, m.lstm_size, m.hidden_size, skip)) floats += a.length;
+  return kHeaderBytes + padded(description) + block_bytes(m) + 4 * floats + kChecksumBytes;
 }
 
 // Little-endian writer and bounds-checked reader over a byte buffer.
@@ -171,8 +219,8 @@ std::uint32_t crc32(std::span<const std::uint8_t> bytes) {
 }
 
 void Model::validate() const {
-  check_sizes(observation_size, action_size, lstm_size, hidden_size, command_history, command_integral,
-              observation_history, input_memory, "model");
+  check_sizes(*this, "model");
+  if (linear() && skip_weight.empty()) throw Error("model: a linear model needs its skip_weight");
   if (gate != Gate::kHardSigmoidKeras && gate != Gate::kHardSigmoidTorch && gate != Gate::kSigmoid) {
     throw Error("model: unknown gate activation " + std::to_string(static_cast<std::uint32_t>(gate)));
   }
@@ -193,6 +241,7 @@ void Model::validate() const {
 }
 
 std::uint32_t format_version(const Model& model) {
+  if (model.linear() || model.pseudo_open_loop > 0 || !model.input_segments.empty()) return 7;
   if (model.observation_history != 1) return 6;
   if (!model.skip_weight.empty()) return 5;
   if (!model.input_memory.empty()) return 4;
@@ -202,9 +251,7 @@ std::uint32_t format_version(const Model& model) {
 
 std::vector<std::uint8_t> encode(const Model& model) {
   model.validate();
-  const std::size_t total = file_size(model.input_size(), model.action_size, model.lstm_size, model.hidden_size,
-                                      model.description.size(), model.input_memory.size(),
-                                      !model.skip_weight.empty(), model.observation_history);
+  const std::size_t total = file_size(model, model.description.size(), !model.skip_weight.empty());
   const std::uint32_t version = format_version(model);
   std::vector<std::uint8_t> out;
   out.reserve(total);
@@ -213,9 +260,11 @@ std::vector<std::uint8_t> encode(const Model& model) {
   put32(out, (model.command_integral ? kFlagCommandIntegral : 0) |
                  (model.input_memory.empty() ? 0 : kFlagInputMemory) |
                  (model.skip_weight.empty() ? 0 : kFlagSkip) |
-                 (model.observation_history == 1 ? 0 : kFlagObservationHistory));  // flags (versions 3 to 6 only)
+                 (model.observation_history == 1 ? 0 : kFlagObservationHistory) |
+                 (model.pseudo_open_loop == 0 ? 0 : kFlagPseudoOpenLoop) |
+                 (model.input_segments.empty() ? 0 : kFlagSegments));  // flags (versions 3 to 7 only)
   put64(out, total);
-  put32(out, kArchitectureLstmFcTanh);
+  put32(out, model.architecture);
   put32(out, static_cast<std::uint32_t>(model.gate));
   put32(out, model.observation_size);
   put32(out, model.action_size);
@@ -234,6 +283,16 @@ std::vector<std::uint8_t> encode(const Model& model) {
   if (model.observation_history != 1) {
     put32(out, model.observation_history);
     put32(out, 0);
+  }
+  if (model.pseudo_open_loop != 0) {
+    put32(out, model.pseudo_open_loop);
+    put32(out, 0);
+  }
+  if (!model.input_segments.empty()) {
+    const std::size_t at = out.size();
+    put32(out, static_cast<std::uint32_t>(model.input_segments.size()));
+    for (const std::uint32_t b : model.input_segments) put32(out, b);
+    out.resize(at + memory_bytes(model.input_segments.size()), 0);
   }
   for (const std::vector<float>* a : arrays_of(model)) put_bytes(out, a->data(), 4 * a->size());
   put32(out, crc32(out));
@@ -273,16 +332,19 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
   const std::uint32_t history = get32(p + 52);  // reserved (0) in version 1
   const std::uint32_t known_flags = (version >= 3 ? kFlagCommandIntegral : 0) |
                                     (version >= 4 ? kFlagInputMemory : 0) | (version >= 5 ? kFlagSkip : 0) |
-                                    (version >= 6 ? kFlagObservationHistory : 0);
+                                    (version >= 6 ? kFlagObservationHistory : 0) |
+                                    (version >= 7 ? kFlagPseudoOpenLoop | kFlagSegments : 0);
   if ((flags & ~known_flags) != 0 || (version == 1 && history != 0)) {
     throw Error(at + "unknown flags in the header (a newer writer?)");
   }
   m.command_history = version == 1 ? 1 : history;
   m.command_integral = (flags & kFlagCommandIntegral) != 0;
   const bool skip = (flags & kFlagSkip) != 0;
-  if (architecture != kArchitectureLstmFcTanh) {
-    throw Error(at + "unknown architecture " + std::to_string(architecture) + " (this build knows 1 = lstm_fc_tanh)");
+  if (architecture != kArchitectureLstmFcTanh && !(version >= 7 && architecture == kArchitectureLinear)) {
+    throw Error(at + "unknown architecture " + std::to_string(architecture) +
+                " (this build knows 1 = lstm_fc_tanh and, from version 7, 2 = linear)");
   }
+  m.architecture = architecture;
   if (gate > static_cast<std::uint32_t>(Gate::kSigmoid)) {
     throw Error(at + "unknown gate activation " + std::to_string(gate));
   }
@@ -316,13 +378,32 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
                   "flag holds k >= 2)");
     }
   }
-  check_sizes(m.observation_size, m.action_size, m.lstm_size, m.hidden_size, m.command_history, m.command_integral,
-              m.observation_history, m.input_memory, source);
-  const std::size_t expected = file_size(input_count(m.observation_size, m.action_size, m.command_history,
-                                                    m.command_integral, m.observation_history,
-                                                    m.input_memory.size()),
-                                        m.action_size, m.lstm_size, m.hidden_size, description,
-                                        m.input_memory.size(), skip, m.observation_history);
+  // The pseudo-open-loop lag k, then the segment boundaries, after the observation history.
+  const std::size_t pol_at = observations_at + observation_history_bytes(m.observation_history);
+  if ((flags & kFlagPseudoOpenLoop) != 0) {
+    if (bytes.size() < pol_at + 8) {
+      throw Error(at + "truncated: " + std::to_string(bytes.size()) + " bytes, before the pseudo-open-loop lag");
+    }
+    m.pseudo_open_loop = get32(p + pol_at);
+    if (m.pseudo_open_loop < 1) throw Error(at + "corrupt pseudo-open-loop lag 0 (a file with the flag holds k >= 1)");
+  }
+  const std::size_t segments_at = pol_at + pseudo_open_loop_bytes(m.pseudo_open_loop);
+  if ((flags & kFlagSegments) != 0) {
+    if (bytes.size() < segments_at + 4) {
+      throw Error(at + "truncated: " + std::to_string(bytes.size()) + " bytes, before the segments");
+    }
+    const std::uint32_t count = get32(p + segments_at);
+    if (count < 1 || count > kMaxSegments) {
+      throw Error(at + "corrupt segments: " + std::to_string(count) + " boundaries (1.." +
+                  std::to_string(kMaxSegments) + ")");
+    }
+    if (bytes.size() < segments_at + 4 * (1 + std::size_t{count})) {
+      throw Error(at + "truncated: " + std::to_string(bytes.size()) + " bytes, in the segments");
+    }
+    for (std::uint32_t k = 0; k < count; ++k) m.input_segments.push_back(get32(p + segments_at + 4 * (1 + k)));
+  }
+  check_sizes(m, source);
+  const std::size_t expected = file_size(m, description, skip);
   if (total != expected) {
     throw Error(at + "corrupt header: declares " + std::to_string(total) + " bytes, its sizes need " +
                 std::to_string(expected));
@@ -340,7 +421,7 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
 
   std::size_t offset = kHeaderBytes;
   m.description.assign(reinterpret_cast<const char*>(p + offset), description);
-  offset += padded(description) + memory_bytes(m.input_memory.size()) + observation_history_bytes(m.observation_history);
+  offset += padded(description) + block_bytes(m);
   const auto layout = array_layout(m.input_size(), m.action_size, m.lstm_size, m.hidden_size, skip);
   const auto arrays = arrays_of(m);
   for (std::size_t k = 0; k < layout.size(); ++k) {

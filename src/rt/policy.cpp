@@ -80,6 +80,14 @@ Policy::Policy(const Model& model, const Options& options)
       gate_(model.gate),
       options_(options) {
   check_options(options, model);
+  if (model.linear()) {
+    rows_ = std::make_unique<InputRows>(features_of(model));
+    rows_saved_ = std::make_unique<InputRows>(*rows_);
+    row_.assign(model.input_size(), 0.0f);
+  } else if (model.pseudo_open_loop > 0 || !model.input_segments.empty()) {
+    throw Error("runtime: the LSTM policy does not take pseudo-open-loop inputs or episode segments (only a linear "
+                "model does)");
+  }
   const std::size_t I = input_size_, H = lstm_size_, F = hidden_size_, A = action_size_;
   w_stride_ = static_cast<std::uint32_t>(round_up(4 * H));
   fc_stride_ = static_cast<std::uint32_t>(round_up(F));
@@ -167,14 +175,42 @@ void Policy::reset() noexcept {
   std::fill_n(older_obs_, older_observations_size_, 0.0f);
   std::fill_n(memory_m_, input_memory_.size() * (observation_size_ + action_size_), 0.0f);
   std::fill_n(memory_w_, input_memory_.size(), 0.0f);
+  if (rows_) rows_->clear();
   engaged_ = false;
   calm_ = 0;
+}
+
+Status Policy::step_linear(const float* observation, const float* previous_command, float* command) noexcept {
+  const std::uint32_t O = observation_size_, A = action_size_, I = input_size_;
+  bool finite = true;
+  for (std::uint32_t k = 0; k < O; ++k) finite = finite && std::isfinite(observation[k]);
+  for (std::uint32_t j = 0; j < A; ++j) finite = finite && std::isfinite(previous_command[j]);
+  if (!finite) return fallback(observation, command, Status::kNonFiniteInput);
+  // x_t from a_{t-1} and o_t (rt::InputRows pushes the command after a frame; here it comes with the next one), then
+  // x' = (x - offset) * scale.
+  *rows_saved_ = *rows_;  // same sizes: a copy, no allocation
+  rows_->push(previous_command);
+  rows_->write(observation, row_.data());
+  for (std::uint32_t k = 0; k < I; ++k) xh_[k] = (row_[k] - input_offset_[k]) * input_scale_[k];
+  for (std::uint32_t j = 0; j < A; ++j) {
+    const float* w = skip_ + std::size_t{j} * I;
+    float z = out_bias_[j];
+    for (std::uint32_t k = 0; k < I; ++k) z += w[k] * xh_[k];
+    u_[j] = output_scale_[j] * std::tanh(z) + output_offset_[j];
+    if (!std::isfinite(u_[j])) {
+      *rows_ = *rows_saved_;
+      return fallback(observation, command, Status::kNonFiniteOutput);
+    }
+  }
+  counters_.consecutive_fallbacks = 0;
+  return finish(observation, command);
 }
 
 Status Policy::step(const float* observation, const float* previous_command, float* command) noexcept {
   using Eigen::Index;
   const Index O = observation_size_, A = action_size_;
   ++counters_.steps;
+  if (rows_) return step_linear(observation, previous_command, command);
 
   // Inputs x' = (x - offset) * scale into the head of xh_; any non-finite component means fallback, with the LSTM
   // state (the tail of xh_, and c_) untouched.
@@ -247,6 +283,12 @@ Status Policy::step(const float* observation, const float* previous_command, flo
     std::swap(memory_w_, memory_w_next_);
   }
   counters_.consecutive_fallbacks = 0;
+  return finish(observation, command);
+}
+
+Status Policy::finish(const float* observation, float* command) noexcept {
+  using Eigen::Index;
+  const Index O = observation_size_;
   if (options_.supervise_limit > 0.0f) {
     bool in_range = true;
     for (Index k = 0; k < O; ++k) in_range = in_range && std::abs(observation[k]) <= options_.supervise_limit;

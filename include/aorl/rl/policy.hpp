@@ -20,6 +20,7 @@
 #include "aorl/control/controller.hpp"
 #include "aorl/loop/environment.hpp"
 #include "aorl/loop/residual_env.hpp"
+#include "aorl/rl/evaluation.hpp"
 #include "aorl/rl/networks.hpp"
 
 namespace aorl::rl {
@@ -56,19 +57,5 @@ class RlPolicy final : public control::Controller {
   InputRows rows_;
   torch::Tensor input_;  // [1, obs + k act], CPU float
 };
-
-/// Residual RMS of evaluation episodes, lambda/D.
-struct EvaluationRms {
-  double rms = 0.0;          ///< Over the frames t = 1 .. T of all episodes.
-  double rms_settled = 0.0;  ///< Over the frames t > settle_frames only: the steady state, without the start-up.
-};
-
-/// Runs one episode per seed with `controller` on `env` (both reset at each start, a_{-1} = 0, no exploration) and
-/// returns the residual RMS over all frames and over the frames after the first `settle_frames` of each episode.
-EvaluationRms evaluate(loop::Environment& env, control::Controller& controller, const std::vector<std::uint64_t>& seeds,
-                       std::size_t settle_frames);
-
-/// evaluate(...).rms: the residual RMS sqrt(<|r_t|^2>) over the frames t = 1 .. T of all episodes, lambda/D.
-double evaluate_rms(loop::Environment& env, control::Controller& controller, const std::vector<std::uint64_t>& seeds);
 
 }  // namespace aorl::rl

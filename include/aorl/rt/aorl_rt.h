@@ -22,9 +22,10 @@ extern "C" {
 #endif
 
 /** The newest file format version this library reads and writes (2: policies with a command history, 3: with the
- *  command integral, 4: with an input memory, 5: with a skip path, 6: with an observation history; a policy of the
+ *  command integral, 4: with an input memory, 5: with a skip path, 6: with an observation history, 7: linear
+ *  policies, pseudo-open-loop inputs and episode segments; a policy of the
  *  paper's state is still written as version 1). */
-#define AORL_RT_FORMAT_VERSION 6
+#define AORL_RT_FORMAT_VERSION 7
 
 /** An opened policy (opaque). */
 typedef struct aorl_rt_policy aorl_rt_policy;

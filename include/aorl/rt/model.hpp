@@ -3,14 +3,16 @@
 // LibTorch. The byte layout is specified in docs/runtime.md ("File format"); in short, all little-endian:
 //
 //   magic "\x89AORLRT\n" (8 bytes), u32 format version, u32 flags (0; version 3: bit 0 = the command integral;
-//   version 4: bit 1 = input memory; version 5: bit 2 = the skip path; version 6: bit 3 = an observation history),
+//   version 4: bit 1 = input memory; version 5: bit 2 = the skip path; version 6: bit 3 = an observation history;
+//   version 7: bit 4 = pseudo-open-loop inputs, bit 5 = episode segments, and architecture 2 = linear),
 //   u64 total file size,
 //   u32 architecture (1 = LSTM -> FC + ReLU -> linear -> tanh), u32 gate activation, u32 observation_size,
 //   u32 action_size, u32 lstm_size, u32 hidden_size, u32 description length, u32 command history (version 2; 0 in
 //   version 1, which means 1),
 //   the description (UTF-8, zero-padded to a multiple of 8 bytes), with flag bit 1 the input memory (u32 count n,
 //   then n u32 time constants, zero-padded to a multiple of 8 bytes), with flag bit 3 the observation history (u32 k,
-//   u32 0), the float32 arrays in the order of the Model
+//   u32 0), with flag bit 4 the pseudo-open-loop lag (u32 k, u32 0), with flag bit 5 the segment boundaries (u32
+//   count n, then n u32 frames, zero-padded to a multiple of 8 bytes), the float32 arrays in the order of the Model
 //   fields below (skip_weight only with flag bit 2), and a CRC-32 (IEEE 802.3, as zlib's crc32) of every byte before it.
 //
 // Reading a file that is not a runtime policy, is truncated or corrupt, or has a newer format version throws
@@ -30,9 +32,10 @@ namespace aorl::rt {
 /// The newest format version this build reads and writes. A model with command_history = 1 is written as version 1
 /// (the field at byte 52 then 0, bytes as before), so that older readers still read it; version 2 adds the history,
 /// version 3 the command integral (flag kFlagCommandIntegral), version 4 the input memory (flag kFlagInputMemory),
-/// version 5 the skip path (flag kFlagSkip), version 6 an observation history (flag kFlagObservationHistory). Each
-/// model is written in the oldest version that holds it.
-inline constexpr std::uint32_t kFormatVersion = 6;
+/// version 5 the skip path (flag kFlagSkip), version 6 an observation history (flag kFlagObservationHistory),
+/// version 7 the linear architecture, pseudo-open-loop inputs and episode segments. Each model is written in the
+/// oldest version that holds it.
+inline constexpr std::uint32_t kFormatVersion = 7;
 
 /// Header flag (version 3): the inputs end with the sum of the commands since the reset (Model::command_integral).
 inline constexpr std::uint32_t kFlagCommandIntegral = 1;
@@ -45,6 +48,15 @@ inline constexpr std::uint32_t kFlagSkip = 4;
 
 /// Header flag (version 6): the inputs hold the older observations o_{t-1} .. o_{t-k+1} (Model::observation_history).
 inline constexpr std::uint32_t kFlagObservationHistory = 8;
+
+/// Header flag (version 7): the older observations and the averages are pseudo-open-loop (Model::pseudo_open_loop).
+inline constexpr std::uint32_t kFlagPseudoOpenLoop = 16;
+
+/// Header flag (version 7): the inputs are one block per episode segment (Model::input_segments).
+inline constexpr std::uint32_t kFlagSegments = 32;
+
+/// Most segment boundaries of a model (a sanity bound against corrupt files).
+inline constexpr std::uint32_t kMaxSegments = 64;
 
 /// Most time constants of an input memory, and the longest one, frames (sanity bounds against corrupt files).
 inline constexpr std::uint32_t kMaxInputMemory = 64;
@@ -89,6 +101,9 @@ std::string to_string(Gate gate);
 ///   a_j   = output_scale_j * tanh(out_weight_j . y + out_bias_j [+ skip_weight_j . x']) + output_offset_j
 /// Matrices are row-major ([rows, columns] below); units of x and a are the loop's (lambda/D, rad RMS for aorl).
 struct Model {
+  /// kArchitectureLstmFcTanh (the formulas above) or kArchitectureLinear (no LSTM, no FC layer: the skip path and
+  /// out_bias inside the tanh; lstm_size and hidden_size 0).
+  std::uint32_t architecture = kArchitectureLstmFcTanh;
   std::uint32_t observation_size = 0;  ///< Components of o_t.
   std::uint32_t action_size = 0;       ///< Components of a_t (and of the previous command a_{t-1}).
   std::uint32_t lstm_size = 0;         ///< H, LSTM units.
@@ -101,6 +116,11 @@ struct Model {
   /// Time constants (frames, 1..kMaxTimeConstant) of the averages of (o_t, u_{t-1}) that end x (kept by the
   /// policy); needs command_integral. Empty: none.
   std::vector<std::uint32_t> input_memory;
+  /// k > 0: the older observations and the averages hold p_t = o_t + u_{t-k} / (pi/2) (rt::FeatureConfig); needs
+  /// command_integral, command_history >= k - 1 and observation_size = action_size. 0: none.
+  std::uint32_t pseudo_open_loop = 0;
+  /// Ascending segment boundaries, frames since the reset: one block of inputs per segment (rt::FeatureConfig).
+  std::vector<std::uint32_t> input_segments;
   Gate gate = Gate::kHardSigmoidKeras;  ///< Recurrent gate activation.
   std::string description;             ///< Free text: architecture line and provenance (not interpreted).
 
@@ -119,13 +139,18 @@ struct Model {
   /// (aorl::rl::NetworkConfig::actor_skip); empty: none.
   std::vector<float> skip_weight;
 
-  /// observation_size + (command_history + command_integral) * action_size + (observation_history - 1) *
-  /// observation_size + input_memory.size() * (observation_size + action_size).
+  /// (observation_size + (command_history + command_integral) * action_size + (observation_history - 1) *
+  /// observation_size + input_memory.size() * (observation_size [+ action_size unless pseudo_open_loop])) *
+  /// (1 + input_segments.size()).
   std::uint32_t input_size() const {
-    return observation_size + (command_history + (command_integral ? 1u : 0u)) * action_size +
-           (observation_history - 1) * observation_size +
-           static_cast<std::uint32_t>(input_memory.size()) * (observation_size + action_size);
+    const std::uint32_t block = observation_size + (command_history + (command_integral ? 1u : 0u)) * action_size +
+                                (observation_history - 1) * observation_size +
+                                static_cast<std::uint32_t>(input_memory.size()) *
+                                    (observation_size + (pseudo_open_loop > 0 ? 0u : action_size));
+    return block * (1u + static_cast<std::uint32_t>(input_segments.size()));
   }
+  /// Whether the architecture is kArchitectureLinear.
+  bool linear() const { return architecture == kArchitectureLinear; }
 
   /// Largest |a_j| the network can produce: |output_scale_j| + |output_offset_j|, action units.
   float output_bound(std::size_t j) const;
@@ -135,7 +160,8 @@ struct Model {
   void validate() const;
 };
 
-/// The format version `model` is written in: 6 with an observation history, else 5 with a skip path, else 4 with an input memory, else 3 with the command integral, else 1 for
+/// The format version `model` is written in: 7 for a linear model or one with pseudo-open-loop inputs or segments,
+/// else 6 with an observation history, else 5 with a skip path, else 4 with an input memory, else 3 with the command integral, else 1 for
 /// command_history = 1, else 2.
 std::uint32_t format_version(const Model& model);
 

@@ -22,6 +22,7 @@
 
 #include <Eigen/Core>
 
+#include "aorl/rt/features.hpp"
 #include "aorl/rt/model.hpp"
 
 namespace aorl::rt {
@@ -124,6 +125,10 @@ class Policy {
 
  private:
   detail::Network network() const noexcept;
+  // The step of a linear model (Model::linear()): the inputs from rows_, then the map inside the tanh.
+  Status step_linear(const float* observation, const float* previous_command, float* command) noexcept;
+  // The supervisor's rule and the clamp, after the network's command is in u_.
+  Status finish(const float* observation, float* command) noexcept;
   Status fallback(const float* observation, float* command, Status status) noexcept;
   // u_ = integrator_gain * command_per_observation * o (a non-finite o_j gives 0): the kIntegrator fallback and the
   // supervisor's command.
@@ -171,6 +176,10 @@ class Policy {
   float* older_obs_ = nullptr;  // [(k_o - 1) O], o_{t-1} .. o_{t-k_o+1}, unscaled, newest first
   float* memory_m_ = nullptr;  // [n (O + A)], the input memory's m_{t-1} per time constant, unscaled
   float* memory_w_ = nullptr;  // [n], its w_{t-1}
+  // A linear model's inputs are built by the features module (rows_; rows_saved_ undoes a step whose command is not
+  // finite), into row_.
+  std::unique_ptr<InputRows> rows_, rows_saved_;
+  std::vector<float> row_;
   bool engaged_ = false;   // the supervisor has the loop
   std::uint32_t calm_ = 0; // consecutive in-range steps while engaged
   Counters counters_;
