@@ -92,10 +92,98 @@ redraw_every = 500
 scale = 1.0
 )toml";
 
+// The high-order loop (docs/configuration.md, "High-order loop"): sized to train on two cores, as the loop of
+// Landman et al. 2021 and PO4AO. 16 x 16 lenslets of 4 pupil pixels, 17 x 17 actuators on the lenslet corners.
+constexpr const char* kHighOrder = R"toml(name = "highorder"
+description = """High-order loop: D = 8 m, 16x16 Shack-Hartmann, 17x17 DM, r0 = 0.15 m, one 10 m/s layer, 1 kHz, lag 2, \
+  H-band coronagraph"""
+
+[loop]
+rate_hz = 1000.0
+lag_frames = 2
+episode_length = 1000
+
+[reward]
+scale = 0.1
+
+[telescope]
+diameter_m = 8.0
+pupil_samples = 64
+
+[atmosphere]
+r0_m = 0.15
+outer_scale_m = 25.0
+
+[[atmosphere.layer]]
+cn2_weight = 1.0
+velocity_mps = 10.0
+direction_deg = 0.0
+
+[dm]
+actuators_across = 17
+
+[wfs]
+lenslets = 16
+detector_pixels = 8
+pixel_scale_lambda_d = 0.5
+wavelength_m = 0.7e-6
+
+[science]
+wavelength_m = 1.6e-6
+focal_q = 2
+focal_num_airy = 10.0
+coronagraph = true
+every_frames = 1
+)toml";
+
+// The larger loop, PO4AO's bench size: 24 x 24 lenslets and 25 x 25 actuators.
+constexpr const char* kHighOrderLarge = R"toml(name = "highorder-large"
+description = """High-order loop: D = 8 m, 24x24 Shack-Hartmann, 25x25 DM, r0 = 0.15 m, one 10 m/s layer, 1 kHz, \
+  lag 2, H-band coronagraph"""
+
+[loop]
+rate_hz = 1000.0
+lag_frames = 2
+episode_length = 1000
+
+[reward]
+scale = 0.1
+
+[telescope]
+diameter_m = 8.0
+pupil_samples = 96
+
+[atmosphere]
+r0_m = 0.15
+outer_scale_m = 25.0
+
+[[atmosphere.layer]]
+cn2_weight = 1.0
+velocity_mps = 10.0
+direction_deg = 0.0
+
+[dm]
+actuators_across = 25
+
+[wfs]
+lenslets = 24
+detector_pixels = 8
+pixel_scale_lambda_d = 0.5
+wavelength_m = 0.7e-6
+
+[science]
+wavelength_m = 1.6e-6
+focal_q = 2
+focal_num_airy = 14.0
+coronagraph = true
+every_frames = 1
+)toml";
+
 const std::map<std::string, const char*>& presets() {
   static const std::map<std::string, const char*> table = [] {
     std::map<std::string, const char*> t{
-        {"vibrations", kVibrations}, {"powerlaw", kPowerLaw}, {"varying-vibration", kVaryingVibration}};
+        {"vibrations", kVibrations}, {"powerlaw", kPowerLaw}, {"varying-vibration", kVaryingVibration},
+        {"highorder", kHighOrder}, {"highorder-large", kHighOrderLarge}};
     for (const auto& [name, text] : lab::lab_presets()) t.emplace(name, text);  // the lab bench's (src/lab)
     return t;
   }();

@@ -27,6 +27,9 @@ std::string axis_name(int axis) { return axis == 0 ? "x" : "y"; }
 // ---------------------------------------------------------------------------------------------------------------
 // The one list of keys.
 
+// The high-order loop's tables (visit_highorder, complete_highorder).
+#include "highorder_keys.hpp"
+
 template <typename V>
 void visit_vibration(V& v, disturbance::VibrationParams& p) {
   v.axis("axis", p.axis, "Axis of the sinusoid: \"x\" or \"y\".");
@@ -102,6 +105,7 @@ void visit_scenario(V& v, Scenario& s) {
     v.number("noise_rms", s.sensor.noise_rms, 0.0, kInf, "Gaussian noise per observation component, lambda/D.");
   });
   v.table("reward", [&] { v.number("scale", s.reward.scale, 1e-12, kInf, "b in r = -(x^2 + y^2)/b^2, lambda/D."); });
+  visit_highorder(v, s);
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -506,6 +510,7 @@ Scenario parse_scenario(const std::string& toml_text, const std::string& source,
     visit_scenario(reader, scenario);
     reader.finish_root();
     check_consistency(scenario, source);
+    complete_highorder(scenario, source);
   } catch (const Error& e) {
     // A bad value given on the command line: say so, since the file or preset named first is not where it is.
     const std::string message = e.what();

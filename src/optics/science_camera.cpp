@@ -2,22 +2,11 @@
 
 #include <cmath>
 #include <complex>
+#include <numbers>
 
 #include "aorl/core/error.hpp"
 
 namespace aorl::optics {
-namespace {
-
-FraunhoferPropagator make_propagator(const ScienceParams& p, int samples, double diameter_m) {
-  if (!(p.wavelength_m > 0.0)) fail("science: key 'science.wavelength_m' = {} must be positive", p.wavelength_m);
-  const double resolution = p.wavelength_m / diameter_m;  // lambda/D in rad (focal length 1 m)
-  return FraunhoferPropagator(pupil_axis(samples, diameter_m), diameter_m / samples,
-                              focal_axis(p.focal_q, p.focal_num_airy, resolution), resolution / p.focal_q,
-                              p.wavelength_m, 1.0);
-}
-
-}  // namespace
-
 ScienceCamera::ScienceCamera(const ScienceParams& params, const Eigen::VectorXd& aperture, int samples,
                              double diameter_m)
     : params_(params),
@@ -26,11 +15,24 @@ ScienceCamera::ScienceCamera(const ScienceParams& params, const Eigen::VectorXd&
       aperture_sum_(aperture.sum()),
       aperture_sum2_(aperture.squaredNorm()),
       focal_axis_(focal_axis(params.focal_q, params.focal_num_airy)),
-      propagator_(make_propagator(params, samples, diameter_m)),
       field_(samples, samples) {
+  if (!(params.wavelength_m > 0.0)) {
+    fail("science: key 'science.wavelength_m' = {} must be positive", params.wavelength_m);
+  }
   if (aperture.size() != static_cast<Eigen::Index>(samples) * samples) {
     fail("science: the aperture has {} pixels, expected {}", aperture.size(), samples * samples);
   }
+  const Eigen::VectorXd x = pupil_axis(samples, diameter_m);
+  const auto nf = focal_axis_.size();
+  my_.resize(nf, samples);
+  for (Eigen::Index k = 0; k < nf; ++k) {
+    for (int i = 0; i < samples; ++i) {
+      my_(k, i) = std::polar(1.0, -2.0 * std::numbers::pi * focal_axis_[k] * x[i] / diameter_m);
+    }
+  }
+  mx_t_ = my_.transpose();
+  half_.resize(samples, nf);
+  focal_.resize(nf, nf);
   // The unaberrated peak, at the origin for a centro-symmetric pupil: take the image's maximum.
   Eigen::MatrixXd flat;
   peak_ = 1.0;
@@ -75,8 +77,10 @@ void ScienceCamera::image(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, bo
       for (int ix = 0; ix < n; ++ix) field_(iy, ix) -= aperture_[iy * n + ix] * mode;
     }
   }
-  propagator_.power(field_, image);
-  image /= peak_;
+  half_.noalias() = field_ * mx_t_;
+  focal_.noalias() = my_ * half_;
+  image.resize(focal_.rows(), focal_.cols());
+  image = focal_.cwiseAbs2() / peak_;
 }
 
 double ScienceCamera::strehl(const Eigen::Ref<const Eigen::VectorXd>& phase_rad) const {

@@ -110,6 +110,22 @@ ShackHartmann::ShackHartmann(const ShackHartmannParams& params, const Eigen::Vec
   measure(Eigen::VectorXd::Zero(aperture.size()), nullptr, reference_);
 }
 
+void ShackHartmann::centroid(const Eigen::MatrixXd& image, double& x, double& y) const {
+  // Centre of gravity, lambda/d; 0 for an empty (or all-negative, read noise) image.
+  const int q = params_.detector_pixels;
+  double total = 0.0, sx = 0.0, sy = 0.0;
+  for (int i = 0; i < q; ++i) {
+    for (int j = 0; j < q; ++j) {
+      const double value = image(j, i);
+      total += value;
+      sx += value * positions_[i];
+      sy += value * positions_[j];
+    }
+  }
+  x = total > 0.0 ? sx / total : 0.0;
+  y = total > 0.0 ? sy / total : 0.0;
+}
+
 Eigen::Vector2d ShackHartmann::lenslet_centre_px(int i) const {
   const Lenslet& l = valid_[static_cast<std::size_t>(i)];
   const double c = 0.5 * (samples_ - 1);
@@ -117,7 +133,7 @@ Eigen::Vector2d ShackHartmann::lenslet_centre_px(int i) const {
 }
 
 void ShackHartmann::measure(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, Rng* noise,
-                            Eigen::Ref<Eigen::VectorXd> slopes) {
+                            Eigen::Ref<Eigen::VectorXd> slopes, Eigen::VectorXd* noise_free) {
   const int p = pupil_pixels_, q = params_.detector_pixels, n = samples_;
   const int count = valid();
   const bool noisy = noise != nullptr && params_.photons_per_frame > 0.0;
@@ -140,6 +156,7 @@ void ShackHartmann::measure(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, 
     half_.noalias() = w_ * field_;
     focal_.noalias() = half_ * w_.transpose();
     image_ = focal_.cwiseAbs2();
+    if (noise_free) centroid(image_, (*noise_free)[v], (*noise_free)[count + v]);
     if (noisy) {
       for (int j = 0; j < q; ++j) {
         for (int i = 0; i < q; ++i) {
@@ -148,22 +165,8 @@ void ShackHartmann::measure(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, 
         }
       }
     }
-    // Centre of gravity, lambda/d.
-    double total = 0.0, sx = 0.0, sy = 0.0;
-    for (int i = 0; i < q; ++i) {
-      for (int j = 0; j < q; ++j) {
-        const double value = image_(j, i);
-        total += value;
-        sx += value * positions_[i];
-        sy += value * positions_[j];
-      }
-    }
-    if (total > 0.0) {
-      sx /= total;
-      sy /= total;
-    } else {
-      sx = sy = 0.0;
-    }
+    double sx = 0.0, sy = 0.0;
+    centroid(image_, sx, sy);
     slopes[v] = sx;
     slopes[count + v] = sy;
   }

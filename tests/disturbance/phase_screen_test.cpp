@@ -9,7 +9,7 @@
 
 #include "aorl/core/error.hpp"
 #include "aorl/disturbance/phase_screen.hpp"
-#include "support/csv.hpp"
+#include "../support/csv.hpp"
 
 namespace {
 

@@ -7,7 +7,7 @@
 
 #include "aorl/core/error.hpp"
 #include "aorl/optics/deformable_mirror.hpp"
-#include "support/csv.hpp"
+#include "../support/csv.hpp"
 
 namespace {
 

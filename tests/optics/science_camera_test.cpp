@@ -10,7 +10,7 @@
 #include "aorl/core/error.hpp"
 #include "aorl/optics/aperture.hpp"
 #include "aorl/optics/science_camera.hpp"
-#include "support/csv.hpp"
+#include "../support/csv.hpp"
 
 namespace {
 

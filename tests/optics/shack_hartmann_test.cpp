@@ -13,7 +13,7 @@
 #include "aorl/optics/aperture.hpp"
 #include "aorl/optics/deformable_mirror.hpp"
 #include "aorl/optics/shack_hartmann.hpp"
-#include "support/csv.hpp"
+#include "../support/csv.hpp"
 
 namespace {
 

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "aorl/config/highorder.hpp"
 #include "aorl/disturbance/sources.hpp"
 #include "aorl/optics/tiptilt_imager.hpp"
 
@@ -54,6 +55,12 @@ struct Scenario {
   DisturbanceParams disturbance;
   SensorParams sensor;
   RewardParams reward;
+  /// The high-order loop (config/highorder.hpp): present together, when the scenario has a [telescope] table.
+  std::optional<optics::TelescopeParams> telescope;
+  std::optional<AtmosphereParams> atmosphere;
+  std::optional<DmParams> dm;
+  std::optional<WfsParams> wfs;
+  std::optional<ScienceCameraParams> science;
   /// Tables that belong to other modules (e.g. [rdpg]); validated by the module that reads them.
   std::string extra_toml;
 };

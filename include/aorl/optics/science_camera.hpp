@@ -1,6 +1,7 @@
 #pragma once
 // The science camera: the focal-plane image of the corrected pupil field at a science wavelength (hcipy's
-// FraunhoferPropagator with its matrix Fourier transform and make_focal_grid), with or without a perfect coronagraph
+// FraunhoferPropagator with its matrix Fourier transform and make_focal_grid; the transform is optics::mft's, with
+// its constants left out and its work matrices kept, so that an image does not allocate), with or without a perfect coronagraph
 // (hcipy's PerfectCoronagraph of order 2: E -> E - A sum(A E) / sum(A^2), which removes the aperture's own mode),
 // the Strehl ratio and the raw contrast curve: the azimuthal mean of the image over annuli [k - 0.5, k + 0.5) lambda/D,
 // normalised to the peak of the unaberrated non-coronagraphic image.
@@ -52,9 +53,11 @@ class ScienceCamera {
   Eigen::VectorXd aperture_;
   double aperture_sum_, aperture_sum2_;
   Eigen::VectorXd focal_axis_;
-  FraunhoferPropagator propagator_;
+  // The matrix Fourier transform F = M_y E M_x^T with M(k, i) = exp(-2 pi i u_k x_i / D) (u in lambda/D); its
+  // constant factors cancel in the normalisation to the unaberrated peak.
+  Eigen::MatrixXcd my_, mx_t_;
   double peak_ = 1.0;
-  Eigen::MatrixXcd field_;
+  Eigen::MatrixXcd field_, half_, focal_;
   Eigen::MatrixXi bin_;  // annulus of each focal pixel, -1 outside
   Eigen::VectorXd separations_, annulus_count_;
 };

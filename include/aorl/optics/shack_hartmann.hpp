@@ -51,10 +51,14 @@ class ShackHartmann {
   const Eigen::VectorXd& reference() const { return reference_; }
 
   /// Slopes (lambda/d) of the field aperture x exp(i phase) (phase in rad at the sensing wavelength). With `noise`
-  /// non-null and photons_per_frame > 0 the images get photon and read noise from that stream. Does not allocate.
-  void measure(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, Rng* noise, Eigen::Ref<Eigen::VectorXd> slopes);
+  /// non-null and photons_per_frame > 0 the images get photon and read noise from that stream; `noise_free`, if
+  /// given (sized slopes_size()), receives the slopes of the same images before the noise. Does not allocate.
+  void measure(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, Rng* noise, Eigen::Ref<Eigen::VectorXd> slopes,
+               Eigen::VectorXd* noise_free = nullptr);
 
  private:
+  void centroid(const Eigen::MatrixXd& image, double& x, double& y) const;
+
   struct Lenslet {
     int x0, y0;     // first pupil pixel of the window (may be outside the grid)
     double flux;    // sum of aperture^2 inside the grid
