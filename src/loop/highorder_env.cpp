@@ -51,6 +51,7 @@ HighOrderEnvironment::HighOrderEnvironment(const config::Scenario& scenario)
   aperture_sum_ = aperture_.sum();
   const auto nf = camera_.focal_axis_lambda_d().size();
   image_.resize(nf, nf);
+  coronagraph_image_.resize(nf, nf);
   long_psf_ = Eigen::MatrixXd::Zero(nf, nf);
   long_coronagraph_ = Eigen::MatrixXd::Zero(nf, nf);
   step_.observation.resize(ns);
@@ -135,15 +136,12 @@ void HighOrderEnvironment::sense() {
   // Science camera: Strehl and the long exposures every science.every_frames frames.
   if (frame_ % static_cast<std::size_t>(scenario_.science->every_frames) == 0) {
     phase_ = opd_ * (2.0 * std::numbers::pi / scenario_.science->camera.wavelength_m);
-    strehl_ = camera_.strehl(phase_);
+    const bool coronagraph = scenario_.science->coronagraph;
+    strehl_ = camera_.observe(phase_, image_, coronagraph ? &coronagraph_image_ : nullptr);
     ++science_frames_;
     const double weight = 1.0 / static_cast<double>(science_frames_);  // running means
-    camera_.image(phase_, false, image_);
     long_psf_ += weight * (image_ - long_psf_);
-    if (scenario_.science->coronagraph) {
-      camera_.image(phase_, true, image_);
-      long_coronagraph_ += weight * (image_ - long_coronagraph_);
-    }
+    if (coronagraph) long_coronagraph_ += weight * (coronagraph_image_ - long_coronagraph_);
   }
 }
 

@@ -7,26 +7,6 @@
 #include "aorl/core/error.hpp"
 
 namespace aorl::optics {
-namespace {
-
-// A Poisson deviate with mean `mean`, identical on every standard library: Knuth's product of uniforms below 30,
-// the rounded normal approximation above.
-double poisson(Rng& rng, double mean) {
-  if (mean <= 0.0) return 0.0;
-  if (mean < 30.0) {
-    const double limit = std::exp(-mean);
-    double product = uniform(rng, 0.0, 1.0);
-    int k = 0;
-    while (product > limit) {
-      ++k;
-      product *= uniform(rng, 0.0, 1.0);
-    }
-    return k;
-  }
-  return std::max(0.0, std::round(mean + std::sqrt(mean) * standard_normal(rng)));
-}
-
-}  // namespace
 
 ShackHartmann::ShackHartmann(const ShackHartmannParams& params, const Eigen::VectorXd& aperture, int samples)
     : params_(params), samples_(samples), aperture_(aperture) {
@@ -88,6 +68,15 @@ ShackHartmann::ShackHartmann(const ShackHartmannParams& params, const Eigen::Vec
   half_.resize(q, p);
   focal_.resize(q, q);
   image_.resize(q, q);
+  w_real_.resize(static_cast<std::size_t>(q) * p);
+  w_imag_.resize(static_cast<std::size_t>(q) * p);
+  for (int k = 0; k < q; ++k) {
+    for (int i = 0; i < p; ++i) {
+      w_real_[static_cast<std::size_t>(k) * p + i] = w_(k, i).real();
+      w_imag_[static_cast<std::size_t>(k) * p + i] = w_(k, i).imag();
+    }
+  }
+  work_.resize(2 * static_cast<std::size_t>(p) * p + 2 * static_cast<std::size_t>(q) * p);
 
   // The photon scale makes the flat wavefront's images over the whole pupil hold photons_per_frame: the valid
   // lenslets' flat images are measured once and scaled by the flux of all lenslets over that of the valid ones.
@@ -137,6 +126,13 @@ void ShackHartmann::measure(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, 
   const int p = pupil_pixels_, q = params_.detector_pixels, n = samples_;
   const int count = valid();
   const bool noisy = noise != nullptr && params_.photons_per_frame > 0.0;
+  has_spare_ = false;  // each frame's noise depends only on the stream's position
+  const double* wr = w_real_.data();  // q x p, row-major
+  const double* wi = w_imag_.data();
+  double* er = work_.data();          // p x p field
+  double* ei = er + p * p;
+  double* hr = ei + p * p;            // q x p: the transform along y
+  double* hi = hr + q * p;
   for (int v = 0; v < count; ++v) {
     const Lenslet& l = valid_[static_cast<std::size_t>(v)];
     // The lenslet's pupil field, zero outside the grid.
@@ -144,25 +140,43 @@ void ShackHartmann::measure(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, 
       const int gy = l.y0 + y;
       for (int x = 0; x < p; ++x) {
         const int gx = l.x0 + x;
-        if (gy < 0 || gy >= n || gx < 0 || gx >= n) {
-          field_(y, x) = 0.0;
-        } else {
-          const int idx = gy * n + gx;
-          field_(y, x) = aperture_[idx] * std::complex<double>(std::cos(phase_rad[idx]), std::sin(phase_rad[idx]));
+        double a = 0.0, phi = 0.0;
+        if (gy >= 0 && gy < n && gx >= 0 && gx < n) {
+          a = aperture_[gy * n + gx];
+          phi = phase_rad[gy * n + gx];
         }
+        er[y * p + x] = a == 0.0 ? 0.0 : a * std::cos(phi);
+        ei[y * p + x] = a == 0.0 ? 0.0 : a * std::sin(phi);
       }
     }
-    // Its spot: F = W E W^T, image |F|^2 (rows y, columns x).
-    half_.noalias() = w_ * field_;
-    focal_.noalias() = half_ * w_.transpose();
-    image_ = focal_.cwiseAbs2();
+    // Its spot: F = W E W^T (rows y, columns x), by two small complex products.
+    for (int k = 0; k < q; ++k) {
+      for (int x = 0; x < p; ++x) {
+        double sr = 0.0, si = 0.0;
+        for (int y = 0; y < p; ++y) {
+          const double ar = wr[k * p + y], ai = wi[k * p + y], br = er[y * p + x], bi = ei[y * p + x];
+          sr += ar * br - ai * bi;
+          si += ar * bi + ai * br;
+        }
+        hr[k * p + x] = sr;
+        hi[k * p + x] = si;
+      }
+    }
+    for (int k = 0; k < q; ++k) {
+      for (int j = 0; j < q; ++j) {
+        double sr = 0.0, si = 0.0;
+        for (int x = 0; x < p; ++x) {
+          const double ar = hr[k * p + x], ai = hi[k * p + x], br = wr[j * p + x], bi = wi[j * p + x];
+          sr += ar * br - ai * bi;
+          si += ar * bi + ai * br;
+        }
+        image_(k, j) = sr * sr + si * si;  // detector row k (y), column j (x)
+      }
+    }
     if (noise_free) centroid(image_, (*noise_free)[v], (*noise_free)[count + v]);
     if (noisy) {
       for (int j = 0; j < q; ++j) {
-        for (int i = 0; i < q; ++i) {
-          image_(j, i) = poisson(*noise, image_(j, i) * photons_per_unit_) +
-                         params_.read_noise_e * standard_normal(*noise);
-        }
+        for (int i = 0; i < q; ++i) image_(j, i) = detect(*noise, image_(j, i) * photons_per_unit_);
       }
     }
     double sx = 0.0, sy = 0.0;
@@ -170,6 +184,38 @@ void ShackHartmann::measure(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, 
     slopes[v] = sx;
     slopes[count + v] = sy;
   }
+}
+
+double ShackHartmann::normal(Rng& rng) {
+  // Box-Muller, both of the pair used: the second is kept for the next call within the same frame.
+  if (has_spare_) {
+    has_spare_ = false;
+    return spare_;
+  }
+  double u1 = uniform(rng, 0.0, 1.0);
+  while (u1 <= 0.0) u1 = uniform(rng, 0.0, 1.0);
+  const double radius = std::sqrt(-2.0 * std::log(u1));
+  const double angle = 2.0 * std::numbers::pi * uniform(rng, 0.0, 1.0);
+  spare_ = radius * std::sin(angle);
+  has_spare_ = true;
+  return radius * std::cos(angle);
+}
+
+double ShackHartmann::detect(Rng& rng, double mean) {
+  // Photons: Poisson (Knuth's product of uniforms) below 10, else the normal approximation, which then also takes
+  // the read noise as one deviate of variance mean + r^2.
+  const double read = params_.read_noise_e;
+  if (mean >= 10.0) return mean + std::sqrt(mean + read * read) * normal(rng);
+  double photons = 0.0;
+  if (mean > 0.0) {
+    const double limit = std::exp(-mean);
+    double product = uniform(rng, 0.0, 1.0);
+    while (product > limit) {
+      photons += 1.0;
+      product *= uniform(rng, 0.0, 1.0);
+    }
+  }
+  return read > 0.0 ? photons + read * normal(rng) : photons;
 }
 
 Eigen::MatrixXd interaction_matrix(DeformableMirror& dm, ShackHartmann& sensor, double wavelength_m,

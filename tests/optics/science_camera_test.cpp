@@ -56,8 +56,17 @@ TEST(ScienceCamera, StrehlMatchesHcipyAndMarechal) {
     EXPECT_NEAR(image.maxCoeff(), peak[row], 1e-9) << name << " sigma " << sigma[row];
     EXPECT_NEAR(s.camera.strehl(phase), onaxis[row], 1e-9) << name << " sigma " << sigma[row];
     // Marechal: exp(-sigma^2) within 0.1 % at 0.1 rad and 1 % at 0.3 rad.
-    if (sigma[row] < 0.2) EXPECT_NEAR(s.camera.strehl(phase) / marechal[row], 1.0, 1e-3) << name;
-    if (sigma[row] > 0.2 && sigma[row] < 0.4) EXPECT_NEAR(s.camera.strehl(phase) / marechal[row], 1.0, 1e-2) << name;
+    const double ratio = s.camera.strehl(phase) / marechal[row];
+    if (sigma[row] < 0.2) {
+      EXPECT_NEAR(ratio, 1.0, 1e-3) << name;
+    } else if (sigma[row] < 0.4) {
+      EXPECT_NEAR(ratio, 1.0, 1e-2) << name;
+    }
+    // observe() gives both images and the Strehl in one transform.
+    Eigen::MatrixXd psf, coronagraph, direct;
+    EXPECT_NEAR(s.camera.observe(phase, psf, &coronagraph), onaxis[row], 1e-9);
+    s.camera.image(phase, false, direct);
+    EXPECT_LT((psf - direct).cwiseAbs().maxCoeff(), 1e-12);
   }
 }
 

@@ -83,7 +83,7 @@ class HighOrderEnvironment final : public Environment {
   Eigen::MatrixXd queue_;         // actuators x tau: a_k in column k mod tau
   Eigen::VectorXd position_um_;   // DM_t
   Eigen::VectorXd atmosphere_rad_, surface_m_, opd_, phase_, noise_free_, commands_m_;
-  Eigen::MatrixXd image_, long_psf_, long_coronagraph_;
+  Eigen::MatrixXd image_, coronagraph_image_, long_psf_, long_coronagraph_;
   double aperture_sum_ = 0.0;
   double residual_rms_nm_ = 0.0, strehl_ = 1.0;
   bool clipped_ = false;

@@ -6,6 +6,10 @@
 // the Strehl ratio and the raw contrast curve: the azimuthal mean of the image over annuli [k - 0.5, k + 0.5) lambda/D,
 // normalised to the peak of the unaberrated non-coronagraphic image.
 //
+// The transform is optics::mft's in real arithmetic, folded on the pupil grid's symmetry x_{N-1-i} = -x_i (half the
+// products) and without its constant factors, which cancel in the normalisation; the coronagraphic field is the
+// direct one less c x the aperture's own transform, so one transform gives both images. Images do not allocate.
+//
 // Not modelled: polychromatic light, detector noise, a real (Lyot, vortex) coronagraph's transmission.
 
 #include <Eigen/Core>
@@ -35,6 +39,11 @@ class ScienceCamera {
   /// divided by the peak of the unaberrated non-coronagraphic image. Does not allocate once `image` has its shape.
   void image(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, bool coronagraph, Eigen::MatrixXd& image);
 
+  /// One science frame: the direct image into `psf` and, if `coronagraph` is non-null, the coronagraphic one, both
+  /// divided by the unaberrated peak; returns the Strehl ratio. Does not allocate once the images have their shape.
+  double observe(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, Eigen::MatrixXd& psf,
+                 Eigen::MatrixXd* coronagraph);
+
   /// Strehl ratio |sum A exp(i phase)|^2 / (sum A)^2 (hcipy's get_strehl_from_pupil; equal to the image's value at
   /// the origin over the unaberrated peak).
   double strehl(const Eigen::Ref<const Eigen::VectorXd>& phase_rad) const;
@@ -53,11 +62,19 @@ class ScienceCamera {
   Eigen::VectorXd aperture_;
   double aperture_sum_, aperture_sum2_;
   Eigen::VectorXd focal_axis_;
-  // The matrix Fourier transform F = M_y E M_x^T with M(k, i) = exp(-2 pi i u_k x_i / D) (u in lambda/D); its
-  // constant factors cancel in the normalisation to the unaberrated peak.
-  Eigen::MatrixXcd my_, mx_t_;
+  // F = M E M^T with M(k, i) = exp(-2 pi i u_k x_i / D) (u in lambda/D), folded: for i < h = ceil(N/2) and
+  // j = N-1-i, sum_i M(k, i) E_i = C (E_i + E_j) - i S (E_i - E_j), C = cos, S = sin (the middle pixel of an odd N
+  // once, unpaired).
+  void transform();  // field_real_/imag_ -> focal_real_/imag_
+  int half_;
+  Eigen::MatrixXd cos_, sin_, cos_t_, sin_t_;    // nf x h and h x nf
+  Eigen::MatrixXd field_real_, field_imag_;      // N x N (rows y)
+  Eigen::MatrixXd pr_, pi_, qr_, qi_;            // N x h folds along x, then h x nf folds along y
+  Eigen::MatrixXd hr_, hi_, p2r_, p2i_, q2r_, q2i_;
+  Eigen::MatrixXd focal_real_, focal_imag_;      // nf x nf
+  Eigen::MatrixXd aperture_real_, aperture_imag_;  // the aperture's own transform
   double peak_ = 1.0;
-  Eigen::MatrixXcd field_, half_, focal_;
+  Eigen::MatrixXd coronagraph_work_;  // image(): the direct image beside a coronagraphic one
   Eigen::MatrixXi bin_;  // annulus of each focal pixel, -1 outside
   Eigen::VectorXd separations_, annulus_count_;
 };

@@ -1,10 +1,10 @@
 #pragma once
 // A Shack-Hartmann wavefront sensor: n x n lenslets across the pupil, each imaging its part of the pupil field onto
 // its own detector window (Fraunhofer, by a matrix Fourier transform per lenslet), the centre of gravity per valid
-// lenslet, photon (Poisson) and read (Gaussian) noise from a flux. Slopes are spot positions in lambda/d at the
-// sensing wavelength (d the lenslet pitch); 1 lambda/d is F lambda at the lenslet focal plane (hcipy reports metres
-// there: multiply by F lambda, 35 um for hcipy's tutorial F = 50 at 0.7 um). They are not reference-subtracted;
-// reference() gives the flat-wavefront slopes.
+// lenslet, photon (Poisson; normal above 10 photons) and read (Gaussian) noise from a flux. Slopes are spot positions
+// in lambda/d at the sensing wavelength (d the lenslet pitch); 1 lambda/d is F lambda at the lenslet focal plane
+// (hcipy reports metres there: multiply by F lambda, 35 um for hcipy's tutorial F = 50 at 0.7 um). They are not
+// reference-subtracted; reference() gives the flat-wavefront slopes.
 //
 // Each lenslet window holds only its own light: unlike hcipy's full-plane Fresnel propagation no light spills into
 // a neighbour's window, and the spot's wings beyond the window are lost. Not modelled: detector pixel response,
@@ -58,6 +58,8 @@ class ShackHartmann {
 
  private:
   void centroid(const Eigen::MatrixXd& image, double& x, double& y) const;
+  double detect(Rng& rng, double mean);  // a pixel's photon and read noise, electrons
+  double normal(Rng& rng);               // standard normal deviates, two per Box-Muller draw
 
   struct Lenslet {
     int x0, y0;     // first pupil pixel of the window (may be outside the grid)
@@ -74,6 +76,9 @@ class ShackHartmann {
   Eigen::VectorXd reference_;
   Eigen::MatrixXcd field_, half_, focal_;  // work
   Eigen::MatrixXd image_;
+  std::vector<double> w_real_, w_imag_, work_;  // W split in real and imaginary parts (q x p), and scratch
+  double spare_ = 0.0;
+  bool has_spare_ = false;
 };
 
 /// The interaction matrix by push-pull pokes of +-amplitude_m (m of surface) on each actuator, noise-free: column k
