@@ -114,7 +114,9 @@ inline void complete_highorder(Scenario& s, const std::string& source) {
            source, i, layer.velocity_mps, per_frame, pixel_m * s.loop.rate_hz, s.loop.rate_hz, pixel_m);
     }
   }
-  if (!(total > 0.0)) fail("{}: the atmosphere.layer cn2_weight values sum to {}, not a positive number", source, total);
+  if (!(total > 0.0)) {
+    fail("{}: the atmosphere.layer cn2_weight values sum to {}, not a positive number", source, total);
+  }
   if (s.loop.lag_jitter_frames > 0) {
     fail("{}: key 'loop.lag_jitter_frames' = {}: the high-order loop has a fixed lag only", source,
          s.loop.lag_jitter_frames);

@@ -1,7 +1,6 @@
 #pragma once
 // The science camera: the focal-plane image of the corrected pupil field at a science wavelength (hcipy's
-// FraunhoferPropagator with its matrix Fourier transform and make_focal_grid; the transform is optics::mft's, with
-// its constants left out and its work matrices kept, so that an image does not allocate), with or without a perfect coronagraph
+// FraunhoferPropagator with its matrix Fourier transform and make_focal_grid), with or without a perfect coronagraph
 // (hcipy's PerfectCoronagraph of order 2: E -> E - A sum(A E) / sum(A^2), which removes the aperture's own mode),
 // the Strehl ratio and the raw contrast curve: the azimuthal mean of the image over annuli [k - 0.5, k + 0.5) lambda/D,
 // normalised to the peak of the unaberrated non-coronagraphic image.
