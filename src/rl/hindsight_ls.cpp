@@ -201,8 +201,8 @@ std::string describe_hindsight_ls_keys() {
   const HindsightLsConfig defaults;
   std::string s;
   for (const auto& f : fields()) {
-    s += fmt::format("hindsight_ls.{} = {}  # [{}{}{}, {}] {}\n", f.key.name, value_text(defaults, f), f.key.unit,
-                     *f.key.unit ? " " : "", f.key.min, f.key.max, f.key.doc);
+    s += fmt::format("hindsight_ls.{} = {}  # {} ({}{}[{}, {}])\n", f.key.name, value_text(defaults, f), f.key.doc,
+                     f.key.unit, *f.key.unit ? ", " : "", f.key.min, f.key.max);
   }
   return s;
 }

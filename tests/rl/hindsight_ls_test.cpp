@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <sstream>
 
 #include "aorl/config/scenario.hpp"
 #include "aorl/control/integrator.hpp"
@@ -47,7 +49,13 @@ TEST(HindsightLsConfig, KeysHaveRangesAndErrorsNameKeyAndValue) {
   EXPECT_NE(message_of([&] { set_hindsight_ls_key(c, "input_segments", "[300, 100]"); }).find("ascending"),
             std::string::npos);
   // Every key is documented, and to_toml() reads back to the same configuration.
-  EXPECT_NE(describe_hindsight_ls_keys().find("hindsight_ls.ridge = 1e-09  # [0, 1]"), std::string::npos);
+  EXPECT_NE(describe_hindsight_ls_keys().find("hindsight_ls.ridge = 1e-09  # Ridge"), std::string::npos);
+  // The guide lists every key as the table describes it.
+  std::ifstream guide(std::string(AORL_SOURCE_DIR) + "/docs/hindsight-ls.md");
+  std::stringstream text;
+  text << guide.rdbuf();
+  EXPECT_NE(text.str().find(describe_hindsight_ls_keys()), std::string::npos)
+      << "docs/hindsight-ls.md's key list differs from describe_hindsight_ls_keys():\n" << describe_hindsight_ls_keys();
   HindsightLsConfig d;
   d.episodes = 3;
   d.input_memory = {5, 50};

@@ -87,7 +87,7 @@ void set_hindsight_ls_key(HindsightLsConfig& config, const std::string& key, con
 std::vector<std::string> apply_hindsight_ls_table(HindsightLsConfig& config, const std::string& toml_text,
                                                   const std::string& source, const std::vector<std::string>& overrides);
 
-/// "key = default  # [unit, range] doc" per key, for `aorl train --help-keys` and docs/rl.md.
+/// "hindsight_ls.key = default  # doc (unit, [min, max])" per key: the key list of docs/hindsight-ls.md.
 std::string describe_hindsight_ls_keys();
 
 /// What the learner knows of the loop before it starts: its lag and the integrator's baseline.
