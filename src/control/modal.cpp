@@ -34,8 +34,13 @@ void ModalBasis::project(const Eigen::Ref<const Eigen::VectorXd>& a, Eigen::Ref<
   c.noalias() = v_.transpose() * a;
 }
 
-ModalIntegrator::ModalIntegrator(ModalBasis basis, const Eigen::VectorXd& gains)
-    : basis_(std::move(basis)), uniform_(gains.size() == 1), c_(basis_.modes()) {
+ModalIntegrator::ModalIntegrator(ModalBasis basis, const Eigen::VectorXd& gains, double leak)
+    : basis_(std::move(basis)),
+      uniform_(gains.size() == 1),
+      leak_(leak),
+      c_(basis_.modes()),
+      integrated_(Eigen::VectorXd::Zero(basis_.actuators())) {
+  if (!(leak >= 0.0 && leak < 1.0)) fail("modal integrator: leak {} must be in [0, 1)", leak);
   if (gains.size() == 1) {
     gains_ = Eigen::VectorXd::Constant(basis_.modes(), gains[0]);
   } else if (gains.size() == basis_.modes()) {
@@ -45,11 +50,13 @@ ModalIntegrator::ModalIntegrator(ModalBasis basis, const Eigen::VectorXd& gains)
   }
 }
 
-void ModalIntegrator::act(const Eigen::Ref<const Eigen::VectorXd>& observation, const Eigen::Ref<const Eigen::VectorXd>&,
-                          Eigen::Ref<Eigen::VectorXd> action) {
+void ModalIntegrator::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
+                          const Eigen::Ref<const Eigen::VectorXd>& previous, Eigen::Ref<Eigen::VectorXd> action) {
+  integrated_ += previous;
   basis_.coefficients(observation, c_);
   c_.array() *= gains_.array();
   basis_.commands(c_, action);
+  if (leak_ > 0.0) action -= leak_ * integrated_;
 }
 
 Eigen::MatrixXd record_pseudo_open_loop(loop::Environment& env, Controller& controller, const ModalBasis& basis,

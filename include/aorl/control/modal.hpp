@@ -47,14 +47,16 @@ class ModalBasis {
   Eigen::MatrixXd v_;              // actuators x modes
 };
 
-/// The modal integrator a_t = V (g o (R o_t)), g one gain per mode.
+/// The modal integrator a_t = V (g o (R o_t)) - leak u_{t-1}, g one gain per mode, u_{t-1} the sum of the previous
+/// commands (the integrator's estimate of the mirror). A small leak bleeds off what the sensor does not see (the
+/// actuators outside the valid lenslets, which otherwise drift).
 class ModalIntegrator final : public Controller {
  public:
-  /// `gains`: one per mode of `basis`, or a single gain for all. Throws aorl::Error otherwise.
-  ModalIntegrator(ModalBasis basis, const Eigen::VectorXd& gains);
+  /// `gains`: one per mode of `basis`, or a single gain for all; `leak` in [0, 1). Throws aorl::Error otherwise.
+  ModalIntegrator(ModalBasis basis, const Eigen::VectorXd& gains, double leak = 0.0);
 
   std::string name() const override { return uniform_ ? "integrator" : "modal-integrator"; }
-  void reset() override {}
+  void reset() override { integrated_.setZero(); }
   void act(const Eigen::Ref<const Eigen::VectorXd>& observation, const Eigen::Ref<const Eigen::VectorXd>& previous,
            Eigen::Ref<Eigen::VectorXd> action) override;
 
@@ -65,7 +67,8 @@ class ModalIntegrator final : public Controller {
   ModalBasis basis_;
   Eigen::VectorXd gains_;
   bool uniform_;
-  Eigen::VectorXd c_;
+  double leak_;
+  Eigen::VectorXd c_, integrated_;
 };
 
 /// Pseudo-open-loop modal coefficients p_t = R o_t + P DM_t (rows = frames, columns = modes), recorded on
