@@ -187,32 +187,36 @@ void ShackHartmann::measure(const Eigen::Ref<const Eigen::VectorXd>& phase_rad, 
 }
 
 double ShackHartmann::normal(Rng& rng) {
-  // Box-Muller, both of the pair used: the second is kept for the next call within the same frame.
+  // Marsaglia's polar method, both of the pair used: the second is kept for the next call within the same frame.
   if (has_spare_) {
     has_spare_ = false;
     return spare_;
   }
-  double u1 = uniform(rng, 0.0, 1.0);
-  while (u1 <= 0.0) u1 = uniform(rng, 0.0, 1.0);
-  const double radius = std::sqrt(-2.0 * std::log(u1));
-  const double angle = 2.0 * std::numbers::pi * uniform(rng, 0.0, 1.0);
-  spare_ = radius * std::sin(angle);
+  double u = 0.0, v = 0.0, s = 0.0;
+  do {
+    u = uniform(rng, -1.0, 1.0);
+    v = uniform(rng, -1.0, 1.0);
+    s = u * u + v * v;
+  } while (s >= 1.0 || s == 0.0);
+  const double scale = std::sqrt(-2.0 * std::log(s) / s);
+  spare_ = v * scale;
   has_spare_ = true;
-  return radius * std::cos(angle);
+  return u * scale;
 }
 
 double ShackHartmann::detect(Rng& rng, double mean) {
-  // Photons: Poisson (Knuth's product of uniforms) below 10, else the normal approximation, which then also takes
-  // the read noise as one deviate of variance mean + r^2.
+  // Photons: Poisson by inversion of its distribution below 10, else the normal approximation, which then also
+  // takes the read noise as one deviate of variance mean + r^2.
   const double read = params_.read_noise_e;
   if (mean >= 10.0) return mean + std::sqrt(mean + read * read) * normal(rng);
   double photons = 0.0;
   if (mean > 0.0) {
-    const double limit = std::exp(-mean);
-    double product = uniform(rng, 0.0, 1.0);
-    while (product > limit) {
+    const double u = uniform(rng, 0.0, 1.0);
+    double p = std::exp(-mean), cdf = p;
+    while (u > cdf && photons < 100.0) {
       photons += 1.0;
-      product *= uniform(rng, 0.0, 1.0);
+      p *= mean / photons;
+      cdf += p;
     }
   }
   return read > 0.0 ? photons + read * normal(rng) : photons;

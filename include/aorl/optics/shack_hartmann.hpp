@@ -59,7 +59,7 @@ class ShackHartmann {
  private:
   void centroid(const Eigen::MatrixXd& image, double& x, double& y) const;
   double detect(Rng& rng, double mean);  // a pixel's photon and read noise, electrons
-  double normal(Rng& rng);               // standard normal deviates, two per Box-Muller draw
+  double normal(Rng& rng);               // standard normal deviates, two per polar-method draw
 
   struct Lenslet {
     int x0, y0;     // first pupil pixel of the window (may be outside the grid)
