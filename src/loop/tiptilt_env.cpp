@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "aorl/core/error.hpp"
 #include "aorl/core/units.hpp"
 #include "aorl/disturbance/sources.hpp"
 
@@ -22,6 +23,10 @@ TipTiltEnvironment::TipTiltEnvironment(const config::Scenario& scenario)
       disturbance_(make_disturbance(scenario.disturbance)),
       delay_(scenario.loop.lag_frames, scenario.loop.lag_frames + scenario.loop.lag_jitter_frames,
              scenario.loop.lag_jitter_dwell_frames) {
+  if (scenario_.telescope) {
+    fail("scenario '{}' has a [telescope] table: it is a high-order loop (loop::HighOrderEnvironment, "
+         "docs/highorder.md), which the tip/tilt loop does not run", scenario_.name);
+  }
   if (scenario_.sensor.model == "optics") imager_ = std::make_unique<optics::TipTiltImager>(scenario_.optics);
   const auto slots = static_cast<std::size_t>(scenario_.loop.lag_frames + scenario_.loop.lag_jitter_frames + 1);
   positions_ = Eigen::MatrixXd::Zero(2, static_cast<Eigen::Index>(slots));

@@ -10,6 +10,7 @@
 #include "aorl/config/scenario.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/loop/highorder_env.hpp"
+#include "aorl/loop/tiptilt_env.hpp"
 
 // Counts heap allocations to check that step() never allocates.
 #if defined(__GLIBC__)
@@ -112,6 +113,8 @@ TEST(HighOrderEnvironment, LongExposuresAndContrastCurve) {
 
 TEST(HighOrderEnvironment, NoTelescopeIsAnError) {
   EXPECT_THROW(HighOrderEnvironment(aorl::config::load_scenario("vibrations")), aorl::Error);
+  // And the tip/tilt loop refuses a high-order scenario rather than ignoring its tables.
+  EXPECT_THROW(aorl::loop::TipTiltEnvironment(aorl::config::load_scenario("highorder")), aorl::Error);
 }
 
 #if defined(AORL_COUNT_MALLOCS)
