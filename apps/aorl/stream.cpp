@@ -1,8 +1,14 @@
 // aorl stream: create, inspect, read, write and remove ImageStreamIO (milk/cacao) shared-memory streams, as milk's
 // own tools do.
 
+#include <signal.h>
+
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <span>
 #include <sstream>
 #include <thread>
 
@@ -45,20 +51,67 @@ std::string format_time(double unix_s) {
 
 std::string shape_text(const std::vector<std::uint32_t>& shape) { return fmt::format("{}", fmt::join(shape, "x")); }
 
-void print_values(const lab::Stream& s, bool with_counter) {
-  std::vector<double> values(s.frame_elements());
-  const lab::ReadResult r = s.read(values);
-  if (!r.ok) fail("stream {}: no consistent frame after {} tries (a writer is busy)", s.name(), r.retries);
+// One frame as text: 64-bit integers from their bytes (a double holds only 53 bits), other types through double.
+std::string frame_text(const lab::Stream& s, lab::ReadResult& r) {
   std::string line;
-  for (std::size_t i = 0; i < values.size(); ++i) {
-    line += (i ? " " : "") + fmt::format("{:.9g}", values[i]);
+  if (s.type() == lab::DataType::u64 || s.type() == lab::DataType::i64) {
+    std::vector<std::byte> raw(s.frame_elements() * 8);
+    r = s.read_bytes(raw);
+    for (std::size_t i = 0; i < s.frame_elements(); ++i) {
+      std::uint64_t u = 0;
+      std::memcpy(&u, raw.data() + 8 * i, 8);
+      line += (i ? " " : "") + (s.type() == lab::DataType::u64 ? fmt::format("{}", u)
+                                                                : fmt::format("{}", static_cast<std::int64_t>(u)));
+    }
+    return line;
   }
+  std::vector<double> values(s.frame_elements());
+  r = s.read(values);
+  for (std::size_t i = 0; i < values.size(); ++i) line += (i ? " " : "") + fmt::format("{:.9g}", values[i]);
+  return line;
+}
+
+void print_values(const lab::Stream& s, bool with_counter) {
+  lab::ReadResult r;
+  const std::string line = frame_text(s, r);
+  if (!r.ok) fail("stream {}: no consistent frame after {} tries (a writer is busy)", s.name(), r.retries);
   if (with_counter) {
     std::printf("%llu %s\n", static_cast<unsigned long long>(r.cnt0), line.c_str());
   } else {
     std::printf("%s\n", line.c_str());
   }
   std::fflush(stdout);
+}
+
+// Values as numbers (NaN and inf included); throws naming the stream and the text that is not one.
+std::vector<double> parse_values(const lab::Stream& s, const std::vector<std::string>& texts) {
+  std::vector<double> values;
+  for (const std::string& t : texts) {
+    char* end = nullptr;
+    const double v = std::strtod(t.c_str(), &end);
+    if (t.empty() || *end != '\0') fail("stream {}: value '{}' is not a number", s.name(), t);
+    values.push_back(v);
+  }
+  return values;
+}
+
+// Writes the values of a 64-bit integer stream exactly, as integers (through a double they would keep 53 bits);
+// false when the stream is of another type or a value is not an integer of its range (written as numbers then).
+bool write_integers(lab::Stream& s, const std::vector<std::string>& texts) {
+  const bool is_signed = s.type() == lab::DataType::i64;
+  if (!is_signed && s.type() != lab::DataType::u64) return false;
+  std::vector<std::uint64_t> words(s.frame_elements(), 0);
+  for (std::size_t i = 0; i < texts.size(); ++i) {
+    const std::string& t = texts[i];
+    if (t.empty() || (!is_signed && t[0] == '-')) return false;
+    char* end = nullptr;
+    errno = 0;
+    words[i] = is_signed ? static_cast<std::uint64_t>(std::strtoll(t.c_str(), &end, 10))
+                         : std::strtoull(t.c_str(), &end, 10);
+    if (*end != '\0' || errno == ERANGE) return false;
+  }
+  s.write_bytes(std::as_bytes(std::span(words)));
+  return true;
 }
 
 volatile std::sig_atomic_t g_interrupted = 0;
@@ -126,7 +179,10 @@ void add_stream(CLI::App& app) {
                 format_time(in.acquisition_time_s).c_str());
     std::string readers;
     for (std::size_t k = 0; k < in.read_pids.size(); ++k) {
-      if (in.read_pids[k] > 0) readers += fmt::format(" {}:{}", k, in.read_pids[k]);
+      // A reader that died without releasing its semaphore keeps its PID there: say so.
+      const std::int32_t pid = in.read_pids[k];
+      const bool alive = pid > 0 && (::kill(pid, 0) == 0 || errno == EPERM);
+      if (pid > 0) readers += fmt::format(" {}:{}{}", k, pid, alive ? "" : " (exited)");
     }
     std::printf("semaphores    %d, readers%s\n", in.semaphores, readers.empty() ? " none" : readers.c_str());
     if (in.cb_frames > 0) std::printf("fast buffer   %u frames\n", in.cb_frames);
@@ -173,7 +229,7 @@ void add_stream(CLI::App& app) {
   // write
   struct WriteOptions {
     std::string name;
-    std::vector<double> values;
+    std::vector<std::string> values;
   };
   auto write = std::make_shared<WriteOptions>();
   CLI::App* w = cmd->add_subcommand("write", "Write one frame (x fastest); missing values are 0; wakes the readers");
@@ -184,7 +240,13 @@ void add_stream(CLI::App& app) {
     if (write->values.size() > s.frame_elements()) {
       fail("stream {}: {} values given, a frame has {}", s.name(), write->values.size(), s.frame_elements());
     }
-    s.write(write->values);
+    if (!write_integers(s, write->values)) s.write(parse_values(s, write->values));
+    if (s.saturated_values() > 0) {
+      std::fprintf(stderr, "warning: stream %s: %llu of %zu values do not fit %s and were stored saturated%s\n",
+                   s.name().c_str(), static_cast<unsigned long long>(s.saturated_values()), write->values.size(),
+                   lab::type_name(s.type()).c_str(),
+                   s.type() == lab::DataType::f32 || s.type() == lab::DataType::f64 ? "" : " (NaN as 0)");
+    }
     std::printf("%s: cnt0 %llu\n", s.name().c_str(), static_cast<unsigned long long>(s.cnt0()));
   });
 

@@ -138,6 +138,51 @@ constexpr std::uint32_t kStatusTimeout = 0x8;
 
 constexpr std::size_t round8(std::size_t n) { return (n + 7) / 8 * 8; }
 
+// Sizes past this are refused: every offset of the layout, and the file size as an off_t, then fit without overflow.
+constexpr std::uint64_t kMaxLayoutBytes = std::uint64_t{1} << 62;
+
+// a * b, or kMaxLayoutBytes + 1 if that exceeds kMaxLayoutBytes (so that the sum of a few such terms cannot wrap).
+std::uint64_t bounded_product(std::uint64_t a, std::uint64_t b) {
+  std::uint64_t p = 0;
+  if (__builtin_mul_overflow(a, b, &p) || p > kMaxLayoutBytes) return kMaxLayoutBytes + 1;
+  return p;
+}
+
+// The checks every stream name passes before it becomes a file name: no '/', so that no name reaches outside the
+// stream folder.
+void check_name(const std::string& name) {
+  if (name.empty() || name.size() > 79 || name.find('/') != std::string::npos || name == "." || name == "..") {
+    fail("stream name '{}' must be 1 to 79 characters without '/'", name);
+  }
+}
+
+// Text from a file field, with bytes that are not printable ASCII shown as \xNN.
+std::string printable(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    out += u >= 0x20 && u < 0x7f ? std::string(1, c) : fmt::format("\\x{:02x}", u);
+  }
+  return out;
+}
+
+// glibc's sem_t on 64-bit Linux: the value (low 32 bits) and waiter count (high 32 bits), then the futex flag,
+// 0 for a process-shared semaphore and 128 (FUTEX_PRIVATE_FLAG) for a private one. sem_post and sem_wait abort the
+// process on a futex error, which a garbage flag causes: a semaphore is used only when these fields are sane.
+struct SemaphoreWords {
+  std::uint64_t data;
+  std::int32_t futex_flag;
+  std::int32_t pad;
+};
+static_assert(sizeof(SemaphoreWords) == 16);
+
+bool semaphore_sane(const std::uint8_t* bytes) {
+  SemaphoreWords w;
+  std::memcpy(&w, bytes, sizeof w);
+  const std::uint64_t value = w.data & 0xffffffffu;
+  return (w.futex_flag == 0 || w.futex_flag == 128) && value <= static_cast<std::uint64_t>(SEM_VALUE_MAX);
+}
+
 bool temporal_ring(std::uint64_t imagetype) {
   return (imagetype & 0xF000FULL) == (kCircularBuffer | kZAxisTemporal);
 }
@@ -180,6 +225,8 @@ T saturate(double v) {
     return v > 0 ? std::numeric_limits<T>::max() : (v < 0 ? std::numeric_limits<T>::lowest() : T{});
   }
   if constexpr (std::is_floating_point_v<T>) {
+    if (v > static_cast<double>(std::numeric_limits<T>::max())) return std::numeric_limits<T>::max();
+    if (v < static_cast<double>(std::numeric_limits<T>::lowest())) return std::numeric_limits<T>::lowest();
     return static_cast<T>(v);
   } else {
     const double r = std::nearbyint(v);
@@ -189,13 +236,26 @@ T saturate(double v) {
   }
 }
 
+// True when v does not fit T: not finite, or outside T's range after rounding.
 template <typename T>
-void store_values(std::uint8_t* dest, std::span<const double> values, std::size_t n) {
+bool out_of_range(double v) {
+  if (!std::isfinite(v)) return true;
+  const double r = std::is_floating_point_v<T> ? v : std::nearbyint(v);
+  return r < static_cast<double>(std::numeric_limits<T>::lowest()) ||
+         r > static_cast<double>(std::numeric_limits<T>::max());
+}
+
+// Stores n values (missing ones 0) converted to T; returns how many were saturated or, NaN into an integer, set to 0.
+template <typename T>
+std::uint64_t store_values(std::uint8_t* dest, std::span<const double> values, std::size_t n) {
+  std::uint64_t saturated = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const T v = i < values.size() ? saturate<T>(std::isnan(values[i]) && !std::is_floating_point_v<T> ? 0.0 : values[i])
                                   : T{};
+    if (i < values.size() && out_of_range<T>(values[i])) ++saturated;
     std::memcpy(dest + i * sizeof(T), &v, sizeof(T));
   }
+  return saturated;
 }
 
 template <typename T>
@@ -208,19 +268,20 @@ void load_values(const std::uint8_t* src, std::span<double> out, std::size_t n) 
   }
 }
 
-void store(DataType type, std::uint8_t* dest, std::span<const double> values, std::size_t n) {
+std::uint64_t store(DataType type, std::uint8_t* dest, std::span<const double> values, std::size_t n) {
   switch (type) {
-    case DataType::u8: store_values<std::uint8_t>(dest, values, n); break;
-    case DataType::i8: store_values<std::int8_t>(dest, values, n); break;
-    case DataType::u16: store_values<std::uint16_t>(dest, values, n); break;
-    case DataType::i16: store_values<std::int16_t>(dest, values, n); break;
-    case DataType::u32: store_values<std::uint32_t>(dest, values, n); break;
-    case DataType::i32: store_values<std::int32_t>(dest, values, n); break;
-    case DataType::u64: store_values<std::uint64_t>(dest, values, n); break;
-    case DataType::i64: store_values<std::int64_t>(dest, values, n); break;
-    case DataType::f32: store_values<float>(dest, values, n); break;
-    case DataType::f64: store_values<double>(dest, values, n); break;
+    case DataType::u8: return store_values<std::uint8_t>(dest, values, n);
+    case DataType::i8: return store_values<std::int8_t>(dest, values, n);
+    case DataType::u16: return store_values<std::uint16_t>(dest, values, n);
+    case DataType::i16: return store_values<std::int16_t>(dest, values, n);
+    case DataType::u32: return store_values<std::uint32_t>(dest, values, n);
+    case DataType::i32: return store_values<std::int32_t>(dest, values, n);
+    case DataType::u64: return store_values<std::uint64_t>(dest, values, n);
+    case DataType::i64: return store_values<std::int64_t>(dest, values, n);
+    case DataType::f32: return store_values<float>(dest, values, n);
+    case DataType::f64: return store_values<double>(dest, values, n);
   }
+  return 0;
 }
 
 void load(DataType type, const std::uint8_t* src, std::span<double> out, std::size_t n) {
@@ -302,40 +363,46 @@ DataType parse_type(const std::string& name) {
 
 StreamLayout stream_layout(std::uint64_t data_bytes, int keywords, int semaphores, std::uint64_t imagetype,
                            std::uint32_t slices, std::uint32_t cb_frames) {
-  const auto nsem = static_cast<std::size_t>(semaphores);
+  // Every block size is bounded by kMaxLayoutBytes + 1 and every sum saturates there, so no offset wraps: a layout
+  // too large for any file has total > kMaxLayoutBytes.
+  const auto nsem = static_cast<std::uint64_t>(std::max(semaphores, 0));
   StreamLayout l;
-  std::size_t at = round8(kMetadataBytes);
+  std::uint64_t at = round8(kMetadataBytes);
+  auto advance = [&at](std::uint64_t bytes) {
+    at = std::min(at + std::min(bytes, kMaxLayoutBytes + 1), kMaxLayoutBytes + 1);
+    at = at > kMaxLayoutBytes ? at : round8(at);
+  };
   l.data = at;
-  at += round8(data_bytes);
+  advance(data_bytes);
   l.keywords = at;
-  at += round8(kKeywordBytes * static_cast<std::size_t>(keywords));
+  advance(kKeywordBytes * static_cast<std::uint64_t>(std::max(keywords, 0)));
   l.semaphores = at;
-  at += round8(kSemaphoreBytes * nsem);
+  advance(kSemaphoreBytes * nsem);
   l.semlog = at;
-  at += round8(kSemaphoreBytes);
+  advance(kSemaphoreBytes);
   l.sem_read_pid = at;
-  at += round8(sizeof(std::int32_t) * nsem);
+  advance(sizeof(std::int32_t) * nsem);
   l.sem_write_pid = at;
-  at += round8(sizeof(std::int32_t) * nsem);
+  advance(sizeof(std::int32_t) * nsem);
   l.sem_ctrl = at;
-  at += round8(sizeof(std::uint32_t) * nsem);
+  advance(sizeof(std::uint32_t) * nsem);
   l.sem_status = at;
-  at += round8(sizeof(std::uint32_t) * nsem);
+  advance(sizeof(std::uint32_t) * nsem);
   l.proc_trace = at;
-  at += round8(kProcTraceBytes * kProcTraceEntries);
+  advance(kProcTraceBytes * kProcTraceEntries);
   l.atime_array = l.writetime_array = l.cnt_array = at;
   if (temporal_ring(imagetype)) {
     l.atime_array = at;
-    at += round8(sizeof(Timespec) * slices);
+    advance(sizeof(Timespec) * std::uint64_t{slices});
     l.writetime_array = at;
-    at += round8(sizeof(Timespec) * slices);
+    advance(sizeof(Timespec) * std::uint64_t{slices});
     l.cnt_array = at;
-    at += round8(sizeof(std::uint64_t) * slices);
+    advance(sizeof(std::uint64_t) * std::uint64_t{slices});
   }
   l.cb_frames = at;
-  at += round8(kCbFrameBytes * cb_frames);
+  advance(kCbFrameBytes * std::uint64_t{cb_frames});
   l.cb_data = at;
-  if (cb_frames > 0) at += round8(data_bytes * cb_frames);
+  if (cb_frames > 0) advance(bounded_product(data_bytes, cb_frames));
   l.total = at;
   return l;
 }
@@ -353,20 +420,21 @@ std::filesystem::path Stream::directory() {
 
 std::filesystem::path Stream::path_of(const std::string& name) { return directory() / (name + ".im.shm"); }
 
-bool Stream::remove(const std::string& name) { return ::unlink(path_of(name).c_str()) == 0; }
+bool Stream::remove(const std::string& name) {
+  check_name(name);
+  return ::unlink(path_of(name).c_str()) == 0;
+}
 
 Stream Stream::create(const StreamSpec& spec) {
   // Check the request.
-  if (spec.name.empty() || spec.name.size() > 79 || spec.name.find('/') != std::string::npos) {
-    fail("stream name '{}' must be 1 to 79 characters without '/'", spec.name);
-  }
+  check_name(spec.name);
   if (spec.shape.empty() || spec.shape.size() > 3) {
     fail("stream {}: {} axes given; a stream has 1 to 3", spec.name, spec.shape.size());
   }
   std::uint64_t nelement = 1;
   for (std::size_t i = 0; i < spec.shape.size(); ++i) {
     if (spec.shape[i] < 1) fail("stream {}: axis {} has size 0", spec.name, i);
-    nelement *= spec.shape[i];
+    nelement = bounded_product(nelement, spec.shape[i]);
   }
   if (spec.circular_buffer && spec.shape.size() != 3) {
     fail("stream {}: a temporal circular buffer needs 3 axes (x, y, slices)", spec.name);
@@ -377,10 +445,16 @@ Stream Stream::create(const StreamSpec& spec) {
   if (spec.keywords < 0 || spec.keywords > 65535) fail("stream {}: {} keywords (0 to 65535)", spec.name, spec.keywords);
 
   const std::uint64_t imagetype = spec.circular_buffer ? (kCircularBuffer | kZAxisTemporal) : kMathData;
-  const std::uint64_t data_bytes = nelement * type_size(spec.type);
+  const std::uint64_t data_bytes = bounded_product(nelement, type_size(spec.type));
   const std::uint32_t slices = spec.shape.size() == 3 ? spec.shape[2] : 1;
   const StreamLayout layout =
       stream_layout(data_bytes, spec.keywords, spec.semaphores, imagetype, slices, spec.cb_frames);
+  if (layout.total > kMaxLayoutBytes) {
+    std::string shape;
+    for (const std::uint32_t n : spec.shape) shape += (shape.empty() ? "" : "x") + std::to_string(n);
+    fail("stream {}: shape {} of {} with {} fast-buffer frames needs more than 2^62 bytes", spec.name, shape,
+         type_name(spec.type), spec.cb_frames);
+  }
 
   // Build the new file under a temporary name beside the final one.
   const std::filesystem::path final_path = path_of(spec.name);
@@ -461,6 +535,7 @@ Stream Stream::create(const StreamSpec& spec) {
 }
 
 Stream Stream::open(const std::string& name) {
+  check_name(name);
   const std::filesystem::path path = path_of(name);
   const int fd = ::open(path.c_str(), O_RDWR);
   if (fd < 0) {
@@ -489,6 +564,12 @@ Stream Stream::open(const std::string& name) {
 }
 
 std::optional<Stream> Stream::try_open(const std::string& name, std::string* why) {
+  try {
+    check_name(name);
+  } catch (const Error& e) {
+    if (why) *why = e.what();
+    return std::nullopt;
+  }
   std::error_code ec;
   if (!std::filesystem::exists(path_of(name), ec)) {
     if (why) *why = fmt::format("{} does not exist", path_of(name).string());
@@ -519,7 +600,9 @@ void Stream::load_layout(const std::string& origin) {
     release();
     throw Error(message);
   };
-  if (version != kVersion) bad(fmt::format("version '{}', this reader knows ImageStreamIO {}", version, kVersion));
+  if (version != kVersion) {
+    bad(fmt::format("version '{}', this reader knows ImageStreamIO {}", printable(version), kVersion));
+  }
   if (md->location != -1) bad(fmt::format("the data are on GPU {} (only CPU streams are supported)", md->location));
   if (md->naxis < 1 || md->naxis > 3) bad(fmt::format("naxis = {}", md->naxis));
   if (!valid_type(md->datatype)) bad(fmt::format("unsupported datatype code {}", md->datatype));
@@ -527,8 +610,9 @@ void Stream::load_layout(const std::string& origin) {
   std::uint64_t n = 1;
   for (std::uint32_t s : shape_) {
     if (s < 1) bad("an axis has size 0");
-    n *= s;
+    n = bounded_product(n, s);
   }
+  if (n > kMaxLayoutBytes) bad(fmt::format("the axes {}x{}x{} are too large", md->size[0], md->size[1], md->size[2]));
   if (n != md->nelement) bad(fmt::format("nelement = {} but the axes give {}", md->nelement, n));
   type_ = static_cast<DataType>(md->datatype);
   elements_ = n;
@@ -537,11 +621,21 @@ void Stream::load_layout(const std::string& origin) {
   semaphores_ = md->sem;
   keywords_ = md->nbkw;
   cb_frames_ = md->cb_size;
-  layout_ = stream_layout(n * type_size(type_), keywords_, semaphores_, md->imagetype, md->naxis == 3 ? md->size[2] : 1,
-                          cb_frames_);
-  if (layout_.total > mapped_bytes_) {
-    bad(fmt::format("the file has {} bytes but its metadata need {} (truncated or another layout)", mapped_bytes_,
-                    layout_.total));
+  layout_ = stream_layout(bounded_product(n, type_size(type_)), keywords_, semaphores_, md->imagetype,
+                          md->naxis == 3 ? md->size[2] : 1, cb_frames_);
+  if (layout_.total > kMaxLayoutBytes) bad("its metadata describe a layout of more than 2^62 bytes");
+  // Upstream refuses any size mismatch: a larger file is another layout (e.g. a DAO_COMPAT build's metadata), whose
+  // blocks this reader would look for in the wrong places.
+  if (layout_.total != mapped_bytes_) {
+    bad(fmt::format("the file has {} bytes but its metadata give an ImageStreamIO {} layout of {} ({})", mapped_bytes_,
+                    kVersion, layout_.total, layout_.total > mapped_bytes_ ? "truncated" : "another layout"));
+  }
+  for (int i = 0; i <= semaphores_; ++i) {
+    if (!semaphore_sane(at(i < semaphores_ ? layout_.semaphores + kSemaphoreBytes * i : layout_.semlog))) {
+      bad(fmt::format("semaphore {} is not an initialised POSIX semaphore (garbage bytes at offset {})",
+                      i < semaphores_ ? std::to_string(i) : std::string("semlog"),
+                      i < semaphores_ ? layout_.semaphores + kSemaphoreBytes * i : layout_.semlog));
+    }
   }
   if (inode_ == 0) inode_ = md->inode;
 }
@@ -583,6 +677,7 @@ Stream& Stream::operator=(Stream&& other) noexcept {
     layout_ = other.layout_;
     semaphore_ = std::exchange(other.semaphore_, -1);
     claim_tried_ = other.claim_tried_;
+    saturated_ = other.saturated_;
   }
   return *this;
 }
@@ -703,7 +798,7 @@ void Stream::publish(const std::byte* raw, std::size_t raw_bytes, std::span<cons
     std::memcpy(dest, raw, n);
     std::memset(dest + n, 0, frame_bytes - n);
   } else {
-    store(type_, dest, values, frame_elements_);
+    saturated_ += store(type_, dest, values, frame_elements_);
   }
   std::atomic_thread_fence(std::memory_order_release);
 
@@ -738,6 +833,8 @@ void Stream::publish(const std::byte* raw, std::size_t raw_bytes, std::span<cons
   for (int i = 0; i <= semaphores_; ++i) {
     sem_t* sem =
         reinterpret_cast<sem_t*>(at(i < semaphores_ ? layout_.semaphores + kSemaphoreBytes * i : layout_.semlog));
+    // Bytes another program overwrote since the open would make sem_post abort the process: skip them.
+    if (!semaphore_sane(reinterpret_cast<const std::uint8_t*>(sem))) continue;
     int value = 0;
     sem_getvalue(sem, &value);
     if (value < kSemaphoreMaxValue) {
@@ -819,7 +916,7 @@ void Stream::flush_semaphore() {
   if (!claim_tried_) claim_semaphore();
   if (semaphore_ < 0) return;
   sem_t* sem = reinterpret_cast<sem_t*>(at(layout_.semaphores + kSemaphoreBytes * semaphore_));
-  while (sem_trywait(sem) == 0) {
+  while (semaphore_sane(reinterpret_cast<const std::uint8_t*>(sem)) && sem_trywait(sem) == 0) {
   }
 }
 
@@ -859,6 +956,12 @@ WaitStatus Stream::wait_for_update(std::uint64_t seen_cnt0, std::chrono::nanosec
     // A post may be stale (an earlier write this reader already saw): re-check cnt0 after every wake-up.
     if (cnt0() != seen_cnt0) {
       result = WaitStatus::updated;
+      break;
+    }
+    if (!semaphore_sane(reinterpret_cast<const std::uint8_t*>(sem))) {
+      // Overwritten since the open: poll cnt0 instead, as when no semaphore is free.
+      while (!past_deadline() && cnt0() == seen_cnt0) std::this_thread::sleep_for(std::chrono::microseconds(100));
+      result = cnt0() != seen_cnt0 ? WaitStatus::updated : WaitStatus::timeout;
       break;
     }
     if (sem_clockwait(sem, CLOCK_MONOTONIC, &deadline) == 0) continue;

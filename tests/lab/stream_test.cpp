@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <thread>
 #include <vector>
 
@@ -329,6 +330,149 @@ TEST_F(StreamTest, ReadersInTwoProcessesClaimDifferentSemaphores) {
   EXPECT_EQ(later.semaphore_index(), 1);
   ::close(pipefd[0]);
   ::close(pipefd[1]);
+}
+
+// Writes `n` copies of `byte` at `offset` of a file.
+void overwrite(const std::filesystem::path& file, std::size_t offset, std::size_t n, unsigned char byte) {
+  std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+  f.seekp(static_cast<std::streamoff>(offset));
+  const std::vector<char> b(n, static_cast<char>(byte));
+  f.write(b.data(), static_cast<std::streamsize>(n));
+}
+
+template <typename T>
+void overwrite_value(const std::filesystem::path& file, std::size_t offset, T value) {
+  std::fstream f(file, std::ios::in | std::ios::out | std::ios::binary);
+  f.seekp(static_cast<std::streamoff>(offset));
+  f.write(reinterpret_cast<const char*>(&value), sizeof(T));
+}
+
+// The message of the aorl::Error that `f` throws ("" if it throws none).
+template <typename F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(StreamLayout, SizesTooLargeForAFileSaturateInsteadOfWrapping) {
+  // 2^61 f64 elements are 2^64 bytes, which wrapped to a 1536-byte layout.
+  const StreamLayout l = stream_layout(~std::uint64_t{0}, 0, 10, kMathData, 1, 0);
+  EXPECT_GT(l.total, std::uint64_t{1} << 62);
+  EXPECT_GE(l.keywords, l.data);
+  const StreamLayout cb = stream_layout(std::uint64_t{1} << 40, 0, 10, kMathData, 1, 0xFFFFFFFFu);
+  EXPECT_GT(cb.total, std::uint64_t{1} << 62);
+}
+
+TEST_F(StreamTest, CreateRefusesAShapeWhoseBytesOverflow) {
+  const std::string name = unique("wrap");
+  const std::string why =
+      error_of([&] { Stream::create({name, {2147483648u, 1073741824u}, DataType::f64}); });
+  EXPECT_NE(why.find("2147483648x1073741824"), std::string::npos) << why;
+  EXPECT_NE(why.find("f64"), std::string::npos) << why;
+  EXPECT_FALSE(std::filesystem::exists(Stream::path_of(name)));
+  // Three axes of 2^32 - 1 overflow the element count itself.
+  EXPECT_THROW(Stream::create({name, {0xFFFFFFFFu, 0xFFFFFFFFu, 0xFFFFFFFFu}, DataType::u8}), Error);
+}
+
+TEST_F(StreamTest, OpenRefusesMetadataWhoseBytesOverflow) {
+  // A small file whose metadata claim 2^31 x 2^30 f64 (2^64 bytes, 0 after wrapping): writes went out of the map.
+  const std::string name = unique("wrapped");
+  { Stream s = Stream::create({name, {2, 1}, DataType::f64}); }
+  const auto file = Stream::path_of(name);
+  overwrite_value<std::uint32_t>(file, 116, 2147483648u);
+  overwrite_value<std::uint32_t>(file, 120, 1073741824u);
+  overwrite_value<std::uint64_t>(file, 128, std::uint64_t{1} << 61);
+  const std::string why = error_of([&] { Stream::open(name); });
+  EXPECT_NE(why.find("2^62"), std::string::npos) << why;
+  EXPECT_NE(why.find(file.string()), std::string::npos) << why;
+}
+
+TEST_F(StreamTest, OpenRefusesGarbageSemaphores) {
+  // Bytes 392-743 of a 2x1 f32 file are its 10 semaphores and semlog; 0xff there made sem_post abort the process.
+  const std::string name = unique("sem");
+  { Stream s = Stream::create({name, {2, 1}, DataType::f32}); }
+  const auto file = Stream::path_of(name);
+  overwrite(file, 392, 744 - 392, 0xff);
+  const std::string why = error_of([&] { Stream::open(name); });
+  EXPECT_NE(why.find("semaphore 0"), std::string::npos) << why;
+  std::string try_why;
+  EXPECT_FALSE(Stream::try_open(name, &try_why).has_value());
+}
+
+TEST_F(StreamTest, SemaphoresOverwrittenAfterTheOpenAreSkippedNotPosted) {
+  // Another program scribbles over the semaphores of an open stream: writes still complete and count, and a reader
+  // polls cnt0 instead of waiting on the broken semaphore.
+  const std::string name = unique("scribble");
+  Stream writer = Stream::create({name, {2, 1}, DataType::f32});
+  Stream reader = Stream::open(name);
+  reader.flush_semaphore();
+  const StreamLayout& l = writer.layout();
+  overwrite(Stream::path_of(name), l.semaphores, l.sem_read_pid - l.semaphores, 0xff);
+  writer.write(std::vector<double>{1.0, 2.0});
+  EXPECT_EQ(writer.cnt0(), 1u);
+  EXPECT_EQ(reader.wait_for_update(1, 30ms), WaitStatus::timeout);
+  std::thread t([&] {
+    std::this_thread::sleep_for(20ms);
+    writer.write(std::vector<double>{3.0, 4.0});
+  });
+  EXPECT_EQ(reader.wait_for_update(1, 2s), WaitStatus::updated);
+  t.join();
+  std::vector<double> out(2);
+  ASSERT_TRUE(reader.read(out).ok);
+  EXPECT_EQ(out[1], 4.0);
+}
+
+TEST_F(StreamTest, OpenRefusesAFileLargerThanItsLayout) {
+  // An upstream DAO_COMPAT build writes a 4496-byte metadata block under the same version string: its data would be
+  // read from the wrong offset, so any size other than the computed layout's is refused, as upstream does.
+  const std::string name = unique("dao");
+  { Stream s = Stream::create({name, {2, 1}, DataType::f32}); }
+  const auto file = Stream::path_of(name);
+  std::filesystem::resize_file(file, 1544 + 4496 - 384);
+  const std::string why = error_of([&] { Stream::open(name); });
+  EXPECT_NE(why.find("another layout"), std::string::npos) << why;
+  EXPECT_NE(why.find("1544"), std::string::npos) << why;
+}
+
+TEST_F(StreamTest, NamesCannotReachOutsideTheStreamFolder) {
+  const std::string victim = "victim" + std::to_string(::getpid());
+  const auto outside = dir_.parent_path() / (victim + ".im.shm");
+  { std::ofstream(outside) << "not a stream"; }
+  EXPECT_THROW(Stream::open("../" + victim), Error);
+  EXPECT_FALSE(Stream::try_open("../" + victim).has_value());
+  EXPECT_THROW(Stream::remove("../" + victim), Error);
+  EXPECT_THROW(Stream::create({"../" + victim, {2}, DataType::f32}), Error);
+  EXPECT_TRUE(std::filesystem::exists(outside));
+  std::filesystem::remove(outside);
+}
+
+TEST_F(StreamTest, SaturatedValuesAreCounted) {
+  Stream s = Stream::create({unique("u8"), {4}, DataType::u8});
+  s.write(std::vector<double>{1.0, 300.0, std::nan(""), 254.6});
+  EXPECT_EQ(s.saturated_values(), 2u);
+  std::vector<double> out(4);
+  ASSERT_TRUE(s.read(out).ok);
+  EXPECT_EQ(out[1], 255.0);
+  EXPECT_EQ(out[2], 0.0);
+  EXPECT_EQ(out[3], 255.0);
+  Stream f = Stream::create({unique("f32"), {2}, DataType::f32});
+  f.write(std::vector<double>{1e300, 0.5});
+  EXPECT_EQ(f.saturated_values(), 1u);
+  ASSERT_TRUE(f.read(out).ok);
+  EXPECT_EQ(out[0], static_cast<double>(std::numeric_limits<float>::max()));
+}
+
+TEST_F(StreamTest, AGarbageVersionIsShownEscaped) {
+  const std::string name = unique("ver");
+  { Stream s = Stream::create({name, {2}, DataType::f32}); }
+  overwrite(Stream::path_of(name), 0, 4, 0xfe);
+  const std::string why = error_of([&] { Stream::open(name); });
+  EXPECT_NE(why.find("\\xfe\\xfe\\xfe\\xfe"), std::string::npos) << why;
+  EXPECT_EQ(why.find('\xfe'), std::string::npos) << why;
 }
 
 }  // namespace

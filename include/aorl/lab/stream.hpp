@@ -159,13 +159,14 @@ class Stream {
   /// see a half-made stream, and readers of the old file keep a valid mapping and see replaced() become true.
   static Stream create(const StreamSpec& spec);
 
-  /// Opens an existing stream; throws aorl::Error if it is missing, not version 2.00, on a GPU, or truncated.
+  /// Opens an existing stream; throws aorl::Error if the name has a '/', or the file is missing, not version 2.00, on
+  /// a GPU, not exactly the size its metadata give, or holds a semaphore that is not an initialised one.
   static Stream open(const std::string& name);
 
   /// Opens the stream if its file exists and is valid; std::nullopt otherwise (the reason in *why if given).
   static std::optional<Stream> try_open(const std::string& name, std::string* why = nullptr);
 
-  /// Removes the stream's file; false if there was none.
+  /// Removes the stream's file; false if there was none. Throws aorl::Error for a name with a '/'.
   static bool remove(const std::string& name);
 
   Stream(Stream&& other) noexcept;
@@ -195,6 +196,10 @@ class Stream {
   /// temporal circular buffer the frame goes to the slice after the last one written. `acquisition_time_s` (Unix
   /// time) is stored as the data's time, the write time if negative. Extra values are ignored; missing ones are 0.
   void write(std::span<const double> values, double acquisition_time_s = -1.0);
+
+  /// Values write() could not store as given since this object was made: NaN or infinite, or outside the type's
+  /// range after rounding (stored saturated, NaN into an integer type as 0). A caller can tell its user once.
+  std::uint64_t saturated_values() const { return saturated_; }
 
   /// Writes one frame of raw bytes in the stream's type, unconverted (frame_elements() * type_size bytes; fewer are
   /// zero-filled, more ignored).
@@ -254,6 +259,7 @@ class Stream {
   StreamLayout layout_;
   int semaphore_ = -1;       // claimed semaphore index
   bool claim_tried_ = false; // claim attempted (and failed if semaphore_ < 0)
+  std::uint64_t saturated_ = 0;
 };
 
 }  // namespace aorl::lab
