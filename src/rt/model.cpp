@@ -164,7 +164,9 @@ std::size_t block_bytes(const Model& m) {
 
 std::size_t file_size(const Model& m, std::size_t description, bool skip) {
   std::size_t floats = 0;
-  for (const auto& a : array_layout(input_count(m), m.action_size, m.lstm_size, m.hidden_size, skip)) floats += a.length;
+  for (const auto& a : array_layout(input_count(m), m.action_size, m.lstm_size, m.hidden_size, skip)) {
+    floats += a.length;
+  }
   return kHeaderBytes + padded(description) + block_bytes(m) + 4 * floats + kChecksumBytes;
 }
 
@@ -438,7 +440,12 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
 }
 
 void save(const Model& model, const std::filesystem::path& file) {
-  const std::vector<std::uint8_t> bytes = encode(model);
+  std::vector<std::uint8_t> bytes;
+  try {
+    bytes = encode(model);
+  } catch (const Error& e) {
+    throw Error(file.string() + ": not written: " + e.what());
+  }
   std::error_code ec;
   if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path(), ec);
   auto tmp = file;
@@ -454,9 +461,29 @@ void save(const Model& model, const std::filesystem::path& file) {
 }
 
 Model load(const std::filesystem::path& file) {
+  if (file.empty()) throw Error("runtime policy file name is empty");
+  // Only a regular file of bounded size: a device such as /dev/zero or a pipe would be read forever.
+  std::error_code ec;
+  const auto status = std::filesystem::status(file, ec);
+  if (ec || !std::filesystem::exists(status)) {
+    throw Error(file.string() + ": cannot open (no such file or not readable)");
+  }
+  if (std::filesystem::is_directory(status)) throw Error(file.string() + ": is a folder, not a runtime policy file");
+  if (!std::filesystem::is_regular_file(status)) throw Error(file.string() + ": is not a regular file");
+  const auto too_large = [&file] {
+    return Error(file.string() + ": larger than " + std::to_string(kMaxFileBytes) + " bytes, not a runtime policy");
+  };
+  if (std::filesystem::file_size(file, ec) > kMaxFileBytes && !ec) throw too_large();
   std::ifstream in(file, std::ios::binary);
   if (!in) throw Error(file.string() + ": cannot open (no such file or not readable)");
-  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<std::uint8_t> bytes;
+  std::array<char, 65536> chunk{};
+  while (in) {
+    in.read(chunk.data(), chunk.size());
+    const auto n = static_cast<std::size_t>(in.gcount());
+    if (bytes.size() + n > kMaxFileBytes) throw too_large();
+    bytes.insert(bytes.end(), chunk.begin(), chunk.begin() + static_cast<std::ptrdiff_t>(n));
+  }
   if (in.bad()) throw Error(file.string() + ": read error");
   return decode(bytes, file.string());
 }

@@ -144,6 +144,30 @@ TEST(RtCApi, BadFilesGiveAMessageNotACrash) {
   EXPECT_EQ(aorl_rt_open_memory(nullptr, 0, nullptr, nullptr, 0), nullptr);
 }
 
+TEST(RtCApi, DevicesFoldersAndEmptyNamesAreRefusedByName) {
+  // /dev/zero was read forever; a folder and "" gave messages that did not say which file.
+  char error[256];
+  EXPECT_EQ(aorl_rt_open("/dev/zero", nullptr, error, sizeof(error)), nullptr);
+  EXPECT_THAT(error, HasSubstr("/dev/zero: is not a regular file"));
+  const auto folder = temp_file("folder.aorlrt");
+  std::filesystem::create_directories(folder);
+  EXPECT_EQ(aorl_rt_open(folder.c_str(), nullptr, error, sizeof(error)), nullptr);
+  EXPECT_THAT(error, HasSubstr(folder.string() + ": is a folder"));
+  EXPECT_EQ(aorl_rt_open("", nullptr, error, sizeof(error)), nullptr);
+  EXPECT_THAT(error, HasSubstr("file name is empty"));
+}
+
+TEST(RtCApi, AFileOverTheSizeLimitIsRefusedWithoutReadingIt) {
+  // A sparse file one byte past the limit: refused with its name (and without 1 GiB of memory per read).
+  const auto big = temp_file("huge.aorlrt");
+  { std::ofstream(big, std::ios::binary | std::ios::trunc) << "x"; }
+  std::filesystem::resize_file(big, kMaxFileBytes + 1);
+  char error[256];
+  EXPECT_EQ(aorl_rt_open(big.c_str(), nullptr, error, sizeof(error)), nullptr);
+  EXPECT_THAT(error, HasSubstr(big.string() + ": larger than"));
+  std::filesystem::remove(big);
+}
+
 TEST(RtCApi, NullHandlesAreHarmless) {
   float v[2] = {0.0f, 0.0f};
   EXPECT_EQ(aorl_rt_step(nullptr, v, v, v), AORL_RT_BAD_ARGUMENT);

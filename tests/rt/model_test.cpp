@@ -372,5 +372,20 @@ TEST(RtModel, ValidateNamesTheBadArray) {
   EXPECT_THROW(encode(m), Error);
 }
 
+TEST(RtModel, SavingANonFiniteModelNamesTheFileAndTheValue) {
+  Model m = random_model(2, 2, 4, 3, Gate::kHardSigmoidKeras, 1.0f, 1);
+  m.w_recurrent[5] = std::numeric_limits<float>::quiet_NaN();
+  const auto file = std::filesystem::temp_directory_path() / "aorl_rt_model_test_nan.aorlrt";
+  std::filesystem::remove(file);
+  try {
+    save(m, file);
+    FAIL() << "a NaN weight was saved";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr(file.string()));
+    EXPECT_THAT(e.what(), HasSubstr("w_recurrent[5] is not finite"));
+  }
+  EXPECT_FALSE(std::filesystem::exists(file));
+}
+
 }  // namespace
 }  // namespace aorl::rt

@@ -76,6 +76,9 @@ inline constexpr std::uint32_t kMaxSize = 1u << 16;
 class Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
+/// Largest runtime policy file load() reads, bytes (a sanity bound: a paper-sized policy is about 100 kB).
+inline constexpr std::uint64_t kMaxFileBytes = std::uint64_t{1} << 30;
+
 };
 
 /// The activation of the LSTM's recurrent gates i, f, o (the cell candidate and the cell output use tanh). The values
@@ -174,10 +177,10 @@ std::vector<std::uint8_t> encode(const Model& model);
 Model decode(std::span<const std::uint8_t> bytes, std::string_view source = "<memory>");
 
 /// Writes `model` to `file` through a temporary file and a rename (an interrupted write never leaves a partial file
-/// under the final name). Throws Error on failure.
+/// under the final name). Throws Error naming the file on failure (an invalid model included).
 void save(const Model& model, const std::filesystem::path& file);
 
-/// Reads and decodes `file`. Throws Error naming the file.
+/// Reads and decodes `file`, a regular file of at most kMaxFileBytes. Throws Error naming the file.
 Model load(const std::filesystem::path& file);
 
 /// A model with weights drawn uniformly in +-sqrt(6 / (fan_in + fan_out)) (Glorot), forget-gate bias 1, unit input
