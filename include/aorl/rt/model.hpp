@@ -72,13 +72,13 @@ inline constexpr std::uint32_t kArchitectureLstmFcTanh = 1;
 /// Largest accepted layer width or input size (a sanity bound against corrupt headers).
 inline constexpr std::uint32_t kMaxSize = 1u << 16;
 
+/// Largest runtime policy file load() reads, bytes (a sanity bound: a paper-sized policy is about 100 kB).
+inline constexpr std::uint64_t kMaxFileBytes = std::uint64_t{1} << 30;
+
 /// An error reading, writing or validating a runtime policy (set-up regime only; the step never throws).
 class Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
-/// Largest runtime policy file load() reads, bytes (a sanity bound: a paper-sized policy is about 100 kB).
-inline constexpr std::uint64_t kMaxFileBytes = std::uint64_t{1} << 30;
-
 };
 
 /// The activation of the LSTM's recurrent gates i, f, o (the cell candidate and the cell output use tanh). The values
