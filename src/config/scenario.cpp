@@ -19,8 +19,12 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// Largest tilt amplitude, RMS or noise a scenario may give, lambda/D: far past any optics field (focal_num_airy) yet
+// small enough that squares and sums of a long run stay finite.
+constexpr double kMaxTilt = 1e3;
+
 // Tables owned by other modules; kept verbatim in Scenario::extra_toml and validated where they are read.
-const std::set<std::string> kModuleTables{"rdpg", "bench", "lqg", "predictive", "integrator"};
+const std::set<std::string> kModuleTables{"rdpg", "hindsight_ls", "bench", "lqg", "predictive", "integrator"};
 
 std::string axis_name(int axis) { return axis == 0 ? "x" : "y"; }
 
@@ -34,7 +38,7 @@ template <typename V>
 void visit_vibration(V& v, disturbance::VibrationParams& p) {
   v.axis("axis", p.axis, "Axis of the sinusoid: \"x\" or \"y\".");
   v.number("frequency_hz", p.frequency_hz, 0.0, kInf, "Frequency, Hz.");
-  v.number("amplitude", p.amplitude, 0.0, kInf, "Peak amplitude, lambda/D.");
+  v.number("amplitude", p.amplitude, 0.0, kMaxTilt, "Peak amplitude, lambda/D.");
   v.optional_number("phase_rad", p.phase_rad, -kInf, kInf, "Phase, rad; absent = uniform random per episode.");
 }
 
@@ -42,15 +46,15 @@ template <typename V>
 void visit_power_law(V& v, disturbance::PowerLawParams& p) {
   v.number("index", p.index, -10.0, 0.0, "Power-law index of the temporal PSD (PSD ~ f^index).");
   v.number("f_min_hz", p.f_min_hz, 0.0, kInf, "Frequencies below this are removed, Hz.");
-  v.number("rms", p.rms, 0.0, kInf, "RMS per axis of each realization, lambda/D.");
+  v.number("rms", p.rms, 0.0, kMaxTilt, "RMS per axis of each realization, lambda/D.");
   v.axes("axes", p.axes, "Axes that receive an independent realization.");
 }
 
 template <typename V>
 void visit_varying_vibration(V& v, disturbance::VaryingVibrationParams& p) {
   v.axis("axis", p.axis, "Axis of the sinusoid: \"x\" or \"y\".");
-  v.number("amplitude_min", p.amplitude_min, 0.0, kInf, "Lowest amplitude drawn, lambda/D.");
-  v.number("amplitude_max", p.amplitude_max, 0.0, kInf, "Highest amplitude drawn, lambda/D.");
+  v.number("amplitude_min", p.amplitude_min, 0.0, kMaxTilt, "Lowest amplitude drawn, lambda/D.");
+  v.number("amplitude_max", p.amplitude_max, 0.0, kMaxTilt, "Highest amplitude drawn, lambda/D.");
   v.number("frequency_min_hz", p.frequency_min_hz, 0.0, kInf, "Lowest frequency drawn, Hz.");
   v.number("frequency_max_hz", p.frequency_max_hz, 0.0, kInf, "Highest frequency drawn, Hz.");
   v.integer("redraw_every", p.redraw_every, 1, std::numeric_limits<int>::max(),
@@ -60,7 +64,7 @@ void visit_varying_vibration(V& v, disturbance::VaryingVibrationParams& p) {
 template <typename V>
 void visit_replay(V& v, disturbance::ReplayParams& p) {
   v.path("file", p.file, "Recorded tip/tilt: CSV with columns t_s,x,y (or x,y) or FITS; relative to the scenario.");
-  v.number("scale", p.scale, -kInf, kInf, "Multiplies the file's values to give lambda/D.");
+  v.number("scale", p.scale, -1e6, 1e6, "Multiplies the file's values to give lambda/D.");
   v.flag("remove_mean", p.remove_mean, "Subtract each axis' mean.");
   v.flag("random_start", p.random_start, "Start each episode at a random offset into the recording.");
 }
@@ -86,7 +90,8 @@ void visit_scenario(V& v, Scenario& s) {
   v.table("optics", [&] {
     v.number("diameter_m", s.optics.diameter_m, 1e-6, kInf, "Aperture diameter D, m.");
     v.number("wavelength_m", s.optics.wavelength_m, 1e-9, 1e-3, "Wavelength, m.");
-    v.integer("pupil_samples", s.optics.pupil_samples, 2, 4096, "N, pupil pixels across the aperture.");
+    v.integer("pupil_samples", s.optics.pupil_samples, 16, 1024,
+              "N, pupil pixels across the aperture (fewer than 16 sample a tilt too coarsely to mean anything).");
     v.integer("focal_q", s.optics.focal_q, 1, 64, "q, focal pixels per lambda/D.");
     v.number("focal_num_airy", s.optics.focal_num_airy, 0.5, 1000.0, "Focal field half-width, lambda/D.");
   });
@@ -102,7 +107,7 @@ void visit_scenario(V& v, Scenario& s) {
   v.table("sensor", [&] {
     v.text("model", s.sensor.model, {"optics", "linear"},
            "\"optics\": focal image + centre of gravity; \"linear\": observation = residual tilt.");
-    v.number("noise_rms", s.sensor.noise_rms, 0.0, kInf, "Gaussian noise per observation component, lambda/D.");
+    v.number("noise_rms", s.sensor.noise_rms, 0.0, kMaxTilt, "Gaussian noise per observation component, lambda/D.");
   });
   v.table("reward", [&] { v.number("scale", s.reward.scale, 1e-12, kInf, "b in r = -(x^2 + y^2)/b^2, lambda/D."); });
   visit_highorder(v, s);

@@ -77,6 +77,22 @@ TEST(Scenario, WrongTypeAndRangeAreErrorsNamingKeyAndValue) {
   EXPECT_THAT(error_of("[loop\n"), HasSubstr("test.toml:"));
 }
 
+TEST(Scenario, ValuesThatOnlyGiveMeaninglessNumbersAreOutOfRange) {
+  // An amplitude of 1e300 lambda/D gave "RMS inf", a 1e300 noise or a 2-pixel pupil a meaningless RMS, exit 0.
+  EXPECT_THAT(error_of("[[disturbance.vibration]]\naxis = \"x\"\namplitude = 1e300\n"),
+              HasSubstr("'disturbance.vibration.0.amplitude' = 1e+300"));
+  EXPECT_THAT(error_of("[sensor]\nnoise_rms = 1e300\n"), HasSubstr("'sensor.noise_rms' = 1e+300"));
+  EXPECT_THAT(error_of("[optics]\npupil_samples = 2\n"), HasSubstr("'optics.pupil_samples' = 2"));
+  EXPECT_THAT(error_of("[optics]\npupil_samples = 4096\n"), HasSubstr("'optics.pupil_samples' = 4096"));
+  EXPECT_THAT(error_of("[disturbance.power_law]\nrms = 1e300\n"), HasSubstr("'disturbance.power_law.rms'"));
+  EXPECT_THAT(error_of("[disturbance.varying_vibration]\namplitude_max = 1e300\n"),
+              HasSubstr("'disturbance.varying_vibration.amplitude_max'"));
+  EXPECT_THAT(error_of("[disturbance.varying_vibration]\namplitude_min = inf\n"),
+              HasSubstr("'disturbance.varying_vibration.amplitude_min' = inf"));
+  // The presets' values stay inside the ranges.
+  for (const std::string& name : preset_names()) EXPECT_NO_THROW(load_scenario(name, {})) << name;
+}
+
 TEST(Scenario, SetOverridesAnyKey) {
   const Scenario s = load_scenario("vibrations", {"loop.lag_frames=2", "disturbance.vibration.0.amplitude=0.3",
                                                   "sensor.model=linear", "disturbance.power_law.rms=0.5"});
