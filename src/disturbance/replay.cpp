@@ -80,14 +80,47 @@ std::array<int, 2> find_xy(const std::vector<std::string>& names) {
   return found;
 }
 
-Eigen::MatrixXd read_csv_series(const fs::path& file) {
+// The index of the time column (t_s, time_s, t or time, any case), or -1.
+int find_time(const std::vector<std::string>& names) {
+  for (std::size_t c = 0; c < names.size(); ++c) {
+    const std::string name = lower(names[c]);
+    if (name == "t_s" || name == "time_s" || name == "t" || name == "time") return static_cast<int>(c);
+  }
+  return -1;
+}
+
+// Checks a time column: finite and strictly increasing, and without gaps (no step above 1.5 times the mean one).
+// `where(r)` names row r in messages (a line of a CSV file, a row of a FITS table).
+template <typename Where>
+void check_times(const fs::path& file, const std::vector<double>& t, Where&& where) {
+  for (std::size_t r = 0; r < t.size(); ++r) {
+    if (!std::isfinite(t[r])) fail("{}: {}: time {} is not finite", file.string(), where(r), t[r]);
+    if (r > 0 && !(t[r] > t[r - 1])) {
+      fail("{}: {}: time {} s does not follow {} s (times must increase strictly: out of order or duplicated)",
+           file.string(), where(r), t[r], t[r - 1]);
+    }
+  }
+  if (t.size() < 2) return;
+  const double mean = (t.back() - t.front()) / static_cast<double>(t.size() - 1);
+  for (std::size_t r = 1; r < t.size(); ++r) {
+    if (t[r] - t[r - 1] > 1.5 * mean) {
+      fail("{}: {}: a gap of {} s after {} s, where the mean step is {} s (frames missing)", file.string(), where(r),
+           t[r] - t[r - 1], t[r - 1], mean);
+    }
+  }
+}
+
+TiptiltRecording read_csv_series(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) fail("{}: cannot open the tip/tilt recording", file.string());
 
   std::vector<std::string> names;
   std::array<int, 2> columns{-1, -1};
+  int time_column = -1;
   bool header_done = false;
   std::vector<double> values;  // x0, y0, x1, y1, ...
+  std::vector<double> times;
+  std::vector<std::size_t> lines;  // the line of each frame
   std::string line;
   std::size_t line_number = 0;
   std::size_t n_fields = 0;
@@ -107,6 +140,7 @@ Eigen::MatrixXd read_csv_series(const fs::path& file) {
       if (!numeric) {
         for (auto field : fields) names.push_back(unquote(field));
         columns = find_xy(names);
+        time_column = find_time(names);
         continue;
       }
       for (std::size_t c = 0; c < fields.size(); ++c) names.push_back(fmt::format("column {}", c + 1));
@@ -138,16 +172,31 @@ Eigen::MatrixXd read_csv_series(const fs::path& file) {
       }
       values.push_back(value);
     }
+    if (time_column >= 0) {
+      const std::string_view field = fields[static_cast<std::size_t>(time_column)];
+      double t = 0.0;
+      if (!parse_double(field, t) || !std::isfinite(t)) {
+        fail("{}:{}: column {} ('{}'): '{}' is not a finite time", file.string(), line_number, time_column + 1,
+             names[static_cast<std::size_t>(time_column)], field);
+      }
+      times.push_back(t);
+    }
+    lines.push_back(line_number);
   }
   if (in.bad()) fail("{}: reading the tip/tilt recording failed", file.string());
   if (values.empty()) fail("{}: the tip/tilt recording has no data lines", file.string());
+  check_times(file, times, [&lines](std::size_t r) { return fmt::format("line {}", lines[r]); });
   const auto n = static_cast<Eigen::Index>(values.size() / 2);
-  return Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(values.data(), n, 2);
+  TiptiltRecording recording;
+  recording.xy = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(values.data(), n, 2);
+  recording.t_s = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
+  return recording;
 }
 
-Eigen::MatrixXd read_fits_series(const fs::path& file) {
+TiptiltRecording read_fits_series(const fs::path& file) {
   const analysis::CsvTable table = analysis::read_fits(file);
-  Eigen::MatrixXd series;
+  TiptiltRecording recording;
+  Eigen::MatrixXd& series = recording.xy;
   if (table.image) {
     if (table.data.cols() == 2) {
       series = table.data;
@@ -158,6 +207,11 @@ Eigen::MatrixXd read_fits_series(const fs::path& file) {
            file.string(), table.data.rows(), table.data.cols());
     }
   } else {
+    if (const int t = find_time(table.columns); t >= 0) {
+      recording.t_s = table.data.col(t);
+      const std::vector<double> times(recording.t_s.data(), recording.t_s.data() + recording.t_s.size());
+      check_times(file, times, [](std::size_t r) { return fmt::format("table row {}", r + 1); });
+    }
     const auto xy = find_xy(table.columns);
     if (xy[0] >= 0 && xy[1] >= 0) {
       series.resize(table.data.rows(), 2);
@@ -175,25 +229,42 @@ Eigen::MatrixXd read_fits_series(const fs::path& file) {
       fail("{}: frame {} ({}, {}) is not finite", file.string(), r, series(r, 0), series(r, 1));
     }
   }
-  return series;
+  return recording;
 }
 
 }  // namespace
 
-Eigen::MatrixXd read_tiptilt_series(const fs::path& file) {
+TiptiltRecording read_tiptilt_recording(const fs::path& file) {
   if (!fs::is_regular_file(file)) fail("{}: the tip/tilt recording does not exist or is not a file", file.string());
   return is_fits(file) ? read_fits_series(file) : read_csv_series(file);
 }
+
+Eigen::MatrixXd read_tiptilt_series(const fs::path& file) { return read_tiptilt_recording(file).xy; }
 
 Replay::Replay(const ReplayParams& params) : params_(params) {
   if (!std::isfinite(params.scale)) {
     fail("replay {}: the scale must be finite, got {}", params.file.string(), params.scale);
   }
-  data_ = read_tiptilt_series(params.file) * params.scale;
+  TiptiltRecording recording = read_tiptilt_recording(params.file);
+  if (recording.xy.rows() < 2) {
+    fail("{}: the tip/tilt recording has {} frame; a replay needs at least 2 (one frame is a constant offset{})",
+         params.file.string(), recording.xy.rows(), params.remove_mean ? ", which remove_mean makes zero" : "");
+  }
+  data_ = recording.xy * params.scale;
   if (params.remove_mean) data_.rowwise() -= data_.colwise().mean();
+  if (recording.t_s.size() >= 2) {
+    interval_s_ = (recording.t_s(recording.t_s.size() - 1) - recording.t_s(0)) /
+                  static_cast<double>(recording.t_s.size() - 1);
+  }
 }
 
-void Replay::reset(Rng& rng, std::size_t /*n_frames*/, double /*rate_hz*/) {
+void Replay::reset(Rng& rng, std::size_t /*n_frames*/, double rate_hz) {
+  // A recording at another rate would play faster or slower than it was taken: refused before the first frame.
+  if (interval_s_ > 0.0 && std::abs(interval_s_ * rate_hz - 1.0) > kRateTolerance) {
+    fail("{}: recorded at {:.6g} Hz (mean t_s step {:.6g} s), but the loop runs at {:.6g} Hz; resample the recording "
+         "to the loop rate, or set loop.rate_hz = {:.6g}",
+         params_.file.string(), 1.0 / interval_s_, interval_s_, rate_hz, 1.0 / interval_s_);
+  }
   const auto n = static_cast<std::size_t>(data_.rows());
   offset_ = 0;
   if (params_.random_start) {

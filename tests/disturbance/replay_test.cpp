@@ -1,5 +1,6 @@
 // Replay of recorded telemetry: the Keck recording from CSV, FITS round trips, column selection and error messages.
 
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -203,6 +204,65 @@ TEST_F(ReplayTest, MalformedCsvNamesFileAndLine) {
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), HasSubstr("nowhere.csv"));
   }
+}
+
+// The message of the aorl::Error that `f` throws ("" if none).
+template <typename F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST_F(ReplayTest, ARecordingAtAnotherRateIsRefusedAtTheReset) {
+  // A 100 Hz recording played one sample per 1 kHz frame ran 10 times too fast without a word.
+  std::string text = "t_s,x,y\n";
+  for (int k = 0; k < 50; ++k) text += fmt::format("{:.2f},{},{}\n", 0.01 * k, std::sin(0.3 * k), std::cos(0.3 * k));
+  Replay replay({.file = write("slow.csv", text), .scale = 1.0, .remove_mean = true, .random_start = false});
+  RandomStreams streams(1);
+  Rng rng = streams.stream("disturbance", 0);
+  const std::string why = error_of([&] { replay.reset(rng, 100, 1000.0); });
+  EXPECT_THAT(why, HasSubstr("slow.csv: recorded at 100 Hz"));
+  EXPECT_THAT(why, HasSubstr("the loop runs at 1000 Hz"));
+  // At its own rate it plays, sample k at frame k.
+  replay.reset(rng, 100, 100.0);
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(2);
+  replay.add_to(3, out);
+  EXPECT_DOUBLE_EQ(out(0), replay.data()(3, 0));
+  // The Keck recording is at 1 kHz.
+  Replay keck({.file = kKeck, .scale = 1.0, .remove_mean = true, .random_start = false});
+  EXPECT_NO_THROW(keck.reset(rng, 100, 1000.0));
+  EXPECT_THAT(error_of([&] { keck.reset(rng, 100, 500.0); }), HasSubstr("recorded at 1000 Hz"));
+}
+
+TEST_F(ReplayTest, TimesOutOfOrderDuplicatedOrWithGapsAreErrorsNamingTheLine) {
+  EXPECT_THAT(error_of([&] { read_tiptilt_series(write("order.csv", "t_s,x,y\n0.000,1,2\n0.002,1,2\n0.001,1,2\n")); }),
+              HasSubstr("order.csv: line 4: time 0.001 s does not follow 0.002 s"));
+  EXPECT_THAT(error_of([&] { read_tiptilt_series(write("dup.csv", "t_s,x,y\n0.000,1,2\n0.000,1,2\n0.001,1,2\n")); }),
+              HasSubstr("dup.csv: line 3: time 0 s does not follow 0 s"));
+  EXPECT_THAT(error_of([&] {
+                read_tiptilt_series(
+                    write("gap.csv", "t_s,x,y\n0.000,1,2\n0.001,1,2\n0.002,1,2\n0.009,1,2\n0.010,1,2\n"));
+              }),
+              HasSubstr("gap.csv: line 5: a gap of"));
+  EXPECT_THAT(error_of([&] { read_tiptilt_series(write("text.csv", "t_s,x,y\n0.000,1,2\nnoon,1,2\n")); }),
+              HasSubstr("text.csv:3: column 1 ('t_s'): 'noon' is not a finite time"));
+  // The same checks on a FITS table's time column.
+  Eigen::MatrixXd table(3, 3);
+  table << 0.0, 1, 2, 0.002, 1, 2, 0.001, 1, 2;
+  const fs::path fits = dir_ / "order.fits";
+  analysis::write_fits_table(fits, {"t_s", "x", "y"}, table);
+  EXPECT_THAT(error_of([&] { read_tiptilt_series(fits); }), HasSubstr("table row 3"));
+}
+
+TEST_F(ReplayTest, ASingleFrameIsNotAReplay) {
+  // One row minus its mean was a zero disturbance.
+  const fs::path one = write("one.csv", "t_s,x,y\n0.000,0.5,0.25\n");
+  EXPECT_THAT(error_of([&] { Replay({.file = one, .scale = 1.0, .remove_mean = true, .random_start = true}); }),
+              HasSubstr("one.csv: the tip/tilt recording has 1 frame"));
 }
 
 }  // namespace

@@ -125,13 +125,27 @@ struct ReplayParams {
 ///   Errors give the line number and the offending text.
 /// - FITS: the first table extension's columns x and y (any case), or else its last two numeric columns; without a
 ///   table, a primary image of n x 2 (NAXIS1 = 2) or 2 x n (NAXIS2 = 2) values.
-/// Non-finite values are errors.
+/// Non-finite values are errors. A time column (t_s, time_s, t or time, any case; seconds) must increase strictly,
+/// without gaps (a step above 1.5 times the mean step).
 Eigen::MatrixXd read_tiptilt_series(const std::filesystem::path& file);
 
-/// Replays a recording at one sample per frame, ignoring the episode's rate (the recording is taken to be at the loop
-/// rate). The file is read once, by the constructor.
+/// A tip/tilt recording with its times.
+struct TiptiltRecording {
+  Eigen::MatrixXd xy;   ///< n frames x 2 (x, y), the file's units.
+  Eigen::VectorXd t_s;  ///< The time column, s; empty when the file has none.
+};
+
+/// read_tiptilt_series() with the time column.
+TiptiltRecording read_tiptilt_recording(const std::filesystem::path& file);
+
+/// Replays a recording at one sample per frame. A recording with a time column must be at the loop rate: reset()
+/// throws aorl::Error, before the first frame, when its mean step differs from 1 / rate_hz by more than
+/// kRateTolerance (relative). The file is read once, by the constructor, and needs at least 2 frames.
 class Replay final : public Source {
  public:
+  /// Largest relative difference between the recording's mean time step and the loop period.
+  static constexpr double kRateTolerance = 1e-3;
+
   explicit Replay(const ReplayParams& params);
   void reset(Rng& rng, std::size_t n_frames, double rate_hz) override;
   /// Frames beyond the end of the recording wrap around.
@@ -146,6 +160,7 @@ class Replay final : public Source {
  private:
   ReplayParams params_;
   Eigen::MatrixXd data_;  // n x 2, already scaled, lambda/D
+  double interval_s_ = 0.0;  // the mean step of the time column, s; 0 without one
   std::size_t offset_ = 0;
 };
 
