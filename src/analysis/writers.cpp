@@ -94,6 +94,123 @@ void check_fits(int status, const fs::path& file, std::string_view what) {
   if (status != 0) fail("{}: cannot {}: {}", file.string(), what, fits_message(status));
 }
 
+// A temporary name beside `file` (same filesystem, so the rename is atomic), unique per process and call, ending in
+// the file's own name so that suffixes such as ".gz" keep their meaning to cfitsio.
+fs::path temporary_beside(const fs::path& file) {
+  static std::atomic<unsigned> counter{0};
+  return file.parent_path() /
+         fmt::format(".tmp{}.{}.{}", static_cast<long>(::getpid()), counter.fetch_add(1), file.filename().string());
+}
+
+// Renames a finished temporary over `file`; removes it and throws on failure.
+void move_into_place(const fs::path& tmp, const fs::path& file) {
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    fail("{}: cannot rename {} into place: {}", file.string(), tmp.string(), ec.message());
+  }
+}
+
+// Writes `file` through `write(tmp)` on a temporary, then renames it into place: a run killed mid-write leaves the
+// previous file (or none), never a cut one. The temporary is removed if `write` throws.
+template <typename Write>
+void write_atomically(const fs::path& file, Write&& write) {
+  const fs::path tmp = temporary_beside(file);
+  try {
+    write(tmp);
+  } catch (...) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw;
+  }
+  move_into_place(tmp, file);
+}
+
+// The CSV text of write_csv() into `tmp`; errors name `file`.
+void write_csv_to(const fs::path& tmp, const fs::path& file, const std::vector<std::string>& columns,
+                  const Eigen::Ref<const Eigen::MatrixXd>& data) {
+  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+  if (!out) fail("{}: cannot open {} for writing: {}", file.string(), tmp.string(), std::strerror(errno));
+
+  fmt::memory_buffer buffer;
+  for (std::size_t c = 0; c < columns.size(); ++c) {
+    if (c > 0) buffer.push_back(',');
+    buffer.append(columns[c]);
+  }
+  buffer.push_back('\n');
+  for (Eigen::Index r = 0; r < data.rows(); ++r) {
+    for (Eigen::Index c = 0; c < data.cols(); ++c) {
+      if (c > 0) buffer.push_back(',');
+      char text[32];
+      const int length = std::snprintf(text, sizeof text, "%.17g", data(r, c));
+      buffer.append(text, text + length);
+    }
+    buffer.push_back('\n');
+    if (buffer.size() > (1u << 20)) {
+      out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+      buffer.clear();
+    }
+  }
+  out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+  out.flush();
+  if (!out) fail("{}: writing {} failed", file.string(), tmp.string());
+}
+
+// The FITS table of write_fits_table() into `tmp`; errors name `file`.
+void write_fits_table_to(const fs::path& tmp, const fs::path& file, const std::vector<std::string>& columns,
+                         const Eigen::Ref<const Eigen::MatrixXd>& data) {
+  int status = 0;
+  fitsfile* raw = nullptr;
+  // The leading '!' makes cfitsio replace an existing file.
+  std::string name = "!";
+  name += tmp.string();
+  fits_create_file(&raw, name.c_str(), &status);
+  check_fits(status, file, "create the FITS file");
+  FitsFile fits(raw);
+
+  std::vector<std::string> forms(columns.size(), "1D");
+  std::vector<char*> ttype;
+  std::vector<char*> tform;
+  for (std::size_t c = 0; c < columns.size(); ++c) {
+    ttype.push_back(const_cast<char*>(columns[c].c_str()));
+    tform.push_back(forms[c].data());
+  }
+  char extname[] = "DATA";
+  fits_create_tbl(fits.get(), BINARY_TBL, static_cast<LONGLONG>(data.rows()), static_cast<int>(columns.size()),
+                  ttype.data(), tform.data(), nullptr, extname, &status);
+  check_fits(status, file, "create the binary table");
+
+  std::vector<double> column(static_cast<std::size_t>(data.rows()));
+  for (Eigen::Index c = 0; c < data.cols() && data.rows() > 0; ++c) {
+    Eigen::Map<Eigen::VectorXd>(column.data(), data.rows()) = data.col(c);
+    fits_write_col(fits.get(), TDOUBLE, static_cast<int>(c + 1), 1, 1, static_cast<LONGLONG>(data.rows()),
+                   column.data(), &status);
+    check_fits(status, file, fmt::format("write the column '{}'", columns[static_cast<std::size_t>(c)]));
+  }
+  fits_close_file(fits.release(), &status);
+  check_fits(status, file, "close the FITS file");
+}
+
+// Most values read_fits() takes from one HDU (2 GiB of doubles): a sanity bound against headers that declare more.
+constexpr double kMaxFitsValues = double(1u << 28);
+
+// Refuses an HDU whose header declares `values` values of `bytes_each` bytes (doubles, to avoid overflow) that cannot
+// be there: negative, above kMaxFitsValues, or, in a file that is not compressed, more bytes than the file holds.
+void check_fits_size(const fs::path& file, std::string_view what, double values, double bytes_each) {
+  std::error_code ec;
+  const auto file_bytes = static_cast<double>(fs::file_size(file, ec));
+  char magic[6] = {};
+  std::ifstream(file, std::ios::binary).read(magic, sizeof magic);
+  const bool plain = std::string_view(magic, sizeof magic) == "SIMPLE";
+  if (values < 0 || values > kMaxFitsValues || (plain && !ec && values * bytes_each > file_bytes)) {
+    fail("{}: the header declares {} of {:.0f} values, {}", file.string(), what, values,
+         values < 0 || values > kMaxFitsValues ? "which no recording has"
+                                                : fmt::format("more than the file's {:.0f} bytes hold", file_bytes));
+  }
+}
+
 }  // namespace
 
 void write_json(const fs::path& file, const nlohmann::json& value) {
@@ -144,31 +261,7 @@ void write_csv(const fs::path& file, const std::vector<std::string>& columns,
     }
   }
   create_parent(file);
-  std::ofstream out(file, std::ios::binary | std::ios::trunc);
-  if (!out) fail("{}: cannot open for writing: {}", file.string(), std::strerror(errno));
-
-  fmt::memory_buffer buffer;
-  for (std::size_t c = 0; c < columns.size(); ++c) {
-    if (c > 0) buffer.push_back(',');
-    buffer.append(columns[c]);
-  }
-  buffer.push_back('\n');
-  for (Eigen::Index r = 0; r < data.rows(); ++r) {
-    for (Eigen::Index c = 0; c < data.cols(); ++c) {
-      if (c > 0) buffer.push_back(',');
-      char text[32];
-      const int length = std::snprintf(text, sizeof text, "%.17g", data(r, c));
-      buffer.append(text, text + length);
-    }
-    buffer.push_back('\n');
-    if (buffer.size() > (1u << 20)) {
-      out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
-      buffer.clear();
-    }
-  }
-  out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
-  out.flush();
-  if (!out) fail("{}: writing failed", file.string());
+  write_atomically(file, [&](const fs::path& tmp) { write_csv_to(tmp, file, columns, data); });
 }
 
 int CsvTable::column(const std::string& name) const {
@@ -224,37 +317,9 @@ void write_fits_table(const fs::path& file, const std::vector<std::string>& colu
     fail("{}: {} column names for {} data columns", file.string(), columns.size(), data.cols());
   }
   create_parent(file);
-  int status = 0;
-  fitsfile* raw = nullptr;
-  // The leading '!' makes cfitsio replace an existing file.
-  std::string name = "!";
-  name += file.string();
-  fits_create_file(&raw, name.c_str(), &status);
-  check_fits(status, file, "create the FITS file");
-  FitsFile fits(raw);
-
-  std::vector<std::string> forms(columns.size(), "1D");
-  std::vector<char*> ttype;
-  std::vector<char*> tform;
-  for (std::size_t c = 0; c < columns.size(); ++c) {
-    ttype.push_back(const_cast<char*>(columns[c].c_str()));
-    tform.push_back(forms[c].data());
-  }
-  char extname[] = "DATA";
-  fits_create_tbl(fits.get(), BINARY_TBL, static_cast<LONGLONG>(data.rows()), static_cast<int>(columns.size()),
-                  ttype.data(), tform.data(), nullptr, extname, &status);
-  check_fits(status, file, "create the binary table");
-
-  std::vector<double> column(static_cast<std::size_t>(data.rows()));
-  for (Eigen::Index c = 0; c < data.cols() && data.rows() > 0; ++c) {
-    Eigen::Map<Eigen::VectorXd>(column.data(), data.rows()) = data.col(c);
-    fits_write_col(fits.get(), TDOUBLE, static_cast<int>(c + 1), 1, 1, static_cast<LONGLONG>(data.rows()),
-                   column.data(), &status);
-    check_fits(status, file, fmt::format("write the column '{}'", columns[static_cast<std::size_t>(c)]));
-  }
-  fits_close_file(fits.release(), &status);
-  check_fits(status, file, "close the FITS file");
+  write_atomically(file, [&](const fs::path& tmp) { write_fits_table_to(tmp, file, columns, data); });
 }
+
 
 CsvTable read_fits(const fs::path& file) {
   int status = 0;
@@ -279,6 +344,11 @@ CsvTable read_fits(const fs::path& file) {
     fits_get_num_rows(fits.get(), &n_rows, &status);
     fits_get_num_cols(fits.get(), &n_cols, &status);
     check_fits(status, file, fmt::format("read the size of the table in HDU {}", hdu));
+    long row_bytes = 0;
+    fits_read_key(fits.get(), TLONG, "NAXIS1", &row_bytes, nullptr, &status);
+    check_fits(status, file, fmt::format("read NAXIS1 of the table in HDU {}", hdu));
+    check_fits_size(file, fmt::format("a table (HDU {})", hdu), static_cast<double>(n_rows) * n_cols,
+                    n_cols > 0 ? static_cast<double>(row_bytes) / n_cols : 0.0);
 
     std::vector<std::vector<double>> data;
     for (int c = 1; c <= n_cols; ++c) {
@@ -334,6 +404,8 @@ CsvTable read_fits(const fs::path& file) {
   }
   const long columns = size[0];
   const long rows = n_axes == 2 ? size[1] : 1;
+  check_fits_size(file, "a primary image", static_cast<double>(columns) * static_cast<double>(rows),
+                  std::abs(bitpix) / 8.0);
   std::vector<double> pixels(static_cast<std::size_t>(columns * rows));
   double null_value = null_for(bitpix == FLOAT_IMG || bitpix == DOUBLE_IMG);
   int any_null = 0;

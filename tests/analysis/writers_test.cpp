@@ -2,6 +2,7 @@
 
 #include "aorl/analysis/writers.hpp"
 
+#include <csignal>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,7 @@
 #include <fitsio.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "aorl/core/error.hpp"
@@ -83,6 +85,71 @@ TEST_F(WritersTest, JsonRoundTripAtomic) {
   int entries = 0;
   for ([[maybe_unused]] const auto& entry : fs::directory_iterator(dir_ / "sub")) ++entries;
   EXPECT_EQ(entries, 1);
+}
+
+// The contents of a file.
+std::string read_text(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST_F(WritersTest, CsvAndFitsWritesKilledMidwayLeaveThePreviousFile) {
+  // CSV and FITS were written in place: a run killed mid-write left telemetry.csv cut mid-line.
+  const Eigen::MatrixXd big = Eigen::MatrixXd::Random(2000000, 4);
+  for (const std::string name : {"telemetry.csv", "telemetry.fits"}) {
+    const fs::path file = dir_ / name;
+    write_text(file, "previous run\n");
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      if (name.ends_with(".csv")) {
+        write_csv(file, {"a", "b", "c", "d"}, big);
+      } else {
+        for (int k = 0; k < 100; ++k) write_fits_table(file, {"a", "b", "c", "d"}, big);
+      }
+      ::_exit(0);
+    }
+    ::usleep(150000);
+    ::kill(child, SIGKILL);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    ASSERT_TRUE(WIFSIGNALED(status)) << name << ": the write finished before the kill; the test needs a larger table";
+    EXPECT_EQ(read_text(file), "previous run\n") << name;
+  }
+  // A finished write replaces the file and leaves no temporary.
+  const fs::path file = dir_ / "small.csv";
+  write_csv(file, {"a"}, Eigen::MatrixXd::Ones(3, 1));
+  write_fits_table(dir_ / "small.fits.gz", {"a"}, Eigen::MatrixXd::Ones(3, 1));
+  EXPECT_EQ(read_text(file), "a\n1\n1\n1\n");
+  EXPECT_EQ(read_fits(dir_ / "small.fits.gz").data.rows(), 3);
+  for (const auto& entry : fs::directory_iterator(dir_)) {
+    const std::string n = entry.path().filename().string();
+    if (n.rfind(".tmp", 0) == 0) {
+      EXPECT_EQ(n.find(std::to_string(::getpid())), std::string::npos) << n;
+    }
+  }
+}
+
+TEST_F(WritersTest, AFitsHeaderDeclaringMoreDataThanTheFileHoldsIsAnError) {
+  // A primary image header of 999999999 x 2 doubles and no data: read_fits allocated 16 GB (std::bad_alloc).
+  std::string header;
+  for (const char* card : {"SIMPLE  =                    T", "BITPIX  =                  -64",
+                           "NAXIS   =                    2", "NAXIS1  =                    2",
+                           "NAXIS2  =            999999999", "END"}) {
+    header += std::string(card) + std::string(80 - std::strlen(card), ' ');
+  }
+  header.resize(2880, ' ');
+  const fs::path file = dir_ / "huge.fits";
+  write_text(file, header);
+  try {
+    read_fits(file);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr(file.string() + ": the header declares a primary image of 1999999998 values"));
+  }
+  // A real table still reads.
+  write_fits_table(dir_ / "ok.fits", {"a", "b"}, Eigen::MatrixXd::Ones(4, 2));
+  EXPECT_EQ(read_fits(dir_ / "ok.fits").data.rows(), 4);
 }
 
 TEST_F(WritersTest, JsonErrorsNameTheFile) {
