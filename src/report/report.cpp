@@ -1,5 +1,7 @@
 #include "aorl/report/report.hpp"
 
+#include <sys/wait.h>
+
 #include <algorithm>
 #include <cstdlib>
 #include <fstream>
@@ -37,6 +39,17 @@ CsvInfo read_info(const fs::path& file) {
     } else {
       info.first_column.push_back(std::strtod(line.c_str(), nullptr));
     }
+  }
+  return info;
+}
+
+// read_info() of a file that must hold data: a header alone (a run cut before its first frame) is an error naming the
+// file, rather than a gnuplot failure.
+CsvInfo read_data_info(const fs::path& file) {
+  CsvInfo info = read_info(file);
+  if (info.first_column.empty()) {
+    fail("{}: no data rows under the header (a run stopped before it wrote a frame?); rerun it or remove the file",
+         file.string());
   }
   return info;
 }
@@ -95,12 +108,15 @@ const char* kPreamble =
 void run_gnuplot(const fs::path& script) {
   const std::string command = "gnuplot " + gp_quote(script) + " 2> " + gp_quote(script.string() + ".log");
   const int status = std::system(command.c_str());
+  // The shell's 127: no gnuplot on the PATH.
+  if (status != 0 && WIFEXITED(status) && WEXITSTATUS(status) == 127) {
+    fail("gnuplot not found for {} (scripts/install-deps installs it)", script.string());
+  }
   if (status != 0) {
     std::ifstream log(script.string() + ".log");
     std::stringstream text;
     text << log.rdbuf();
-    fail("gnuplot failed on {} (is gnuplot installed? scripts/install-deps installs it): {}", script.string(),
-         text.str());
+    fail("gnuplot failed on {}: {}", script.string(), text.str());
   }
 }
 
@@ -182,7 +198,7 @@ std::optional<Figure> psd(const fs::path& dir, const fs::path& figures) {
   std::string plot;
   Figure f;
   for (const auto& [file, label] : files) {
-    const CsvInfo info = read_info(file);
+    const CsvInfo info = read_data_info(file);
     if (!has_column(info, "psd_x")) continue;
     // The bound (aorl compare) as a dashed black line under the measured ones.
     const std::string style = file.stem() == "psd_bound" ? " dt 2 lw 2 lc rgb 'black'" : "";
@@ -208,7 +224,7 @@ std::optional<Figure> timeseries(const fs::path& dir, const fs::path& figures) {
   std::string plot;
   Figure f;
   for (const auto& [file, label] : files) {
-    const CsvInfo info = read_info(file);
+    const CsvInfo info = read_data_info(file);
     if (!has_column(info, "res_x") || !has_column(info, "t_s")) continue;
     plot += (plot.empty() ? "plot " : ", ") + gp_quote(file) +
             " using (column('t_s') <= 0.5 ? 1000*column('t_s') : 1/0):'res_x' with lines title " + gp_quote(label);
@@ -227,7 +243,7 @@ std::optional<Figure> timeseries(const fs::path& dir, const fs::path& figures) {
 std::optional<Figure> rms_vs_frequency(const fs::path& dir, const fs::path& figures) {
   const fs::path file = dir / "rms_vs_frequency.csv";
   if (!fs::exists(file)) return std::nullopt;
-  const CsvInfo info = read_info(file);
+  const CsvInfo info = read_data_info(file);
   std::string plot;
   Figure f;
   for (const std::string& column : info.columns) {

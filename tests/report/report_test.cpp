@@ -88,5 +88,21 @@ TEST(Report, MissingFolderIsAnError) {
   EXPECT_THROW(render("/nonexistent/aorl/run"), Error);
 }
 
+TEST(Report, ATelemetryWithoutRowsIsAnErrorNamingTheFile) {
+  // A header alone (a run stopped before its first frame) failed as "is gnuplot installed?".
+  const fs::path dir = fs::temp_directory_path() / "aorl_report_test_empty";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  write(dir / "telemetry.csv", "t_s,dist_x,dist_y,res_x,res_y\n");
+  try {
+    render(dir);
+    FAIL() << "a zero-row telemetry rendered";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr((dir / "telemetry.csv").string() + ": no data rows"));
+    EXPECT_THAT(e.what(), ::testing::Not(HasSubstr("gnuplot")));
+  }
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace aorl::report
