@@ -12,6 +12,7 @@
 #include "aorl/lab/emulator.hpp"
 #include "aorl/lab/stream.hpp"
 #include "commands.hpp"
+#include "seed_check.hpp"
 #include "common.hpp"
 
 namespace aorl::cli {
@@ -52,7 +53,8 @@ void add_bench_emulator(CLI::App& app) {
   cmd->add_option("--lockstep-timeout", options->lockstep_timeout_s,
                   "In lockstep, go on without a command after this, s")
       ->capture_default_str();
-  cmd->add_option("--seed", options->seed, "Seed of the episodes the emulator starts by itself")->capture_default_str();
+  cmd->add_option("--seed", options->seed, "Seed of the episodes the emulator starts by itself")
+      ->check(kSeedCheck)->capture_default_str();
   cmd->add_option("--frames", options->frames, "Stop after this many frames (0 = run until stopped)");
   cmd->add_option("--seconds", options->seconds, "Stop after this long at the frame rate (real-time mode)");
   cmd->add_option("--stall-after", options->stall_after, "Fault injection: stall after this many frames");

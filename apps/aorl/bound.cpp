@@ -16,6 +16,7 @@ void add_bound(CLI::App& app) {
     ScenarioOptions scenario;
     analysis::BoundOptions bound;
     std::string out;
+    bool overwrite = false;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
@@ -37,10 +38,11 @@ void add_bound(CLI::App& app) {
       ->check(CLI::Range(512, 1 << 26))
       ->capture_default_str();
   cmd->add_option("--out", options->out, "Output folder")->required();
+  add_overwrite_option(*cmd, options->overwrite);
 
   cmd->callback([options] {
     const config::Scenario scenario = options->scenario.load();
-    const std::filesystem::path dir = prepare_output(options->out, scenario);
+    const std::filesystem::path dir = prepare_output(options->out, scenario, "bound", options->overwrite);
     const analysis::ScenarioBound b = analysis::scenario_bound(scenario, options->bound);
 
     // The bound's residual PSD and the continuous disturbance PSD on a 4096-point one-sided grid.

@@ -34,17 +34,19 @@ void add_calibrate(CLI::App& app) {
     ScenarioOptions scenario;
     std::string tilts = "-4,-2,-1,-0.5,-0.1,0,0.1,0.5,1,2,4";
     std::string out;
+    bool overwrite = false;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand("calibrate", "Sensor response: centre of gravity for tilts applied along x");
   options->scenario.add_to(*cmd);
   cmd->add_option("--tilts", options->tilts, "Comma-separated tilts, lambda/D")->capture_default_str();
   cmd->add_option("--out", options->out, "Output folder")->required();
+  add_overwrite_option(*cmd, options->overwrite);
 
   cmd->callback([options] {
     const config::Scenario scenario = options->scenario.load();
     const std::vector<double> tilts = parse_list(options->tilts);
-    const std::filesystem::path dir = prepare_output(options->out, scenario);
+    const std::filesystem::path dir = prepare_output(options->out, scenario, "calibrate", options->overwrite);
     optics::TipTiltImager imager(scenario.optics);
     Eigen::MatrixXd table(static_cast<Eigen::Index>(tilts.size()), 4);
     for (std::size_t i = 0; i < tilts.size(); ++i) {

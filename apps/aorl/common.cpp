@@ -42,6 +42,41 @@ std::filesystem::path prepare_output(const std::string& out, const config::Scena
   return dir;
 }
 
+void claim_run_folder(const std::filesystem::path& dir, const std::string& command, bool overwrite) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(dir, ec)) {
+    const fs::path marker = dir / kRunMarkerFile;
+    std::string owner;
+    if (std::ifstream in(marker); in) std::getline(in, owner);
+    const bool unmarked_run =
+        owner.empty() && (fs::exists(dir / "summary.json", ec) || fs::exists(dir / "scenario.toml", ec));
+    if ((!owner.empty() && owner != command) || unmarked_run) {
+      const std::string what = owner.empty() ? std::string("another run") : fmt::format("a run of `aorl {}`", owner);
+      if (!overwrite) {
+        fail("--out {}: the folder holds {}; give another --out, or --overwrite to replace it", dir.string(), what);
+      }
+      for (const auto& entry : fs::directory_iterator(dir)) fs::remove_all(entry.path());
+    }
+  }
+  fs::create_directories(dir, ec);
+  if (ec) fail("{}: cannot create the output folder: {}", dir.string(), ec.message());
+  std::ofstream out(dir / kRunMarkerFile, std::ios::trunc);
+  out << command << "\n";
+  if (!out) fail("{}: cannot write", (dir / kRunMarkerFile).string());
+}
+
+std::filesystem::path prepare_output(const std::string& out, const config::Scenario& scenario,
+                                     const std::string& command, bool overwrite) {
+  claim_run_folder(out, command, overwrite);
+  return prepare_output(out, scenario);
+}
+
+void add_overwrite_option(CLI::App& app, bool& overwrite) {
+  app.add_flag("--overwrite", overwrite,
+               "Replace a run of another subcommand in the --out folder (its files are removed first)");
+}
+
 void write_telemetry(const std::filesystem::path& dir, const std::string& stem, const loop::Telemetry& t) {
   const auto n = static_cast<Eigen::Index>(t.frames());
   Eigen::MatrixXd table(n, 12);

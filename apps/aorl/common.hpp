@@ -30,6 +30,22 @@ struct ScenarioOptions {
 /// Creates the output folder (and parents) and writes the resolved scenario to DIR/scenario.toml.
 std::filesystem::path prepare_output(const std::string& out, const config::Scenario& scenario);
 
+/// The marker of a run folder: DIR/.aorl-run holds the name of the subcommand that wrote the run.
+inline constexpr const char* kRunMarkerFile = ".aorl-run";
+
+/// Refuses (aorl::Error naming the folder) an output folder that holds a run of another subcommand, or an unmarked
+/// run (DIR/summary.json or DIR/scenario.toml without DIR/.aorl-run: written by `aorl train`, or before the marker),
+/// unless `overwrite`, which empties the folder first; then marks the folder as a run of `command`. A rerun of the
+/// same subcommand replaces its own files.
+void claim_run_folder(const std::filesystem::path& dir, const std::string& command, bool overwrite);
+
+/// claim_run_folder(), then prepare_output(out, scenario).
+std::filesystem::path prepare_output(const std::string& out, const config::Scenario& scenario,
+                                     const std::string& command, bool overwrite);
+
+/// --overwrite: let claim_run_folder() replace a run of another subcommand in the --out folder.
+void add_overwrite_option(CLI::App& app, bool& overwrite);
+
 /// Writes telemetry as DIR/<stem>.csv and DIR/<stem>.fits with columns t_s, dist_x/y, res_x/y, obs_x/y (lambda/D),
 /// cmd_x/y, dm_x/y (rad RMS), reward.
 void write_telemetry(const std::filesystem::path& dir, const std::string& stem, const loop::Telemetry& telemetry);

@@ -19,6 +19,7 @@
 #include "aorl/core/error.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 #include "commands.hpp"
+#include "seed_check.hpp"
 #include "common.hpp"
 // The RL row needs the policy loader of the runtime module.
 #if defined(AORL_RL_COMMANDS) && __has_include("rl_controller.hpp")
@@ -57,6 +58,7 @@ void add_compare(CLI::App& app) {
     std::string runtime = "torch";
     bool no_report = false;
     std::string out;
+    bool overwrite = false;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
@@ -64,7 +66,8 @@ void add_compare(CLI::App& app) {
       "Open loop, optimal integrator, LQG, predictive, RL and the bound on one realization: table and figures");
   options->scenario.add_to(*cmd);
   cmd->add_option("--seconds", options->seconds, "Evaluation duration, s (one episode)")->capture_default_str();
-  cmd->add_option("--seed", options->seed, "Seed of the evaluation realization")->capture_default_str();
+  cmd->add_option("--seed", options->seed, "Seed of the evaluation realization")
+      ->check(kSeedCheck)->capture_default_str();
   add_id_seconds_option(*cmd, options->id_seconds);
   cmd->add_option("--id-seed", options->id_seed,
                   "Seed of the identification run and of the integrator's gain search (default: seed + 1000)");
@@ -92,6 +95,7 @@ void add_compare(CLI::App& app) {
 #endif
   add_no_report_option(*cmd, options->no_report);
   cmd->add_option("--out", options->out, "Output folder")->required();
+  add_overwrite_option(*cmd, options->overwrite);
 
   cmd->callback([options, regularization] {
     const config::Scenario scenario = options->scenario.load();
@@ -112,7 +116,7 @@ void add_compare(CLI::App& app) {
     RlController rl;
     if (!options->policy.empty()) rl = load_rl_controller(options->policy, options->runtime, env);
 #endif
-    const std::filesystem::path dir = prepare_output(options->out, scenario);
+    const std::filesystem::path dir = prepare_output(options->out, scenario, "compare", options->overwrite);
 
     // fit: every controller's parameters from the identification seed.
     progress_line("tuning the integrator gain...");

@@ -18,6 +18,7 @@
 #include "aorl/rl/checkpoint.hpp"
 #include "aorl/rl/es.hpp"
 #include "commands.hpp"
+#include "seed_check.hpp"
 #include "common.hpp"
 #include "rl_controller.hpp"
 
@@ -47,6 +48,7 @@ void add_es_tune(CLI::App& app) {
     int eval_every = 5;
     double time_budget = 0.0;
     std::string out;
+    bool overwrite = false;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
@@ -80,6 +82,7 @@ void add_es_tune(CLI::App& app) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->add_option("--seed", options->es.seed, "Seed of the directions and of the tuning episodes")
+      ->check(kSeedCheck)
       ->capture_default_str();
   cmd->add_option("--time-budget", options->time_budget, "Stop after this many seconds (0 = no limit)")
       ->check(CLI::NonNegativeNumber)
@@ -87,6 +90,7 @@ void add_es_tune(CLI::App& app) {
   cmd->add_option("--out", options->out, "Output folder: DIR/policy (the last), DIR/policy_best (the best "
                                          "validated), DIR/es_curve.csv, DIR/summary.json")
       ->required();
+  add_overwrite_option(*cmd, options->overwrite);
 
   cmd->callback([options] {
     const config::Scenario scenario = options->scenario.load();
@@ -99,7 +103,7 @@ void add_es_tune(CLI::App& app) {
     auto& policy = dynamic_cast<rl::RlPolicy&>(*loaded.controller);
     const auto file = rl::policy_file(options->policy);
     const rl::ArchiveHeader header = rl::read_header(file);
-    const std::filesystem::path dir = prepare_output(options->out, scenario);
+    const std::filesystem::path dir = prepare_output(options->out, scenario, "es-tune", options->overwrite);
     rl::EsTuner tuner(policy, env, es);
     const auto save = [&](const char* name) {
       rl::write_policy(dir / name, *policy.actor(), header.architecture, header.config_toml, policy.base());

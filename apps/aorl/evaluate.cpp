@@ -14,6 +14,7 @@
 #include "aorl/lab/bench_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "commands.hpp"
+#include "seed_check.hpp"
 #include "common.hpp"
 #include "rl_controller.hpp"
 
@@ -33,6 +34,7 @@ void add_evaluate(CLI::App& app) {
     std::size_t supervise_frames = 10;
     bool no_report = false;
     std::string out;
+    bool overwrite = false;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
@@ -49,7 +51,8 @@ void add_evaluate(CLI::App& app) {
                   "the optimal gain, from the training's DIR/gain_search.json when it is of the same search "
                   "(scenario, bench, --tune-seconds, --seed), else searched first")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")->capture_default_str();
+  cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")
+      ->check(kSeedCheck)->capture_default_str();
   add_bench_option(*cmd, options->bench);
   cmd->add_option("--supervise", options->supervise,
                   "Hand the loop to the tuned integrator while any |observation| exceeds this, lambda/D, and back "
@@ -62,6 +65,7 @@ void add_evaluate(CLI::App& app) {
       ->capture_default_str();
   add_no_report_option(*cmd, options->no_report);
   cmd->add_option("--out", options->out, "Output folder")->required();
+  add_overwrite_option(*cmd, options->overwrite);
 
   cmd->callback([options] {
     const config::Scenario scenario = options->scenario.load();
@@ -71,11 +75,11 @@ void add_evaluate(CLI::App& app) {
     // The simulator (a bad policy is then reported before DIR is made), or a bench through its streams, which
     // records into DIR.
     std::filesystem::path dir;
-    if (!options->bench.empty()) dir = prepare_output(options->out, scenario);
+    if (!options->bench.empty()) dir = prepare_output(options->out, scenario, "evaluate", options->overwrite);
     const RunEnvironment environment = open_environment(run, options->bench, dir);
     loop::Environment& env = *environment.env;
     RlController policy = load_rl_controller(options->policy, options->runtime, env);
-    if (dir.empty()) dir = prepare_output(options->out, scenario);
+    if (dir.empty()) dir = prepare_output(options->out, scenario, "evaluate", options->overwrite);
 
     // The search, unless the policy's training recorded the same one (its folder holds DIR/policy, DIR/policy_best).
     double gain = options->gain;
@@ -112,6 +116,7 @@ void add_evaluate(CLI::App& app) {
         progress_line(fmt::format("evaluate {}: {}/{} frames", row.key, k, frames));
       });
       progress_done();
+      if (environment.bench) lab::require_valid_frames(environment.bench->faults(), options->bench);
       write_telemetry(dir, std::string("telemetry_") + row.key, row.telemetry);
       write_residual_psd(dir, std::string("psd_") + row.key, row.telemetry);
     }
@@ -157,7 +162,7 @@ void add_evaluate(CLI::App& app) {
     std::printf("  open loop            RMS %.4f lambda/D\n", open["rms"].get<double>());
     std::printf("  integrator (g=%.3f)  RMS %.4f lambda/D\n", gain, rms_integrator);
     const double ratio = rms_integrator / rms_rl;
-    std::printf("  RL                   RMS %.4f lambda/D   (%.2fx %s than the integrator)\n", rms_rl,
+    std::printf("  learned policy       RMS %.4f lambda/D   (%.2fx %s than the integrator)\n", rms_rl,
                 ratio >= 1.0 ? ratio : 1.0 / ratio, ratio >= 1.0 ? "lower" : "higher");
     if (!policy.residual_base.empty()) {
       std::printf("    (a residual policy: the actor corrects the %s controller it carries)\n",

@@ -21,6 +21,7 @@
 #include "aorl/lab/experiments.hpp"
 #include "aorl/loop/closed_loop.hpp"
 #include "commands.hpp"
+#include "seed_check.hpp"
 #include "common.hpp"
 #ifdef AORL_RL_COMMANDS
 #include "aorl/rl/policy.hpp"
@@ -40,6 +41,7 @@ void add_lab_sweep(CLI::App& app) {
     bool real_time = false;
     bool no_report = false;
     std::string out;
+    bool overwrite = false;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
@@ -53,7 +55,7 @@ void add_lab_sweep(CLI::App& app) {
       ->check(CLI::Range(10, 100000000))
       ->capture_default_str();
   cmd->add_option("--gain", options->gain, "Integrator loop gain (paper: 0.6)")->capture_default_str();
-  cmd->add_option("--seed", options->seed, "Seed of the vibration phase, delays and camera noise")
+  cmd->add_option("--seed", options->seed, "Seed of the vibration phase, delays and camera noise")->check(kSeedCheck)
       ->capture_default_str();
 #ifdef AORL_RL_COMMANDS
   cmd->add_option("--policy", options->policy, "Also run this trained policy (DIR/policy of `aorl train`)");
@@ -62,11 +64,12 @@ void add_lab_sweep(CLI::App& app) {
                 "Run the emulator at the scenario's rate instead of in lockstep (18 Hz: 2000 frames take 111 s)");
   add_no_report_option(*cmd, options->no_report);
   cmd->add_option("--out", options->out, "Output folder")->required();
+  add_overwrite_option(*cmd, options->overwrite);
 
   cmd->callback([options] {
     const config::Scenario base = options->scenario.load();
     const std::vector<double> frequencies = lab::parse_frequencies(options->frequencies);
-    const std::filesystem::path dir = prepare_output(options->out, base);
+    const std::filesystem::path dir = prepare_output(options->out, base, "lab-sweep", options->overwrite);
     const std::filesystem::path binary = lab::current_executable();
 
     struct Row {

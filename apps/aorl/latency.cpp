@@ -23,6 +23,7 @@
 #include "aorl/rt/kernel.hpp"
 #include "aorl/rt/policy.hpp"
 #include "commands.hpp"
+#include "seed_check.hpp"
 #include "common.hpp"
 #include "rl_controller.hpp"
 
@@ -85,6 +86,7 @@ void add_latency(CLI::App& app) {
     int cpu = -1;
     int torch_threads = 1;
     std::string out;
+    bool overwrite = false;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
@@ -95,12 +97,14 @@ void add_latency(CLI::App& app) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->add_option("--warmup", options->warmup, "Untimed steps first")->capture_default_str();
-  cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")->capture_default_str();
+  cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")
+      ->check(kSeedCheck)->capture_default_str();
   cmd->add_option("--cpu", options->cpu, "Pin the timing thread to this CPU (-1: no pinning)")->capture_default_str();
   cmd->add_option("--torch-threads", options->torch_threads, "LibTorch intra-op threads")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   cmd->add_option("--out", options->out, "Output folder for latency.json; default: print only");
+  add_overwrite_option(*cmd, options->overwrite);
 
   cmd->callback([options] {
     const config::Scenario scenario = options->scenario.load();
@@ -222,7 +226,7 @@ void add_latency(CLI::App& app) {
         {"units",
          {{"*_us", "microseconds per step"}, {"max_abs_diff", "action units (rad RMS), max over steps and axes"}}}};
     if (!options->out.empty()) {
-      const std::filesystem::path dir = prepare_output(options->out, scenario);
+      const std::filesystem::path dir = prepare_output(options->out, scenario, "latency", options->overwrite);
       analysis::write_json(dir / "latency.json", result);
     }
     std::printf("%zu closed-loop steps on %s (%s; runtime: %s)\n", options->steps, scenario.name.c_str(),

@@ -1,5 +1,8 @@
 // aorl simulate: run one controller in closed loop and write its residuals, commands, PSD and summary.
 
+#include <cmath>
+#include <cstdlib>
+
 #include <fmt/format.h>
 
 #include "aorl/analysis/writers.hpp"
@@ -9,6 +12,7 @@
 #include "aorl/core/error.hpp"
 #include "aorl/lab/bench_env.hpp"
 #include "commands.hpp"
+#include "seed_check.hpp"
 #include "common.hpp"
 #include "rl_controller.hpp"
 
@@ -32,6 +36,7 @@ void add_simulate(CLI::App& app) {
     std::uint64_t seed = 1;
     std::string bench;
     std::string out;
+    bool overwrite = false;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand("simulate", "Run a controller in closed loop; write telemetry, PSD and summary");
@@ -45,13 +50,22 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--runtime", options->runtime, kRuntimeHelp)
       ->check(CLI::IsMember({"torch", "rt"}))
       ->capture_default_str();
-  cmd->add_option("--gain", options->gain, "Integrator loop gain; default: the optimal gain, tuned first");
+  cmd->add_option("--gain", options->gain, "Integrator loop gain, > 0; default: the optimal gain, tuned first")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            char* end = nullptr;
+            const double g = std::strtod(text.c_str(), &end);
+            const bool ok = !text.empty() && *end == '\0' && std::isfinite(g) && g > 0.0;
+            return ok ? std::string() : "'" + text + "' is not a loop gain: a finite number > 0";
+          },
+          "GAIN"));
   cmd->add_option("--leak", options->leak, "Integrator leak per frame (0 = pure integrator)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   cmd->add_option("--seconds", options->seconds, "Closed-loop duration, s (one episode)")->capture_default_str();
   add_tune_seconds_option(*cmd, options->tune_seconds, "Duration of each run of the gain search");
-  cmd->add_option("--seed", options->seed, "Seed of the disturbance and noise realization")->capture_default_str();
+  cmd->add_option("--seed", options->seed, "Seed of the disturbance and noise realization")
+      ->check(kSeedCheck)->capture_default_str();
   cmd->add_option("--history", options->history, "Past frames used by --controller predictive")
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
@@ -61,6 +75,7 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--id-seed", options->id_seed, "Seed of that identification run (default: seed + 1000)");
   add_bench_option(*cmd, options->bench);
   cmd->add_option("--out", options->out, "Output folder")->required();
+  add_overwrite_option(*cmd, options->overwrite);
 
   cmd->callback([options] {
     config::Scenario scenario = options->scenario.load();
@@ -68,7 +83,7 @@ void add_simulate(CLI::App& app) {
     if ((options->controller == "rl") != !options->policy.empty()) {
       fail("--policy goes with --controller rl (and --controller rl needs --policy)");
     }
-    const std::filesystem::path dir = prepare_output(options->out, scenario);
+    const std::filesystem::path dir = prepare_output(options->out, scenario, "simulate", options->overwrite);
 
     config::Scenario run = scenario;
     run.loop.episode_length = static_cast<int>(frames);
@@ -118,6 +133,7 @@ void add_simulate(CLI::App& app) {
         loop::run_closed_loop(env, *controller, options->seed, frames,
                               [&](std::size_t k) { progress_line(fmt::format("simulate: {}/{} frames", k, frames)); });
     progress_done();
+    if (environment.bench) lab::require_valid_frames(environment.bench->faults(), options->bench);
 
     write_telemetry(dir, "telemetry", telemetry);
     write_residual_psd(dir, "residual_psd", telemetry);

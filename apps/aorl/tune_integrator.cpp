@@ -4,6 +4,7 @@
 #include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
 #include "commands.hpp"
+#include "seed_check.hpp"
 #include "common.hpp"
 
 namespace aorl::cli {
@@ -14,6 +15,7 @@ void add_tune_integrator(CLI::App& app) {
     double seconds = 0.0;  // 0: tune_seconds_for(), as the other commands' searches
     std::uint64_t seed = 1;
     std::string out;
+    bool overwrite = false;
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
@@ -24,14 +26,16 @@ void add_tune_integrator(CLI::App& app) {
                   "Closed-loop duration per gain, s (default: 1 s or 500 frames, whichever is longer; at least 20 "
                   "draws of a varying vibration)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")->capture_default_str();
+  cmd->add_option("--seed", options->seed, "Seed of the disturbance realization")
+      ->check(kSeedCheck)->capture_default_str();
   cmd->add_option("--out", options->out, "Output folder")->required();
+  add_overwrite_option(*cmd, options->overwrite);
 
   cmd->callback([options] {
     const config::Scenario scenario = options->scenario.load();
     const double seconds = tune_seconds_for(scenario, options->seconds, false);
     warn_if_few_draws(scenario, frames_for(scenario, seconds), "give a longer --seconds");
-    const std::filesystem::path dir = prepare_output(options->out, scenario);
+    const std::filesystem::path dir = prepare_output(options->out, scenario, "tune-integrator", options->overwrite);
     progress_line("tuning the integrator gain...");
     const control::GainSearch search = control::tune_integrator(scenario, seconds, options->seed);
     progress_done();

@@ -246,6 +246,7 @@ const Eigen::VectorXd& BenchEnvironment::reset(std::uint64_t seed) {
   step_.runaway = r.gave_up;
   record_frame(r);
   ++faults_.frames;
+  if (r.ok && step_.observation.allFinite()) ++faults_.valid_frames;
   return step_.observation;
 }
 
@@ -278,6 +279,7 @@ const loop::Step& BenchEnvironment::step(const Eigen::Ref<const Eigen::VectorXd>
   step_.done = frame_ >= episode_length() || r.outage;
   record_frame(r);
   ++faults_.frames;
+  if (r.ok && step_.observation.allFinite()) ++faults_.valid_frames;
   return step_;
 }
 
@@ -381,8 +383,16 @@ std::unique_ptr<BenchEnvironment> open_bench_for_run(const config::Scenario& sce
   return bench;
 }
 
+void require_valid_frames(const BenchFaults& f, const std::string& prefix) {
+  if (f.frames == 0 || f.valid_frames > 0) return;
+  fail("--bench {}: none of the {} frames was a valid one from the bench ({} timeouts, {} waits given up, {} torn "
+       "reads): is the bench (or `aorl bench-emulator --prefix {}`) running, and its centre-of-gravity stream finite?",
+       prefix, f.frames, f.timeouts, f.gave_up, f.torn_reads, prefix);
+}
+
 nlohmann::json faults_json(const BenchFaults& f) {
   return {{"frames", f.frames},
+          {"valid_frames", f.valid_frames},
           {"timeouts", f.timeouts},
           {"outages", f.outages},
           {"reconnects", f.reconnects},

@@ -232,6 +232,55 @@ TEST(Cli, BadInputIsAClearError) {
   EXPECT_THAT(r.output, HasSubstr("broken.toml:2"));
 }
 
+// Values that ran something else than asked: a negative --gain ran a gain search, nan/inf an open loop reported as
+// "gain nan"; --seed -1 and 1e23 were the same realization.
+TEST(Cli, GainAndSeedOutOfTheirDomainAreErrors) {
+  const auto dir = fresh_dir("gain_seed");
+  for (const char* gain : {"-2", "0", "nan", "inf", "-inf"}) {
+    const CommandResult r = run_aorl(std::string("simulate --scenario vibrations --seconds 0.1 --gain ") + gain +
+                                     " --out " + (dir / "g").string());
+    EXPECT_GT(r.status, 0) << gain << ": " << r.output;
+    EXPECT_THAT(r.output, HasSubstr("--gain")) << gain;
+    EXPECT_FALSE(std::filesystem::exists(dir / "g" / "summary.json")) << gain;
+  }
+  for (const char* seed : {"-1", "1e23", "18446744073709551616", "3.5", "x"}) {
+    const CommandResult r = run_aorl(std::string("simulate --scenario vibrations --seconds 0.1 --gain 0.3 --seed ") +
+                                     seed + " --out " + (dir / "s").string());
+    EXPECT_GT(r.status, 0) << seed << ": " << r.output;
+    EXPECT_THAT(r.output, HasSubstr("--seed")) << seed;
+  }
+  const CommandResult largest = run_aorl("simulate --scenario vibrations --seconds 0.1 --gain 0.3 "
+                                         "--seed 18446744073709551615 --out " + (dir / "s").string());
+  EXPECT_EQ(largest.status, 0) << largest.output;
+}
+
+// A folder that holds another command's run is refused unless --overwrite, which replaces it; the same command may
+// run into its own folder again.
+TEST(Cli, AnOutFolderOfAnotherRunIsRefusedUnlessOverwritten) {
+  const auto dir = fresh_dir("reuse");
+  const std::string sim = "simulate --scenario vibrations --seconds 0.1 --gain 0.3 --out " + dir.string();
+  ASSERT_EQ(run_aorl(sim).status, 0);
+  ASSERT_EQ(run_aorl(sim + " --seed 2").status, 0);
+  const std::string tune = "tune-integrator --scenario vibrations --seconds 0.1 --out " + dir.string();
+  CommandResult r = run_aorl(tune);
+  EXPECT_GT(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("holds a run of `aorl simulate`"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "telemetry.csv"));
+  r = run_aorl(tune + " --overwrite");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "telemetry.csv"));  // the simulate run's files are gone
+  EXPECT_EQ(read_text(dir / ".aorl-run"), "tune-integrator\n");
+  // A run folder written without the marker (by `aorl train`, or an older aorl) counts as another run.
+  std::filesystem::remove(dir / ".aorl-run");
+  EXPECT_GT(run_aorl(sim).status, 0);
+  // A folder without a run is used as it is.
+  const auto plain = fresh_dir("reuse_plain");
+  std::filesystem::create_directories(plain);
+  std::ofstream(plain / "notes.txt") << "mine\n";
+  EXPECT_EQ(run_aorl("simulate --scenario vibrations --seconds 0.1 --gain 0.3 --out " + plain.string()).status, 0);
+  EXPECT_EQ(read_text(plain / "notes.txt"), "mine\n");
+}
+
 TEST(Cli, ScenarioShowAndKeys) {
   CommandResult r = run_aorl("scenario show --scenario powerlaw --set disturbance.power_law.rms=0.5");
   ASSERT_EQ(r.status, 0) << r.output;

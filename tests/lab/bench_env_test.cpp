@@ -380,6 +380,52 @@ TEST_F(BenchEnvTest, CommandStreamMayBeACacaoChannelAndRealTimeKeepsTheRate) {
 
 // A bench that died in the middle of a write leaves the stream's `write` flag set (and perhaps cnt0 moved): the
 // environment must see a stall, not spin on a frame it can never read.
+TEST_F(BenchEnvTest, ARunWithNoValidFrameIsAFailure) {
+  // Streams that nothing writes (or that hold non-finite centres of gravity) gave "RMS 0.0000", exit 0.
+  const config::Scenario s =
+      lab_scenario("[bench]\ntimeout_s = 0.02\nmax_outage_s = 0.05\nsettle_frames = 0\ntruth_stream = \"\"\n"
+                   "reset_stream = \"\"\n");
+  const BenchParams p = parse_bench_params(s);
+  const std::string prefix = unique("silent_");
+  Stream cog = Stream::create({prefix + "cog", {2, 1}, DataType::f32});
+  Stream cmd = Stream::create({prefix + "cmd", {2, 1}, DataType::f32});
+  BenchEnvironment bench(s, p, prefix);
+  bench.reset(1);
+  for (int k = 0; k < 3; ++k) bench.step(Eigen::Vector2d::Zero());
+  EXPECT_EQ(bench.faults().frames, 4u);
+  EXPECT_EQ(bench.faults().valid_frames, 0u);
+  try {
+    require_valid_frames(bench.faults(), prefix);
+    ADD_FAILURE() << "no error for a run without a valid frame";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--bench " + prefix + ": none of the 4 frames"), std::string::npos)
+        << e.what();
+  }
+  // NaN centres of gravity are frames, but not valid ones; a real frame then makes the run valid.
+  auto write_while = [&](double x, std::atomic<bool>& stop) {
+    return std::thread([&cog, &stop, x] {
+      while (!stop) {
+        cog.write(std::vector<double>{x, 0.0});
+        std::this_thread::sleep_for(5ms);
+      }
+    });
+  };
+  std::atomic<bool> stop_nan{false};
+  std::thread nan_writer = write_while(std::nan(""), stop_nan);
+  for (int k = 0; k < 3; ++k) bench.step(Eigen::Vector2d::Zero());
+  stop_nan = true;
+  nan_writer.join();
+  EXPECT_EQ(bench.faults().valid_frames, 0u);
+  EXPECT_THROW(require_valid_frames(bench.faults(), prefix), Error);
+  std::atomic<bool> stop_real{false};
+  std::thread real_writer = write_while(0.01, stop_real);
+  for (int k = 0; k < 20 && bench.faults().valid_frames == 0; ++k) bench.step(Eigen::Vector2d::Zero());
+  stop_real = true;
+  real_writer.join();
+  EXPECT_GE(bench.faults().valid_frames, 1u);
+  EXPECT_NO_THROW(require_valid_frames(bench.faults(), prefix));
+}
+
 TEST_F(BenchEnvTest, WriterThatDiedInsideAWriteIsAStall) {
   const config::Scenario s =
       lab_scenario("[bench]\ntimeout_s = 0.05\nmax_outage_s = 0.3\nsettle_frames = 0\ntruth_stream = \"\"\n"

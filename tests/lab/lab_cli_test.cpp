@@ -2,8 +2,10 @@
 // under a running environment), aorl simulate/train/evaluate --bench and aorl lab-sweep.
 
 #include <signal.h>
+#include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -61,6 +63,66 @@ TEST_F(LabCli, StreamCommandsCreateWriteReadAndDescribe) {
 
 // The emulator as its own process under a bench environment: killed with SIGKILL (its files stay, frozen) and started
 // again (new files), the environment reconnects and the loop goes on.
+// Streams other programs wrote badly: each is an error naming the stream (exit status 1 or 2), none a crash (the
+// status of a signal is -1 here).
+TEST_F(LabCli, HostileStreamsAreErrorsNotCrashes) {
+  // A shape whose byte count wraps around 2^64 was accepted as a 1536-byte file, then SIGSEGV on write.
+  auto r = run_aorl("stream create wrap --shape 2147483648x1073741824 --type f64");
+  EXPECT_GT(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("needs more than 2^62 bytes"));
+  EXPECT_FALSE(std::filesystem::exists(Stream::path_of("wrap")));
+
+  // Garbage semaphore bytes: SIGABRT in sem_post.
+  const std::string sem = unique("sem");
+  ASSERT_EQ(run_aorl("stream create " + sem + " --shape 2x1 --type f32").status, 0);
+  {
+    std::fstream f(Stream::path_of(sem), std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(392);
+    const std::string garbage(744 - 392, '\xff');
+    f.write(garbage.data(), static_cast<std::streamsize>(garbage.size()));
+  }
+  r = run_aorl("stream write " + sem + " 1 2");
+  EXPECT_GT(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("semaphore 0 is not an initialised POSIX semaphore"));
+  r = run_aorl("stream read " + sem + " --follow --count 1 --timeout 0.1");
+  EXPECT_GT(r.status, 0) << r.output;
+
+  // Names that reach outside the stream folder.
+  const auto victim = dir_.parent_path() / ("victim" + std::to_string(::getpid()) + ".im.shm");
+  { std::ofstream(victim) << "not a stream"; }
+  const std::string outside = "../" + victim.stem().stem().string();
+  r = run_aorl("stream info " + outside);
+  EXPECT_GT(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("without '/'"));
+  EXPECT_GT(run_aorl("stream rm " + outside).status, 0);
+  EXPECT_TRUE(std::filesystem::exists(victim));
+  std::filesystem::remove(victim);
+
+  // Values an integer stream cannot hold are stored saturated, with a warning.
+  const std::string u8 = unique("u8");
+  ASSERT_EQ(run_aorl("stream create " + u8 + " --shape 3 --type u8").status, 0);
+  r = run_aorl("stream write " + u8 + " 300 nan 7");
+  EXPECT_EQ(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("warning: stream " + u8 + ": 2 of 3 values do not fit u8"));
+  EXPECT_EQ(run_aorl("stream read " + u8).output, "255 0 7\n");
+  r = run_aorl("stream write " + u8 + " 1 2 3");
+  EXPECT_THAT(r.output, Not(HasSubstr("warning")));
+}
+
+// A bench whose streams exist but which nobody writes gave "RMS 0.0000", exit 0.
+TEST_F(LabCli, SimulateOnABenchThatSendsNoFrameFails) {
+  const std::string prefix = unique("mute_");
+  Stream cog = Stream::create({prefix + "cog", {2, 1}, DataType::f32});
+  Stream cmd = Stream::create({prefix + "cmd", {2, 1}, DataType::f32});
+  const auto out = dir_ / "mute";
+  const auto r = run_aorl("simulate --scenario lab-vibrations --bench " + prefix +
+                          " --gain 0.3 --seconds 0.5 --set bench.timeout_s=0.02 --set bench.max_outage_s=0.04 "
+                          "--set bench.settle_frames=0 --out " + out.string());
+  EXPECT_GT(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("--bench " + prefix + ": none of the"));
+  EXPECT_FALSE(std::filesystem::exists(out / "summary.json"));
+}
+
 TEST_F(LabCli, EnvironmentSurvivesAKilledAndRestartedEmulatorProcess) {
   const std::string prefix = unique("proc_");
   const std::vector<std::string> args{"bench-emulator", "--scenario", "lab-vibrations", "--prefix", prefix,

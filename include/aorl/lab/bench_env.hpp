@@ -56,6 +56,8 @@ struct BenchFaults {
   std::uint64_t truth_mismatches = 0;  ///< Frames whose truth record was of another frame (estimate used instead).
   std::uint64_t telemetry_errors = 0;  ///< Telemetry files that could not be written (see last_error).
   std::uint64_t frames = 0;            ///< Frames returned by reset() and step().
+  std::uint64_t valid_frames = 0;      ///< Of those, frames the bench published with a finite centre of gravity
+                                       ///< (the others repeat the last observation after a timeout or give-up).
   double longest_outage_s = 0.0;       ///< Longest stall, s.
   bool stalled = false;                ///< A stall is in progress (true inside on_stall callbacks).
   std::string last_error;              ///< The last telemetry or reconnection problem.
@@ -162,6 +164,10 @@ std::unique_ptr<loop::Environment> make_bench_environment(const config::Scenario
 /// written to out_dir/bench.toml.
 std::unique_ptr<BenchEnvironment> open_bench_for_run(const config::Scenario& scenario, const std::string& prefix,
                                                      const std::filesystem::path& out_dir);
+
+/// Throws aorl::Error when a run on the bench `prefix` had no valid frame (nothing wrote its streams, or only
+/// non-finite values): its RMS would be that of a held observation, not of the loop.
+void require_valid_frames(const BenchFaults& faults, const std::string& prefix);
 
 /// The fault counters as JSON, for summary files.
 nlohmann::json faults_json(const BenchFaults& faults);
