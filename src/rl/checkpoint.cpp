@@ -8,7 +8,6 @@
 #include <ATen/CPUGeneratorImpl.h>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
-#include <toml++/toml.h>
 
 #include "aorl/control/serialize.hpp"
 #include "aorl/core/error.hpp"
@@ -223,10 +222,6 @@ void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
   write_module("target_actor", *target_actor);
   write_module("target_critic", *target_critic);
   if (reference_actor) write_module("reference_actor", *reference_actor);
-  if (twin) {
-    write_module("twin", *twin);
-    write_module("target_twin", *target_twin);
-  }
   auto write_optimizer = [&archive](const std::string& key, const torch::optim::Optimizer& o) {
     torch::serialize::OutputArchive sub;
     o.save(sub);
@@ -234,7 +229,6 @@ void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
   };
   write_optimizer("actor_optimizer", *actor_optimizer);
   write_optimizer("critic_optimizer", *critic_optimizer);
-  if (twin) write_optimizer("twin_optimizer", *twin_optimizer);
   replay.save(archive, "replay/");
   archive.write("rng.exploration", c10::IValue(rng_state(noise.rng())));
   archive.write("rng.replay", c10::IValue(rng_state(replay_rng)));
@@ -251,31 +245,9 @@ void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
 void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   ArchiveHeader header;
   auto archive = open_archive(file, kCheckpointKind, kCheckpointFormatVersion, network.describe(), &header);
-  // The replay holds rewards as they were stored: shifted ones cannot be mixed with others (a checkpoint written
-  // before the key existed has none, i.e. 0). Nor can a critic of one head be read into another (the architecture
-  // line is the actor's; a checkpoint without the key has the paper's head), nor one optimizer's state into another.
-  toml::table stored;
-  try {
-    stored = toml::parse(header.config_toml);
-  } catch (const toml::parse_error& e) {
-    fail("{}: corrupt configuration in the checkpoint header: {}", file.string(), e.description());
-  }
-  const std::int64_t stored_shift = stored["reward_shift"].value_or(std::int64_t{0});
-  if (stored_shift != config.reward_shift) {
-    fail("{}: its replay holds rewards stored with rdpg.reward_shift = {} and this run asks for {} (resume with the "
-         "value of the run that wrote it)",
-         file.string(), stored_shift, config.reward_shift);
-  }
-  // A named setting that must be as in the run that wrote the checkpoint (`absent`: its value before the key existed).
-  auto must_match = [&](const char* whose, const char* key, const char* absent, const std::string& asked) {
-    const std::string value = stored[key].value_or(std::string{absent});
-    if (value != asked) {
-      fail("{}: {} rdpg.{} = \"{}\" and this run asks for \"{}\" (resume with the value of the run that wrote it)",
-           file.string(), whose, key, value, asked);
-    }
-  };
-  must_match("its critics have", "critic_head", "mlp", to_string(config.critic_head));
-  must_match("its actor's optimizer state is of", "actor_optimizer", "adam", to_string(config.actor_optimizer));
+  // A run that used a removed option (shifted rewards in its replay, a twin critic, another critic head or actor
+  // optimizer) cannot be continued by this learner.
+  check_retired_rdpg_keys(header.config_toml, file.string() + " (the configuration in its header)");
   // Read everything into temporaries first, so that a failure leaves this learner unchanged.
   Actor new_actor(network), new_target_actor(network);
   Critic new_critic(network), new_target_critic(network);
@@ -284,28 +256,16 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   load_module(archive, "target_actor", *new_target_actor, file);
   load_module(archive, "target_critic", *new_target_critic, file);
   torch::serialize::InputArchive probe;
-  if (archive.try_read("twin", probe) != static_cast<bool>(twin)) {
-    fail("{}: the checkpoint has {} critic(s) and this run asks for {} (rdpg.twin_critics must be as in the run that "
-         "wrote it)",
-         file.string(), twin ? 1 : 2, twin ? 2 : 1);
-  }
   // The initial actor of bc_target = "initial_actor", once it is set (read only by a run that uses it).
   Actor new_reference{nullptr};
   if (config.bc_target == BcTarget::kInitialActor && archive.try_read("reference_actor", probe)) {
     new_reference = Actor(network);
     load_module(archive, "reference_actor", *new_reference, file);
   }
-  Critic new_twin{nullptr}, new_target_twin{nullptr};
-  if (twin) {
-    new_twin = Critic(network);
-    new_target_twin = Critic(network);
-    load_module(archive, "twin", *new_twin, file);
-    load_module(archive, "target_twin", *new_target_twin, file);
-  }
   ReplayBuffer new_replay(network, replay.capacity());
   torch::Tensor counts, wall, torch_rng;
   std::string exploration_rng, replay_rng_state, log_text;
-  torch::serialize::InputArchive actor_opt, critic_opt, twin_opt;
+  torch::serialize::InputArchive actor_opt, critic_opt;
   try {
     new_replay.load(archive, "replay/");
     archive.read("counters", counts);
@@ -313,7 +273,6 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
     archive.read("rng.torch", torch_rng);
     archive.read("actor_optimizer", actor_opt);
     archive.read("critic_optimizer", critic_opt);
-    if (twin) archive.read("twin_optimizer", twin_opt);
     c10::IValue v;
     archive.read("rng.exploration", v);
     exploration_rng = v.toStringRef();
@@ -334,9 +293,8 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   }
   try {
     // Validate the optimizer states on throw-away optimizers before touching the live ones.
-    make_actor_optimizer(config, new_actor->parameters())->load(actor_opt);
+    torch::optim::Adam(new_actor->parameters(), torch::optim::AdamOptions(config.actor_lr)).load(actor_opt);
     torch::optim::Adam(new_critic->parameters(), torch::optim::AdamOptions(config.critic_lr)).load(critic_opt);
-    if (twin) torch::optim::Adam(new_twin->parameters(), torch::optim::AdamOptions(config.critic_lr)).load(twin_opt);
   } catch (const c10::Error& e) {
     fail("{}: cannot load the optimizer states: {}", file.string(), e.what_without_backtrace());
   }
@@ -351,14 +309,9 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
     for (auto& p : new_reference->parameters()) p.set_requires_grad(false);
   }
   reference_actor = new_reference;
-  if (twin) {
-    hard_update(*twin, *new_twin);
-    hard_update(*target_twin, *new_target_twin);
-  }
   try {
     actor_optimizer->load(actor_opt);
     critic_optimizer->load(critic_opt);
-    if (twin) twin_optimizer->load(twin_opt);
   } catch (const c10::Error& e) {
     fail("{}: cannot load the optimizer states: {}", file.string(), e.what_without_backtrace());
   }

@@ -10,11 +10,9 @@ namespace aorl::rl {
 namespace {
 
 // The noise-free episode of `seed` with the command of `frame` offset by `offset` (none if null), its rewards as the
-// learner stores them (scale and shift).
+// learner stores them (scaled).
 Episode episode_of(Rdpg& learner, std::uint64_t seed, const Eigen::VectorXd* offset, std::int64_t frame) {
-  Episode e = learner.collect(seed, 0.0, false, offset, frame).episode;
-  if (learner.config.reward_shift > 0) e = shift_rewards(e, learner.config.reward_shift);
-  return e;
+  return learner.collect(seed, 0.0, false, offset, frame).episode;
 }
 
 // G_t = sum_{k < horizon} gamma^k r_{t+1+k}, the rewards that exist (a terminal episode ends its return).

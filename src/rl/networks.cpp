@@ -35,12 +35,6 @@ torch::Tensor gate(const torch::Tensor& x, GateActivation activation) {
   return x;
 }
 
-std::string to_string(CriticHead head) { return head == CriticHead::kQuadratic ? "quadratic" : "mlp"; }
-
-CriticHead parse_critic_head(std::string_view name) {
-  return parse_name("critic head", name, {CriticHead::kMlp, CriticHead::kQuadratic});
-}
-
 std::string NetworkConfig::describe() const {
   std::string s = fmt::format("obs={} act={} lstm={} fc={} gate={} limit={}", observation_size, action_size,
                               lstm_size, hidden_size, to_string(gate_activation), action_limit);
@@ -364,14 +358,8 @@ CriticImpl::CriticImpl(const NetworkConfig& config) : config_(config) {
   check(config);
   lstm = register_module("lstm", LstmCell(config.input_size(), config.lstm_size, config.gate_activation,
                                           lstm_input_scale(config)));
-  if (config.critic_head == CriticHead::kQuadratic) {
-    // V, then m (action_size values), then log p (action_size values).
-    fc = register_module("fc", torch::nn::Linear(config.lstm_size, config.hidden_size));
-    out = register_module("out", torch::nn::Linear(config.hidden_size, 1 + 2 * config.action_size));
-  } else {
-    fc = register_module("fc", torch::nn::Linear(config.lstm_size + config.action_size, config.hidden_size));
-    out = register_module("out", torch::nn::Linear(config.hidden_size, 1));
-  }
+  fc = register_module("fc", torch::nn::Linear(config.lstm_size + config.action_size, config.hidden_size));
+  out = register_module("out", torch::nn::Linear(config.hidden_size, 1));
   keras_init(fc);
   output_init(out, config.output_init);
 }
@@ -382,18 +370,6 @@ torch::Tensor CriticImpl::features(const torch::Tensor& inputs, LstmState& state
 
 torch::Tensor CriticImpl::head(const torch::Tensor& features, const torch::Tensor& actions) {
   const auto a = config_.action_scale != 1.0 ? actions * (1.0 / config_.action_scale) : actions;
-  if (config_.critic_head == CriticHead::kQuadratic) {
-    const auto A = config_.action_size;
-    const auto y = out(torch::relu(fc(features))).split_with_sizes({1, A, A}, -1);
-    // p = exp(z) rather than softplus(z): the curvature of a loop's Q is of order 100-1000 in the rewards' units
-    // per rad^2 (a command offset stays in the corrector for several frames), which exp reaches from an output of
-    // order one; the clamp keeps it finite.
-    const auto curvature = torch::exp(torch::clamp(y[2], -30.0, 30.0));
-    // The maximiser within the actor's reach, as the actor's own output is.
-    const auto best = (config_.action_limit / config_.action_scale) * torch::tanh(y[1]);
-    const auto advantage = (curvature * (a - best).pow(2)).sum(-1, true);
-    return y[0] - 0.5 * advantage;
-  }
   return out(torch::relu(fc(torch::cat({features, a}, -1))));
 }
 

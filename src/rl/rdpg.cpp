@@ -1,10 +1,14 @@
 #include "aorl/rl/rdpg.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
 #include <map>
 #include <optional>
+#include <sstream>
+#include <type_traits>
+#include <variant>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -70,26 +74,6 @@ std::string to_string(BcTarget target) {
 
 BcTarget parse_bc_target(std::string_view name) {
   return parse_name("bc_target", name, {BcTarget::kIntegrator, BcTarget::kInitialActor});
-}
-
-std::string to_string(ActorOptimizer optimizer) {
-  switch (optimizer) {
-    case ActorOptimizer::kAdam: return "adam";
-    case ActorOptimizer::kSgd: return "sgd";
-  }
-  return "unknown";
-}
-
-ActorOptimizer parse_actor_optimizer(std::string_view name) {
-  return parse_name("actor_optimizer", name, {ActorOptimizer::kAdam, ActorOptimizer::kSgd});
-}
-
-std::unique_ptr<torch::optim::Optimizer> make_actor_optimizer(const RdpgConfig& config,
-                                                              std::vector<torch::Tensor> parameters) {
-  if (config.actor_optimizer == ActorOptimizer::kSgd) {
-    return std::make_unique<torch::optim::SGD>(std::move(parameters), torch::optim::SGDOptions(config.actor_lr));
-  }
-  return std::make_unique<torch::optim::Adam>(std::move(parameters), torch::optim::AdamOptions(config.actor_lr));
 }
 
 RdpgConfig RdpgConfig::paper() { return RdpgConfig{}; }
@@ -163,16 +147,8 @@ void RdpgConfig::validate() const {
   if (!(tau > 0.0 && tau <= 1.0)) fail("rdpg.tau must be in (0, 1], got {}", tau);
   if (!(gamma >= 0.0 && gamma < 1.0)) fail("rdpg.gamma must be in [0, 1), got {}", gamma);
   at_least("batch_size", batch_size, 1);
-  at_least("n_step", n_step, 1);
   at_least("sequence_length", sequence_length, 1);
   if (max_grad_norm < 0.0) fail("rdpg.max_grad_norm must be >= 0, got {}", max_grad_norm);
-  if (twin_critics && initial_state == InitialState::kStored) {
-    fail("rdpg.twin_critics needs rdpg.initial_state zero or burn_in (collection stores the first critic's states "
-         "only)");
-  }
-  if (!(target_noise_rad >= 0.0)) fail("rdpg.target_noise_rad must be >= 0, got {}", target_noise_rad);
-  if (!(target_noise_clip_rad >= 0.0)) fail("rdpg.target_noise_clip_rad must be >= 0, got {}", target_noise_clip_rad);
-  at_least("actor_delay", actor_delay, 1);
   non_negative("bc_weight", bc_weight, "off");
   at_least("episodes", episodes, 0);
   at_least("warmup_episodes", warmup_episodes, 1);
@@ -182,7 +158,6 @@ void RdpgConfig::validate() const {
   if (exploration_decay < 0.0) fail("rdpg.exploration_decay must be >= 0, got {}", exploration_decay);
   at_least("burn_in", burn_in, 0);
   positive("reward_scale", reward_scale);
-  at_least("reward_shift", reward_shift, 0);
   at_least("pretrain_steps", pretrain_steps, 0);
   positive("pretrain_lr", pretrain_lr);
   non_negative("dagger_lr", dagger_lr, "rdpg.pretrain_lr");
@@ -284,7 +259,6 @@ NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
   n.input_memory = input_memory;
   n.input_segments = input_segments;
   n.actor_skip = actor_skip;
-  n.critic_head = critic_head;
   return n;
 }
 
@@ -334,20 +308,13 @@ std::string RdpgConfig::to_toml() const {
   s += fmt::format("input_memory = [{}]\n", fmt::join(input_memory, ", "));
   s += fmt::format("input_segments = [{}]\n", fmt::join(input_segments, ", "));
   b("actor_skip", actor_skip);
-  str("critic_head", rl::to_string(critic_head));
   d("actor_lr", actor_lr);
-  str("actor_optimizer", rl::to_string(actor_optimizer));
   d("critic_lr", critic_lr);
   d("tau", tau);
   d("gamma", gamma);
-  i("n_step", n_step);
   i("batch_size", batch_size);
   i("sequence_length", sequence_length);
   d("max_grad_norm", max_grad_norm);
-  b("twin_critics", twin_critics);
-  d("target_noise_rad", target_noise_rad);
-  d("target_noise_clip_rad", target_noise_clip_rad);
-  i("actor_delay", actor_delay);
   d("bc_weight", bc_weight);
   str("bc_target", rl::to_string(bc_target));
   i("episodes", episodes);
@@ -359,7 +326,6 @@ std::string RdpgConfig::to_toml() const {
   str("initial_state", rl::to_string(initial_state));
   i("burn_in", burn_in);
   d("reward_scale", reward_scale);
-  i("reward_shift", reward_shift);
   b("terminate_on_runaway", terminate_on_runaway);
   i("pretrain_steps", pretrain_steps);
   d("pretrain_lr", pretrain_lr);
@@ -451,20 +417,13 @@ const std::map<std::string, Setter>& setters() {
       {"input_memory", integers(&RdpgConfig::input_memory)},
       {"input_segments", integers(&RdpgConfig::input_segments)},
       {"actor_skip", boolean(&RdpgConfig::actor_skip)},
-      {"critic_head", choice(&RdpgConfig::critic_head, &parse_critic_head)},
       {"actor_lr", real(&RdpgConfig::actor_lr)},
-      {"actor_optimizer", choice(&RdpgConfig::actor_optimizer, &parse_actor_optimizer)},
       {"critic_lr", real(&RdpgConfig::critic_lr)},
       {"tau", real(&RdpgConfig::tau)},
       {"gamma", real(&RdpgConfig::gamma)},
-      {"n_step", integer(&RdpgConfig::n_step)},
       {"batch_size", integer(&RdpgConfig::batch_size)},
       {"sequence_length", integer(&RdpgConfig::sequence_length)},
       {"max_grad_norm", real(&RdpgConfig::max_grad_norm)},
-      {"twin_critics", boolean(&RdpgConfig::twin_critics)},
-      {"target_noise_rad", real(&RdpgConfig::target_noise_rad)},
-      {"target_noise_clip_rad", real(&RdpgConfig::target_noise_clip_rad)},
-      {"actor_delay", integer(&RdpgConfig::actor_delay)},
       {"bc_weight", real(&RdpgConfig::bc_weight)},
       {"bc_target", choice(&RdpgConfig::bc_target, &parse_bc_target)},
       {"episodes", integer(&RdpgConfig::episodes)},
@@ -476,7 +435,6 @@ const std::map<std::string, Setter>& setters() {
       {"initial_state", choice(&RdpgConfig::initial_state, &parse_initial_state)},
       {"burn_in", integer(&RdpgConfig::burn_in)},
       {"reward_scale", real(&RdpgConfig::reward_scale)},
-      {"reward_shift", integer(&RdpgConfig::reward_shift)},
       {"terminate_on_runaway", boolean(&RdpgConfig::terminate_on_runaway)},
       {"pretrain_steps", integer(&RdpgConfig::pretrain_steps)},
       {"pretrain_lr", real(&RdpgConfig::pretrain_lr)},
@@ -512,8 +470,63 @@ const std::map<std::string, Setter>& setters() {
   return table;
 }
 
+// Keys removed from RdpgConfig, with the value at which the learner did what it does now. Every rdpg.toml, checkpoint
+// and policy written before lists them: such a key is accepted at that value (and ignored), any other is an error.
+struct RetiredKey {
+  const char* key;
+  std::variant<std::int64_t, double, bool, std::string> old_default;
+};
+
+const std::vector<RetiredKey>& retired_keys() {
+  static const std::vector<RetiredKey> keys{
+      {"critic_head", std::string("mlp")},  {"actor_optimizer", std::string("adam")},
+      {"n_step", std::int64_t{1}},          {"twin_critics", false},
+      {"target_noise_rad", 0.0},            {"target_noise_clip_rad", 0.0},
+      {"actor_delay", std::int64_t{1}},     {"reward_shift", std::int64_t{0}},
+  };
+  return keys;
+}
+
+// If `key` is a retired key: checks that `node` holds its old default (else throws) and returns true.
+bool accept_retired(const std::string& key, const toml::node& node) {
+  const auto it = std::find_if(retired_keys().begin(), retired_keys().end(),
+                               [&key](const RetiredKey& r) { return key == r.key; });
+  if (it == retired_keys().end()) return false;
+  const bool is_default = std::visit(
+      [&node](const auto& value) {
+        using T = std::decay_t<decltype(value)>;
+        const auto v = node.value<T>();
+        return v.has_value() && *v == value;
+      },
+      it->old_default);
+  if (!is_default) {
+    std::ostringstream shown;  // as to_toml writes values (strings in double quotes, reals in shortest form)
+    if (const auto text = node.value_exact<std::string>()) {
+      shown << toml_string(*text);
+    } else if (const auto real = node.value_exact<double>()) {
+      shown << toml_float(*real);
+    } else {
+      node.visit([&shown](const auto& value) { shown << value; });
+    }
+    const std::string old_text = std::visit(
+        [](const auto& value) {
+          using T = std::decay_t<decltype(value)>;
+          if constexpr (std::is_same_v<T, std::string>) return toml_string(value);
+          else if constexpr (std::is_same_v<T, double>) return toml_float(value);
+          else if constexpr (std::is_same_v<T, bool>) return std::string(value ? "true" : "false");
+          else return fmt::format("{}", value);
+        },
+        it->old_default);
+    fail("rdpg.{} = {}: this option was removed (only its old default {} is accepted, and ignored); its runs are "
+         "recorded in benchmarks/RESULTS.md, section \"Removed RDPG options\"",
+         key, shown.str(), old_text);
+  }
+  return true;
+}
+
 // Sets one key of `config` (not validated: keys that depend on each other may come in any order).
 void set_node(RdpgConfig& config, const std::string& key, const toml::node& node) {
+  if (accept_retired(key, node)) return;
   const auto it = setters().find(key);
   if (it == setters().end()) {
     std::string keys;
@@ -597,6 +610,20 @@ std::vector<std::string> apply_rdpg_table(RdpgConfig& config, const std::string&
   }
   config = updated;
   return keys;
+}
+
+void check_retired_rdpg_keys(const std::string& config_toml, const std::string& source) {
+  toml::table table;
+  try {
+    table = toml::parse(config_toml, source);
+  } catch (const toml::parse_error& e) {
+    fail("{}: corrupt configuration: {}", source, e.description());
+  }
+  try {
+    for (const auto& [k, node] : table) accept_retired(std::string(k.str()), node);
+  } catch (const Error& e) {
+    fail("{}: {}", source, e.what());
+  }
 }
 
 void configure_runtime(int threads) {
@@ -711,10 +738,6 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   critic = Critic(network);
   target_actor = Actor(network);
   target_critic = Critic(network);
-  if (config.twin_critics) {
-    twin = Critic(network);  // drawn after the others, so that the first critic is the same with and without it
-    target_twin = Critic(network);
-  }
   if (config.residual || config.skip_only) {
     // A zero correction: the policy starts as the base controller (or, skip_only, as its skip path alone).
     torch::NoGradGuard no_grad;
@@ -723,25 +746,17 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   }
   hard_update(*target_actor, *actor);
   hard_update(*target_critic, *critic);
-  if (twin) hard_update(*target_twin, *twin);
-  std::vector<torch::nn::Module*> modules{actor.get(), critic.get(), target_actor.get(), target_critic.get()};
-  std::vector<torch::nn::Module*> targets{target_actor.get(), target_critic.get()};
-  if (twin) {
-    modules.insert(modules.end(), {twin.get(), target_twin.get()});
-    targets.push_back(target_twin.get());
-  }
+  const std::vector<torch::nn::Module*> modules{actor.get(), critic.get(), target_actor.get(), target_critic.get()};
+  const std::vector<torch::nn::Module*> targets{target_actor.get(), target_critic.get()};
   for (torch::nn::Module* m : modules) m->to(device);
   if (config.residual) set_reference_actor();  // bc_target = "initial_actor": the zero correction
   for (torch::nn::Module* m : targets) {
     for (auto& p : m->parameters()) p.set_requires_grad(false);
   }
-  actor_optimizer = make_actor_optimizer(config, actor->parameters());
+  actor_optimizer =
+      std::make_unique<torch::optim::Adam>(actor->parameters(), torch::optim::AdamOptions(config.actor_lr));
   critic_optimizer =
       std::make_unique<torch::optim::Adam>(critic->parameters(), torch::optim::AdamOptions(config.critic_lr));
-  if (twin) {
-    twin_optimizer =
-        std::make_unique<torch::optim::Adam>(twin->parameters(), torch::optim::AdamOptions(config.critic_lr));
-  }
 }
 
 Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, const Eigen::VectorXd* offset,
@@ -852,17 +867,10 @@ SequenceBatch Rdpg::sample() {
 Rdpg::WindowStates Rdpg::window_states(const SequenceBatch& batch) {
   const auto mode = config.initial_state;
   // With stored states the target networks start from the online networks' stored states (as in R2D2).
-  WindowStates states{initial_state(actor->lstm, batch, mode, batch.actor_state),
-                      initial_state(critic->lstm, batch, mode, batch.critic_state),
-                      initial_state(target_actor->lstm, batch, mode, batch.actor_state),
-                      initial_state(target_critic->lstm, batch, mode, batch.critic_state),
-                      {},
-                      {}};
-  if (twin) {  // never stored (validate())
-    states.twin = initial_state(twin->lstm, batch, mode, batch.critic_state);
-    states.target_twin = initial_state(target_twin->lstm, batch, mode, batch.critic_state);
-  }
-  return states;
+  return {initial_state(actor->lstm, batch, mode, batch.actor_state),
+          initial_state(critic->lstm, batch, mode, batch.critic_state),
+          initial_state(target_actor->lstm, batch, mode, batch.actor_state),
+          initial_state(target_critic->lstm, batch, mode, batch.critic_state)};
 }
 
 Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
@@ -874,47 +882,21 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   Losses out;
 
   // targets: y_t = r_{t+1} + gamma Q'(h_{t+1}, pi'(h_{t+1})); a terminal transition is absorbing at its reward.
-  // With n_step = n: y^(k)_t = r_{t+1} + gamma (c_t y^(k-1)_{t+1} + (1 - c_t) B_t), k = 2 .. n, where B_t is the
-  // one-step bootstrap above and c_t = 1 where transition t + 1 is in the window and the episode and t is not terminal.
-  // TD3's options: pi' plus clipped noise (target policy smoothing), and min(Q1', Q2') with twin critics.
   {
     torch::InferenceMode inference;
     auto next_actions = target_actor->forward(batch.inputs, states.target_actor).narrow(0, 1, l);
-    if (config.target_noise_rad > 0.0) {
-      const double clip =
-          config.target_noise_clip_rad > 0.0 ? config.target_noise_clip_rad : 2.5 * config.target_noise_rad;
-      const double limit = network.action_limit;
-      next_actions = (next_actions + (torch::randn_like(next_actions) * config.target_noise_rad).clamp(-clip, clip))
-                         .clamp(-limit, limit);
-    }
-    auto target_q = [&](Critic& target, LstmState& state) {
-      return target->head(target->features(batch.inputs, state).narrow(0, 1, l), next_actions);
-    };
-    auto q_next = target_q(target_critic, states.target_critic);
-    if (twin) q_next = torch::min(q_next, target_q(target_twin, states.target_twin));
+    auto q_next =
+        target_critic->head(target_critic->features(batch.inputs, states.target_critic).narrow(0, 1, l), next_actions);
     auto absorbing = batch.rewards / (1.0 - config.gamma);
     auto bootstrap = q_next * (1.0 - batch.terminal) + absorbing * batch.terminal;
     out.y = batch.rewards + config.gamma * bootstrap;
-    if (config.n_step > 1 && l > 1) {
-      auto go_on = torch::zeros_like(batch.mask);
-      go_on.narrow(0, 0, l - 1).copy_(batch.mask.narrow(0, 1, l - 1) * (1.0 - batch.terminal.narrow(0, 0, l - 1)));
-      for (std::int64_t k = 1; k < config.n_step; ++k) {
-        auto later = torch::zeros_like(out.y);
-        later.narrow(0, 0, l - 1).copy_(out.y.narrow(0, 1, l - 1));
-        out.y = batch.rewards + config.gamma * (go_on * later + (1.0 - go_on) * bootstrap);
-      }
-    }
   }
   out.y = out.y.clone();  // a normal tensor again, outside inference mode
 
   // critic loss: 1/2 E[(y - Q(h_t, a_t))^2] over the frames inside the episodes.
   auto features = critic->features(inputs, states.critic);
   out.q = critic->head(features, batch.actions);
-  auto half_mse = [&](const torch::Tensor& q) { return 0.5 * mean_frames((out.y - q).pow(2)); };
-  out.critic_loss = half_mse(out.q);
-  if (twin) {
-    out.critic_loss = out.critic_loss + half_mse(twin->head(twin->features(inputs, states.twin), batch.actions));
-  }
+  out.critic_loss = 0.5 * mean_frames((out.y - out.q).pow(2));
 
   // actor loss: -E[Q(h_t, pi(h_t))] through the critic's head only (its LSTM features do not depend on a_t).
   auto pi = actor->forward(inputs, states.actor);
@@ -951,16 +933,11 @@ TrainStepStats Rdpg::update(const SequenceBatch& batch, bool update_actor) {
   std::vector<torch::Tensor> actor_gradients;
   if (update_actor) actor_gradients = torch::autograd::grad({L.actor_loss}, actor->parameters());
 
-  // critic update (both critics with twin_critics: each gets the gradient of its own half of the loss)
+  // critic update
   critic_optimizer->zero_grad();
-  if (twin) twin_optimizer->zero_grad();
   L.critic_loss.backward();
   clip_gradients(*critic, config.max_grad_norm);
   critic_optimizer->step();
-  if (twin) {
-    clip_gradients(*twin, config.max_grad_norm);
-    twin_optimizer->step();
-  }
 
   // actor update
   if (update_actor) {
@@ -973,14 +950,10 @@ TrainStepStats Rdpg::update(const SequenceBatch& batch, bool update_actor) {
   // target update
   soft_update(*target_actor, *actor, config.tau);
   soft_update(*target_critic, *critic, config.tau);
-  if (twin) soft_update(*target_twin, *twin, config.tau);
   return stats;
 }
 
-bool Rdpg::actor_learns_at(std::int64_t train_step) const {
-  const std::int64_t after_warmup = train_step - config.critic_warmup_steps;
-  return after_warmup >= 0 && after_warmup % config.actor_delay == 0;
-}
+bool Rdpg::actor_learns_at(std::int64_t train_step) const { return train_step >= config.critic_warmup_steps; }
 
 std::optional<double> Rdpg::supervised_steps(std::int64_t steps, double lr, const char* what,
                                              const std::function<bool()>& stop_requested) {
@@ -1229,7 +1202,6 @@ EpisodeLog Rdpg::train_episode(const std::function<bool()>& stop_requested) {
     row.supervised_frames = rollout.supervised_frames;
     row.rms_lambda_d = rollout.rms_lambda_d;
     row.episode_return = rollout.episode_return;
-    if (config.reward_shift > 0) rollout.episode = shift_rewards(rollout.episode, config.reward_shift);
     if (rollout.episode.length > 0) replay.add(std::move(rollout.episode));
     counters.iterations += row.length;
     counters.episode += 1;

@@ -104,95 +104,47 @@ TEST(Checkpoint, RoundTripRestoresEverything) {
   expect_same_parameters(*a.critic, *b.critic);
 }
 
-TEST(Checkpoint, TwinCriticsRoundTripAndMustMatchTheRun) {
+// A command history other than the checkpoint's is an error (the architecture line). So is a checkpoint whose run
+// used a removed option (its configuration sets a removed key to other than its old default): the error names the
+// file, the key and its value; at the old defaults the header passes.
+TEST(Checkpoint, ResumeMustKeepTheCommandHistoryAndRefusesRemovedOptions) {
   TempDir dir;
   auto c = small(3);
-  c.twin_critics = true;
-  c.target_noise_rad = 0.05;
-  ToyEnvironment env(toy());
-  Rdpg a(c, env);
-  for (int k = 0; k < 3; ++k) a.train_episode();
-  a.save_checkpoint(dir.path() / "twin.pt");
-  auto other = c;
-  other.seed = 99;
-  ToyEnvironment env_b(toy());
-  Rdpg b(other, env_b);
-  b.load_checkpoint(dir.path() / "twin.pt");
-  expect_same_parameters(*a.twin, *b.twin, __LINE__);
-  expect_same_parameters(*a.target_twin, *b.target_twin, __LINE__);
-  // The next step is the same: optimizer moments, and the torch generator that draws the target noise (global to
-  // the process, so b loads again after a's step, as a resumed run would).
-  a.update(a.sample());
-  b.load_checkpoint(dir.path() / "twin.pt");
-  b.update(b.sample());
-  expect_same_parameters(*a.twin, *b.twin, __LINE__);
-  expect_same_parameters(*a.critic, *b.critic, __LINE__);
-  expect_same_parameters(*a.actor, *b.actor, __LINE__);
-
-  // One critic in the file and two asked for, or the other way round: an error naming the file and the key.
-  ToyEnvironment env_c(toy());
-  Rdpg single(small(3), env_c);
-  single.save_checkpoint(dir.path() / "single.pt");
-  for (const auto& [learner_twin, file] : {std::pair{true, "single.pt"}, std::pair{false, "twin.pt"}}) {
-    auto cfg = small(3);
-    cfg.twin_critics = learner_twin;
-    ToyEnvironment e(toy());
-    Rdpg r(cfg, e);
-    try {
-      r.load_checkpoint(dir.path() / file);
-      ADD_FAILURE() << "no error for " << file;
-    } catch (const Error& err) {
-      EXPECT_NE(std::string(err.what()).find(file), std::string::npos) << err.what();
-      EXPECT_NE(std::string(err.what()).find("rdpg.twin_critics"), std::string::npos) << err.what();
-    }
-  }
-}
-
-// The replay's rewards were stored with the run's reward_shift; another value on resume is an error naming the key,
-// and neither a command history, another shift, another critic head nor another actor optimizer is read into a
-// learner that does not match.
-TEST(Checkpoint, ResumeMustKeepTheRewardShiftTheCommandHistoryTheCriticHeadAndTheActorOptimizer) {
-  TempDir dir;
-  auto c = small(3);
-  c.reward_shift = 1;
   ToyEnvironment env(toy());
   Rdpg a(c, env);
   for (int k = 0; k < 2; ++k) a.train_episode();
-  a.save_checkpoint(dir.path() / "shift1.pt");
-  auto message = [&](const RdpgConfig& cfg) {
+  a.save_checkpoint(dir.path() / "run.pt");
+  auto message = [&](const RdpgConfig& cfg, const fs::path& file) {
     ToyEnvironment e(toy());
     Rdpg r(cfg, e);
     try {
-      r.load_checkpoint(dir.path() / "shift1.pt");
+      r.load_checkpoint(file);
     } catch (const Error& err) {
       return std::string(err.what());
     }
     return std::string("no error");
   };
-  EXPECT_EQ(message(c), "no error");
-  auto unshifted = c;
-  unshifted.reward_shift = 0;
-  const auto shift_error = message(unshifted);
-  EXPECT_NE(shift_error.find("shift1.pt"), std::string::npos) << shift_error;
-  EXPECT_NE(shift_error.find("rdpg.reward_shift = 1"), std::string::npos) << shift_error;
+  EXPECT_EQ(message(c, dir.path() / "run.pt"), "no error");
   auto history = c;
   history.command_history = 2;
-  EXPECT_NE(message(history).find("hist=2"), std::string::npos) << message(history);
-  auto quadratic = c;
-  quadratic.critic_head = CriticHead::kQuadratic;
-  const auto head_error = message(quadratic);
-  EXPECT_NE(head_error.find("rdpg.critic_head = \"mlp\""), std::string::npos) << head_error;
-  auto sgd = c;
-  sgd.actor_optimizer = ActorOptimizer::kSgd;
-  const auto optimizer_error = message(sgd);
-  EXPECT_NE(optimizer_error.find("rdpg.actor_optimizer = \"adam\""), std::string::npos) << optimizer_error;
-  // A run of the quadratic head resumes as it was written.
-  ToyEnvironment e(toy());
-  Rdpg q(quadratic, e);
-  q.train_episode();
-  q.save_checkpoint(dir.path() / "quadratic.pt");
-  Rdpg r(quadratic, e);
-  EXPECT_NO_THROW(r.load_checkpoint(dir.path() / "quadratic.pt"));
+  EXPECT_NE(message(history, dir.path() / "run.pt").find("hist=2"), std::string::npos)
+      << message(history, dir.path() / "run.pt");
+  // Headers as an earlier version wrote them (the rest of the file left out: the header is checked first).
+  auto old_header = [&](const std::string& removed_keys, const std::string& name) {
+    torch::serialize::OutputArchive archive;
+    const std::string config = c.to_toml() + removed_keys;
+    write_header(archive, {kCheckpointKind, kCheckpointFormatVersion, a.network.describe(), config});
+    save_archive(archive, dir.path() / name);
+    return dir.path() / name;
+  };
+  const auto twin = message(c, old_header("twin_critics = true\nreward_shift = 0\n", "twin.pt"));
+  EXPECT_NE(twin.find("twin.pt"), std::string::npos) << twin;
+  EXPECT_NE(twin.find("rdpg.twin_critics = true: this option was removed"), std::string::npos) << twin;
+  const auto shifted = message(c, old_header("twin_critics = false\nreward_shift = 1\n", "shift.pt"));
+  EXPECT_NE(shifted.find("rdpg.reward_shift = 1: this option was removed"), std::string::npos) << shifted;
+  const auto defaults = message(c, old_header("twin_critics = false\nreward_shift = 0\ncritic_head = \"mlp\"\n",
+                                              "defaults.pt"));
+  EXPECT_NE(defaults.find("cannot load 'actor'"), std::string::npos) << defaults;  // past the header
 }
 
 TEST(Checkpoint, SameSeedGivesABitIdenticalPolicy) {

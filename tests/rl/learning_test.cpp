@@ -37,20 +37,10 @@ class Integrator final : public control::Controller {
   double gain_;
 };
 
-// Both critic heads (rdpg.critic_head), each with its number of episodes: the paper's, and the one quadratic in the
-// action, which learns this loop more slowly at first (1.16x after 20 episodes, where the paper's has 2.09x; 1.80x
-// after 40, 2.05x after 60). The critic check is asserted where it was calibrated, on the paper's head after 20
-// episodes: near convergence both heads' gradients can point against the measured one (the paper's head after 40
-// episodes: cosine -0.49; the quadratic one after 40 and 60: -0.57 and -0.41, after 20: 0.94).
-struct Head {
-  CriticHead head;
-  std::int64_t episodes;
-  bool check_critic;
-};
-
-class Learning : public ::testing::TestWithParam<Head> {};
-
-TEST_P(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
+// 20 episodes of the stabilised learner on one vibrating axis (measured: 2.09x below the best integrator). The critic
+// check is asserted where it was calibrated, after those 20 episodes: near convergence the critic's gradient can point
+// against the measured one (after 40 episodes: cosine -0.49).
+TEST(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
   ToyEnvironmentParams p;
   p.axes = 1;
   p.lag_frames = 2;
@@ -66,7 +56,7 @@ TEST_P(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
   c.sequence_length = 10;
   c.initial_state = InitialState::kStored;
   c.train_steps_per_episode = 100;
-  c.episodes = GetParam().episodes;
+  c.episodes = 20;
   c.actor_lr = 1e-4;
   c.tau = 1e-2;
   c.sigma0_rad = 0.1;
@@ -75,7 +65,6 @@ TEST_P(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
   c.eval_episodes = 8;
   c.seed = 1;
   c.threads = 1;
-  c.critic_head = GetParam().head;
 
   const auto start = std::chrono::steady_clock::now();
   Rdpg learner(c, env);
@@ -106,17 +95,12 @@ TEST_P(Learning, ShortTrainingBeatsTheBestIntegratorOnAnEasyEnvironment) {
   // On this noise-free loop the future follows from the past, so the measured derivative of the return is that of
   // Q itself, and the trained critic must point the way it does (measured: cosine 0.48, 80 % of the signs; an
   // unrelated gradient gives 0 and 50 %).
-  if (!GetParam().check_critic) return;
   const CriticCheck check = check_critic(learner);
   std::printf("critic check: cosine %.3f, same sign %.0f %%, slope %.3f over %zu samples\n", check.cosine,
               100.0 * check.sign_agreement, check.slope, check.samples.size());
   EXPECT_GT(check.cosine, 0.25);
   EXPECT_GT(check.sign_agreement, 0.65);
 }
-
-INSTANTIATE_TEST_SUITE_P(CriticHeads, Learning,
-                         ::testing::Values(Head{CriticHead::kMlp, 20, true}, Head{CriticHead::kQuadratic, 40, false}),
-                         [](const auto& info) { return to_string(info.param.head); });
 
 TEST(LearningOnTheSimulator, RunsOnTheTipTiltEnvironment) {
   // The learner on the real loop (optics, centre of gravity, lag 3, the paper's vibrations), briefly: the contract

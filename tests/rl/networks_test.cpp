@@ -128,51 +128,6 @@ TEST(Critic, FeaturesDoNotDependOnTheAction) {
   EXPECT_TRUE(torch::allclose(critic->head(critic->features(x, s3), a1), q1));
 }
 
-// Q = V(h) - 1/2 sum_i p_i(h) (a_i / action_scale - m_i(h))^2: along any direction in the action the second
-// difference is the same wherever it is taken and negative, the gradient is linear in a, and where it is zero Q is
-// largest (checked against points around it).
-TEST(Critic, TheQuadraticHeadIsConcaveAndQuadraticInTheAction) {
-  EXPECT_EQ(parse_critic_head("quadratic"), CriticHead::kQuadratic);
-  EXPECT_EQ(to_string(parse_critic_head("mlp")), "mlp");
-  EXPECT_THROW(parse_critic_head("linear"), Error);
-  torch::manual_seed(16);
-  auto c = small(1, 2);
-  c.critic_head = CriticHead::kQuadratic;
-  c.action_scale = 0.1;
-  Critic critic(c);
-  ASSERT_EQ(critic->fc->weight.size(1), c.lstm_size);  // the action enters after the hidden layer
-  auto s = critic->lstm->zero_state(3);
-  const auto f = critic->features(torch::randn({4, 3, 3}), s).detach();
-  const auto q = [&](const torch::Tensor& a) { return critic->head(f, a).detach().to(torch::kFloat64); };
-  const auto a = torch::randn({4, 3, 2}) * 0.1;
-  const auto b = torch::randn({4, 3, 2}) * 0.1;
-  const auto d = torch::randn({4, 3, 2}) * 0.05;
-  const auto curvature_a = q(a + d) + q(a - d) - 2 * q(a);
-  const auto curvature_b = q(b + d) + q(b - d) - 2 * q(b);
-  EXPECT_LT(curvature_a.max().item<double>(), 0.0);
-  EXPECT_TRUE(torch::allclose(curvature_a, curvature_b, 1e-3, 1e-6));
-  // The gradient at a and the curvature per component give the maximiser a*; Q(a*) >= Q(a* + e).
-  auto grad = [&](const torch::Tensor& at) {
-    auto x = at.clone().requires_grad_(true);
-    critic->head(f, x).sum().backward();
-    return x.grad().detach();
-  };
-  const auto g = grad(a);
-  const auto e0 = torch::zeros({4, 3, 2});
-  auto unit = [&](int i) { auto e = e0.clone(); e.select(-1, i).fill_(0.01); return e; };
-  auto p = torch::zeros({4, 3, 2});
-  for (int i = 0; i < 2; ++i) {
-    const auto e = unit(i);
-    p.select(-1, i).copy_(((q(a + e) + q(a - e) - 2 * q(a)) / (-1e-4)).squeeze(-1).to(torch::kFloat32));
-  }
-  const auto best = a + g / p;
-  EXPECT_LT(grad(best).abs().max().item<double>(), 1e-3 * g.abs().max().item<double>() + 1e-5);
-  for (int k = 0; k < 4; ++k) {
-    const auto e = torch::randn({4, 3, 2}) * 0.02;
-    EXPECT_GE((q(best) - q(best + e)).min().item<double>(), -1e-6);
-  }
-}
-
 TEST(Networks, OutputLayerInitialisation) {
   auto c = small();
   c.output_init = 3e-3;

@@ -62,23 +62,16 @@ struct Fixture {
   Rdpg learner;
 };
 
-// Q'(h_t, pi'(h_t) + noise_t) for t = 0 .. l of window n, the target networks run one frame at a time from a zero
-// state; `critic` is the target critic to use (default: target_critic), `noise` [l, N, A] is added to the actions
-// of t = 1 .. l (none if undefined) and the sum clipped to the action limit.
-std::vector<double> target_values(Rdpg& L, const SequenceBatch& batch, int n, Critic critic = nullptr,
-                                  torch::Tensor noise = {}) {
+// Q'(h_t, pi'(h_t)) for t = 0 .. l of window n, the target networks run one frame at a time from a zero state.
+std::vector<double> target_values(Rdpg& L, const SequenceBatch& batch, int n) {
   torch::NoGradGuard no_grad;
-  if (!critic) critic = L.target_critic;
+  Critic critic = L.target_critic;
   auto sa = L.target_actor->lstm->zero_state(1);
   auto sc = critic->lstm->zero_state(1);
   std::vector<double> q(static_cast<std::size_t>(batch.inputs.size(0)));
   for (std::size_t t = 0; t < q.size(); ++t) {
     auto x = batch.inputs[static_cast<std::int64_t>(t)].slice(0, n, n + 1);
     auto a = L.target_actor->step(x, sa);
-    if (noise.defined() && t > 0) {
-      a = (a + noise[static_cast<std::int64_t>(t) - 1].slice(0, n, n + 1)).clamp(-L.network.action_limit,
-                                                                                  L.network.action_limit);
-    }
     sc = critic->lstm->step(x, sc);
     q[t] = critic->head(sc.h, a).item<double>();
   }
@@ -109,137 +102,19 @@ TEST(Rdpg, BellmanTargetsMatchAHandComputation) {
   EXPECT_EQ(batch.mask[4][2][0].item<float>(), 0.0F);
 }
 
-TEST(Rdpg, TwinCriticTargetsTakeTheSmallerOfBothTargetCritics) {
-  auto c = small();
-  c.twin_critics = true;
-  Fixture f(c);
-  auto& L = f.learner;
-  ASSERT_TRUE(L.twin && L.target_twin && L.twin_optimizer);
-  auto batch = L.replay.make_batch({{0, 10}, {3, 2}}, 6, 0);
-  // Shifting the target twin's output down, then up, makes it the smaller of the two, then the larger.
-  for (const double shift : {-1.0, 0.0, 2.0}) {
-    {
-      torch::NoGradGuard no_grad;
-      L.target_twin->out->bias.add_(shift);
-    }
-    auto y = L.losses(batch).y;
-    torch::NoGradGuard no_grad;
-    int twin_chosen = 0, checked = 0;
-    for (int n = 0; n < 2; ++n) {
-      const std::vector<double> q1 = target_values(L, batch, n), q2 = target_values(L, batch, n, L.target_twin);
-      for (int k = 0; k < 6; ++k) {
-        if (batch.mask[k][n][0].item<float>() == 0.0F || batch.terminal[k][n][0].item<float>() > 0.5F) continue;
-        const auto next = static_cast<std::size_t>(k + 1);
-        const double expected = batch.rewards[k][n][0].item<double>() + L.config.gamma * std::min(q1[next], q2[next]);
-        EXPECT_NEAR(y[k][n][0].item<double>(), expected, 1e-6 + 1e-5 * std::abs(expected)) << n << " " << k;
-        twin_chosen += q2[next] < q1[next];
-        ++checked;
-      }
-    }
-    if (shift < 0.0) {
-      EXPECT_EQ(twin_chosen, checked);
-    }
-    if (shift > 0.0) {
-      EXPECT_EQ(twin_chosen, 0);
-    }
-  }
-  auto losses = L.losses(batch);
-  // The critic loss is the sum of both critics' halves of the mean squared error.
-  auto window = L.window_states(batch);
-  const auto l = batch.actions.size(0);
-  auto q2 = L.twin->head(L.twin->features(batch.inputs.narrow(0, 0, l), window.twin), batch.actions);
-  const auto count = batch.mask.sum();
-  const double expected = (0.5 * ((losses.y - losses.q).pow(2) * batch.mask).sum() / count +
-                           0.5 * ((losses.y - q2).pow(2) * batch.mask).sum() / count)
-                              .item<double>();
-  EXPECT_NEAR(losses.critic_loss.item<double>(), expected, 1e-7 + 1e-5 * expected);
-}
-
-TEST(Rdpg, TargetPolicySmoothingAddsClippedNoiseToTheTargetAction) {
-  auto c = small();
-  c.target_noise_rad = 0.3;
-  c.target_noise_clip_rad = 0.2;
-  Fixture f(c);
-  auto& L = f.learner;
-  auto batch = L.replay.make_batch({{0, 10}, {1, 20}}, 6, 0);
-  torch::manual_seed(77);
-  auto y = L.losses(batch).y;
-  torch::manual_seed(77);
-  auto noise = (torch::randn({6, 2, 2}) * 0.3).clamp(-0.2, 0.2);
-  EXPECT_GT(noise.abs().eq(0.2).sum().item<int>(), 0);  // some draws were clipped
-  torch::NoGradGuard no_grad;
-  for (int n = 0; n < 2; ++n) {
-    const std::vector<double> q = target_values(L, batch, n, nullptr, noise);
-    const std::vector<double> q_clean = target_values(L, batch, n);
-    for (int k = 0; k < 6; ++k) {
-      const auto next = static_cast<std::size_t>(k + 1);
-      const double expected = batch.rewards[k][n][0].item<double>() + L.config.gamma * q[next];
-      EXPECT_NEAR(y[k][n][0].item<double>(), expected, 1e-6 + 1e-5 * std::abs(expected)) << n << " " << k;
-      EXPECT_NE(q[next], q_clean[next]);
-    }
-  }
-}
-
-TEST(Rdpg, ActorDelayUpdatesTheActorOnEveryDthStepAfterTheCriticWarmUp) {
+TEST(Rdpg, TheActorLearnsFromTheEndOfTheCriticWarmUpOn) {
   auto c = small();
   c.critic_warmup_steps = 3;
-  c.actor_delay = 2;
   Fixture f(c);
   std::vector<bool> learns;
   for (std::int64_t step = 0; step < 8; ++step) learns.push_back(f.learner.actor_learns_at(step));
-  EXPECT_EQ(learns, (std::vector<bool>{false, false, false, true, false, true, false, true}));
+  EXPECT_EQ(learns, (std::vector<bool>{false, false, false, true, true, true, true, true}));
   // A step that does not update the actor leaves it as it was and still moves the critic.
   const auto before = f.learner.actor->parameters()[0].clone();
   const auto critic_before = f.learner.critic->parameters()[0].clone();
-  f.learner.update(f.learner.sample(), f.learner.actor_learns_at(4));
+  f.learner.update(f.learner.sample(), f.learner.actor_learns_at(2));
   EXPECT_TRUE(torch::equal(before, f.learner.actor->parameters()[0]));
   EXPECT_FALSE(torch::equal(critic_before, f.learner.critic->parameters()[0]));
-}
-
-// n-step targets by a plain loop over the one-step bootstraps: sum_k gamma^k r_{t+k} + gamma^m B_{t+m-1}, m at most
-// n_step, fewer at the window's end, the episode's end (the last transition bootstraps from o_T) and a terminal one.
-TEST(Rdpg, NStepTargetsMatchAHandComputation) {
-  auto c = small();
-  c.n_step = 3;
-  Fixture f(c);
-  auto& L = f.learner;
-  auto batch = L.replay.make_batch({{0, 10}, {1, 34}, {3, 5}}, 6, 0);
-  auto y = L.losses(batch).y;
-  const double gamma = L.config.gamma;
-  torch::NoGradGuard no_grad;
-  int shortened = 0;
-  for (int n = 0; n < 3; ++n) {
-    const std::vector<double> q_next = target_values(L, batch, n);
-    const auto valid = [&](int k) { return k < 6 && batch.mask[k][n][0].item<float>() > 0.5F; };
-    for (int t = 0; t < 6; ++t) {
-      if (!valid(t)) continue;
-      double expected = 0.0, discount = 1.0;
-      for (int k = t;; ++k) {
-        const double r = batch.rewards[k][n][0].item<double>();
-        const bool terminal = batch.terminal[k][n][0].item<float>() > 0.5F;
-        expected += discount * r;
-        discount *= gamma;
-        if (terminal) {
-          expected += discount * r / (1.0 - gamma);
-          shortened += k - t + 1 < 3;
-          break;
-        }
-        if (k - t + 1 == 3 || !valid(k + 1)) {
-          expected += discount * q_next[static_cast<std::size_t>(k + 1)];
-          shortened += k - t + 1 < 3;
-          break;
-        }
-      }
-      EXPECT_NEAR(y[t][n][0].item<double>(), expected, 1e-6 + 1e-5 * std::abs(expected)) << n << " " << t;
-    }
-  }
-  // The last two frames of each window (the second ends with its episode), or before the terminal.
-  EXPECT_EQ(shortened, 6);
-  // One step differs from three (rewards are not all zero).
-  auto one = small();
-  Fixture g(one);
-  EXPECT_FALSE(torch::allclose(g.learner.losses(g.learner.replay.make_batch({{0, 10}}, 6, 0)).y,
-                               L.losses(L.replay.make_batch({{0, 10}}, 6, 0)).y));
 }
 
 TEST(Rdpg, CriticLossIsHalfTheMaskedMeanSquaredError) {
@@ -532,41 +407,26 @@ TEST(Rdpg, UpdateMovesEachNetworkByItsOwnLossOnly) {
   }
 }
 
-// rdpg.actor_optimizer: plain SGD moves each actor weight by actor_lr times its gradient, so weights whose gradient
-// is small barely move; Adam's first step moves every weight with a gradient by about actor_lr, whatever its size.
-TEST(Rdpg, AnSgdActorStepsInProportionToItsGradientAndAdamByTheLearningRate) {
-  double largest_sgd_step = 0.0;
-  for (auto optimizer : {ActorOptimizer::kSgd, ActorOptimizer::kAdam}) {
-    auto c = small(InitialState::kBurnIn);
-    c.actor_optimizer = optimizer;
-    c.actor_lr = 1e-2;
-    Fixture f(c);
-    auto& L = f.learner;
-    auto batch = L.replay.make_batch({{0, 10}, {1, 20}, {3, 4}}, 6, 5);
-    auto params = L.actor->parameters();
-    auto gradients = torch::autograd::grad({L.losses(batch).actor_loss}, params);
-    std::vector<torch::Tensor> before;
-    for (const auto& p : params) before.push_back(p.detach().clone());
-    L.update(batch, true);
-    for (std::size_t i = 0; i < params.size(); ++i) {
-      const auto step = params[i].detach() - before[i];
-      if (optimizer == ActorOptimizer::kSgd) {
-        // (to float32 rounding of weights of order 1)
-        EXPECT_TRUE(torch::allclose(step, -c.actor_lr * gradients[i], 1e-3, 1e-7))
-            << i << ": " << (step + c.actor_lr * gradients[i]).abs().max().item<double>() << " of "
-            << step.abs().max().item<double>();
-        largest_sgd_step = std::max(largest_sgd_step, step.abs().max().item<double>());
-      } else {
-        const auto moved = gradients[i].abs() > 1e-6;  // Adam: |step| = lr |g| / (|g| + eps) ~ lr
-        EXPECT_TRUE(torch::allclose(step.abs().masked_select(moved),
-                                    torch::full_like(step.masked_select(moved), c.actor_lr), 1e-2, 0.0))
-            << i;
-      }
-    }
+// The actor's optimizer is Adam: its first step moves every weight with a gradient by about actor_lr, whatever the
+// gradient's size.
+TEST(Rdpg, TheActorsFirstAdamStepMovesEveryWeightWithAGradientByTheLearningRate) {
+  auto c = small(InitialState::kBurnIn);
+  c.actor_lr = 1e-2;
+  Fixture f(c);
+  auto& L = f.learner;
+  auto batch = L.replay.make_batch({{0, 10}, {1, 20}, {3, 4}}, 6, 5);
+  auto params = L.actor->parameters();
+  auto gradients = torch::autograd::grad({L.losses(batch).actor_loss}, params);
+  std::vector<torch::Tensor> before;
+  for (const auto& p : params) before.push_back(p.detach().clone());
+  L.update(batch, true);
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    const auto step = params[i].detach() - before[i];
+    const auto moved = gradients[i].abs() > 1e-6;  // Adam: |step| = lr |g| / (|g| + eps) ~ lr
+    EXPECT_TRUE(torch::allclose(step.abs().masked_select(moved),
+                                torch::full_like(step.masked_select(moved), c.actor_lr), 1e-2, 0.0))
+        << i;
   }
-  EXPECT_GT(largest_sgd_step, 1e-5);  // well above the tolerance: the comparison has something to compare
-  EXPECT_EQ(parse_actor_optimizer("sgd"), ActorOptimizer::kSgd);
-  EXPECT_EQ(to_string(parse_actor_optimizer("adam")), "adam");
 }
 
 TEST(Rdpg, NonFiniteLossStopsBeforeAnyChange) {
@@ -1054,15 +914,6 @@ TEST(RdpgConfig, ValidatesAndSerialises) {
   EXPECT_THROW(RdpgConfig::preset("fast"), Error);
   EXPECT_EQ(parse_initial_state("stored"), InitialState::kStored);
   EXPECT_THROW(parse_initial_state("warm"), Error);
-  // Twin critics cannot start windows from stored states (only the first critic's are stored).
-  c = RdpgConfig{};
-  c.twin_critics = true;
-  EXPECT_NO_THROW(c.validate());
-  c.initial_state = InitialState::kStored;
-  EXPECT_THROW(c.validate(), Error);
-  c = RdpgConfig{};
-  c.actor_delay = 0;
-  EXPECT_THROW(c.validate(), Error);
   c = RdpgConfig{};
   c.command_history = 0;
   EXPECT_THROW(c.validate(), Error);
@@ -1092,20 +943,13 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_EQ(c.critic_lr, 1.0);  // an integer is accepted for a real
   // A round trip through to_toml gives the same configuration, a path with quotes and backslashes included.
   c.init_policy = R"(runs/a "quoted" dir\policy)";
-  c.twin_critics = true;
   c.initial_state = InitialState::kBurnIn;
-  c.target_noise_rad = 0.05;
-  c.actor_delay = 2;
   c.command_history = 3;
   c.bc_weight = 0.25;
-  set_rdpg_key(c, "critic_head", "\"quadratic\"");
-  EXPECT_EQ(c.critic_head, CriticHead::kQuadratic);
-  set_rdpg_key(c, "actor_optimizer", "\"sgd\"");
   set_rdpg_key(c, "command_integral", "true");
   set_rdpg_key(c, "input_memory", "[10, 100, 1000]");
   EXPECT_EQ(c.input_memory, (std::vector<std::int64_t>{10, 100, 1000}));
   EXPECT_NE(c.to_toml().find("input_memory = [10, 100, 1000]\n"), std::string::npos) << c.to_toml();
-  EXPECT_EQ(c.actor_optimizer, ActorOptimizer::kSgd);
   RdpgConfig d;
   apply_rdpg_table(d, "[rdpg]\n" + c.to_toml(), "resolved");
   EXPECT_EQ(d.to_toml(), c.to_toml());
@@ -1126,8 +970,6 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_NE(message([&] { set_rdpg_key(c, "tau", "2.0"); }).find("rdpg.tau must be in (0, 1]"), std::string::npos);
   EXPECT_EQ(c.tau, 1e-3);  // unchanged after the failed set
   EXPECT_NE(message([&] { set_rdpg_key(c, "dagger_lr", "-1e-4"); }).find("rdpg.dagger_lr must be >= 0 (0 = "),
-            std::string::npos);
-  EXPECT_NE(message([&] { set_rdpg_key(c, "critic_head", "\"cubic\""); }).find("expected mlp or quadratic"),
             std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(c, "input_memory", "10"); }).find("rdpg.input_memory: expected an array"),
             std::string::npos);
@@ -1159,8 +1001,6 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
     EXPECT_NE(refused.find("s.toml with the overrides: rdpg.input_memory"), std::string::npos) << refused;
     EXPECT_TRUE(plain.command_integral);  // unchanged after the refusal
   }
-  EXPECT_NE(message([&] { set_rdpg_key(c, "actor_optimizer", "\"rmsprop\""); }).find("expected adam or sgd"),
-            std::string::npos);
   EXPECT_NE(message([&] { apply_rdpg_table(c, "[rdpg]\nsigma = 1\n", "s.toml"); }).find("s.toml"), std::string::npos);
   // The predictive teacher: parsed by name; its pre-training needs teacher episodes over the whole warm-up, and
   // the cloning term (toward the integrator) does not go with it.
@@ -1260,6 +1100,62 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_NE(message([&] { set_rdpg_key(t, "teacher_id_seconds", "-1"); }).find("rdpg.teacher_id_seconds must be"),
             std::string::npos);
   EXPECT_TRUE(apply_rdpg_table(c, "[loop]\nrate_hz = 1.0\n", "none").empty());
+}
+
+// The keys removed from RdpgConfig (docs/rl.md). Every rdpg.toml, checkpoint and policy written before lists them: at
+// their old defaults (the learner as it is now) they are read and ignored; any other value is refused with an error
+// that names the file, the key and its value, and where the option's results are.
+TEST(RdpgConfig, RemovedKeysAreReadAtTheirOldDefaultsAndRefusedOtherwise) {
+  const std::vector<std::pair<std::string, std::string>> old_defaults{
+      {"critic_head", "\"mlp\""},  {"actor_optimizer", "\"adam\""},  {"n_step", "1"},
+      {"twin_critics", "false"},   {"target_noise_rad", "0.0"},      {"target_noise_clip_rad", "0.0"},
+      {"actor_delay", "1"},        {"reward_shift", "0"}};
+  const RdpgConfig written = RdpgConfig::stabilised();
+  // The configuration as the earlier versions wrote it: every key, the removed ones at `value` but `key`'s.
+  auto old_file = [&](const std::string& key = "", const std::string& value = "") {
+    std::string text = written.to_toml();
+    for (const auto& [k, v] : old_defaults) text += k + " = " + (k == key ? value : v) + "\n";
+    return text;
+  };
+  for (const auto& [key, value] : old_defaults) {
+    EXPECT_EQ(written.to_toml().find(key + " = "), std::string::npos) << key << " is still written";
+  }
+  RdpgConfig read;
+  apply_rdpg_table(read, "[rdpg]\n" + old_file(), "runs/old/rdpg.toml");
+  EXPECT_EQ(read.to_toml(), written.to_toml());
+  EXPECT_NO_THROW(check_retired_rdpg_keys(old_file(), "runs/old/checkpoint.pt"));
+  RdpgConfig overridden = written;
+  apply_rdpg_overrides(overridden, {"rdpg.n_step=1", "twin_critics=false", "critic_head=mlp"});
+  EXPECT_EQ(overridden.to_toml(), written.to_toml());
+
+  auto message = [](auto&& f) {
+    try {
+      f();
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::vector<std::pair<std::string, std::string>> other_values{
+      {"critic_head", "\"quadratic\""}, {"actor_optimizer", "\"sgd\""}, {"n_step", "3"},
+      {"twin_critics", "true"},         {"target_noise_rad", "0.05"},   {"target_noise_clip_rad", "0.2"},
+      {"actor_delay", "2"},             {"reward_shift", "1"},          {"n_step", "1.5"},
+      {"twin_critics", "\"no\""}};
+  for (const auto& [key, value] : other_values) {
+    const std::string named = "rdpg." + key + " = " + value + ": this option was removed";
+    RdpgConfig c = written;
+    const std::string file = "[rdpg]\n" + old_file(key, value);
+    const auto from_file = message([&] { apply_rdpg_table(c, file, "runs/old/rdpg.toml"); });
+    EXPECT_EQ(from_file.find("runs/old/rdpg.toml: " + named), 0U) << from_file;
+    EXPECT_NE(from_file.find("benchmarks/RESULTS.md"), std::string::npos) << from_file;
+    const auto from_header = message([&] { check_retired_rdpg_keys(old_file(key, value), "runs/old/checkpoint.pt"); });
+    EXPECT_EQ(from_header.find("runs/old/checkpoint.pt: " + named), 0U) << from_header;
+    const auto from_override = message([&] { set_rdpg_key(c, key, value); });
+    EXPECT_EQ(from_override.find(named), 0U) << from_override;
+    EXPECT_EQ(c.to_toml(), written.to_toml());  // unchanged after the refusals
+  }
+  EXPECT_NE(message([&] { check_retired_rdpg_keys("twin_critics = \n", "bad.pt"); }).find("bad.pt: corrupt"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -6,9 +6,8 @@
 //   "aorl.version"       format version (kCheckpointFormatVersion / kPolicyFormatVersion)
 //   "aorl.architecture"  NetworkConfig::describe() of the networks inside
 //   "aorl.config"        the learner's configuration as TOML (RdpgConfig::to_toml)
-// A checkpoint then holds: the modules "actor", "critic", "target_actor", "target_critic" (and "twin", "target_twin"
-// with twin critics); the optimizers "actor_optimizer", "critic_optimizer" (and "twin_optimizer"; Adam moments and
-// step counts); the replay buffer under "replay/"; the random
+// A checkpoint then holds: the modules "actor", "critic", "target_actor", "target_critic"; the optimizers
+// "actor_optimizer", "critic_optimizer" (Adam moments and step counts); the replay buffer under "replay/"; the random
 // states "rng.exploration", "rng.replay" (std::mt19937_64 text form) and "rng.torch" (torch's CPU generator); the
 // counters "counters" [episode, iterations, train_steps, pretrained, best_since_episode, learning_pending,
 // dagger_steps] and "counters.wall_s"; and the log as CSV text

@@ -5,7 +5,6 @@
 // holds the last k commands, s_t = (o_t, a_{t-1}, ..., a_{t-k}), a_{<0} = 0):
 //   actor:  LSTM(lstm_size) -> FC(hidden_size), ReLU -> action_size outputs, tanh, scaled to +-action_limit
 //   critic: LSTM(lstm_size), its output concatenated with a_t -> FC(hidden_size), ReLU -> 1 linear output Q(h_t, a_t)
-//           (or, with CriticHead::kQuadratic, a head that is quadratic in a_t)
 // The critic's LSTM does not see a_t, so its features can be computed once per sequence and reused for any action
 // (the actor update evaluates the critic's head at a_t = pi(h_t) on the same features).
 //
@@ -37,25 +36,6 @@ GateActivation parse_gate_activation(std::string_view name);
 
 /// Applies the gate activation elementwise.
 torch::Tensor gate(const torch::Tensor& x, GateActivation activation);
-
-/// How the critic's layers after its LSTM make Q(h_t, a_t) from the LSTM output h and the action a.
-enum class CriticHead {
-  /// The paper's: [h, a] -> FC(hidden_size), ReLU -> 1 linear output. Q is piecewise linear in a, so its action
-  /// gradient (what the actor follows) is piecewise constant.
-  kMlp,
-  /// h -> FC(hidden_size), ReLU -> V(h), m(h), log p(h), one m and p per action component (m through a tanh to the
-  /// actor's reach, action_limit / action_scale); Q = V - 1/2 sum_i p_i (a_i / action_scale - m_i)^2: concave and
-  /// quadratic in a, as the Q of a linear-quadratic loop is, so its action gradient is linear in a and zero at
-  /// a = m (the advantage form of NAF, Gu et al. 2016).
-  /// Not in the paper.
-  kQuadratic,
-};
-
-/// "mlp" or "quadratic".
-std::string to_string(CriticHead head);
-
-/// Inverse of to_string; throws aorl::Error naming the accepted values.
-CriticHead parse_critic_head(std::string_view name);
 
 /// The architecture of the actor and the critic; stored in checkpoints and policies and checked on load.
 struct NetworkConfig {
@@ -110,8 +90,6 @@ struct NetworkConfig {
   /// which the skip path then holds exactly while the LSTM learns what is not linear. The critic has none. false =
   /// the paper's actor. Not in the paper.
   bool actor_skip = false;
-  /// The critic's layers after its LSTM (CriticHead); the actor does not depend on it. Not in describe().
-  CriticHead critic_head = CriticHead::kMlp;
 
   /// Whether observation_scale or action_scale is not 1.
   bool scales_inputs() const { return observation_scale != 1.0 || action_scale != 1.0; }
@@ -137,13 +115,10 @@ struct NetworkConfig {
   /// " obs_scale=.. act_scale=.." when inputs are scaled, " hist=k" when command_history is not 1, " integral=1"
   /// with the command integral, " obs_hist=k" when observation_history is not 1, " memory=10,100" with
   /// input_memory, " pol=k" with pseudo_open_loop, " seg=6000" with input_segments and " skip=1" with the actor's
-  /// skip path; equal
-  /// strings mean compatible files. (The
-  /// critic head is not part of it: a policy file is an actor, and checkpoints check the head from their
-  /// configuration.)
+  /// skip path; equal strings mean compatible files.
   std::string describe() const;
 
-  /// Inverse of describe() (output_init and critic_head are not part of it and are left at their defaults); throws
+  /// Inverse of describe() (output_init is not part of it and is left at its default); throws
   /// aorl::Error on a malformed string.
   static NetworkConfig parse(std::string_view description);
 };

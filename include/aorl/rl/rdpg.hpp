@@ -82,17 +82,6 @@ std::string to_string(BcTarget target);
 /// Inverse of to_string; throws aorl::Error naming the accepted values.
 BcTarget parse_bc_target(std::string_view name);
 
-/// The actor's optimizer.
-enum class ActorOptimizer {
-  kAdam,  ///< Adam (the paper's): every weight moves by about actor_lr per step, whatever its gradient's size.
-  kSgd,   ///< Plain gradient descent, w -= actor_lr dL/dw: steps in proportion to the critic's action gradient.
-};
-
-/// "adam" or "sgd".
-std::string to_string(ActorOptimizer optimizer);
-/// Inverse of to_string; throws aorl::Error naming the accepted values.
-ActorOptimizer parse_actor_optimizer(std::string_view name);
-
 /// Every hyper-parameter of the learner. Defaults are the paper's unless a line says otherwise.
 struct RdpgConfig {
   // Networks (section 3.1.1).
@@ -127,32 +116,16 @@ struct RdpgConfig {
   /// The actor's linear skip path from its inputs to its output's pre-activation (NetworkConfig::actor_skip). false =
   /// the paper's actor. Not in the paper.
   bool actor_skip = false;
-  /// "mlp" (the paper's) or "quadratic": a critic head that is quadratic in the action (NetworkConfig::critic_head,
-  /// CriticHead). Not in the paper.
-  CriticHead critic_head = CriticHead::kMlp;
 
   // Optimisation (Table 2).
-  double actor_lr = 1e-5;          ///< Learning rate of the actor's optimizer.
-  /// "adam" (the paper's) or "sgd" (ActorOptimizer). Not in the paper.
-  ActorOptimizer actor_optimizer = ActorOptimizer::kAdam;
+  double actor_lr = 1e-5;          ///< Adam learning rate of the actor.
   double critic_lr = 1e-3;         ///< Adam learning rate of the critic.
   double tau = 1e-3;               ///< Soft target update rate, after every training step.
   double gamma = 0.99;             ///< Discount factor.
-  /// Bellman targets over n rewards: y_t = r_{t+1} + ... + gamma^(n-1) r_{t+n} + gamma^n Q'(h_{t+n}, pi'(h_{t+n})),
-  /// shortened at the window's end, the episode's end and a terminal transition. 1 = the paper's one-step target.
-  /// The rewards are those of the collecting (exploring) policy, uncorrected, as in R2D2 and D4PG.
-  std::int64_t n_step = 1;
   std::int64_t batch_size = 64;    ///< N, windows per training step.
   std::int64_t sequence_length = 50;  ///< l, frames per window (truncated BPTT length).
   double max_grad_norm = 0.0;      ///< Clip each network's gradient to this global norm; 0 = no clipping (paper).
 
-  // TD3's three changes to the deterministic policy gradient (Fujimoto et al. 2018), all off by default (the paper's).
-  /// Clipped double Q: a second critic ("twin", its own target and optimizer) learns from the same targets
-  /// y = r + gamma min(Q1', Q2'); the actor follows the first critic. Needs initial_state zero or burn_in.
-  bool twin_critics = false;
-  double target_noise_rad = 0.0;   ///< Target policy smoothing: pi'(h) + clip(N(0, this), +-target_noise_clip_rad).
-  double target_noise_clip_rad = 0.0;  ///< Clip of that noise, rad RMS; 0 = 2.5 target_noise_rad.
-  std::int64_t actor_delay = 1;    ///< The actor is updated on every this-th training step only (the critics on all).
   /// Behaviour cloning toward the integrator (TD3+BC, Fujimoto and Gu 2021, with the integrator
   /// a_t = g (pi/2) o_t of integrator_gain as the behaviour): the actor minimises
   /// -E[Q(h, pi(h))] / E[|Q|] + bc_weight E[(pi(h) - a_int)^2] / E[a_int^2] (both normalisations detached), so the
@@ -180,10 +153,6 @@ struct RdpgConfig {
 
   // Stabilisers (all off by default; see docs/rl.md and RdpgConfig::stabilised()).
   double reward_scale = 1.0;       ///< Rewards are multiplied by this before they are stored.
-  /// Credit transition t with the reward k frames later, r_{t+1+k}, instead of r_{t+1} (shift_rewards(), as episodes
-  /// enter the replay). With k <= lag - 1 the skipped rewards do not depend on a_t, so the best policy is the same,
-  /// and the critic needs no bootstrap through the frames where the command is still in flight. 0 = the paper's.
-  std::int64_t reward_shift = 0;
   bool terminate_on_runaway = false;  ///< End an episode when the environment reports runaway; the last state is
                                       ///< then absorbing with its reward forever: y = r / (1 - gamma).
   std::int64_t pretrain_steps = 0;    ///< Supervised steps after the warm-up that fit the actor to the integrator
@@ -301,10 +270,6 @@ struct RdpgConfig {
   std::string to_toml() const;
 };
 
-/// The actor's optimizer as config.actor_optimizer and config.actor_lr say, over `parameters`.
-std::unique_ptr<torch::optim::Optimizer> make_actor_optimizer(const RdpgConfig& config,
-                                                              std::vector<torch::Tensor> parameters);
-
 /// Sets the field `key` (named as in RdpgConfig::to_toml) from a TOML value, e.g. ("actor_lr", "1e-4"),
 /// ("initial_state", "\"stored\""); a bare word is taken as a string. Throws aorl::Error naming the key on an
 /// unknown key, a wrong type or an out-of-range value.
@@ -320,6 +285,12 @@ std::vector<std::string> apply_rdpg_overrides(RdpgConfig& config, const std::vec
 /// are set, so a key of the table may depend on an override and the other way round. Returns the keys set.
 std::vector<std::string> apply_rdpg_table(RdpgConfig& config, const std::string& toml_text, const std::string& source,
                                           const std::vector<std::string>& overrides = {});
+
+/// Checks a configuration as RdpgConfig::to_toml writes it (e.g. the header of a checkpoint written before some keys
+/// were removed) for the removed keys (docs/rl.md): each may hold only its old default, at which the learner did what
+/// it does now. Throws aorl::Error naming `source`, the key and its value otherwise, or if the text is not TOML.
+/// (set_rdpg_key, apply_rdpg_overrides and apply_rdpg_table accept and ignore these keys on the same terms.)
+void check_retired_rdpg_keys(const std::string& config_toml, const std::string& source);
 
 /// Sets torch's intra-op threads and glibc's malloc thresholds (keeps tensor buffers mapped: page faults made steps
 /// 1.3-1.8x slower). Called by the learner and the policy loader; harmless to call again.
@@ -462,8 +433,7 @@ class Rdpg {
   /// update. Throws aorl::Error on a non-finite loss before any parameter changes.
   TrainStepStats update(const SequenceBatch& batch, bool update_actor = true);
 
-  /// Whether training step `train_step` (counted from 0) updates the actor: after config.critic_warmup_steps, on
-  /// every config.actor_delay-th step.
+  /// Whether training step `train_step` (counted from 0) updates the actor: from config.critic_warmup_steps on.
   bool actor_learns_at(std::int64_t train_step) const;
 
   /// One supervised step fitting the actor to the teacher on `batch`: to the integrator a_t = g (pi/2) o_t, or, with a
@@ -507,7 +477,7 @@ class Rdpg {
 
   /// The losses of one step, with their graphs (for update() and for tests).
   struct Losses {
-    torch::Tensor critic_loss;  ///< Scalar, graph into the critic only (with twin critics: the sum of both losses).
+    torch::Tensor critic_loss;  ///< Scalar, graph into the critic only.
     torch::Tensor actor_loss;   ///< Scalar, graph into the actor and the critic's head (features detached).
     torch::Tensor bc_distance;  ///< E[(pi - a_bc)^2] / E[a_bc^2], no graph; undefined unless bc_weight > 0.
     torch::Tensor q;            ///< Q(h_t, a_t), [l, N, 1].
@@ -518,7 +488,6 @@ class Rdpg {
   /// The LSTM states at the first frame of each window, for each network, by config.initial_state.
   struct WindowStates {
     LstmState actor, critic, target_actor, target_critic;
-    LstmState twin, target_twin;  ///< Only with config.twin_critics.
   };
   WindowStates window_states(const SequenceBatch& batch);
 
@@ -566,11 +535,8 @@ class Rdpg {
   /// With bc_target = "initial_actor": the actor as RL started, frozen (set by the pre-training's end and by
   /// start_from_policy(); in checkpoints); else null.
   Actor reference_actor{nullptr};
-  std::unique_ptr<torch::optim::Optimizer> actor_optimizer;
+  std::unique_ptr<torch::optim::Adam> actor_optimizer;
   std::unique_ptr<torch::optim::Adam> critic_optimizer;
-  Critic twin{nullptr};         ///< The second critic with config.twin_critics, else null.
-  Critic target_twin{nullptr};  ///< Its target.
-  std::unique_ptr<torch::optim::Adam> twin_optimizer;
 
   ReplayBuffer replay;
   ExplorationSchedule exploration;
