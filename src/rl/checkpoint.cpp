@@ -12,6 +12,7 @@
 #include "aorl/control/serialize.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/rl/rdpg.hpp"
+#include "aorl/rt/model.hpp"
 
 namespace aorl::rl {
 
@@ -21,6 +22,44 @@ void write_header(torch::serialize::OutputArchive& archive, const ArchiveHeader&
   archive.write("aorl.architecture", c10::IValue(header.architecture));
   archive.write("aorl.config", c10::IValue(header.config_toml));
 }
+
+namespace {
+
+// The archive key of a module's checksum.
+std::string checksum_key(const std::string& key) { return "aorl.crc32." + key; }
+
+// CRC-32 of a module's parameter and buffer names and bytes. torch's archives carry no checksum of their own, so
+// without this flipped weight bytes would load silently.
+std::int64_t module_checksum(const torch::nn::Module& module) {
+  std::vector<std::uint8_t> bytes;
+  auto add = [&bytes](const std::string& name, const torch::Tensor& t) {
+    bytes.insert(bytes.end(), name.begin(), name.end());
+    const torch::Tensor c = t.detach().to(torch::kCPU).contiguous();
+    const auto* p = static_cast<const std::uint8_t*>(c.data_ptr());
+    bytes.insert(bytes.end(), p, p + c.nbytes());
+  };
+  for (const auto& p : module.named_parameters()) add(p.key(), p.value());
+  for (const auto& b : module.named_buffers()) add(b.key(), b.value());
+  return rt::crc32(bytes);
+}
+
+// The name of a parameter of `module` holding a NaN or an infinity, or "" if all are finite.
+std::string non_finite_parameter(const torch::nn::Module& module) {
+  for (const auto& p : module.named_parameters()) {
+    if (!torch::isfinite(p.value().detach()).all().item<bool>()) return p.key();
+  }
+  return "";
+}
+
+// Writes `module` under `key`, with its checksum.
+void write_module(torch::serialize::OutputArchive& archive, const std::string& key, const torch::nn::Module& module) {
+  torch::serialize::OutputArchive sub;
+  module.save(sub);
+  archive.write(key, sub);
+  archive.write(checksum_key(key), c10::IValue(module_checksum(module)));
+}
+
+}  // namespace
 
 void save_archive(torch::serialize::OutputArchive& archive, const std::filesystem::path& file) {
   if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
@@ -38,6 +77,21 @@ void save_archive(torch::serialize::OutputArchive& archive, const std::filesyste
 
 namespace {
 
+// A message from torch about a damaged file, shown safely: bytes of the file that it quotes are escaped, and it is
+// cut to its first 300 characters.
+std::string printable_message(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    if (out.size() >= 300) {
+      out += "...";
+      break;
+    }
+    const auto u = static_cast<unsigned char>(c);
+    out += (u >= 0x20 && u < 0x7f) || c == '\n' ? std::string(1, c) : fmt::format("\\x{:02x}", u);
+  }
+  return out;
+}
+
 torch::serialize::InputArchive load_archive(const std::filesystem::path& file) {
   if (!std::filesystem::is_regular_file(file)) fail("{}: no such file", file.string());
   torch::serialize::InputArchive archive;
@@ -45,7 +99,9 @@ torch::serialize::InputArchive load_archive(const std::filesystem::path& file) {
     archive.load_from(file.string());
   } catch (const c10::Error& e) {
     fail("{}: not a readable aorl archive (truncated or another format): {}", file.string(),
-         e.what_without_backtrace());
+         printable_message(e.what_without_backtrace()));
+  } catch (const std::exception& e) {
+    fail("{}: not a readable aorl archive (damaged): {}", file.string(), printable_message(e.what()));
   }
   return archive;
 }
@@ -118,7 +174,9 @@ void load_module(torch::serialize::InputArchive& archive, const std::string& key
     module.load(sub);
   } catch (const c10::Error& e) {
     fail("{}: cannot load '{}' (missing or of another architecture): {}", file.string(), key,
-         e.what_without_backtrace());
+         printable_message(e.what_without_backtrace()));
+  } catch (const std::exception& e) {
+    fail("{}: cannot load '{}' (damaged): {}", file.string(), key, printable_message(e.what()));
   }
   const auto loaded = module.named_parameters();
   for (const auto& [name, shape] : expected) {
@@ -128,6 +186,15 @@ void load_module(torch::serialize::InputArchive& archive, const std::string& key
            p == nullptr ? std::string("(missing)") : fmt::format("{}", fmt::join(p->sizes().vec(), "x")),
            fmt::format("{}", fmt::join(shape, "x")));
     }
+  }
+  // Files written before the checksums have none; a present one must match.
+  c10::IValue sum;
+  if (archive.try_read(checksum_key(key), sum) && (!sum.isInt() || sum.toInt() != module_checksum(module))) {
+    fail("{}: the '{}' weights do not match their checksum (the file is corrupt)", file.string(), key);
+  }
+  if (const std::string bad = non_finite_parameter(module); !bad.empty()) {
+    fail("{}: '{}' parameter '{}' holds non-finite values (NaN or inf): the network cannot be used", file.string(), key,
+         bad);
   }
 }
 
@@ -212,16 +279,11 @@ std::vector<EpisodeLog> parse_log(const std::string& text, const std::filesystem
 void Rdpg::save_checkpoint(const std::filesystem::path& file) const {
   torch::serialize::OutputArchive archive;
   write_header(archive, {kCheckpointKind, kCheckpointFormatVersion, network.describe(), config.to_toml()});
-  auto write_module = [&archive](const std::string& key, const torch::nn::Module& m) {
-    torch::serialize::OutputArchive sub;
-    m.save(sub);
-    archive.write(key, sub);
-  };
-  write_module("actor", *actor);
-  write_module("critic", *critic);
-  write_module("target_actor", *target_actor);
-  write_module("target_critic", *target_critic);
-  if (reference_actor) write_module("reference_actor", *reference_actor);
+  write_module(archive, "actor", *actor);
+  write_module(archive, "critic", *critic);
+  write_module(archive, "target_actor", *target_actor);
+  write_module(archive, "target_critic", *target_critic);
+  if (reference_actor) write_module(archive, "reference_actor", *reference_actor);
   auto write_optimizer = [&archive](const std::string& key, const torch::optim::Optimizer& o) {
     torch::serialize::OutputArchive sub;
     o.save(sub);
@@ -336,12 +398,15 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
 
 void write_policy(const std::filesystem::path& dir, const torch::nn::Module& actor, const std::string& architecture,
                   const std::string& config_toml, const control::Controller* base) {
+  // A diverged actor is an error, not a policy that flies open loop.
+  if (const std::string bad = non_finite_parameter(actor); !bad.empty()) {
+    fail("{}: not written: the actor's parameter '{}' holds non-finite values (NaN or inf; training diverged)",
+         (dir / kPolicyFile).string(), bad);
+  }
   std::filesystem::create_directories(dir);
   torch::serialize::OutputArchive archive;
   write_header(archive, {kPolicyKind, kPolicyFormatVersion, architecture, config_toml});
-  torch::serialize::OutputArchive sub;
-  actor.save(sub);
-  archive.write("actor", sub);
+  write_module(archive, "actor", actor);
   if (base != nullptr) archive.write(kPolicyBaseKey, c10::IValue(control::controller_to_json(*base).dump()));
   save_archive(archive, dir / kPolicyFile);
   std::ofstream(dir / "rdpg.toml") << config_toml;

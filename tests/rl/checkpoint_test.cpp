@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <limits>
 #include <random>
 
 #include "aorl/control/integrator.hpp"
@@ -470,6 +471,75 @@ TEST(Checkpoint, BadFilesAreClearErrors) {
   ToyEnvironment e(toy());
   Rdpg b(small(2), e);
   EXPECT_NO_THROW(b.load_checkpoint(good));
+}
+
+// A NaN weight flew open loop as if it were the policy, and a NaN checkpoint resumed into a NaN policy; weights changed
+// after they were written loaded silently.
+TEST(Checkpoint, NonFiniteAndCorruptWeightsAreErrorsNamingTheFile) {
+  TempDir dir;
+  ToyEnvironment env(toy());
+  Rdpg a(small(2), env);
+  a.train_episode();
+  a.save_policy(dir.path() / "good");
+  const fs::path good = dir.path() / "good" / kPolicyFile;
+  EXPECT_NO_THROW(RlPolicy::load(good));
+
+  auto error_of = [](auto&& f) -> std::string {
+    try {
+      f();
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  // Weights other than those the checksum was taken of.
+  torch::serialize::InputArchive written;
+  written.load_from(good.string());
+  c10::IValue sum;
+  ASSERT_TRUE(written.try_read("aorl.crc32.actor", sum));
+  Actor changed(a.network);
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : changed->parameters()) p.copy_(torch::zeros_like(p));
+    torch::serialize::OutputArchive archive;
+    write_header(archive, {kPolicyKind, kPolicyFormatVersion, a.network.describe(), ""});
+    torch::serialize::OutputArchive sub;
+    changed->save(sub);
+    archive.write("actor", sub);
+    archive.write("aorl.crc32.actor", sum);
+    save_archive(archive, dir.path() / "flipped.pt");
+  }
+  std::string why = error_of([&] { RlPolicy::load(dir.path() / "flipped.pt"); });
+  EXPECT_NE(why.find("flipped.pt: the 'actor' weights do not match their checksum"), std::string::npos) << why;
+
+  // A NaN weight, in a file without a checksum (as written before them, or by hand).
+  {
+    torch::NoGradGuard no_grad;
+    changed->parameters()[0].view(-1)[3] = std::numeric_limits<float>::quiet_NaN();
+    torch::serialize::OutputArchive archive;
+    write_header(archive, {kPolicyKind, kPolicyFormatVersion, a.network.describe(), ""});
+    torch::serialize::OutputArchive sub;
+    changed->save(sub);
+    archive.write("actor", sub);
+    save_archive(archive, dir.path() / "nan.pt");
+  }
+  why = error_of([&] { RlPolicy::load(dir.path() / "nan.pt"); });
+  EXPECT_NE(why.find("nan.pt: 'actor' parameter"), std::string::npos) << why;
+  EXPECT_NE(why.find("non-finite"), std::string::npos) << why;
+
+  // A diverged learner: its checkpoint does not resume and its policy is not written.
+  {
+    torch::NoGradGuard no_grad;
+    a.actor->parameters()[1].view(-1)[0] = std::numeric_limits<float>::infinity();
+  }
+  a.save_checkpoint(dir.path() / "diverged.pt");
+  ToyEnvironment e(toy());
+  Rdpg b(small(2), e);
+  why = error_of([&] { b.load_checkpoint(dir.path() / "diverged.pt"); });
+  EXPECT_NE(why.find("diverged.pt: 'actor' parameter"), std::string::npos) << why;
+  why = error_of([&] { a.save_policy(dir.path() / "diverged"); });
+  EXPECT_NE(why.find("not written"), std::string::npos) << why;
+  EXPECT_FALSE(fs::exists(dir.path() / "diverged" / kPolicyFile));
 }
 
 // rdpg.init_policy starts the actor and its target from a saved policy (e.g. trained in simulation, to be fine-tuned
