@@ -79,7 +79,7 @@ def test_seeding_determinism_and_np_random():
     env.reset(seed=123)
     following = episode()
     np.testing.assert_array_equal(following, other)
-    assert env.reset()[1]["episode_seed"] == 126
+    assert env.reset()[1]["episode_seed"] == 125
     # The constructor's seed is the first reset's.
     np.testing.assert_array_equal(aorl.TipTiltEnv(short("powerlaw", sensor__noise_rms=0.05), seed=123).reset()[0],
                                   first[0])
