@@ -3,10 +3,11 @@
 
     PYTHONPATH=build/python python3 benchmarks/python_env_bench.py [--quick]
 
-Per-step times are the minimum over repeats of the mean over a batch (timing noise on a shared machine only adds).
-The C++ step is TipTiltEnvironment::step timed in C++ in the same process (aorl._aorl.time_steps); the Python step is
+Times are CPU time of the one thread that runs everything (time.thread_time, CLOCK_THREAD_CPUTIME_ID), so that the
+other jobs of a shared machine do not inflate them; each is the minimum over repeats of the mean over a batch. The
+C++ step is TipTiltEnvironment::step timed in C++ in the same process (aorl._aorl.time_steps); the Python step is
 ``env.step(action)`` from a Python loop with a preallocated action; the overhead is their difference. VectorEnv
-throughput counts environment steps per second of wall time of ``venv.step(actions)`` calls, one thread.
+throughput counts environment steps per CPU second of ``venv.step(actions)`` calls (zero actions, float64).
 """
 
 import argparse
@@ -28,9 +29,9 @@ def best_mean(run, batch, repeats):
     """Minimum over `repeats` of the mean seconds per call of `run(batch)`."""
     best = float("inf")
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = time.thread_time()
         run(batch)
-        best = min(best, (time.perf_counter() - start) / batch)
+        best = min(best, (time.thread_time() - start) / batch)
     return best
 
 
@@ -79,9 +80,9 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
     args = parser.parse_args()
-    repeats = 3 if args.quick else 7
+    repeats = 3 if args.quick else 5
     scale = 0.1 if args.quick else 1.0
-    print(f"aorl Python module, one thread, load average {os.getloadavg()[0]:.1f}")
+    print(f"aorl Python module, one thread, CPU time, load average {os.getloadavg()[0]:.1f}")
 
     sensors = {"optics": aorl.Scenario("vibrations"),
                "linear": aorl.Scenario("vibrations").set("sensor.model", "linear")}
@@ -89,7 +90,7 @@ def main():
     print("| sensor | C++ step | Python env.step | overhead |")
     print("| --- | --- | --- | --- |")
     for name, scenario in sensors.items():
-        batch = int((20000 if name == "optics" else 200000) * scale)
+        batch = int((10000 if name == "optics" else 200000) * scale)
         cpp = cpp_step(scenario, batch, repeats)
         py = python_step(scenario, batch, repeats)
         print(f"| {name} | {cpp * 1e6:.2f} | {py * 1e6:.2f} | {(py - cpp) * 1e6:.2f} |")
@@ -100,7 +101,7 @@ def main():
     for name, scenario in sensors.items():
         rates = []
         for n in (1, 16, 256):
-            total = (40000 if name == "optics" else 1000000) * scale  # env steps per repeat
+            total = (10240 if name == "optics" else 1024000) * scale  # env steps per repeat
             rates.append(vector_rate(scenario, n, max(1, int(total / n)), repeats))
         print(f"| {name} | " + " | ".join(f"{r:,.0f}" for r in rates) + " |")
 

@@ -1,8 +1,9 @@
 // TipTiltEnv and VectorEnv: the simulator's loop::TipTiltEnvironment behind the Gymnasium step contract. Seeds and
 // the Gymnasium spaces are handled by python/aorl/envs.py; here: input checks, stepping, and the returned arrays.
 
+#include <time.h>
+
 #include <algorithm>
-#include <chrono>
 #include <memory>
 #include <vector>
 
@@ -40,8 +41,9 @@ class TipTiltEnv {
     read_vector(action, kSize, "action", true, action_);
     const loop::Step& s = env_.step(action_);
     ended_ = s.done;
+    static const py::handle runaway_key = PyUnicode_InternFromString("runaway");  // kept for the process's life
     py::dict info;
-    info["runaway"] = py::bool_(s.runaway);
+    info[runaway_key] = py::bool_(s.runaway);
     return py::make_tuple(vector_array(s.observation), s.reward, false, s.done, std::move(info));
   }
 
@@ -216,31 +218,37 @@ void def_frame(py::class_<T>& c, Get get) {
           "controller as the previous action.");
 }
 
-// Seconds per TipTiltEnvironment::step over `frames` steps of zero action from `seed` in C++ alone (the reference of
-// the Python overhead in benchmarks/python_env_bench.py); episodes restart when they end, outside the timing.
+// CPU seconds of this thread per TipTiltEnvironment::step over `frames` steps of zero action from `seed`, in C++
+// alone (the reference of the Python overhead in benchmarks/python_env_bench.py); episodes restart when they end,
+// outside the timing.
 double time_steps(const ScenarioHandle& scenario, std::size_t frames, std::uint64_t seed) {
+  const auto cpu_seconds = [] {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+  };
   py::gil_scoped_release release;
   loop::TipTiltEnvironment env(scenario.scenario);
   env.reset(seed);
   const Eigen::Vector2d action = Eigen::Vector2d::Zero();
-  std::chrono::steady_clock::duration elapsed{};
+  double elapsed = 0.0;
   std::size_t done = 0;
   while (done < frames) {
     const std::size_t chunk = std::min(frames - done, env.episode_length() - env.frame());
-    const auto start = std::chrono::steady_clock::now();
+    const double start = cpu_seconds();
     for (std::size_t k = 0; k < chunk; ++k) env.step(action);
-    elapsed += std::chrono::steady_clock::now() - start;
+    elapsed += cpu_seconds() - start;
     done += chunk;
     if (env.frame() >= env.episode_length()) env.reset(++seed);
   }
-  return std::chrono::duration<double>(elapsed).count() / static_cast<double>(frames);
+  return elapsed / static_cast<double>(frames);
 }
 
 }  // namespace
 
 void bind_environments(py::module_& m) {
   m.def("time_steps", &time_steps, py::arg("scenario"), py::arg("frames"), py::arg("seed") = 1,
-        "Seconds per environment step in C++ alone (zero actions), for benchmarks.");
+        "CPU seconds per environment step in C++ alone (zero actions), for benchmarks.");
   py::class_<TipTiltEnv> env(m, "TipTiltEnvCore", "One tip/tilt loop (wrapped by aorl.TipTiltEnv).");
   env.def(py::init<const ScenarioHandle&>(), py::arg("scenario"))
       .def("reset", &TipTiltEnv::reset, py::arg("seed"), "Starts an episode from `seed`; returns o_0.")

@@ -2,6 +2,7 @@
 // are bound in their own files.
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 
 #include <pybind11/stl.h>
@@ -16,11 +17,36 @@
 namespace aorl::python {
 
 py::object to_python(const nlohmann::json& value) {
-  static py::object loads = py::module_::import("json").attr("loads");
+  // Kept for the process's life: a static py::object would be released after the interpreter has finalized.
+  static const py::handle loads = py::object(py::module_::import("json").attr("loads")).release();
   return loads(value.dump());
 }
 
+namespace {
+
+// The fast path of read_vector: a native-endian float64 1-D numpy array of `size`, read in place (true), else false.
+bool read_float64_array(py::handle value, Eigen::Index size, Eigen::Ref<Eigen::VectorXd> out) {
+  if (!py::detail::npy_api::get().PyArray_Check_(value.ptr())) return false;
+  const auto* array = reinterpret_cast<const py::detail::PyArray_Proxy*>(value.ptr());
+  const auto* descr = reinterpret_cast<const py::detail::PyArrayDescr_Proxy*>(array->descr);
+  if (descr->type_num != py::detail::npy_api::NPY_DOUBLE_ || descr->byteorder == '>' || array->nd != 1 ||
+      array->dimensions[0] != size) {
+    return false;
+  }
+  for (Eigen::Index i = 0; i < size; ++i) std::memcpy(&out[i], array->data + i * array->strides[0], sizeof(double));
+  return true;
+}
+
+}  // namespace
+
 void read_vector(py::handle value, Eigen::Index size, const char* what, bool finite, Eigen::Ref<Eigen::VectorXd> out) {
+  if (read_float64_array(value, size, out)) {
+    if (finite && !out.allFinite()) {
+      throw py::value_error(fmt::format("{}: [{}] is not finite (NaN or infinite component)", what,
+                                        fmt::join(out.data(), out.data() + size, ", ")));
+    }
+    return;
+  }
   py::array array = py::array::ensure(value);
   if (!array) {
     throw py::type_error(fmt::format("{}: expected an array of {} numbers, got {}", what, size,
@@ -130,15 +156,16 @@ PYBIND11_MODULE(_aorl, m) {
   using namespace aorl::python;
   m.doc() = "The compiled core of the aorl Python package (use `import aorl`).";
   // aorl::Error (and the runtime's errors) reach Python as aorl.Error, a ValueError, with the C++ message unchanged.
-  static py::exception<aorl::Error> error(m, "Error", PyExc_ValueError);
+  // Kept for the process's life (a static py::object would be released after the interpreter has finalized).
+  static auto* error = new py::exception<aorl::Error>(m, "Error", PyExc_ValueError);
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
     } catch (const aorl::Error& e) {
-      error(e.what());
+      (*error)(e.what());
 #ifdef AORL_PYTHON_RT
     } catch (const aorl::rt::Error& e) {
-      error(e.what());
+      (*error)(e.what());
 #endif
     }
   });
