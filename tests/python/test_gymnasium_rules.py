@@ -156,3 +156,24 @@ def test_gymnasium_check_env():
     from gymnasium.utils.env_checker import check_env
     check_env(aorl.TipTiltEnv(short("vibrations")), skip_render_check=True)
     assert isinstance(aorl.TipTiltEnv("vibrations"), gymnasium.Env)
+
+
+def test_vector_env_releases_the_gil_while_stepping():
+    # While one thread is inside a long VectorEnv.step, another Python thread keeps running: its largest pause is
+    # far below the step's duration (with the GIL held, it would wait for the whole step).
+    import threading
+    import time
+    venv = aorl.VectorEnv("vibrations", 2048, seed=0)
+    venv.reset()
+    actions = np.zeros((2048, 2))
+    start = time.perf_counter()
+    venv.step(actions)
+    duration = time.perf_counter() - start
+    stamps = []
+    worker = threading.Thread(target=lambda: [venv.step(actions) for _ in range(3)])
+    worker.start()
+    while worker.is_alive():
+        stamps.append(time.perf_counter())
+    worker.join()
+    assert len(stamps) > 100
+    assert np.diff(stamps).max() < 0.5 * duration
