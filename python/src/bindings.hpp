@@ -32,6 +32,12 @@ py::object to_python(const nlohmann::json& value);
 /// `finite`, for a NaN or infinite component (naming the argument and the values).
 void read_vector(py::handle value, Eigen::Index size, const char* what, bool finite, Eigen::Ref<Eigen::VectorXd> out);
 
+/// Raises TypeError, naming the argument `what`, unless `array` has a real number dtype (floating or integer).
+void require_real(const py::array& array, const char* what);
+
+/// An array's shape as Python writes it, without the parentheses: "3," or "2, 1".
+std::string shape_text(const py::array& array);
+
 /// A new float64 array holding `v`.
 py::array_t<double> vector_array(const Eigen::Ref<const Eigen::VectorXd>& v);
 

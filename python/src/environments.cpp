@@ -105,15 +105,10 @@ class VectorEnv {
     const auto n = static_cast<py::ssize_t>(envs_.size());
     py::array array = py::array::ensure(actions);
     if (!array) throw py::type_error(fmt::format("actions: expected an array of shape ({}, 2)", n));
-    const char kind = array.dtype().kind();
-    if (kind != 'f' && kind != 'i' && kind != 'u') {
-      throw py::type_error(fmt::format("actions: dtype {} is not a real number type (expected float64, float32 or an "
-                                       "integer type)", py::str(array.dtype()).cast<std::string>()));
-    }
+    require_real(array, "actions");
     if (array.ndim() != 2 || array.shape(0) != n || array.shape(1) != kSize) {
-      std::string shape;
-      for (py::ssize_t d = 0; d < array.ndim(); ++d) shape += (d ? ", " : "") + std::to_string(array.shape(d));
-      throw py::value_error(fmt::format("actions: shape ({}) does not match the expected ({}, 2)", shape, n));
+      throw py::value_error(
+          fmt::format("actions: shape ({}) does not match the expected ({}, 2)", shape_text(array), n));
     }
     const auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(array);
     const double* in = a.data();

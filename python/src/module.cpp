@@ -52,16 +52,10 @@ void read_vector(py::handle value, Eigen::Index size, const char* what, bool fin
     throw py::type_error(fmt::format("{}: expected an array of {} numbers, got {}", what, size,
                                      py::str(py::type::of(value).attr("__name__")).cast<std::string>()));
   }
-  const char kind = array.dtype().kind();
-  if (kind != 'f' && kind != 'i' && kind != 'u') {
-    throw py::type_error(fmt::format("{}: dtype {} is not a real number type (expected float64, float32 or an integer "
-                                     "type)", what, py::str(array.dtype()).cast<std::string>()));
-  }
+  require_real(array, what);
   if (array.ndim() != 1 || array.shape(0) != size) {
-    std::string shape;
-    for (py::ssize_t d = 0; d < array.ndim(); ++d) shape += (d ? ", " : "") + std::to_string(array.shape(d));
-    if (array.ndim() == 1) shape += ",";
-    throw py::value_error(fmt::format("{}: shape ({}) does not match the expected ({},)", what, shape, size));
+    throw py::value_error(
+        fmt::format("{}: shape ({}) does not match the expected ({},)", what, shape_text(array), size));
   }
   const auto doubles = py::array_t<double, py::array::forcecast>::ensure(array);
   const auto v = doubles.unchecked<1>();
@@ -70,6 +64,20 @@ void read_vector(py::handle value, Eigen::Index size, const char* what, bool fin
     throw py::value_error(fmt::format("{}: [{}] is not finite (NaN or infinite component)", what,
                                       fmt::join(out.data(), out.data() + size, ", ")));
   }
+}
+
+void require_real(const py::array& array, const char* what) {
+  const char kind = array.dtype().kind();
+  if (kind != 'f' && kind != 'i' && kind != 'u') {
+    throw py::type_error(fmt::format("{}: dtype {} is not a real number type (expected float64, float32 or an integer "
+                                     "type)", what, py::str(array.dtype()).cast<std::string>()));
+  }
+}
+
+std::string shape_text(const py::array& array) {
+  std::string shape;
+  for (py::ssize_t d = 0; d < array.ndim(); ++d) shape += (d ? ", " : "") + std::to_string(array.shape(d));
+  return array.ndim() == 1 ? shape + "," : shape;
 }
 
 py::array_t<double> vector_array(const Eigen::Ref<const Eigen::VectorXd>& v) {

@@ -76,7 +76,7 @@ def test_vector_env_bad_actions_change_no_environment():
         venv.step(actions)
     with pytest.raises(ValueError, match=r"actions: shape \(3, 2\) does not match the expected \(4, 2\)"):
         venv.step(np.zeros((3, 2)))
-    with pytest.raises(ValueError, match=r"shape \(8\)"):
+    with pytest.raises(ValueError, match=r"shape \(8,\) does not match the expected \(4, 2\)"):
         venv.step(np.zeros(8))
     with pytest.raises(TypeError, match=r"actions: dtype bool"):
         venv.step(np.zeros((4, 2), dtype=bool))
