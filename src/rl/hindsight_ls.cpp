@@ -1,5 +1,11 @@
 #include "aorl/rl/hindsight_ls.hpp"
 
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <spdlog/spdlog.h>
+#include <toml++/toml.h>
+
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -7,12 +13,6 @@
 #include <optional>
 #include <sstream>
 #include <variant>
-
-#include <Eigen/Cholesky>
-#include <fmt/format.h>
-#include <fmt/ranges.h>
-#include <spdlog/spdlog.h>
-#include <toml++/toml.h>
 
 #include "aorl/analysis/bound.hpp"
 #include "aorl/core/error.hpp"
@@ -252,7 +252,8 @@ HindsightLs::HindsightLs(const HindsightLsConfig& config, loop::Environment& env
   // (the first fits, on the integrator's episodes, ask for increments near the loop's whole disturbance).
   if (config_.action_limit_rad == 0.0) config_.action_limit_rad = 4.0 * env.action_limit();
   if (!(config_.action_limit_rad > 0.0) || !std::isfinite(config_.action_limit_rad)) {
-    fail("hindsight_ls.action_limit_rad = 0 takes 4 x the loop's action limit, which is {}: set it", env.action_limit());
+    fail("hindsight_ls.action_limit_rad = 0 takes 4 x the loop's action limit, which is {}: set it",
+         env.action_limit());
   }
 
   // The rows: o_t, the commands still in flight and their sum, then (with as many observations as commands) the
@@ -261,9 +262,10 @@ HindsightLs::HindsightLs(const HindsightLsConfig& config, loop::Environment& env
   features_.observation_size = static_cast<std::int64_t>(env.observation_size());
   features_.action_size = static_cast<std::int64_t>(env.action_size());
   if (features_.observation_size < features_.action_size) {
-    fail("hindsight_ls: the target reads the first {} observation components as the residual, but the environment "
-         "has {}",
-         features_.action_size, features_.observation_size);
+    fail(
+        "hindsight_ls: the target reads the first {} observation components as the residual, but the environment "
+        "has {}",
+        features_.action_size, features_.observation_size);
   }
   features_.command_integral = true;
   features_.command_history = std::max(1, lag_ + jitter_ - 1);
@@ -288,7 +290,8 @@ std::vector<std::uint64_t> HindsightLs::validation_seeds() const {
 
 std::vector<std::uint64_t> HindsightLs::evaluation_seeds(std::int64_t count) const {
   std::vector<std::uint64_t> seeds;
-  for (std::int64_t i = 0; i < count; ++i) seeds.push_back(streams_.derive("evaluation", static_cast<std::uint64_t>(i)));
+  for (std::int64_t i = 0; i < count; ++i)
+    seeds.push_back(streams_.derive("evaluation", static_cast<std::uint64_t>(i)));
   return seeds;
 }
 
@@ -390,7 +393,7 @@ HindsightLs::Normal HindsightLs::normal_equations(const std::vector<float>& rows
     }
   }
   const Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> X(rows.data(), known,
-                                                                                                     I);
+                                                                                                  I);
   const Eigen::MatrixXd Xd = X.cast<double>();
   n.gram.selfadjointView<Eigen::Lower>().rankUpdate(Xd.transpose());
   n.gram = n.gram.selfadjointView<Eigen::Lower>();
@@ -420,9 +423,10 @@ double HindsightLs::fit() {
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(R);
   const Eigen::MatrixXd S = ldlt.solve(C);  // [I, A]
   if (ldlt.info() != Eigen::Success || !S.allFinite()) {
-    fail("hindsight_ls: the inputs are linearly dependent over the replay's {} frames; raise hindsight_ls.ridge (it "
-         "is {})",
-         frames, config_.ridge);
+    fail(
+        "hindsight_ls: the inputs are linearly dependent over the replay's {} frames; raise hindsight_ls.ridge (it "
+        "is {})",
+        frames, config_.ridge);
   }
   const double residual = energy - 2.0 * (S.array() * C.array()).sum() + (S.array() * (G * S).array()).sum();
 
@@ -438,8 +442,8 @@ double HindsightLs::fit() {
   m.input_memory.assign(features_.input_memory.begin(), features_.input_memory.end());
   m.pseudo_open_loop = static_cast<std::uint32_t>(features_.pseudo_open_loop);
   m.input_segments.assign(features_.input_segments.begin(), features_.input_segments.end());
-  m.description = fmt::format("hindsight-ls lag={} jitter={} frames={:.0f} episodes={}", lag_, jitter_, frames,
-                              replay_.size());
+  m.description =
+      fmt::format("hindsight-ls lag={} jitter={} frames={:.0f} episodes={}", lag_, jitter_, frames, replay_.size());
   m.input_offset.assign(static_cast<std::size_t>(I), 0.0F);
   m.input_scale.assign(static_cast<std::size_t>(I), 1.0F);
   m.out_bias.assign(static_cast<std::size_t>(A), 0.0F);
@@ -447,7 +451,8 @@ double HindsightLs::fit() {
   m.output_offset.assign(static_cast<std::size_t>(A), 0.0F);
   m.skip_weight.resize(static_cast<std::size_t>(A * I));
   for (std::int64_t j = 0; j < A; ++j) {
-    for (std::int64_t k = 0; k < I; ++k) m.skip_weight[static_cast<std::size_t>(j * I + k)] = static_cast<float>(S(k, j));
+    for (std::int64_t k = 0; k < I; ++k)
+      m.skip_weight[static_cast<std::size_t>(j * I + k)] = static_cast<float>(S(k, j));
   }
   m.validate();
   policy_ = std::move(m);

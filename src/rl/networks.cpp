@@ -105,90 +105,16 @@ NetworkConfig NetworkConfig::parse(std::string_view description) {
 }
 
 // ---------------------------------------------------------------------------------------------------------------
-// Long-memory inputs
+// Input rows: the features module's, with the learners' error type
 
-InputMemory::InputMemory(const NetworkConfig& config)
-    : observation_size_(config.observation_size),
-      block_size_(config.memory_block_size()),
-      integral_offset_(config.observation_size + config.command_history * config.action_size),
-      memory_offset_(config.recent_input_size()) {
-  if (!config.input_memory.empty() && !config.command_integral) fail("input memory needs the command integral");
-  for (const auto tau : config.input_memory) {
-    if (tau < 1) fail("input memory time constants must be >= 1 frame, got {}", tau);
-    alpha_.push_back(static_cast<float>(1.0 / static_cast<double>(tau)));
-  }
-  sums_.assign(alpha_.size() * static_cast<std::size_t>(block_size_), 0.0F);
-  weights_.assign(alpha_.size(), 0.0F);
+InputMemory::InputMemory(const NetworkConfig& config) try : rt::InputMemory(config) {
+} catch (const rt::Error& e) {
+  fail("{}", e.what());
 }
 
-void InputMemory::apply(float* x, const float* observation) {
-  const auto Z = block_size_;
-  float* out = x + memory_offset_;
-  for (std::size_t k = 0; k < alpha_.size(); ++k) {
-    const float a = alpha_[k];
-    float& w = weights_[k];
-    w += a * (1.0F - w);
-    float* m = sums_.data() + static_cast<std::int64_t>(k) * Z;
-    for (std::int64_t i = 0; i < Z; ++i) {
-      const float z = i < observation_size_ ? observation[i] : x[integral_offset_ + i - observation_size_];
-      m[i] += a * (z - m[i]);
-      *out++ = m[i] / w;
-    }
-  }
-}
-
-void InputMemory::clear() {
-  std::fill(sums_.begin(), sums_.end(), 0.0F);
-  std::fill(weights_.begin(), weights_.end(), 0.0F);
-}
-
-InputRows::InputRows(const NetworkConfig& config)
-    : observation_size_(config.observation_size),
-      action_size_(config.action_size),
-      older_offset_(config.observation_size +
-                    (config.command_history + (config.command_integral ? 1 : 0)) * config.action_size),
-      pol_lag_(config.pseudo_open_loop),
-      pol_(static_cast<std::size_t>(config.pseudo_open_loop > 0 ? config.observation_size : 0), 0.0F),
-      older_(static_cast<std::size_t>((config.observation_history - 1) * config.observation_size), 0.0F),
-      segments_(config.input_segments),
-      block_size_(config.block_input_size()),
-      history_(config),
-      memory_(config) {
-  for (std::size_t i = 0; i < segments_.size(); ++i) {
-    if (segments_[i] < 1 || (i > 0 && segments_[i] <= segments_[i - 1])) {
-      fail("input segment boundaries must be ascending frames >= 1, got [{}]", fmt::join(segments_, ", "));
-    }
-  }
-  if (pol_lag_ > 0 && (!config.command_integral || config.command_history < pol_lag_ - 1 ||
-                       config.observation_size != config.action_size)) {
-    fail("pseudo-open-loop inputs with a lag of {} frames need the command integral, >= {} past commands and as "
-         "many observations as actions ({})",
-         pol_lag_, pol_lag_ - 1, config.describe());
-  }
-}
-
-void InputRows::place_in_segment(float* x) {
-  const auto segment = std::upper_bound(segments_.begin(), segments_.end(), frame_) - segments_.begin();
-  ++frame_;
-  float* block = x + segment * block_size_;
-  if (segment > 0) {
-    std::copy(x, x + block_size_, block);
-    std::fill(x, block, 0.0F);
-  }
-  std::fill(block + block_size_, x + static_cast<std::int64_t>(segments_.size() + 1) * block_size_, 0.0F);
-}
-
-const float* InputRows::pseudo_open_loop(const float* x) {
-  // u_{t-k} = u_{t-1} - (a_{t-1} + ... + a_{t-k+1}): the integral less the k - 1 newest commands
-  const float* commands = x + observation_size_;
-  const float* integral = x + older_offset_ - action_size_;  // the last action_size values before o_{t-1}
-  constexpr auto kLambdaDPerRad = static_cast<float>(1.0 / units::kRadPerLambdaD);
-  for (std::int64_t i = 0; i < observation_size_; ++i) {
-    float u = integral[i];
-    for (std::int64_t j = 0; j + 1 < pol_lag_; ++j) u -= commands[j * action_size_ + i];
-    pol_[static_cast<std::size_t>(i)] = x[i] + kLambdaDPerRad * u;
-  }
-  return pol_.data();
+InputRows::InputRows(const NetworkConfig& config) try : rt::InputRows(config) {
+} catch (const rt::Error& e) {
+  fail("{}", e.what());
 }
 
 // ---------------------------------------------------------------------------------------------------------------

@@ -30,8 +30,8 @@ FeatureConfig features_of(const Model& model) {
 
 void FeatureConfig::validate() const {
   if (observation_size < 1 || action_size < 1) {
-    throw Error("features: observation_size = " + std::to_string(observation_size) + " and action_size = " +
-                std::to_string(action_size) + " must be >= 1");
+    throw Error("features: observation_size = " + std::to_string(observation_size) +
+                " and action_size = " + std::to_string(action_size) + " must be >= 1");
   }
   if (command_history < 0) throw Error("features: command_history = " + std::to_string(command_history) + " < 0");
   if (observation_history < 1) {
@@ -41,7 +41,8 @@ void FeatureConfig::validate() const {
     throw Error("features: input_memory needs command_integral");
   }
   for (const auto tau : input_memory) {
-    if (tau < 1) throw Error("features: input_memory time constants must be >= 1 frame, got [" + join(input_memory) + "]");
+    if (tau < 1)
+      throw Error("features: input_memory time constants must be >= 1 frame, got [" + join(input_memory) + "]");
   }
   for (std::size_t i = 0; i < input_segments.size(); ++i) {
     if (input_segments[i] < 1 || (i > 0 && input_segments[i] <= input_segments[i - 1])) {
@@ -49,8 +50,8 @@ void FeatureConfig::validate() const {
     }
   }
   if (pseudo_open_loop < 0) throw Error("features: pseudo_open_loop = " + std::to_string(pseudo_open_loop) + " < 0");
-  if (pseudo_open_loop > 0 && (!command_integral || command_history < pseudo_open_loop - 1 ||
-                               observation_size != action_size)) {
+  if (pseudo_open_loop > 0 &&
+      (!command_integral || command_history < pseudo_open_loop - 1 || observation_size != action_size)) {
     throw Error("features: pseudo_open_loop = " + std::to_string(pseudo_open_loop) +
                 " needs command_integral, command_history >= " + std::to_string(pseudo_open_loop - 1) + " (it is " +
                 std::to_string(command_history) + ") and as many observations as actions (" +

@@ -55,7 +55,8 @@ TEST(HindsightLsConfig, KeysHaveRangesAndErrorsNameKeyAndValue) {
   std::stringstream text;
   text << guide.rdbuf();
   EXPECT_NE(text.str().find(describe_hindsight_ls_keys()), std::string::npos)
-      << "docs/hindsight-ls.md's key list differs from describe_hindsight_ls_keys():\n" << describe_hindsight_ls_keys();
+      << "docs/hindsight-ls.md's key list differs from describe_hindsight_ls_keys():\n"
+      << describe_hindsight_ls_keys();
   HindsightLsConfig d;
   d.episodes = 3;
   d.input_memory = {5, 50};
@@ -188,8 +189,9 @@ TEST(HindsightLs, PolicyIsTheRuntimesLinearModel) {
 TEST(HindsightLs, RefusesALoopItCannotLearnOn) {
   const auto s = scenario("[[disturbance.vibration]]\nfrequency_hz = 40\namplitude = 0.5\n", 3, 1000);
   loop::TipTiltEnvironment env(s);
-  EXPECT_NE(message_of([&] { HindsightLs l(small_config(), env, LoopFacts{3, 0, 0.4, 0.0}); })
-                .find("integrator's residual RMS must be finite and > 0"),
+  EXPECT_NE(message_of([&] {
+              HindsightLs l(small_config(), env, LoopFacts{3, 0, 0.4, 0.0});
+            }).find("integrator's residual RMS must be finite and > 0"),
             std::string::npos);
   auto c = small_config();
   c.episodes = 3;

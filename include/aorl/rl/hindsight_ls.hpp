@@ -24,13 +24,12 @@
 //             seeds); the lowest RMS is the kept policy
 // Episodes that run away (the environment's runaway flag) end there; their frames up to the runaway are kept.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "aorl/core/random.hpp"
 #include "aorl/loop/environment.hpp"
@@ -43,23 +42,23 @@ namespace aorl::rl {
 /// The learner's keys (`aorl train --learner hindsight-ls --ls key=value`, or a scenario's [hindsight_ls] table).
 /// Every key, its unit, range and doc line is in hindsight_ls_keys(); the defaults are the fields' initialisers.
 struct HindsightLsConfig {
-  std::int64_t episodes = 20;          ///< Episodes to collect in total.
-  std::int64_t episode_frames = 30000; ///< Frames per training and validation episode; 0 = the scenario's.
-  std::int64_t warmup_episodes = 5;    ///< Episodes flown by the integrator before the first fit.
-  double exploration = 0.04;           ///< Noise sigma per command component, in units of (pi/2) RMS_integrator.
-  std::int64_t replay_episodes = 10;   ///< The fit uses the last this many episodes.
+  std::int64_t episodes = 20;             ///< Episodes to collect in total.
+  std::int64_t episode_frames = 30000;    ///< Frames per training and validation episode; 0 = the scenario's.
+  std::int64_t warmup_episodes = 5;       ///< Episodes flown by the integrator before the first fit.
+  double exploration = 0.04;              ///< Noise sigma per command component, in units of (pi/2) RMS_integrator.
+  std::int64_t replay_episodes = 10;      ///< The fit uses the last this many episodes.
   std::int64_t observation_history = 20;  ///< Past pseudo-open-loop measurements in the row (p_t .. p_{t-m+1}).
   /// Time constants of the long averages of p, frames; those longer than episode_frames / 5 are left out.
   std::vector<std::int64_t> input_memory = {10, 20, 30, 50, 70, 100, 150, 200, 300, 500, 700, 1000};
   /// Episode segments with their own linear map, frames; boundaries at or past episode_frames are left out.
   std::vector<std::int64_t> input_segments = {2000, 6000};
-  double ridge = 1e-9;                 ///< Ridge of the fit, relative to each input's energy.
-  double action_limit_rad = 0.0;       ///< L: commands are L tanh(S x), rad RMS; 0 = 4 x the loop's action limit.
-  std::int64_t lag_frames = 0;         ///< k of the hindsight target and of p_t; 0 = the scenario's loop.lag_frames.
-  std::int64_t lag_jitter_frames = -1; ///< J; -1 = the scenario's loop.lag_jitter_frames.
-  std::int64_t validate_every = 2;     ///< Validation every this many episodes after the warm-up; 0 = never.
+  double ridge = 1e-9;                   ///< Ridge of the fit, relative to each input's energy.
+  double action_limit_rad = 0.0;         ///< L: commands are L tanh(S x), rad RMS; 0 = 4 x the loop's action limit.
+  std::int64_t lag_frames = 0;           ///< k of the hindsight target and of p_t; 0 = the scenario's loop.lag_frames.
+  std::int64_t lag_jitter_frames = -1;   ///< J; -1 = the scenario's loop.lag_jitter_frames.
+  std::int64_t validate_every = 2;       ///< Validation every this many episodes after the warm-up; 0 = never.
   std::int64_t validation_episodes = 2;  ///< Validation episodes (their own seeds).
-  std::int64_t seed = 1;               ///< Seed of the episodes, the exploration noise and the validation episodes.
+  std::int64_t seed = 1;                 ///< Seed of the episodes, the exploration noise and the validation episodes.
 
   /// Throws aorl::Error naming the key if a value is out of its range.
   void validate() const;
@@ -92,22 +91,22 @@ std::string describe_hindsight_ls_keys();
 
 /// What the learner knows of the loop before it starts: its lag and the integrator's baseline.
 struct LoopFacts {
-  int lag_frames = 3;             ///< The scenario's loop.lag_frames.
-  int lag_jitter_frames = 0;      ///< The scenario's loop.lag_jitter_frames.
-  double integrator_gain = 0.3;   ///< The optimal integrator's gain (the warm-up's controller).
-  double integrator_rms = 0.0;    ///< Its residual RMS, lambda/D (scales the exploration); > 0.
+  int lag_frames = 3;            ///< The scenario's loop.lag_frames.
+  int lag_jitter_frames = 0;     ///< The scenario's loop.lag_jitter_frames.
+  double integrator_gain = 0.3;  ///< The optimal integrator's gain (the warm-up's controller).
+  double integrator_rms = 0.0;   ///< Its residual RMS, lambda/D (scales the exploration); > 0.
 };
 
 /// One episode of the training log.
 struct HindsightLsEpisode {
   std::int64_t episode = 0;
-  std::string collector;          ///< "integrator" or "policy".
-  std::int64_t frames = 0;        ///< Frames collected (fewer than episode_frames if it ran away).
+  std::string collector;    ///< "integrator" or "policy".
+  std::int64_t frames = 0;  ///< Frames collected (fewer than episode_frames if it ran away).
   bool runaway = false;
-  double rms_lambda_d = 0.0;      ///< Residual RMS of the collected episode (with exploration).
-  double fit_residual = -1.0;     ///< RMS of atanh(a*/L) - S x over the replay after this episode's fit; -1 = none.
-  double validation_rms = -1.0;   ///< The fitted policy on the validation episodes; -1 = not validated.
-  double wall_s = 0.0;            ///< Wall time since the start of training, s.
+  double rms_lambda_d = 0.0;     ///< Residual RMS of the collected episode (with exploration).
+  double fit_residual = -1.0;    ///< RMS of atanh(a*/L) - S x over the replay after this episode's fit; -1 = none.
+  double validation_rms = -1.0;  ///< The fitted policy on the validation episodes; -1 = not validated.
+  double wall_s = 0.0;           ///< Wall time since the start of training, s.
 };
 
 /// The learner. The environment's episode length must be the config's episode_frames (or the scenario's).

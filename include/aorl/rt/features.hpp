@@ -182,13 +182,13 @@ class InputRows {
 
   std::int64_t observation_size_;
   std::int64_t action_size_;
-  std::int64_t older_offset_;   // where o_{t-1} goes in a row
-  std::int64_t pol_lag_;        // k of FeatureConfig::pseudo_open_loop
-  std::vector<float> pol_;      // p_t, empty without pseudo_open_loop
-  std::vector<float> older_;    // o_{t-1} .. o_{t-m+1} (or p), newest first
+  std::int64_t older_offset_;           // where o_{t-1} goes in a row
+  std::int64_t pol_lag_;                // k of FeatureConfig::pseudo_open_loop
+  std::vector<float> pol_;              // p_t, empty without pseudo_open_loop
+  std::vector<float> older_;            // o_{t-1} .. o_{t-m+1} (or p), newest first
   std::vector<std::int64_t> segments_;  // FeatureConfig::input_segments
-  std::int64_t block_size_;     // FeatureConfig::block_input_size()
-  std::int64_t frame_ = 0;      // rows written since clear()
+  std::int64_t block_size_;             // FeatureConfig::block_input_size()
+  std::int64_t frame_ = 0;              // rows written since clear()
   CommandHistory history_;
   InputMemory memory_;
 };

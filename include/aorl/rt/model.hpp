@@ -66,8 +66,12 @@ inline constexpr std::uint32_t kMaxTimeConstant = 1u << 30;
 /// line-ending conversions are detected).
 inline constexpr char kMagic[8] = {'\x89', 'A', 'O', 'R', 'L', 'R', 'T', '\n'};
 
-/// The only architecture of format version 1: LSTM -> FC + ReLU -> linear -> tanh, scaled.
+/// The architecture of format versions 1 to 6: LSTM -> FC + ReLU -> linear -> tanh, scaled.
 inline constexpr std::uint32_t kArchitectureLstmFcTanh = 1;
+
+/// Version 7: a linear map of the inputs inside the tanh, a_j = output_scale_j tanh(skip_weight_j . x' + out_bias_j)
+/// + output_offset_j, no LSTM (lstm_size = hidden_size = 0): the policy of the hindsight least-squares learner.
+inline constexpr std::uint32_t kArchitectureLinear = 2;
 
 /// Largest accepted layer width or input size (a sanity bound against corrupt headers).
 inline constexpr std::uint32_t kMaxSize = 1u << 16;
