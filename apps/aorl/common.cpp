@@ -7,6 +7,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <stdexcept>
@@ -412,5 +413,36 @@ void render_report(const std::filesystem::path& dir) {
     std::fprintf(stderr, "warning: no report for %s: %s\n", dir.string().c_str(), e.what());
   }
 }
+
+namespace {
+
+volatile std::sig_atomic_t g_stop_signal = 0;
+const char* g_stop_message = "";
+std::size_t g_stop_message_size = 0;
+
+extern "C" void on_stop_signal(int signal) {
+  g_stop_signal = signal;
+  std::signal(signal, SIG_DFL);
+  [[maybe_unused]] const auto n = ::write(STDERR_FILENO, g_stop_message, g_stop_message_size);
+}
+
+}  // namespace
+
+StopSignals::StopSignals(const char* message) {
+  g_stop_message = message;
+  g_stop_message_size = std::strlen(message);
+  g_stop_signal = 0;
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+}
+
+StopSignals::~StopSignals() {
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+}
+
+bool StopSignals::requested() { return g_stop_signal != 0; }
+
+int StopSignals::signal_number() { return static_cast<int>(g_stop_signal); }
 
 }  // namespace aorl::cli

@@ -154,4 +154,24 @@ void add_no_report_option(CLI::App& app, bool& no_report);
 /// gnuplot) is printed as a warning: the run's own files are written by then and stay valid.
 void render_report(const std::filesystem::path& dir);
 
+/// What StopSignals prints for a training run.
+inline constexpr const char* kStopMessage =
+    "\naorl: stopping after this episode, with a checkpoint (press Ctrl-C again to quit without one)\n";
+
+/// SIGINT / SIGTERM while a long run (a training) goes on: the first one prints `message` and asks the run to stop
+/// at its next checkpoint (requested() turns true); the handlers then revert to the default, so that a second one
+/// ends the process at once. The default handlers are back when this is destroyed.
+class StopSignals {
+ public:
+  explicit StopSignals(const char* message);
+  ~StopSignals();
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+  /// Whether a signal asked the run to stop.
+  static bool requested();
+  /// The signal that did (0 for none).
+  static int signal_number();
+};
+
 }  // namespace aorl::cli

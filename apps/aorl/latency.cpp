@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -115,10 +116,12 @@ void add_latency(CLI::App& app) {
       if (pthread_setaffinity_np(pthread_self(), sizeof(set), &set) != 0) fail("--cpu {}: cannot pin", options->cpu);
     }
 
-    // Both implementations of the same policy.
+    // Both implementations of the same policy (a linear hindsight-ls policy has the runtime's only).
     rl::configure_runtime(options->torch_threads);
-    rl::RlPolicy torch_policy = rl::RlPolicy::load(options->policy);
-    const RuntimeModel runtime_model = load_runtime_model(options->policy);
+    const std::string policy = resolve_policy(options->policy);
+    std::optional<rl::RlPolicy> torch_policy;
+    if (!runtime_only(policy)) torch_policy.emplace(rl::RlPolicy::load(policy));
+    const RuntimeModel runtime_model = load_runtime_model(policy);
     rt::Policy runtime(runtime_model.model);
     loop::TipTiltEnvironment env(scenario);
     if (runtime.observation_size() != env.observation_size() || runtime.action_size() != env.action_size()) {
@@ -144,13 +147,15 @@ void add_latency(CLI::App& app) {
       const auto t0 = Clock::now();
       runtime.step(obs_f.data(), prev_f.data(), cmd_f.data());
       const auto t1 = Clock::now();
-      torch_policy.act(observation, previous, torch_action);
+      if (torch_policy) torch_policy->act(observation, previous, torch_action);
       const auto t2 = Clock::now();
       command_d = cmd_f.cast<double>();
       if (k >= options->warmup) {
         rt_us.push_back(us(t1 - t0));
-        torch_us.push_back(us(t2 - t1));
-        max_abs_diff = std::max(max_abs_diff, (torch_action - command_d).cwiseAbs().maxCoeff());
+        if (torch_policy) {
+          torch_us.push_back(us(t2 - t1));
+          max_abs_diff = std::max(max_abs_diff, (torch_action - command_d).cwiseAbs().maxCoeff());
+        }
       }
       const loop::Step& s = env.step(command_d);
       previous = s.applied;
@@ -159,14 +164,14 @@ void add_latency(CLI::App& app) {
         observation = env.reset(options->seed + ++episode);
         previous.setZero();
         runtime.reset();
-        torch_policy.reset();
+        if (torch_policy) torch_policy->reset();
       }
       if ((k + 1) % 10000 == 0) progress_line(fmt::format("latency: {}/{} steps", k + 1, total));
     }
     progress_done();
 
     const LatencyStats r = stats_of(rt_us);
-    const LatencyStats t = stats_of(torch_us);
+    const LatencyStats t = torch_policy ? stats_of(torch_us) : LatencyStats{};
 
     // Control: a busy wait as long as the runtime's median step, timed the same way. It touches no memory, so its
     // tail is what the operating system, interrupts or a hypervisor take from this thread: a runtime p99.9 close to
@@ -233,8 +238,12 @@ void add_latency(CLI::App& app) {
                 cpu_model().c_str(), rt::detail::instruction_set());
     std::printf("             median     p99   p99.9     max   (us per step)\n");
     std::printf("  runtime  %7.3f %7.3f %7.3f %7.1f\n", r.median_us, r.p99_us, r.p999_us, r.max_us);
-    std::printf("  libtorch %7.3f %7.3f %7.3f %7.1f   (%.1fx the runtime's median)\n", t.median_us, t.p99_us,
-                t.p999_us, t.max_us, t.median_us / r.median_us);
+    if (torch_policy) {
+      std::printf("  libtorch %7.3f %7.3f %7.3f %7.1f   (%.1fx the runtime's median)\n", t.median_us, t.p99_us,
+                  t.p999_us, t.max_us, t.median_us / r.median_us);
+    } else {
+      std::printf("  libtorch    (none: %s is a linear runtime policy)\n", runtime_model.source.c_str());
+    }
     std::printf("  control  %7.3f %7.3f %7.3f %7.1f   (busy wait of the runtime's median: the machine's own tail)\n",
                 spin.median_us, spin.p99_us, spin.p999_us, spin.max_us);
     std::printf("  max |torch - runtime| = %.3g rad; runtime faults: %llu input, %llu output\n", max_abs_diff,

@@ -37,6 +37,21 @@ rt::Model read_runtime_file(const fs::path& file) {
 
 }  // namespace
 
+std::string resolve_policy(const std::string& policy) {
+  const fs::path p(policy);
+  if (fs::is_directory(p) && !fs::exists(p / kTorchFile) && !fs::exists(p / kRuntimeFile) &&
+      fs::is_directory(p / "policy")) {
+    return (p / "policy").string();  // a training run's folder: its final policy
+  }
+  return policy;
+}
+
+bool runtime_only(const std::string& policy) {
+  const fs::path p(policy);
+  if (fs::is_directory(p)) return !fs::exists(p / kTorchFile) && fs::is_regular_file(p / kRuntimeFile);
+  return fs::is_regular_file(p) && (p.extension() == ".aorlrt" || is_runtime_file(p));
+}
+
 RuntimeModel load_runtime_model(const fs::path& policy) {
   if (fs::is_regular_file(policy) && (is_runtime_file(policy) || policy.extension() == ".aorlrt")) {
     return {read_runtime_file(policy), policy.string()};
@@ -73,7 +88,12 @@ nlohmann::json RlController::describe() const {
   return j;
 }
 
-RlController load_rl_controller(const std::string& policy, const std::string& runtime, const loop::Environment& env) {
+RlController load_rl_controller(const std::string& policy_path, const std::string& requested_runtime,
+                                const loop::Environment& env) {
+  const std::string policy = resolve_policy(policy_path);
+  // A policy that exists only as a runtime file (the linear hindsight-ls policy, or an exported one) runs in the
+  // runtime whichever was asked for: it is the same arithmetic.
+  const std::string runtime = runtime_only(policy) ? std::string("rt") : requested_runtime;
   RlController out;
   out.runtime = runtime;
   std::size_t observations = 0, actions = 0;
@@ -82,7 +102,8 @@ RlController load_rl_controller(const std::string& policy, const std::string& ru
     observations = m.model.observation_size;
     actions = m.model.action_size;
     try {
-      auto controller = std::make_unique<rt::PolicyController>(m.model);
+      auto controller = std::make_unique<rt::PolicyController>(
+          m.model, rt::Options{}, m.model.linear() ? "hindsight-ls" : "rdpg-rt");
       out.rt_policy = controller.get();
       out.controller = std::move(controller);
     } catch (const rt::Error& e) {

@@ -44,8 +44,15 @@ struct RlController {
   nlohmann::json describe() const;
 };
 
-/// Loads `policy` (a directory written by `aorl train`, its policy.pt, or a .aorlrt file for rt) for `runtime`
-/// ("torch" or "rt"), checked against the environment's observation and action sizes. Throws aorl::Error.
+/// `policy`, or for a training run's folder (no policy file in it, a policy/ folder beside) its policy/ folder.
+std::string resolve_policy(const std::string& policy);
+
+/// Whether `policy` (a folder or a file) is a runtime file only, without a LibTorch policy.pt (a linear policy).
+bool runtime_only(const std::string& policy);
+
+/// Loads `policy` (a training run's folder, a policy directory written by `aorl train`, its policy.pt, or a .aorlrt
+/// file) for `runtime` ("torch" or "rt"; a policy that is a runtime file only runs in rt), checked against the
+/// environment's observation and action sizes. Throws aorl::Error.
 RlController load_rl_controller(const std::string& policy, const std::string& runtime, const loop::Environment& env);
 
 }  // namespace aorl::cli

@@ -28,6 +28,7 @@
 #include "aorl/rl/rdpg.hpp"
 #include "commands.hpp"
 #include "common.hpp"
+#include "train_ls.hpp"
 
 namespace aorl::cli {
 
@@ -38,18 +39,6 @@ namespace {
 nlohmann::json milestone(const rl::EpisodeLog* row) {
   if (row == nullptr) return {{"iterations", nullptr}, {"episode", nullptr}, {"wall_s", nullptr}};
   return {{"iterations", row->iterations}, {"episode", row->episode}, {"wall_s", row->wall_s}};
-}
-
-// SIGINT / SIGTERM: the first one asks training to stop after the current episode (checkpoint and policy written);
-// the handler then reverts to the default, so a second one ends the process at once (the last checkpoint stays).
-volatile std::sig_atomic_t g_stop_signal = 0;
-
-extern "C" void on_stop_signal(int signal) {
-  g_stop_signal = signal;
-  std::signal(signal, SIG_DFL);
-  const char message[] =
-      "\naorl: stopping after this episode, with a checkpoint (press Ctrl-C again to quit without one)\n";
-  [[maybe_unused]] const auto n = ::write(STDERR_FILENO, message, sizeof message - 1);
 }
 
 // The keys of the scenario `now` whose values are not those of the scenario recorded in `recorded` (a run's
@@ -118,6 +107,8 @@ std::string environment_name(const std::string& bench_prefix) {
 void add_train(CLI::App& app) {
   struct Options {
     ScenarioOptions scenario;
+    std::string learner;
+    std::vector<std::string> ls;
     std::string preset = "stabilised";
     std::vector<std::string> rdpg;
     std::int64_t episodes = -1;
@@ -131,22 +122,34 @@ void add_train(CLI::App& app) {
   };
   auto options = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
-      "train", "Train an RDPG controller (paper section 2); writes checkpoints, train_log.csv and DIR/policy");
+      "train", "Train a controller on the loop: by default the hindsight least-squares learner (a linear policy, "
+               "minutes), or the paper's RDPG (--learner rdpg); writes train_log.csv and DIR/policy");
   options->scenario.add_to(*cmd);
-  cmd->add_option("--preset", options->preset,
+  cmd->add_option("--learner", options->learner,
+                  "hindsight-ls (the default: closed-loop least squares toward the hindsight command, "
+                  "docs/hindsight-ls.md) or "
+                  "rdpg (the paper's agent; the default when --preset or --rdpg is given)")
+      ->check(CLI::IsMember({"hindsight-ls", "rdpg"}));
+  cmd->add_option("--ls", options->ls,
+                  "Override a hindsight-ls key, e.g. --ls episodes=40 (repeatable; after the scenario's [hindsight_ls] "
+                  "table; keys: docs/hindsight-ls.md)");
+  CLI::Option* preset_option = cmd->add_option("--preset", options->preset,
                   "RDPG hyper-parameters: paper (as published, Table 2) or stabilised (paper + integrator-like "
                   "initialisation, critic warm-up, runaway termination; docs/rl.md)")
       ->check(CLI::IsMember({"paper", "stabilised"}))
       ->capture_default_str();
-  cmd->add_option("--rdpg", options->rdpg,
+  CLI::Option* rdpg_option = cmd->add_option("--rdpg", options->rdpg,
                   "Override an RDPG key, e.g. --rdpg actor_lr=1e-4 (repeatable; applied after the scenario's [rdpg] "
                   "table)");
-  cmd->add_option("--episodes", options->episodes, "Episodes to collect in total (rdpg.episodes)");
+  cmd->add_option("--episodes", options->episodes,
+                  "Episodes to collect in total (hindsight_ls.episodes or rdpg.episodes)");
   cmd->add_option("--time-budget", options->time_budget,
                   "Wall-clock budget of this run (the gain search included), s: training stops after the episode "
                   "that reaches it, with the checkpoint and the policy written (--resume continues)")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--seed", options->seed, "Seed of networks, exploration, replay and episodes (rdpg.seed)");
+  cmd->add_option("--seed", options->seed,
+                  "Seed of the episodes, exploration and validation (hindsight_ls.seed), or of networks, "
+                  "exploration, replay and episodes (rdpg.seed)");
   add_tune_seconds_option(*cmd, options->tune_seconds,
                           "Duration of each run of the integrator's gain search (the baseline, and the pre-training "
                           "gain unless rdpg.integrator_gain is set)");
@@ -155,9 +158,32 @@ void add_train(CLI::App& app) {
   add_no_report_option(*cmd, options->no_report);
   cmd->add_option("--out", options->out, "Output folder")->required();
 
-  cmd->callback([options] {
+  cmd->callback([options, preset_option, rdpg_option] {
     // The budget counts from here: the gain search and the baseline are part of the run (13 min on an 18 Hz bench).
     const auto started = std::chrono::steady_clock::now();
+    const bool rdpg_options = preset_option->count() > 0 || rdpg_option->count() > 0;
+    const std::string learner_name =
+        !options->learner.empty() ? options->learner : rdpg_options ? "rdpg" : "hindsight-ls";
+    if (learner_name == "hindsight-ls") {
+      if (rdpg_options) {
+        fail("--preset and --rdpg are RDPG options: add --learner rdpg (or use --ls with hindsight-ls)");
+      }
+      LinearTrainRequest request;
+      request.scenario = options->scenario;
+      request.overrides = options->ls;
+      request.episodes = options->episodes;
+      request.seed = options->seed;
+      request.time_budget = options->time_budget;
+      request.tune_seconds = options->tune_seconds;
+      request.resume = options->resume;
+      request.bench = options->bench;
+      request.no_report = options->no_report;
+      request.out = options->out;
+      request.started = started;
+      train_hindsight_ls(request);
+      return;
+    }
+    if (!options->ls.empty()) fail("--ls sets hindsight-ls keys: leave it out with --learner rdpg");
     const config::Scenario scenario = options->scenario.load();
 
     // The configuration: preset, then the scenario's [rdpg] table, then --rdpg, then the shortcuts.
@@ -298,15 +324,14 @@ void add_train(CLI::App& app) {
       return budget > 0.0 &&
              std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count() >= budget;
     };
-    train.stop_requested = [over_budget] { return g_stop_signal != 0 || over_budget(); };
+    train.stop_requested = [over_budget] { return StopSignals::requested() || over_budget(); };
     // A stop asked for while the bench is stalled ends the wait (the episode is cut there) instead of waiting on.
     if (environment.bench) environment.bench->stop_waiting_if(train.stop_requested);
-    g_stop_signal = 0;
-    std::signal(SIGINT, on_stop_signal);
-    std::signal(SIGTERM, on_stop_signal);
-    const bool completed = learner.train(train);
-    std::signal(SIGINT, SIG_DFL);
-    std::signal(SIGTERM, SIG_DFL);
+    bool completed = false;
+    {
+      const StopSignals signals(kStopMessage);
+      completed = learner.train(train);
+    }
 
     // Summary: the final policy beside the integrator on the same evaluation episodes, and the milestones. A stop that
     // ended the wait for a stalled bench leaves no bench to evaluate on: the evaluation is skipped, not run on silence;
@@ -344,7 +369,7 @@ void add_train(CLI::App& app) {
         {"reaches_6x_settled", first_below(settled_baseline / 6.0, true)},
         {"reaches_10x_settled", first_below(settled_baseline / 10.0, true)},
         {"completed", completed},
-        {"stopped_by", completed ? "" : (g_stop_signal != 0 ? "signal" : "time budget")},
+        {"stopped_by", completed ? "" : (StopSignals::requested() ? "signal" : "time budget")},
         {"episodes", learner.counters.episode},
         {"iterations", learner.counters.iterations},
         {"train_steps", learner.counters.train_steps},
@@ -384,8 +409,8 @@ void add_train(CLI::App& app) {
     if (!completed) {
       std::printf("stopped at episode %lld of %lld (%s): continue with the same command and --resume\n",
                   static_cast<long long>(learner.counters.episode), static_cast<long long>(config.episodes),
-                  g_stop_signal != 0 ? "signal" : "time budget");
-      if (g_stop_signal != 0) throw CLI::RuntimeError(128 + static_cast<int>(g_stop_signal));
+                  StopSignals::requested() ? "signal" : "time budget");
+      if (StopSignals::requested()) throw CLI::RuntimeError(128 + StopSignals::signal_number());
     }
   });
 }

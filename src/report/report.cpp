@@ -162,20 +162,22 @@ std::optional<Figure> training_curve(const fs::path& dir, const fs::path& figure
       "set logscale y\n";
   std::string plot = "plot " + gp_quote(log) +
                      " using 'iterations':'rms_lambda_d' with linespoints pt 7 ps 0.5 lc rgb '#1f77b4' "
-                     "title 'RL, training episodes (with exploration)'";
+                     "title 'learned policy, training episodes (with exploration)'";
   Figure f;
-  f.series.push_back("RL, training episodes");
+  f.series.push_back("learned policy, training episodes");
   if (has_column(info, "eval_rms_lambda_d")) {
     plot += ", " + gp_quote(log) +
             " using 'iterations':(column('eval_rms_lambda_d') > 0 ? column('eval_rms_lambda_d') : 1/0) "
-            "with points pt 9 ps 1.2 lc rgb '#d62728' title 'RL, evaluation (no exploration)'";
-    f.series.push_back("RL, evaluation");
+            "with points pt 9 ps 1.2 lc rgb '#d62728' "
+            "title 'learned policy, evaluation or validation (no exploration)'";
+    f.series.push_back("learned policy, evaluation");
   }
   if (has_column(info, "eval_settled_rms_lambda_d")) {
     plot += ", " + gp_quote(log) +
             " using 'iterations':(column('eval_settled_rms_lambda_d') > 0 ? column('eval_settled_rms_lambda_d') : "
-            "1/0) with points pt 6 ps 1.2 lc rgb '#9467bd' title 'RL, evaluation after the start-up (settled)'";
-    f.series.push_back("RL, evaluation, settled");
+            "1/0) with points pt 6 ps 1.2 lc rgb '#9467bd' "
+            "title 'learned policy, evaluation after the start-up (settled)'";
+    f.series.push_back("learned policy, evaluation, settled");
   }
   if (const auto rms = summary_number(dir, {"integrator_rms", "rms_integrator"})) {
     plot += fmt::format(", {} with lines dt 2 lw 2 lc rgb '#2ca02c' title 'optimal integrator ({:.3f})'", *rms, *rms);

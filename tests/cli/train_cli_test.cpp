@@ -403,4 +403,62 @@ TEST(TrainCli, CriticCheckOfATrainingRun) {
   fs::remove_all(out);
 }
 
+// The default learner as a new user runs it: `aorl train` with no learner flags trains the linear hindsight policy,
+// writes runtime policies that evaluate, export and latency take from the run's folder, and reports both the final
+// and the kept policy beside the integrator on the same evaluation episodes.
+TEST(TrainCli, TheDefaultLearnerWritesARuntimePolicyThatEvaluateAndExportRun) {
+  if (run_aorl("--help").output.find("train") == std::string::npos) GTEST_SKIP() << "built without `aorl train`";
+  const fs::path out = fs::temp_directory_path() / ("aorl_train_ls_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const auto r = run_aorl("train --scenario vibrations --ls episodes=4 --ls warmup_episodes=2 --ls episode_frames=2000"
+                          " --ls validate_every=1 --tune-seconds 0.5 --no-report --out " + out.string());
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("hindsight-ls: 4 episodes of 2000 frames"), std::string::npos) << r.output;
+  EXPECT_TRUE(fs::exists(out / "policy" / "policy.aorlrt"));
+  EXPECT_TRUE(fs::exists(out / "policy_best" / "policy.aorlrt"));
+  EXPECT_FALSE(fs::exists(out / "policy" / "policy.pt"));
+  EXPECT_EQ(log_rows(out), 4u);
+  const nlohmann::json summary = read_json(out / "summary.json");
+  EXPECT_EQ(summary.at("learner"), "hindsight-ls");
+  EXPECT_EQ(summary.at("episode_frames"), 2000);
+  // Two fitted rounds on the vibrations preset are already well below the optimal integrator.
+  EXPECT_GT(summary.at("ratio").get<double>(), 3.0) << summary.dump();
+  EXPECT_GT(summary.at("ratio_kept").get<double>(), 3.0) << summary.dump();
+  EXPECT_DOUBLE_EQ(summary.at("rms_integrator").get<double>() / summary.at("rms_rl").get<double>(),
+                   summary.at("ratio").get<double>());
+  const std::string resolved = [&] {
+    std::ifstream in(out / "hindsight_ls.toml");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  }();
+  EXPECT_NE(resolved.find("episodes = 4"), std::string::npos) << resolved;
+
+  // evaluate takes the run's folder (its policy/), in the runtime it was trained in.
+  const fs::path eval = out / "eval";
+  const auto e = run_aorl("evaluate --scenario vibrations --policy " + out.string() +
+                          " --seconds 1 --no-report --out " + eval.string());
+  ASSERT_EQ(e.status, 0) << e.output;
+  const nlohmann::json evaluated = read_json(eval / "summary.json");
+  EXPECT_EQ(evaluated.at("runtime"), "rt");
+  EXPECT_GT(evaluated.at("ratio").get<double>(), 3.0) << evaluated.dump();
+  const auto x = run_aorl("export --policy " + out.string());
+  ASSERT_EQ(x.status, 0) << x.output;
+  EXPECT_NE(x.output.find("format version 7"), std::string::npos) << x.output;
+  EXPECT_NE(x.output.find("linear=1"), std::string::npos) << x.output;
+  const auto l = run_aorl("latency --scenario vibrations --policy " + out.string() + " --steps 2000 --warmup 100");
+  ASSERT_EQ(l.status, 0) << l.output;
+  EXPECT_NE(l.output.find("is a linear runtime policy"), std::string::npos) << l.output;
+
+  // RDPG's options need its learner; a hindsight-ls key that does not exist is named.
+  const auto mixed = run_aorl("train --scenario vibrations --learner hindsight-ls --rdpg episodes=2 --out " +
+                              (out / "mixed").string());
+  EXPECT_NE(mixed.status, 0);
+  EXPECT_NE(mixed.output.find("add --learner rdpg"), std::string::npos) << mixed.output;
+  const auto unknown = run_aorl("train --scenario vibrations --ls gamma=0.9 --out " + (out / "unknown").string());
+  EXPECT_NE(unknown.status, 0);
+  EXPECT_NE(unknown.output.find("unknown hindsight_ls key 'gamma'"), std::string::npos) << unknown.output;
+  fs::remove_all(out);
+}
+
 }  // namespace
