@@ -37,6 +37,7 @@ import sys
 name, integ, final, kept, bound, wall = sys.argv[1], *map(float, sys.argv[2:6]), sys.argv[6]
 def cell(rms):
     if rms != rms: return "-"
+    if rms == 0: return "0 (lines are predictable from an infinite past)"
     ratio = integ / rms
     return f"{rms:.4f} ({ratio:.2f}x, {100 * (1 - rms / integ):.1f} % lower)"
 print(f"| {name} | {integ:.4f} | {cell(final)} | {cell(kept)} | {cell(bound)} | {wall} |")
