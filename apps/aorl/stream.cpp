@@ -242,10 +242,10 @@ void add_stream(CLI::App& app) {
     }
     if (!write_integers(s, write->values)) s.write(parse_values(s, write->values));
     if (s.saturated_values() > 0) {
-      std::fprintf(stderr, "warning: stream %s: %llu of %zu values do not fit %s and were stored saturated%s\n",
+      std::fprintf(stderr,
+                   "warning: stream %s: %llu of %zu values do not fit %s and were stored saturated (NaN as 0)\n",
                    s.name().c_str(), static_cast<unsigned long long>(s.saturated_values()), write->values.size(),
-                   lab::type_name(s.type()).c_str(),
-                   s.type() == lab::DataType::f32 || s.type() == lab::DataType::f64 ? "" : " (NaN as 0)");
+                   lab::type_name(s.type()).c_str());
     }
     std::printf("%s: cnt0 %llu\n", s.name().c_str(), static_cast<unsigned long long>(s.cnt0()));
   });

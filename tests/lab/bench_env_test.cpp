@@ -3,10 +3,12 @@
 
 #include "aorl/lab/bench_env.hpp"
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <span>
 #include <thread>
 
 #include <fmt/format.h>
@@ -401,24 +403,26 @@ TEST_F(BenchEnvTest, ARunWithNoValidFrameIsAFailure) {
     EXPECT_NE(std::string(e.what()).find("--bench " + prefix + ": none of the 4 frames"), std::string::npos)
         << e.what();
   }
-  // NaN centres of gravity are frames, but not valid ones; a real frame then makes the run valid.
-  auto write_while = [&](double x, std::atomic<bool>& stop) {
+  // NaN centres of gravity (raw bytes: another program's writer; aorl's own stores NaN as 0) are frames, but not
+  // valid ones; a real frame then makes the run valid.
+  auto write_while = [&](float x, std::atomic<bool>& stop) {
     return std::thread([&cog, &stop, x] {
+      const std::array<float, 2> frame{x, 0.0f};
       while (!stop) {
-        cog.write(std::vector<double>{x, 0.0});
+        cog.write_bytes(std::as_bytes(std::span(frame)));
         std::this_thread::sleep_for(5ms);
       }
     });
   };
   std::atomic<bool> stop_nan{false};
-  std::thread nan_writer = write_while(std::nan(""), stop_nan);
+  std::thread nan_writer = write_while(std::nanf(""), stop_nan);
   for (int k = 0; k < 3; ++k) bench.step(Eigen::Vector2d::Zero());
   stop_nan = true;
   nan_writer.join();
   EXPECT_EQ(bench.faults().valid_frames, 0u);
   EXPECT_THROW(require_valid_frames(bench.faults(), prefix), Error);
   std::atomic<bool> stop_real{false};
-  std::thread real_writer = write_while(0.01, stop_real);
+  std::thread real_writer = write_while(0.01f, stop_real);
   for (int k = 0; k < 20 && bench.faults().valid_frames == 0; ++k) bench.step(Eigen::Vector2d::Zero());
   stop_real = true;
   real_writer.join();
