@@ -185,7 +185,7 @@ int main(int argc, char** argv) {
     const bool has_value = i + 1 < argc;
     if (a == "--replay") {
       replaying = true;
-    } else if (replaying) {
+    } else if (replaying && a.rfind("--", 0) != 0) {
       replay.emplace_back(a);
     } else if (a == "--seconds" && has_value) {
       seconds = std::stod(argv[++i]);
