@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Fly the optimal integrator and a trained policy (through the real-time runtime) in a Python loop; print their RMS.
 
-    PYTHONPATH=build/python python3 examples/python/fly.py [--policy runs/main/policy] [--seconds 5]
+    PYTHONPATH=build/python python3 examples/python/fly.py [--policy runs/main/train/policy] [--seconds 5]
 
-The policy is a folder written by `aorl train` (scripts/main-job writes runs/main/policy) or a .aorlrt file; without
+The policy is a folder written by `aorl train` (scripts/main-job writes runs/main/train/policy) or a .aorlrt file; without
 one, the integrator flies alone. Both controllers see the same disturbance realization (one seed).
 """
 
@@ -32,7 +32,7 @@ def fly(env, controller, seed):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="vibrations", help="preset or TOML file")
-    parser.add_argument("--policy", default="runs/main/policy", help="trained policy folder or .aorlrt file")
+    parser.add_argument("--policy", default="runs/main/train/policy", help="trained policy folder or .aorlrt file")
     parser.add_argument("--seconds", type=float, default=5.0)
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
