@@ -89,7 +89,8 @@ int find_time(const std::vector<std::string>& names) {
   return -1;
 }
 
-// Checks a time column: finite and strictly increasing, and without gaps (no step above 1.5 times the mean one).
+// Checks a time column: finite and strictly increasing. (Gaps are not refused: a bench's telemetry is stamped with
+// the time each frame arrived, whose steps vary by several times their mean.)
 // `where(r)` names row r in messages (a line of a CSV file, a row of a FITS table).
 template <typename Where>
 void check_times(const fs::path& file, const std::vector<double>& t, Where&& where) {
@@ -98,14 +99,6 @@ void check_times(const fs::path& file, const std::vector<double>& t, Where&& whe
     if (r > 0 && !(t[r] > t[r - 1])) {
       fail("{}: {}: time {} s does not follow {} s (times must increase strictly: out of order or duplicated)",
            file.string(), where(r), t[r], t[r - 1]);
-    }
-  }
-  if (t.size() < 2) return;
-  const double mean = (t.back() - t.front()) / static_cast<double>(t.size() - 1);
-  for (std::size_t r = 1; r < t.size(); ++r) {
-    if (t[r] - t[r - 1] > 1.5 * mean) {
-      fail("{}: {}: a gap of {} s after {} s, where the mean step is {} s (frames missing)", file.string(), where(r),
-           t[r] - t[r - 1], t[r - 1], mean);
     }
   }
 }

@@ -238,16 +238,11 @@ TEST_F(ReplayTest, ARecordingAtAnotherRateIsRefusedAtTheReset) {
   EXPECT_THAT(error_of([&] { keck.reset(rng, 100, 500.0); }), HasSubstr("recorded at 1000 Hz"));
 }
 
-TEST_F(ReplayTest, TimesOutOfOrderDuplicatedOrWithGapsAreErrorsNamingTheLine) {
+TEST_F(ReplayTest, TimesOutOfOrderOrDuplicatedAreErrorsNamingTheLine) {
   EXPECT_THAT(error_of([&] { read_tiptilt_series(write("order.csv", "t_s,x,y\n0.000,1,2\n0.002,1,2\n0.001,1,2\n")); }),
               HasSubstr("order.csv: line 4: time 0.001 s does not follow 0.002 s"));
   EXPECT_THAT(error_of([&] { read_tiptilt_series(write("dup.csv", "t_s,x,y\n0.000,1,2\n0.000,1,2\n0.001,1,2\n")); }),
               HasSubstr("dup.csv: line 3: time 0 s does not follow 0 s"));
-  EXPECT_THAT(error_of([&] {
-                read_tiptilt_series(
-                    write("gap.csv", "t_s,x,y\n0.000,1,2\n0.001,1,2\n0.002,1,2\n0.009,1,2\n0.010,1,2\n"));
-              }),
-              HasSubstr("gap.csv: line 5: a gap of"));
   EXPECT_THAT(error_of([&] { read_tiptilt_series(write("text.csv", "t_s,x,y\n0.000,1,2\nnoon,1,2\n")); }),
               HasSubstr("text.csv:3: column 1 ('t_s'): 'noon' is not a finite time"));
   // The same checks on a FITS table's time column.
