@@ -64,9 +64,8 @@ InputMemory::InputMemory(const FeatureConfig& config)
       block_size_(config.memory_block_size()),
       integral_offset_(config.observation_size + config.command_history * config.action_size),
       memory_offset_(config.recent_input_size()) {
-  if (!config.input_memory.empty() && !config.command_integral) throw Error("input memory needs the command integral");
+  config.validate();
   for (const auto tau : config.input_memory) {
-    if (tau < 1) throw Error("input memory time constants must be >= 1 frame, got " + std::to_string(tau));
     alpha_.push_back(static_cast<float>(1.0 / static_cast<double>(tau)));
   }
   sums_.assign(alpha_.size() * static_cast<std::size_t>(block_size_), 0.0F);
@@ -95,7 +94,7 @@ void InputMemory::clear() {
 }
 
 InputRows::InputRows(const FeatureConfig& config)
-    : observation_size_(config.observation_size),
+    : observation_size_((config.validate(), config.observation_size)),  // checked before any buffer is sized
       action_size_(config.action_size),
       older_offset_(config.observation_size +
                     (config.command_history + (config.command_integral ? 1 : 0)) * config.action_size),
@@ -105,19 +104,7 @@ InputRows::InputRows(const FeatureConfig& config)
       segments_(config.input_segments),
       block_size_(config.block_input_size()),
       history_(config),
-      memory_(config) {
-  for (std::size_t i = 0; i < segments_.size(); ++i) {
-    if (segments_[i] < 1 || (i > 0 && segments_[i] <= segments_[i - 1])) {
-      throw Error("input segment boundaries must be ascending frames >= 1, got [" + join(segments_) + "]");
-    }
-  }
-  if (pol_lag_ > 0 && (!config.command_integral || config.command_history < pol_lag_ - 1 ||
-                       config.observation_size != config.action_size)) {
-    throw Error("pseudo-open-loop inputs with a lag of " + std::to_string(pol_lag_) +
-                " frames need the command integral, >= " + std::to_string(pol_lag_ - 1) +
-                " past commands and as many observations as actions");
-  }
-}
+      memory_(config) {}
 
 void InputRows::place_in_segment(float* x) {
   const auto segment = std::upper_bound(segments_.begin(), segments_.end(), frame_) - segments_.begin();
