@@ -158,9 +158,8 @@ void write_csv_to(const fs::path& tmp, const fs::path& file, const std::vector<s
   if (!out) fail("{}: writing {} failed", file.string(), tmp.string());
 }
 
-// The FITS table of write_fits_table() into `tmp`; errors name `file`.
-void write_fits_table_to(const fs::path& tmp, const fs::path& file, const std::vector<std::string>& columns,
-                         const Eigen::Ref<const Eigen::MatrixXd>& data) {
+// A new FITS file at `tmp` (replacing one there); errors name `file`.
+FitsFile create_fits(const fs::path& tmp, const fs::path& file) {
   int status = 0;
   fitsfile* raw = nullptr;
   // The leading '!' makes cfitsio replace an existing file.
@@ -168,7 +167,14 @@ void write_fits_table_to(const fs::path& tmp, const fs::path& file, const std::v
   name += tmp.string();
   fits_create_file(&raw, name.c_str(), &status);
   check_fits(status, file, "create the FITS file");
-  FitsFile fits(raw);
+  return FitsFile(raw);
+}
+
+// The FITS table of write_fits_table() into `tmp`; errors name `file`.
+void write_fits_table_to(const fs::path& tmp, const fs::path& file, const std::vector<std::string>& columns,
+                         const Eigen::Ref<const Eigen::MatrixXd>& data) {
+  int status = 0;
+  FitsFile fits = create_fits(tmp, file);
 
   std::vector<std::string> forms(columns.size(), "1D");
   std::vector<char*> ttype;
@@ -188,6 +194,29 @@ void write_fits_table_to(const fs::path& tmp, const fs::path& file, const std::v
     fits_write_col(fits.get(), TDOUBLE, static_cast<int>(c + 1), 1, 1, static_cast<LONGLONG>(data.rows()),
                    column.data(), &status);
     check_fits(status, file, fmt::format("write the column '{}'", columns[static_cast<std::size_t>(c)]));
+  }
+  fits_close_file(fits.release(), &status);
+  check_fits(status, file, "close the FITS file");
+}
+
+// The FITS image of write_fits_image() into `tmp`; errors name `file`.
+void write_fits_image_to(const fs::path& tmp, const fs::path& file, const Eigen::Ref<const Eigen::MatrixXd>& image,
+                         const std::string& unit) {
+  int status = 0;
+  FitsFile fits = create_fits(tmp, file);
+  // FITS axis 1 (x) varies fastest: the row-major order of the matrix.
+  long axes[2] = {static_cast<long>(image.cols()), static_cast<long>(image.rows())};
+  fits_create_img(fits.get(), DOUBLE_IMG, 2, axes, &status);
+  check_fits(status, file, "create the image");
+  if (!unit.empty()) {
+    fits_write_key(fits.get(), TSTRING, "BUNIT", const_cast<char*>(unit.c_str()), nullptr, &status);
+    check_fits(status, file, "write BUNIT");
+  }
+  const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows = image;
+  if (rows.size() > 0) {
+    fits_write_img(fits.get(), TDOUBLE, 1, static_cast<LONGLONG>(rows.size()), const_cast<double*>(rows.data()),
+                   &status);
+    check_fits(status, file, "write the image");
   }
   fits_close_file(fits.release(), &status);
   check_fits(status, file, "close the FITS file");
@@ -320,6 +349,11 @@ void write_fits_table(const fs::path& file, const std::vector<std::string>& colu
   write_atomically(file, [&](const fs::path& tmp) { write_fits_table_to(tmp, file, columns, data); });
 }
 
+
+void write_fits_image(const fs::path& file, const Eigen::Ref<const Eigen::MatrixXd>& image, const std::string& unit) {
+  create_parent(file);
+  write_atomically(file, [&](const fs::path& tmp) { write_fits_image_to(tmp, file, image, unit); });
+}
 
 CsvTable read_fits(const fs::path& file) {
   int status = 0;

@@ -257,6 +257,25 @@ TEST_F(WritersTest, FitsPrimaryImageIsRowsByColumns) {
   EXPECT_EQ(table.columns.size(), 3u);
 }
 
+TEST_F(WritersTest, FitsImageRoundTripBitExactWithItsUnit) {
+  Eigen::MatrixXd image = awkward_values().leftCols(3).topRows(5);  // 5 rows (y) x 3 columns (x)
+  image(4, 2) = std::numeric_limits<double>::quiet_NaN();           // off the pupil
+  const fs::path file = dir_ / "image.fits";
+  write_fits_image(file, image, "nm");
+  const CsvTable table = read_fits(file);
+  EXPECT_TRUE(table.image);
+  EXPECT_TRUE(bit_identical(table.data, image));
+
+  int status = 0;
+  fitsfile* fits = nullptr;
+  char unit[FLEN_VALUE] = "";
+  fits_open_file(&fits, file.c_str(), READONLY, &status);
+  fits_read_key(fits, TSTRING, "BUNIT", unit, nullptr, &status);
+  fits_close_file(fits, &status);
+  ASSERT_EQ(status, 0);
+  EXPECT_STREQ(unit, "nm");
+}
+
 TEST_F(WritersTest, FitsErrorsNameTheFile) {
   const fs::path file = dir_ / "not_fits.fits";
   write_text(file, "plain text, not FITS\n");

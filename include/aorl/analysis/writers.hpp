@@ -40,6 +40,11 @@ CsvTable read_csv(const std::filesystem::path& file);
 void write_fits_table(const std::filesystem::path& file, const std::vector<std::string>& columns,
                       const Eigen::Ref<const Eigen::MatrixXd>& data);
 
+/// Writes `image` as the primary 2-D image of a FITS file (rows = the FITS y axis, columns = x; doubles, NaN kept),
+/// with BUNIT = `unit` unless it is empty, replacing `file` atomically.
+void write_fits_image(const std::filesystem::path& file, const Eigen::Ref<const Eigen::MatrixXd>& image,
+                      const std::string& unit = "");
+
 /// Reads every numeric column of the first table extension of a FITS file, or the primary image (2-D, as rows x
 /// columns with the FITS x axis as columns) when there is no table. Only scalar numeric columns are read (string,
 /// logical, complex and vector columns are skipped); TSCAL/TZERO are applied and null values become NaN. A 1-D image
