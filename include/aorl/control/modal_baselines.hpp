@@ -1,0 +1,64 @@
+#pragma once
+// The high-order loop's baseline controllers, built the same way for `aorl simulate`, `aorl compare` and the
+// baselines benchmark: open loop, the modal integrator with one gain, the modal integrator with per-mode gains fitted
+// on a recorded pseudo-open loop, and the per-mode linear predictive controller fitted on the same record. The record
+// is the single-gain integrator's, on its own seed (not the evaluation's), made once on first use.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "aorl/control/controller.hpp"
+#include "aorl/control/modal.hpp"
+
+namespace aorl::loop {
+class HighOrderEnvironment;
+}
+
+namespace aorl::control {
+
+/// The baselines' settings (benchmarks/RESULTS.md, "High-order loop", says why each has its value).
+struct ModalBaselineOptions {
+  double threshold = 0.05;        ///< Modal filtering: singular values below this x the largest are dropped.
+  double gain = 0.3;              ///< The single-gain integrator's gain.
+  double leak = 0.01;             ///< Both integrators' leak (bleeds off the modes the valid lenslets barely see).
+  double max_modal_gain = 0.5;    ///< Cap of the per-mode gains: the scalar fit ignores the modes' coupling.
+  double ridge = 1e-2;            ///< The predictors' ridge; at 1e-6 they extrapolate and the loop diverges.
+  int history_frames = 4;         ///< Past values per predictor.
+  std::size_t fit_frames = 4000;  ///< Frames of the integrator's pseudo-open loop the fits are made on.
+  std::uint64_t fit_seed = 7;     ///< Seed of that record.
+};
+
+/// The names make() takes, in the order `aorl compare` runs them.
+inline const std::vector<std::string> kModalBaselineNames{"none", "integrator", "modal-gains", "predictive"};
+
+/// The baselines of one high-order environment: its modal basis, and the pseudo-open-loop record of the fits.
+class ModalBaselines {
+ public:
+  /// Throws aorl::Error for options out of their domain (naming the field).
+  ModalBaselines(loop::HighOrderEnvironment& env, const ModalBaselineOptions& options);
+
+  const ModalBaselineOptions& options() const { return options_; }
+  const ModalBasis& basis() const { return basis_; }
+
+  /// The controller `name` (one of kModalBaselineNames). modal-gains and predictive record the pseudo-open loop
+  /// first if it is not recorded yet (fit_frames frames of the environment from fit_seed). Throws aorl::Error naming
+  /// the baselines for another name.
+  std::unique_ptr<Controller> make(const std::string& name);
+
+  /// The per-mode gains of the last modal-gains controller made (empty before).
+  const Eigen::VectorXd& modal_gains() const { return modal_gains_; }
+
+ private:
+  const Eigen::MatrixXd& pseudo_open_loop();
+
+  loop::HighOrderEnvironment& env_;
+  ModalBaselineOptions options_;
+  ModalBasis basis_;
+  Eigen::MatrixXd pol_;  // frames x modes, empty until recorded
+  Eigen::VectorXd modal_gains_;
+};
+
+}  // namespace aorl::control
