@@ -21,6 +21,7 @@
 #include "commands.hpp"
 #include "seed_check.hpp"
 #include "common.hpp"
+#include "highorder.hpp"
 // The RL row needs the policy loader of the runtime module.
 #if defined(AORL_RL_COMMANDS) && __has_include("rl_controller.hpp")
 #define AORL_COMPARE_RL 1
@@ -97,8 +98,17 @@ void add_compare(CLI::App& app) {
   cmd->add_option("--out", options->out, "Output folder")->required();
   add_overwrite_option(*cmd, options->overwrite);
 
-  cmd->callback([options, regularization] {
+  cmd->callback([options, regularization, cmd] {
     const config::Scenario scenario = options->scenario.load();
+    if (scenario.telescope) {  // a high-order scenario: its modal baselines (highorder.hpp)
+      const std::uint64_t id_seed = id_seed_for(options->seed, options->id_seed);
+      if (id_seed == options->seed) fail("--id-seed must differ from --seed: controllers are not fitted to the test");
+      const control::ModalBaselineOptions modal = highorder_options(*cmd, scenario, id_seed);
+      const std::filesystem::path dir = prepare_output(options->out, scenario, "compare", options->overwrite);
+      compare_highorder(scenario, modal, options->seconds, options->settle_seconds, options->seed, dir);
+      if (!options->no_report) render_report(dir);
+      return;
+    }
     const std::size_t frames = frames_for(scenario, options->seconds);
     const double settle_seconds =
         options->settle_seconds >= 0.0 ? options->settle_seconds : std::min(1.0, 0.1 * options->seconds);

@@ -14,6 +14,7 @@
 #include "commands.hpp"
 #include "seed_check.hpp"
 #include "common.hpp"
+#include "highorder.hpp"
 #include "rl_controller.hpp"
 
 namespace aorl::cli {
@@ -42,8 +43,9 @@ void add_simulate(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("simulate", "Run a controller in closed loop; write telemetry, PSD and summary");
   options->scenario.add_to(*cmd);
   cmd->add_option("--controller", options->controller,
-                  "none | integrator | lqg | predictive | rl (a trained policy, needs --policy)")
-      ->check(CLI::IsMember({"none", "integrator", "lqg", "predictive", "rl"}))
+                  "none | integrator | lqg | predictive | rl (a trained policy, needs --policy); on a high-order "
+                  "scenario none | integrator | modal-gains | predictive")
+      ->check(CLI::IsMember({"none", "integrator", "lqg", "predictive", "rl", "modal-gains"}))
       ->capture_default_str();
   cmd->add_option("--policy", options->policy,
                   "Policy folder written by `aorl train` (DIR/policy) for --controller rl");
@@ -77,9 +79,23 @@ void add_simulate(CLI::App& app) {
   cmd->add_option("--out", options->out, "Output folder")->required();
   add_overwrite_option(*cmd, options->overwrite);
 
-  cmd->callback([options] {
+  cmd->callback([options, cmd] {
     config::Scenario scenario = options->scenario.load();
     const std::size_t frames = frames_for(scenario, options->seconds);
+    if (scenario.telescope) {  // a high-order scenario: its modal baselines (highorder.hpp)
+      if (options->controller == "lqg" || options->controller == "rl") {
+        fail("--controller {} does not run on the high-order scenario '{}' (none, integrator, modal-gains, "
+             "predictive)", options->controller, scenario.name);
+      }
+      const control::ModalBaselineOptions modal =
+          highorder_options(*cmd, scenario, id_seed_for(options->seed, options->id_seed));
+      const std::filesystem::path dir = prepare_output(options->out, scenario, "simulate", options->overwrite);
+      simulate_highorder(scenario, options->controller, modal, options->seconds, options->seed, dir);
+      return;
+    }
+    if (options->controller == "modal-gains") {
+      fail("--controller modal-gains runs on a high-order scenario only ('{}' is a tip/tilt loop)", scenario.name);
+    }
     if ((options->controller == "rl") != !options->policy.empty()) {
       fail("--policy goes with --controller rl (and --controller rl needs --policy)");
     }
