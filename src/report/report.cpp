@@ -3,14 +3,17 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <sstream>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
 
 namespace aorl::report {
@@ -274,6 +277,133 @@ std::optional<Figure> rms_vs_frequency(const fs::path& dir, const fs::path& figu
   return rendered;
 }
 
+// The high-order loop's figures (docs/highorder.md, "Runs"): the contrast curves, the long-exposure PSF, the residual
+// phase map and the modal PSDs.
+
+// render_script() of a figure whose series and points `lines` has counted.
+Figure render_lines(const fs::path& figures, const std::string& stem, const std::string& title,
+                    const std::string& body, const Figure& lines) {
+  Figure rendered = render_script(figures, stem, title, body);
+  rendered.series = lines.series;
+  rendered.points = lines.points;
+  return rendered;
+}
+
+// A contrast.csv column's legend: `contrast` (one run) or a controller's key.
+std::string contrast_label(const std::string& column) {
+  if (column == "contrast") return "raw contrast";
+  if (column == "open_loop") return "open loop";
+  if (column == "modal_gains") return "per-mode gains";
+  if (column == "predictive") return "per-mode predictive";
+  return column;
+}
+
+std::optional<Figure> contrast_curves(const fs::path& dir, const fs::path& figures) {
+  const fs::path file = dir / "contrast.csv";
+  if (!fs::exists(file)) return std::nullopt;
+  const CsvInfo info = read_data_info(file);
+  if (!has_column(info, "separation_lambda_d")) return std::nullopt;
+  std::string plot;
+  Figure f;
+  for (const std::string& column : info.columns) {
+    if (column == "separation_lambda_d") continue;
+    plot += (plot.empty() ? "plot " : ", ") + gp_quote(file) + " using 'separation_lambda_d':'" + column +
+            "' with linespoints pt 7 ps 0.6 title " + gp_quote(contrast_label(column));
+    f.series.push_back(contrast_label(column));
+    f.points += info.first_column.size();
+  }
+  if (plot.empty()) return std::nullopt;
+  const std::string body =
+      "set logscale y\nset format y '10^{%T}'\nset xlabel 'Separation ({/Symbol l}/D)'\n"
+      "set ylabel 'Raw contrast (perfect coronagraph, long exposure)'\nset xrange [0:*]\n";
+  return render_lines(figures, "contrast", "Raw contrast curve", body + plot + "\n", f);
+}
+
+// An image figure of DIR/<stem>.fits, if it is there with the pixel size `pixel_key` in summary.json: the image as
+// gnuplot's matrix text in figures/<stem>.dat (NaN kept: gnuplot leaves those pixels blank), centred on its middle,
+// with `settings` (colour scale and labels; `range(peak)` of the largest finite |value|) and the colour `value`.
+std::optional<Figure> image_figure(const fs::path& dir, const fs::path& figures, const std::string& stem,
+                                   const char* pixel_key, const std::string& title,
+                                   const std::function<std::string(double)>& settings, const std::string& value) {
+  const fs::path fits = dir / (stem + ".fits");
+  const auto pixel = summary_number(dir, {pixel_key});
+  if (!fs::exists(fits) || !pixel) return std::nullopt;
+  const analysis::CsvTable image = analysis::read_fits(fits);
+  if (!image.image || image.data.size() == 0) fail("{}: no image in the file", fits.string());
+  const fs::path dat = figures / (stem + ".dat");
+  std::ofstream out(dat);
+  if (!out) fail("{}: cannot write", dat.string());
+  double peak = 0.0;
+  for (Eigen::Index r = 0; r < image.data.rows(); ++r) {
+    for (Eigen::Index c = 0; c < image.data.cols(); ++c) {
+      const double v = image.data(r, c);
+      if (std::isfinite(v)) peak = std::max(peak, std::abs(v));
+      out << (c ? " " : "") << (std::isfinite(v) ? fmt::format("{:.6g}", v) : std::string("NaN"));
+    }
+    out << "\n";
+  }
+  out.close();
+  const double x0 = -0.5 * static_cast<double>(image.data.cols() - 1) * *pixel;
+  const double y0 = -0.5 * static_cast<double>(image.data.rows() - 1) * *pixel;
+  const std::string body = "set terminal pngcairo size 760,680 enhanced font 'DejaVu Sans,12'\nset output " +
+                           gp_quote(figures / (stem + ".png")) + "\nunset grid\nunset key\nset size ratio -1\n" +
+                           settings(peak) +
+                           fmt::format(
+                               "set datafile separator whitespace\nset datafile missing 'NaN'\n"
+                               "plot {} matrix using ({} + $1 * {}):({} + $2 * {}):({}) with image\n",
+                               gp_quote(dat), x0, *pixel, y0, *pixel, value);
+  Figure f = render_script(figures, stem, title, body);
+  f.series.push_back(stem);
+  f.points = static_cast<std::size_t>(image.data.size());
+  return f;
+}
+
+std::optional<Figure> psf_image(const fs::path& dir, const fs::path& figures) {
+  const auto settings = [](double) {
+    return "set logscale cb\nset cbrange [1e-6:1]\nset format cb '10^{%T}'\nset palette rgb 34,35,36\n"
+           "set xlabel 'x ({/Symbol l}/D)'\nset ylabel 'y ({/Symbol l}/D)'\n"
+           "set cblabel 'Intensity / unaberrated peak'\n";
+  };
+  return image_figure(dir, figures, "psf", "focal_pixel_lambda_d", "Long-exposure PSF (log scale)", settings,
+                      "$3 > 1e-6 ? $3 : 1e-6");
+}
+
+std::optional<Figure> phase_map(const fs::path& dir, const fs::path& figures) {
+  const auto settings = [](double peak) {  // a colour range symmetric about 0
+    return fmt::format("set cbrange [{}:{}]\n", -std::max(peak, 1e-9), std::max(peak, 1e-9)) +
+           "set palette defined (0 '#2166ac', 0.5 'white', 1 '#b2182b')\n"
+           "set xlabel 'x (m)'\nset ylabel 'y (m)'\nset cblabel 'Residual optical path (nm)'\n";
+  };
+  return image_figure(dir, figures, "residual_phase", "pupil_pixel_m",
+                      "Residual wavefront, last frame (piston removed)", settings, "$3");
+}
+
+std::optional<Figure> modal_psd(const fs::path& dir, const fs::path& figures) {
+  const fs::path file = dir / "modal_psd.csv";
+  if (!fs::exists(file)) return std::nullopt;
+  const CsvInfo info = read_data_info(file);
+  const int modes = static_cast<int>(info.columns.size()) - 1;
+  std::string plot;
+  Figure f;
+  // A few modes from the strongest (low order) to the weakest the basis keeps.
+  for (int mode : {1, 10, 50, 100, modes}) {
+    const std::string column = fmt::format("mode_{}", mode);
+    if (mode > modes || !has_column(info, column) ||
+        std::find(f.series.begin(), f.series.end(), column) != f.series.end()) {
+      continue;
+    }
+    plot += (plot.empty() ? "plot " : ", ") + gp_quote(file) + " using ($1 > 0 ? $1 : 1/0):'" + column +
+            "' with lines title " + gp_quote(fmt::format("mode {}", mode));
+    f.series.push_back(column);
+    f.points += info.first_column.size() - 1;
+  }
+  if (plot.empty()) return std::nullopt;
+  const std::string body =
+      "set logscale xy\nset format y '10^{%T}'\nset xlabel 'Frequency (Hz)'\nset xrange [*:*] noextend\n"
+      "set ylabel 'PSD of the modal residual ({/Symbol m}m^2/Hz)'\n";
+  return render_lines(figures, "modal_psd", "Residual PSDs of the modes (Welch)", body + plot + "\n", f);
+}
+
 std::string html_escape(const std::string& s) {
   std::string out;
   for (char c : s) {
@@ -317,7 +447,8 @@ std::vector<Figure> render_folder(const fs::path& dir) {
   const fs::path figures = dir / "figures";
   std::vector<Figure> out;
   bool created = false;
-  for (auto maker : {training_curve, psd, timeseries, rms_vs_frequency}) {
+  for (auto maker :
+       {training_curve, psd, timeseries, rms_vs_frequency, contrast_curves, psf_image, phase_map, modal_psd}) {
     if (!created) {
       fs::create_directories(figures);
       created = true;

@@ -6,6 +6,10 @@
 //   psd_*.csv, residual_psd.csv -> psd.png          residual temporal PSDs along x (Welch), log-log
 //   telemetry_*.csv, telemetry.csv -> timeseries.png residuals along x over the first 500 ms
 //   rms_vs_frequency.csv     -> rms_vs_frequency.png RMS vs vibration frequency (varying-vibration experiment)
+//   contrast.csv             -> contrast.png        raw contrast vs separation (high-order loop), log y
+//   psf.fits                 -> psf.png             long-exposure PSF, log scale (needs summary.json's focal pixel)
+//   residual_phase.fits      -> residual_phase.png  residual wavefront of the last frame (needs the pupil pixel)
+//   modal_psd.csv            -> modal_psd.png       residual PSDs of modes 1, 10, 50, 100 and the last, log-log
 //   summary.json             -> the summary table of index.html
 
 #include <filesystem>
