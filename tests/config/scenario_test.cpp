@@ -152,5 +152,22 @@ TEST(Scenario, KeysAreDocumented) {
   EXPECT_THAT(keys, HasSubstr("disturbance.power_law (optional table).index"));
 }
 
+// docs/configuration.md's key lists (the tip/tilt keys, then the high-order ones) are describe_keys() as it is, ranges
+// included: a key, default or range changed in the code and not in the guide fails here.
+TEST(Scenario, TheGuidesKeyListIsTheCodes) {
+  std::ifstream guide(std::string(AORL_SOURCE_DIR) + "/docs/configuration.md");
+  ASSERT_TRUE(guide.good());
+  std::string line, listed;
+  bool inside = false;
+  while (std::getline(guide, line)) {
+    if (line.rfind("```", 0) == 0) {
+      inside = !inside;
+      continue;
+    }
+    if (inside) listed += line + "\n";
+  }
+  EXPECT_EQ(listed, describe_keys()) << "docs/configuration.md's key lists differ from `aorl scenario keys`";
+}
+
 }  // namespace
 }  // namespace aorl::config
