@@ -46,7 +46,7 @@ std::string format_time(double unix_s) {
   gmtime_r(&seconds, &tm);
   char text[64];
   std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%S", &tm);
-  return fmt::format("{}.{:06d} UTC", text, static_cast<int>((unix_s - static_cast<double>(seconds)) * 1e6));
+  return fmt::format("{}.{:06d} TAI", text, static_cast<int>((unix_s - static_cast<double>(seconds)) * 1e6));
 }
 
 std::string shape_text(const std::vector<std::uint32_t>& shape) { return fmt::format("{}", fmt::join(shape, "x")); }

@@ -19,12 +19,6 @@
 namespace aorl::lab {
 namespace {
 
-double realtime_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
 double monotonic_s() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -153,7 +147,7 @@ BenchEnvironment::Received BenchEnvironment::next_frame() {
         missed_before_ = got.cnt0 > last_cnt0_ + 1 ? got.cnt0 - last_cnt0_ - 1 : 0;
         last_cnt0_ = got.cnt0;
         acquisition_s_ = got.acquisition_time_s;
-        received_s_ = realtime_s();
+        received_s_ = stream_clock_s();
         // The truth record goes with this frame only if it names this COG cnt0.
         truth_valid_ = false;
         if (truth_) {

@@ -27,12 +27,6 @@ std::int64_t monotonic_ns() {
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
-double realtime_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
 void sleep_until_ns(std::int64_t t) {
   timespec ts{};
   ts.tv_sec = static_cast<time_t>(t / 1000000000LL);
@@ -188,7 +182,7 @@ EmulatorReport run_emulator(const config::Scenario& scenario, const BenchParams&
     const Eigen::Vector2d command_lambda_d(command_units[0] * to_lambda_d, command_units[1] * to_lambda_d);
     const BenchFrame& f = physics.advance(command_lambda_d, fresh);
     if (f.clipped) ++report.clipped_frames;
-    const double acquired = realtime_s();
+    const double acquired = stream_clock_s();
 
     // Publish: truth and image first, the centre of gravity last.
     if (truth) {

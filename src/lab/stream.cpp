@@ -187,9 +187,16 @@ bool temporal_ring(std::uint64_t imagetype) {
   return (imagetype & 0xF000FULL) == (kCircularBuffer | kZAxisTemporal);
 }
 
-Timespec now_realtime() {
+// ImageStreamIO's CLOCK_ISIO: CLOCK_TAI where it exists.
+#ifdef CLOCK_TAI
+constexpr clockid_t kStreamClock = CLOCK_TAI;
+#else
+constexpr clockid_t kStreamClock = CLOCK_REALTIME;
+#endif
+
+Timespec now_stream_clock() {
   timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
+  clock_gettime(kStreamClock, &ts);
   return {ts.tv_sec, ts.tv_nsec};
 }
 
@@ -309,6 +316,8 @@ void copy_text(char* dest, std::size_t capacity, const std::string& text) {
 std::string read_text(const char* src, std::size_t capacity) { return std::string(src, strnlen(src, capacity)); }
 
 }  // namespace
+
+double stream_clock_s() { return to_seconds(now_stream_clock()); }
 
 // ---------------------------------------------------------------------------------------------------------------
 // Types and layout.
@@ -493,7 +502,7 @@ Stream Stream::create(const StreamSpec& spec) {
   md->nelement = nelement;
   md->datatype = static_cast<std::uint8_t>(spec.type);
   md->imagetype = imagetype;
-  md->creation_time = md->last_access_time = now_realtime();
+  md->creation_time = md->last_access_time = now_stream_clock();
   md->creator_pid = static_cast<std::int32_t>(::getpid());
   md->owner_pid = 0;
   md->shared = 1;
@@ -803,7 +812,7 @@ void Stream::publish(const std::byte* raw, std::size_t raw_bytes, std::span<cons
   std::atomic_thread_fence(std::memory_order_release);
 
   // Times, cnt1 and the per-slice arrays, the fast circular buffer.
-  const Timespec now = now_realtime();
+  const Timespec now = now_stream_clock();
   const Timespec acquired = acquisition_time_s >= 0.0 ? from_seconds(acquisition_time_s) : now;
   md->write_time = now;
   md->atime = acquired;

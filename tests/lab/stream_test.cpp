@@ -191,6 +191,22 @@ TEST_F(StreamTest, KeywordsAndFastCircularBuffer) {
   EXPECT_EQ(file_value<double>(file, s.layout().cb_data + 2 * 16), 5.0);
 }
 
+// Times are stamped with ImageStreamIO's clock, CLOCK_TAI (upstream's CLOCK_ISIO), not CLOCK_REALTIME: on a machine
+// whose kernel knows the TAI offset the two differ by 37 s.
+TEST_F(StreamTest, WriteTimesAreOnTheTaiClock) {
+  Stream s = Stream::create({unique("tai"), {2}, DataType::f32});
+  timespec before{}, after{};
+  clock_gettime(CLOCK_TAI, &before);
+  s.write(std::vector<double>{1.0, 2.0});
+  clock_gettime(CLOCK_TAI, &after);
+  const double t0 = static_cast<double>(before.tv_sec) + 1e-9 * static_cast<double>(before.tv_nsec);
+  const double t1 = static_cast<double>(after.tv_sec) + 1e-9 * static_cast<double>(after.tv_nsec);
+  const StreamInfo info = Stream::open(s.name()).info();
+  EXPECT_GE(info.write_time_s, t0 - 1e-6);
+  EXPECT_LE(info.write_time_s, t1 + 1e-6);
+  EXPECT_GE(stream_clock_s(), t1 - 1e-6);
+}
+
 TEST_F(StreamTest, OpenRejectsMissingForeignAndTruncatedFiles) {
   EXPECT_THROW(Stream::open(unique("absent")), Error);
   std::string why;

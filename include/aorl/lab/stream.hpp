@@ -28,6 +28,10 @@
 
 namespace aorl::lab {
 
+/// The clock that stream times are stamped with, in seconds since 1970: CLOCK_TAI, as ImageStreamIO uses where the
+/// system has it (it equals UTC plus the kernel's TAI offset: 37 s once a time daemon sets it, else 0).
+double stream_clock_s();
+
 /// Element types, with the ImageStreamIO codes.
 enum class DataType : std::uint8_t {
   u8 = 1, i8 = 2, u16 = 3, i16 = 4, u32 = 5, i32 = 6, u64 = 7, i64 = 8, f32 = 9, f64 = 10
@@ -124,9 +128,9 @@ struct StreamInfo {
   std::int32_t creator_pid = 0;
   std::int32_t owner_pid = 0;
   std::uint64_t inode = 0;
-  double creation_time_s = 0.0;     ///< Unix time, s.
-  double write_time_s = 0.0;        ///< Unix time of the last write, s.
-  double acquisition_time_s = 0.0;  ///< Unix time of the data of the last write, s.
+  double creation_time_s = 0.0;     ///< On stream_clock_s() (TAI), s.
+  double write_time_s = 0.0;        ///< Time of the last write on stream_clock_s(), s.
+  double acquisition_time_s = 0.0;  ///< Time of the data of the last write on stream_clock_s(), s.
   std::vector<std::int32_t> read_pids;   ///< semReadPID (-1 or 0: free).
   std::vector<std::int32_t> write_pids;  ///< semWritePID.
   std::vector<StreamKeyword> keyword_list;
@@ -136,7 +140,7 @@ struct StreamInfo {
 struct ReadResult {
   bool ok = false;                 ///< A consistent frame was copied.
   std::uint64_t cnt0 = 0;          ///< The stream's cnt0 of that frame.
-  double acquisition_time_s = 0.0; ///< Its acquisition time (Unix time, s).
+  double acquisition_time_s = 0.0; ///< Its acquisition time (stream_clock_s(), s).
   int retries = 0;                 ///< Copies discarded because a write overlapped them.
 };
 
@@ -193,8 +197,8 @@ class Stream {
   StreamInfo info() const;
 
   /// Writes one frame: frame_elements() values converted to the stream type (integers rounded and saturated). For a
-  /// temporal circular buffer the frame goes to the slice after the last one written. `acquisition_time_s` (Unix
-  /// time) is stored as the data's time, the write time if negative. Extra values are ignored; missing ones are 0.
+  /// temporal circular buffer the frame goes to the slice after the last one written. `acquisition_time_s` (stream_clock_s()
+  /// seconds) is stored as the data's time, the write time if negative. Extra values are ignored; missing ones are 0.
   void write(std::span<const double> values, double acquisition_time_s = -1.0);
 
   /// Values write() could not store as given since this object was made: NaN or infinite, or outside the type's
