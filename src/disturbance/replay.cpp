@@ -103,6 +103,30 @@ void check_times(const fs::path& file, const std::vector<double>& t, Where&& whe
   }
 }
 
+// A recording sampled at a regular step (nine steps in ten within 1 % of the median step) in which one step is 1.5
+// times the median or more has lost frames: played one sample per frame, everything after the gap would be early.
+// Irregular time stamps (a bench's arrival times, which vary by several times their mean step) are not judged.
+void check_no_dropped_frame(const fs::path& file, const Eigen::VectorXd& t) {
+  std::vector<double> steps(static_cast<std::size_t>(t.size() - 1));
+  for (std::size_t r = 0; r < steps.size(); ++r) {
+    steps[r] = t(static_cast<Eigen::Index>(r) + 1) - t(static_cast<Eigen::Index>(r));
+  }
+  std::vector<double> sorted = steps;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  const auto regular = static_cast<std::size_t>(std::count_if(
+      steps.begin(), steps.end(), [median](double d) { return std::abs(d - median) <= 0.01 * median; }));
+  if (10 * regular < 9 * steps.size()) return;
+  for (std::size_t r = 0; r < steps.size(); ++r) {
+    if (steps[r] >= 1.5 * median) {
+      fail("{}: frames {} and {} (t_s {:.9g} and {:.9g}) are {:.3g} steps apart in a recording sampled every {:.6g} s: "
+           "frames were dropped there; fill the gap (e.g. interpolate) or cut the recording",
+           file.string(), r, r + 1, t(static_cast<Eigen::Index>(r)), t(static_cast<Eigen::Index>(r) + 1),
+           steps[r] / median, median);
+    }
+  }
+}
+
 TiptiltRecording read_csv_series(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) fail("{}: cannot open the tip/tilt recording", file.string());
@@ -248,6 +272,7 @@ Replay::Replay(const ReplayParams& params) : params_(params) {
   if (recording.t_s.size() >= 2) {
     interval_s_ = (recording.t_s(recording.t_s.size() - 1) - recording.t_s(0)) /
                   static_cast<double>(recording.t_s.size() - 1);
+    check_no_dropped_frame(params.file, recording.t_s);
   }
 }
 

@@ -253,6 +253,29 @@ TEST_F(ReplayTest, TimesOutOfOrderOrDuplicatedAreErrorsNamingTheLine) {
   EXPECT_THAT(error_of([&] { read_tiptilt_series(fits); }), HasSubstr("table row 3"));
 }
 
+// A regularly sampled recording with a step of two samples has lost a frame there (everything after it would play one
+// frame early); a recording with irregular stamps (a bench's arrival times) is played as it is.
+TEST_F(ReplayTest, ADroppedFrameInARegularRecordingIsRefused) {
+  std::string regular = "t_s,x,y\n", jittered = "t_s,x,y\n";
+  double t_jitter = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    const double t = 0.001 * (k < 100 ? k : k + 1);  // frame 100 is missing
+    regular += fmt::format("{:.6f},{},{}\n", t, 0.01 * k, -0.01 * k);
+    t_jitter += 0.001 * (k % 4 == 0 ? 2.5 : 0.5);  // steps of 0.5 and 2.5 ms, mean 1 ms
+    jittered += fmt::format("{:.6f},{},{}\n", t_jitter, 0.01 * k, -0.01 * k);
+  }
+  const fs::path gap = write("gap.csv", regular);
+  EXPECT_THAT(error_of([&] { Replay({.file = gap, .scale = 1.0, .remove_mean = false, .random_start = false}); }),
+              HasSubstr("gap.csv: frames 99 and 100 (t_s 0.099 and 0.101) are 2 steps apart"));
+  const fs::path bench = write("bench.csv", jittered);
+  Replay replay({.file = bench, .scale = 1.0, .remove_mean = false, .random_start = false});
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(2);
+  replay.add_to(5, out);
+  EXPECT_DOUBLE_EQ(out(0), 0.05);
+  // The Keck recording (every step 1 ms) passes the check.
+  EXPECT_NO_THROW(Replay({.file = kKeck, .scale = 1.0, .remove_mean = true, .random_start = false}));
+}
+
 TEST_F(ReplayTest, ASingleFrameIsNotAReplay) {
   // One row minus its mean was a zero disturbance.
   const fs::path one = write("one.csv", "t_s,x,y\n0.000,0.5,0.25\n");
