@@ -19,7 +19,6 @@
 #include <spdlog/spdlog.h>
 #include <toml++/toml.h>
 
-#include "aorl/analysis/bound.hpp"
 #include "aorl/control/supervisor.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/names.hpp"
@@ -54,14 +53,6 @@ std::string to_string(Teacher teacher) {
 
 Teacher parse_teacher(std::string_view name) {
   return parse_name("teacher", name, {Teacher::kIntegrator, Teacher::kPredictive});
-}
-
-std::string to_string(SkipFitTarget target) {
-  return target == SkipFitTarget::kHindsight ? "hindsight" : "teacher";
-}
-
-SkipFitTarget parse_skip_fit_target(std::string_view name) {
-  return parse_name("skip fit target", name, {SkipFitTarget::kTeacher, SkipFitTarget::kHindsight});
 }
 
 std::string to_string(BcTarget target) {
@@ -117,13 +108,6 @@ void RdpgConfig::validate() const {
   at_least("lstm_size", lstm_size, 1);
   at_least("hidden_size", hidden_size, 1);
   at_least("command_history", command_history, 1);
-  at_least("observation_history", observation_history, 1);
-  at_least("pseudo_open_loop", pseudo_open_loop, 0);
-  if (pseudo_open_loop > 0 && (!command_integral || command_history < pseudo_open_loop - 1)) {
-    fail("rdpg.pseudo_open_loop = {} builds p_t from the command integral and the last {} commands: set "
-         "rdpg.command_integral = true and rdpg.command_history >= {} (it is {})",
-         pseudo_open_loop, pseudo_open_loop - 1, pseudo_open_loop - 1, command_history);
-  }
   // Time constants of exponential averages, frames.
   auto time_constants = [](const char* key, const std::vector<std::int64_t>& values) {
     for (const auto tau : values) {
@@ -131,11 +115,6 @@ void RdpgConfig::validate() const {
     }
   };
   time_constants("input_memory", input_memory);
-  for (std::size_t i = 0; i < input_segments.size(); ++i) {
-    if (input_segments[i] < 1 || (i > 0 && input_segments[i] <= input_segments[i - 1])) {
-      fail("rdpg.input_segments must be ascending frames >= 1, got [{}]", fmt::join(input_segments, ", "));
-    }
-  }
   if (!input_memory.empty() && !command_integral) {
     fail("rdpg.input_memory needs rdpg.command_integral = true (the averages are of o_t and of the command integral)");
   }
@@ -177,35 +156,9 @@ void RdpgConfig::validate() const {
            rl::to_string(teacher));
     }
   }
-  at_least("hindsight_frames", hindsight_frames, 1);
-  non_negative("hindsight_next_weight", hindsight_next_weight, "a fixed delay");
-  at_least("hindsight_jitter_frames", hindsight_jitter_frames, 0);
-  if (hindsight_jitter_frames > 0 && hindsight_next_weight > 0.0) {
-    fail("rdpg.hindsight_jitter_frames = {} weighs the lags of a varying delay itself: set rdpg.hindsight_next_weight "
-         "= 0 (it is {})",
-         hindsight_jitter_frames, hindsight_next_weight);
-  }
-  non_negative("skip_fit_ridge", skip_fit_ridge, "none");
-  if (skip_only) {
-    if (!skip_fit || !dagger || pretrain_steps > 0 || train_steps_per_episode > 0) {
-      fail("rdpg.skip_only makes the actor the linear map that the skip fit sets in each DAgger round: set "
-           "rdpg.skip_fit = true, rdpg.dagger = true, rdpg.pretrain_steps = 0 and rdpg.train_steps_per_episode = 0");
-    }
-  }
-  if (skip_fit) {
-    if (!actor_skip) fail("rdpg.skip_fit fits the actor's skip path: set rdpg.actor_skip = true");
-    if (pretrain_steps == 0 && !dagger) {
-      fail("rdpg.skip_fit fits the skip path before the pre-training and each DAgger round: it needs "
-           "rdpg.pretrain_steps > 0 or rdpg.dagger = true");
-    }
-  }
   if (dagger) {
-    if (teacher == Teacher::kIntegrator && !(skip_fit && skip_fit_target == SkipFitTarget::kHindsight)) {
-      fail("rdpg.dagger needs a teacher to label the episodes: rdpg.teacher (or the hindsight skip fit)");
-    }
-    if (teacher == Teacher::kIntegrator && train_steps_per_episode > 0) {
-      fail("rdpg.dagger without a teacher refits only the skip path (the hindsight skip fit): its rounds have no "
-           "labels to step toward, so rdpg.train_steps_per_episode must be 0");
+    if (teacher == Teacher::kIntegrator) {
+      fail("rdpg.dagger needs a teacher to label the episodes: rdpg.teacher = \"predictive\"");
     }
     if (bc_weight > 0.0) fail("rdpg.dagger replaces RL by supervised steps: rdpg.bc_weight must be 0");
   }
@@ -253,12 +206,8 @@ NetworkConfig RdpgConfig::network(const loop::Environment& env) const {
   n.observation_scale = observation_scale;
   n.action_scale = action_scale;
   n.command_history = command_history;
-  n.observation_history = observation_history;
-  n.pseudo_open_loop = pseudo_open_loop;
   n.command_integral = command_integral;
   n.input_memory = input_memory;
-  n.input_segments = input_segments;
-  n.actor_skip = actor_skip;
   return n;
 }
 
@@ -302,12 +251,8 @@ std::string RdpgConfig::to_toml() const {
   d("observation_scale", observation_scale);
   d("action_scale", action_scale);
   i("command_history", command_history);
-  i("observation_history", observation_history);
-  i("pseudo_open_loop", pseudo_open_loop);
   b("command_integral", command_integral);
   s += fmt::format("input_memory = [{}]\n", fmt::join(input_memory, ", "));
-  s += fmt::format("input_segments = [{}]\n", fmt::join(input_segments, ", "));
-  b("actor_skip", actor_skip);
   d("actor_lr", actor_lr);
   d("critic_lr", critic_lr);
   d("tau", tau);
@@ -339,13 +284,6 @@ std::string RdpgConfig::to_toml() const {
   d("teacher_id_seconds", teacher_id_seconds);
   b("dagger", dagger);
   d("dagger_lr", dagger_lr);
-  b("skip_fit", skip_fit);
-  str("skip_fit_target", rl::to_string(skip_fit_target));
-  d("skip_fit_ridge", skip_fit_ridge);
-  i("hindsight_frames", hindsight_frames);
-  d("hindsight_next_weight", hindsight_next_weight);
-  i("hindsight_jitter_frames", hindsight_jitter_frames);
-  b("skip_only", skip_only);
   b("residual", residual);
   i("critic_warmup_steps", critic_warmup_steps);
   d("supervise_lambda_d", supervise_lambda_d);
@@ -411,12 +349,8 @@ const std::map<std::string, Setter>& setters() {
       {"observation_scale", real(&RdpgConfig::observation_scale)},
       {"action_scale", real(&RdpgConfig::action_scale)},
       {"command_history", integer(&RdpgConfig::command_history)},
-      {"observation_history", integer(&RdpgConfig::observation_history)},
-      {"pseudo_open_loop", integer(&RdpgConfig::pseudo_open_loop)},
       {"command_integral", boolean(&RdpgConfig::command_integral)},
       {"input_memory", integers(&RdpgConfig::input_memory)},
-      {"input_segments", integers(&RdpgConfig::input_segments)},
-      {"actor_skip", boolean(&RdpgConfig::actor_skip)},
       {"actor_lr", real(&RdpgConfig::actor_lr)},
       {"critic_lr", real(&RdpgConfig::critic_lr)},
       {"tau", real(&RdpgConfig::tau)},
@@ -448,13 +382,6 @@ const std::map<std::string, Setter>& setters() {
       {"teacher_id_seconds", real(&RdpgConfig::teacher_id_seconds)},
       {"dagger", boolean(&RdpgConfig::dagger)},
       {"dagger_lr", real(&RdpgConfig::dagger_lr)},
-      {"skip_fit", boolean(&RdpgConfig::skip_fit)},
-      {"skip_fit_target", choice(&RdpgConfig::skip_fit_target, &parse_skip_fit_target)},
-      {"skip_fit_ridge", real(&RdpgConfig::skip_fit_ridge)},
-      {"hindsight_frames", integer(&RdpgConfig::hindsight_frames)},
-      {"hindsight_next_weight", real(&RdpgConfig::hindsight_next_weight)},
-      {"hindsight_jitter_frames", integer(&RdpgConfig::hindsight_jitter_frames)},
-      {"skip_only", boolean(&RdpgConfig::skip_only)},
       {"residual", boolean(&RdpgConfig::residual)},
       {"critic_warmup_steps", integer(&RdpgConfig::critic_warmup_steps)},
       {"supervise_lambda_d", real(&RdpgConfig::supervise_lambda_d)},
@@ -472,9 +399,10 @@ const std::map<std::string, Setter>& setters() {
 
 // Keys removed from RdpgConfig, with the value at which the learner did what it does now. Every rdpg.toml, checkpoint
 // and policy written before lists them: such a key is accepted at that value (and ignored), any other is an error.
+// (An array's old default is the empty array.)
 struct RetiredKey {
   const char* key;
-  std::variant<std::int64_t, double, bool, std::string> old_default;
+  std::variant<std::int64_t, double, bool, std::string, std::vector<std::int64_t>> old_default;
 };
 
 const std::vector<RetiredKey>& retired_keys() {
@@ -483,6 +411,13 @@ const std::vector<RetiredKey>& retired_keys() {
       {"n_step", std::int64_t{1}},          {"twin_critics", false},
       {"target_noise_rad", 0.0},            {"target_noise_clip_rad", 0.0},
       {"actor_delay", std::int64_t{1}},     {"reward_shift", std::int64_t{0}},
+      // superseded by the hindsight least-squares learner (rl/hindsight_ls.hpp)
+      {"observation_history", std::int64_t{1}}, {"pseudo_open_loop", std::int64_t{0}},
+      {"input_segments", std::vector<std::int64_t>{}}, {"actor_skip", false},
+      {"skip_fit", false},                  {"skip_fit_target", std::string("teacher")},
+      {"skip_fit_ridge", 1e-9},             {"hindsight_frames", std::int64_t{3}},
+      {"hindsight_next_weight", 0.0},       {"hindsight_jitter_frames", std::int64_t{0}},
+      {"skip_only", false},
   };
   return keys;
 }
@@ -495,8 +430,13 @@ bool accept_retired(const std::string& key, const toml::node& node) {
   const bool is_default = std::visit(
       [&node](const auto& value) {
         using T = std::decay_t<decltype(value)>;
-        const auto v = node.value<T>();
-        return v.has_value() && *v == value;
+        if constexpr (std::is_same_v<T, std::vector<std::int64_t>>) {
+          const auto* array = node.as_array();
+          return array != nullptr && array->empty();
+        } else {
+          const auto v = node.value<T>();
+          return v.has_value() && *v == value;
+        }
       },
       it->old_default);
   if (!is_default) {
@@ -505,6 +445,13 @@ bool accept_retired(const std::string& key, const toml::node& node) {
       shown << toml_string(*text);
     } else if (const auto real = node.value_exact<double>()) {
       shown << toml_float(*real);
+    } else if (const auto* array = node.as_array()) {
+      shown << '[';
+      for (std::size_t i = 0; i < array->size(); ++i) {
+        if (i > 0) shown << ", ";
+        array->get(i)->visit([&shown](const auto& value) { shown << value; });
+      }
+      shown << ']';
     } else {
       node.visit([&shown](const auto& value) { shown << value; });
     }
@@ -514,7 +461,8 @@ bool accept_retired(const std::string& key, const toml::node& node) {
           if constexpr (std::is_same_v<T, std::string>) return toml_string(value);
           else if constexpr (std::is_same_v<T, double>) return toml_float(value);
           else if constexpr (std::is_same_v<T, bool>) return std::string(value ? "true" : "false");
-          else return fmt::format("{}", value);
+          else if constexpr (std::is_same_v<T, std::int64_t>) return fmt::format("{}", value);
+          else return fmt::format("[{}]", fmt::join(value, ", "));
         },
         it->old_default);
     fail("rdpg.{} = {}: this option was removed (only its old default {} is accepted, and ignored); its runs are "
@@ -738,8 +686,8 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   critic = Critic(network);
   target_actor = Actor(network);
   target_critic = Critic(network);
-  if (config.residual || config.skip_only) {
-    // A zero correction: the policy starts as the base controller (or, skip_only, as its skip path alone).
+  if (config.residual) {
+    // A zero correction: the policy starts as the base controller.
     torch::NoGradGuard no_grad;
     actor->out->weight.zero_();
     actor->out->bias.zero_();
@@ -985,12 +933,10 @@ std::optional<double> Rdpg::supervised_steps(std::int64_t steps, double lr, cons
 
 bool Rdpg::actor_learned() const {
   // A residual actor starts as the base controller: a policy worth evaluating and writing from the first frame.
-  return config.residual || counters.pretrained || counters.train_steps > 0 || counters.dagger_steps > 0 ||
-         (config.skip_only && counters.episode >= config.warmup_episodes);
+  return config.residual || counters.pretrained || counters.train_steps > 0 || counters.dagger_steps > 0;
 }
 
 bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
-  if (config.skip_fit) fit_skip();
   const auto mse = supervised_steps(config.pretrain_steps, config.pretrain_lr, "pre-training", stop_requested);
   if (!mse) return false;
   set_reference_actor();
@@ -1005,98 +951,6 @@ bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
 torch::Tensor Rdpg::supervised_target(const SequenceBatch& batch, const torch::Tensor& inputs) const {
   return !teacher ? integrator_command(inputs)
                   : within_reach(config.dagger ? batch.labels : batch.actions, network.action_limit);
-}
-
-torch::Tensor Rdpg::hindsight_target(const SequenceBatch& batch, torch::Tensor& mask) const {
-  const auto T = batch.actions.size(0);
-  const auto k = config.hindsight_frames;
-  const auto J = config.hindsight_jitter_frames;
-  const auto A = network.action_size;
-  // o_{t+k+J} for t + k + J <= T (the inputs hold o_0 .. o_T); later frames have no such observation and leave the fit
-  const auto known = std::clamp<std::int64_t>(T + 1 - (k + J), 0, T);
-  mask = batch.mask.clone();
-  if (known < T) mask.narrow(0, known, T - known).zero_();
-  auto target = torch::zeros_like(batch.actions);
-  if (J > 0) {
-    // C_n = P_{n-1} = sum_{i<n} a_i with J zeros before C_0 (no command before the episode): C_n sits at n + J.
-    const auto B = batch.actions.size(1);
-    const auto integral = torch::cat({torch::zeros({J + 1, B, A}, batch.actions.options()), batch.actions.cumsum(0)});
-    const std::vector<double> q = analysis::shown_lag_probabilities(static_cast<int>(k), static_cast<int>(J));
-    if (known > 0) {
-      auto head = target.narrow(0, 0, known);
-      head.sub_(integral.narrow(0, J, known));  // - P_{t-1}
-      for (std::int64_t j = 0; j <= J; ++j) {
-        const double qj = q[static_cast<std::size_t>(j)];
-        head.add_(observed(batch.inputs.narrow(0, k + j, known), 0, A), qj * units::kRadPerLambdaD);
-        for (std::int64_t m = 0; m <= J; ++m) {  // P_{t+j-m} = C_{t+j-m+1}
-          head.add_(integral.narrow(0, J + j - m + 1, known), qj * q[static_cast<std::size_t>(m)]);
-        }
-      }
-    }
-    return within_reach(target, network.action_limit);
-  }
-  if (known > 0) target.narrow(0, 0, known).copy_(observed(batch.inputs.narrow(0, k, known), 0, A));
-  target = batch.actions + units::kRadPerLambdaD * target;
-  if (config.hindsight_next_weight > 0.0 && T > 1) {  // + w a_{t+1}; the last frame has none and leaves the fit
-    target.narrow(0, 0, T - 1).add_(batch.actions.narrow(0, 1, T - 1), config.hindsight_next_weight);
-    mask.narrow(0, T - 1, 1).zero_();
-  }
-  return within_reach(target, network.action_limit);
-}
-
-double Rdpg::fit_skip() {
-  torch::NoGradGuard no_grad;
-  if (!actor->skip) fail("rdpg.skip_fit: the actor has no skip path (rdpg.actor_skip)");
-  if (config.skip_only) {  // the layers after the LSTM stay silent
-    actor->out->weight.zero_();
-    actor->out->bias.zero_();
-  }
-  const auto I = network.input_size();
-  const auto options = torch::TensorOptions().dtype(torch::kFloat64);
-  auto gram = torch::zeros({I, I}, options);
-  auto cross = torch::zeros({I, network.action_size}, options);
-  double target_energy = 0.0, frames = 0.0;
-  // tanh's inverse of a target at the actor's reach is infinite: such frames count as just inside it.
-  constexpr double kReach = 1.0 - 1e-6;
-  for (std::size_t e = 0; e < replay.size(); ++e) {
-    const auto T = replay.episode(e).length;
-    const SequenceBatch batch = replay.make_batch({WindowRef{e, 0}}, T, 0, device);
-    const auto inputs = batch.inputs.narrow(0, 0, T);
-    auto state = actor->lstm->zero_state(1);
-    const auto rest = actor->nonlinear(actor->lstm->forward(inputs, state));
-    torch::Tensor mask = batch.mask;
-    const auto target = config.skip_fit_target == SkipFitTarget::kHindsight ? hindsight_target(batch, mask)
-                                                                             : supervised_target(batch, inputs);
-    const auto y = torch::atanh(torch::clamp(target / network.action_limit, -kReach, kReach));
-    const auto x = (actor->skip_inputs(inputs) * mask).reshape({T, I}).to(torch::kCPU, torch::kFloat64);
-    const auto r = ((y - rest) * mask).reshape({T, network.action_size}).to(torch::kCPU, torch::kFloat64);
-    gram += x.t().matmul(x);
-    cross += x.t().matmul(r);
-    target_energy += r.pow(2).sum().item<double>();
-    frames += mask.sum().item<double>();
-  }
-  if (frames < static_cast<double>(I)) {
-    fail("rdpg.skip_fit: {} frames in the replay for {} inputs of the skip path", frames, I);
-  }
-  // A ridge relative to each input's energy: the averages of input_memory are nearly collinear. An input that is
-  // zero on every frame (a segment the episodes never reach) gets a unit one: its weight stays zero.
-  const auto energy = torch::diag(gram);
-  const auto ridge = torch::diag(torch::where(energy > 0.0, energy, torch::ones_like(energy))) * config.skip_fit_ridge;
-  torch::Tensor s;  // [I, A]
-  try {
-    s = torch::linalg::solve(gram + ridge, cross, true);
-  } catch (const c10::Error&) {
-    fail("rdpg.skip_fit: the inputs of the skip path are linearly dependent over the replay's {} frames; set "
-         "rdpg.skip_fit_ridge > 0 (it is {})",
-         frames, config.skip_fit_ridge);
-  }
-  actor->skip->weight.copy_(s.t().to(actor->skip->weight.options()));
-  // residual energy = |r|^2 - 2 s^T X^T r + s^T X^T X s, summed over the action components
-  const double residual = target_energy - (2.0 * (s * cross).sum() - (s * gram.matmul(s)).sum()).item<double>();
-  const double rms = std::sqrt(std::max(0.0, residual) / (frames * static_cast<double>(network.action_size)));
-  spdlog::info("rdpg: skip path fitted on {} frames of {} episodes, pre-activation residual RMS {:.3g}", frames,
-               replay.size(), rms);
-  return rms;
 }
 
 double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& optimizer) {
@@ -1137,13 +991,7 @@ torch::Tensor Rdpg::base_command(const torch::Tensor& inputs) const {
 }
 
 torch::Tensor Rdpg::observed(const torch::Tensor& inputs, std::int64_t first, std::int64_t count) const {
-  // With input_segments one block per frame is not zero: their sum is that block.
-  const auto block = network.block_input_size();
-  auto part = inputs.narrow(2, first, count);
-  for (std::size_t s = 1; s <= network.input_segments.size(); ++s) {
-    part = part + inputs.narrow(2, static_cast<std::int64_t>(s) * block + first, count);
-  }
-  return part;
+  return inputs.narrow(2, first, count);
 }
 
 torch::Tensor Rdpg::integrator_command(const torch::Tensor& inputs) const {
@@ -1223,12 +1071,10 @@ EpisodeLog Rdpg::train_episode(const std::function<bool()>& stop_requested) {
 
   // dagger: supervised steps toward the teacher's labels, on the policy's episodes too
   if (warm && config.dagger) {
-    const double fit_rms = config.skip_fit ? fit_skip() : 0.0;
     const auto mse = supervised_steps(config.train_steps_per_episode, config.effective_dagger_lr(), "DAgger round",
                                       stop_requested);
     if (!mse) return pending();
-    // with no supervised steps the round is the fit: its mean squared residual (pre-activation, about rad^2)
-    row.actor_loss = config.train_steps_per_episode > 0 ? *mse : fit_rms * fit_rms;
+    row.actor_loss = *mse;
     counters.dagger_steps += config.train_steps_per_episode;
   }
 

@@ -190,7 +190,6 @@ void expect_the_commands_alike_in_collection_replay_and_the_policy(RdpgConfig c)
   ToyEnvironment env(toy());
   Rdpg L(c, env);
   ASSERT_EQ(L.network.input_size(), 2 + (c.command_history + (c.command_integral ? 1 : 0)) * 2 +
-                                        (c.observation_history - 1) * 2 +
                                         static_cast<std::int64_t>(c.input_memory.size()) * (2 + 2));
   const Episode e = L.collect(5, 0.0, false).episode;
   ASSERT_EQ(e.length, 40);
@@ -242,15 +241,6 @@ TEST(Rdpg, TheInputMemoryReachesTheActorAlikeInCollectionReplayAndThePolicy) {
   RdpgConfig c = small();
   c.command_integral = true;
   c.input_memory = {2, 30};
-  expect_the_commands_alike_in_collection_replay_and_the_policy(c);
-}
-
-TEST(Rdpg, AnObservationHistoryReachesTheActorAlikeInCollectionReplayAndThePolicy) {
-  RdpgConfig c = small();
-  c.observation_history = 4;
-  expect_the_commands_alike_in_collection_replay_and_the_policy(c);
-  c.command_integral = true;
-  c.input_memory = {3};
   expect_the_commands_alike_in_collection_replay_and_the_policy(c);
 }
 
@@ -511,215 +501,6 @@ TEST(Rdpg, PretrainingFitsTheTeachersCommands) {
   const double variance = teacher.var().item<double>();
   EXPECT_LT((fit.commands - teacher).pow(2).mean().item<double>(), 0.05 * variance);
   EXPECT_GT((fit.commands - 0.3 * fit.integrator_unit_gain).pow(2).mean().item<double>(), 0.2 * variance);
-}
-
-// rdpg.skip_fit: the skip path is the least-squares fit, in the tanh's pre-activation, of what the rest of the actor
-// leaves of the supervised target (here the integrator's command) over every replay frame, run from the episode start.
-TEST(Rdpg, TheSkipFitIsTheLeastSquaresFitOfWhatTheRestOfTheActorLeaves) {
-  auto c = pretraining_config(0.4);
-  c.actor_skip = true;
-  c.skip_fit = true;
-  c.pretrain_steps = 10;
-  ToyEnvironment env(toy());
-  Rdpg learner(c, env);
-  for (int k = 0; k < 3; ++k) learner.replay.add(learner.collect(static_cast<std::uint64_t>(k), 0.2, true).episode);
-  const double rms = learner.fit_skip();
-
-  // the residual r = atanh(y / limit) - z over all frames, computed directly
-  torch::NoGradGuard no_grad;
-  const auto I = learner.network.input_size();
-  std::vector<torch::Tensor> xs, rs, ys;
-  for (std::size_t e = 0; e < learner.replay.size(); ++e) {
-    const auto T = learner.replay.episode(e).length;
-    const auto batch = learner.replay.make_batch({WindowRef{e, 0}}, T, 0);
-    const auto inputs = batch.inputs.narrow(0, 0, T);
-    auto state = learner.actor->lstm->zero_state(1);
-    const auto pi = learner.actor->forward(inputs, state);
-    const auto y = 0.4 * units::kRadPerLambdaD * inputs.narrow(2, 0, 2);
-    const double limit = learner.network.action_limit;
-    ys.push_back(torch::atanh(y / limit).reshape({T, 2}).to(torch::kFloat64));
-    rs.push_back(ys.back() - torch::atanh(pi / limit).reshape({T, 2}).to(torch::kFloat64));
-    xs.push_back(learner.actor->skip_inputs(inputs).reshape({T, I}).to(torch::kFloat64));
-  }
-  const auto x = torch::cat(xs), r = torch::cat(rs);
-  EXPECT_NEAR(rms, std::sqrt(r.pow(2).mean().item<double>()), 1e-3 * rms);
-  // least squares: the residual is orthogonal to every input of the skip path
-  const auto correlation = x.t().matmul(r).abs() / (x.pow(2).sum(0).sqrt().unsqueeze(1) * r.pow(2).sum(0).sqrt());
-  EXPECT_LT(correlation.max().item<double>(), 1e-3);
-
-  // With the rest of the actor silenced, the fit is the integrator's gain on o (the targets, well inside the tanh's
-  // reach, are nearly linear) and about nothing on the commands.
-  learner.actor->out->weight.zero_();
-  learner.actor->out->bias.zero_();
-  EXPECT_LT(learner.fit_skip(), 0.05 * std::sqrt(torch::cat(ys).pow(2).mean().item<double>()));
-  const auto S = learner.actor->skip->weight;
-  const double gain = 0.4 * units::kRadPerLambdaD / learner.network.action_limit;
-  EXPECT_NEAR(S[0][0].item<double>(), gain, 0.05 * gain);
-  EXPECT_NEAR(S[1][1].item<double>(), gain, 0.05 * gain);
-  EXPECT_LT(S.slice(1, 2, I).abs().max().item<double>(), 0.05 * gain);
-}
-
-// The hindsight target is the increment that would have zeroed the residual hindsight_frames later: replayed with it
-// in place of the command flown (the later commands unchanged), the toy loop's observation k frames on is zero.
-TEST(Rdpg, TheHindsightTargetIsTheCommandThatWouldHaveZeroedTheResidualLagFramesLater) {
-  auto c = small();
-  c.hindsight_frames = 2;  // toy(): lag 2
-  ToyEnvironment env(toy());
-  Rdpg learner(c, env);
-  const Episode e = learner.collect(7, 0.2, true).episode;  // the integrator plus noise
-  learner.replay.add(e);
-  const auto batch = learner.replay.make_batch({WindowRef{0, 0}}, e.length, 0);
-  torch::Tensor mask;
-  const auto target = learner.hindsight_target(batch, mask);
-  // the last transition has no o_{t+2}: out of the fit
-  EXPECT_EQ(mask.sum().item<double>(), static_cast<double>(e.length - 1));
-  EXPECT_EQ(mask[e.length - 1][0][0].item<float>(), 0.0F);
-  for (const std::int64_t t0 : {0, 10, 37}) {
-    Eigen::VectorXd observation = env.reset(7), a(2);
-    for (std::int64_t t = 0; t <= t0 + 2; ++t) {
-      for (int i = 0; i < 2; ++i) {
-        a[i] = t == t0 ? target[t0][0][i].item<double>() : e.actions[static_cast<std::size_t>(2 * t + i)];
-      }
-      observation = env.step(a).observation;  // o_{t+1}
-      if (t == t0 + 1) {
-        EXPECT_LT(observation.cwiseAbs().maxCoeff(), 1e-5) << t0;
-      }
-    }
-  }
-}
-
-// hindsight_next_weight w: a*_t = a_t + (pi/2) o_{t+k} + w a_{t+1}, and the last frame (no a_{t+1}) leaves the fit.
-TEST(Rdpg, TheHindsightTargetAddsTheWeightedNextCommand) {
-  auto c = small();
-  c.hindsight_frames = 1;
-  ToyEnvironment env(toy());
-  Rdpg learner(c, env);
-  const Episode e = learner.collect(7, 0.2, true).episode;
-  learner.replay.add(e);
-  const auto batch = learner.replay.make_batch({WindowRef{0, 0}}, e.length, 0);
-  torch::Tensor plain_mask, mask;
-  const auto plain = learner.hindsight_target(batch, plain_mask);
-  EXPECT_EQ(plain_mask.sum().item<double>(), static_cast<double>(e.length));  // k = 1: o_{t+1} known for every t
-  learner.config.hindsight_next_weight = 0.5;
-  const auto target = learner.hindsight_target(batch, mask);
-  EXPECT_EQ(mask.sum().item<double>(), static_cast<double>(e.length - 1));
-  EXPECT_EQ(mask[e.length - 1][0][0].item<float>(), 0.0F);
-  for (const std::int64_t t : {0, 10, 37}) {
-    for (int i = 0; i < 2; ++i) {
-      const double next = e.actions[static_cast<std::size_t>(2 * (t + 1) + i)];
-      EXPECT_NEAR(target[t][0][i].item<double>(), plain[t][0][i].item<double>() + 0.5 * next, 1e-6) << t;
-    }
-  }
-}
-
-// With input_segments the observation sits in the block of the frame's segment: the targets read from the inputs
-// (hindsight, the integrator's command) are those of the same episode without segments.
-TEST(Rdpg, TargetsReadTheObservationFromTheFramesSegment) {
-  auto c = small();
-  c.hindsight_frames = 2;
-  c.command_integral = true;
-  ToyEnvironment env(toy());
-  Rdpg plain(c, env);
-  c.input_segments = {10, 25};
-  Rdpg segmented(c, env);
-  const Episode e = plain.collect(7, 0.2, true).episode;  // the integrator plus noise: no actor involved
-  plain.replay.add(e);
-  segmented.replay.add(e);
-  const auto a = plain.replay.make_batch({WindowRef{0, 0}}, e.length, 0);
-  const auto b = segmented.replay.make_batch({WindowRef{0, 0}}, e.length, 0);
-  ASSERT_EQ(b.inputs.size(2), 3 * a.inputs.size(2));
-  torch::Tensor mask_a, mask_b;
-  const auto target_a = plain.hindsight_target(a, mask_a);
-  const auto target_b = segmented.hindsight_target(b, mask_b);
-  EXPECT_TRUE(torch::equal(target_a, target_b));
-  EXPECT_TRUE(torch::equal(mask_a, mask_b));
-  EXPECT_TRUE(torch::equal(plain.integrator_command(a.inputs), segmented.integrator_command(b.inputs)));
-  EXPECT_GT(target_a.abs().sum().item<double>(), 0.0);
-}
-
-// hindsight_jitter_frames J: under a delay drawn in k .. k + J per command (the bench's 2-3 frames), the target
-// reconstructs the q-average of the disturbance k .. k + J frames on, less the position in place, without bias:
-// what it leaves of that is uncorrelated with the commands. The plain lag-2 target is not: it counts a_t as shown in
-// o_{t+2} when half the time it is not (slope 1/2), and its fit over-corrects.
-TEST(Rdpg, TheJitterHindsightTargetIsUnbiasedUnderTheBenchDelay) {
-  const config::Scenario s = config::load_scenario(
-      "lab-powerlaw", {"loop.lag_jitter_frames=1", "sensor.noise_rms=0", "loop.episode_length=4000",
-                       "loop.stroke_limit_rad=1000", "loop.action_limit_rad=1000"});
-  loop::TipTiltEnvironment env(s);
-  auto c = small();
-  c.hindsight_frames = 2;
-  c.hindsight_jitter_frames = 1;
-  c.integrator_gain = 0.4;
-  Rdpg learner(c, env);
-  const Episode e = learner.collect(5, 0.01, true).episode;  // the integrator plus noise, rad
-  const auto T = e.length;
-  learner.replay.add(e);
-  const auto batch = learner.replay.make_batch({WindowRef{0, 0}}, T, 0);
-
-  // The disturbance itself, by flying the same commands on the same seed.
-  loop::TipTiltEnvironment again(s);
-  std::vector<double> d{again.reset(5)[0]};  // no noise, nothing shown yet: o_0 = d_0
-  for (std::int64_t t = 0; t < T; ++t) {
-    d.push_back(again.step(Eigen::Vector2d(e.actions[static_cast<std::size_t>(2 * t)],
-                                           e.actions[static_cast<std::size_t>(2 * t + 1)]))
-                    .disturbance[0]);
-  }
-  // Least-squares slopes of (target - ideal) on a_t and a_{t+1}, x axis, ideal = (pi/2) (d_{t+2} + d_{t+3}) / 2 - P_{t-1}.
-  const auto slopes = [&](const torch::Tensor& target, std::int64_t last) {
-    Eigen::MatrixXd x(last, 3);
-    Eigen::VectorXd y(last);
-    double position = 0.0;
-    for (std::int64_t t = 0; t < last; ++t) {
-      const double a = e.actions[static_cast<std::size_t>(2 * t)];
-      const double ideal = units::kRadPerLambdaD * 0.5 * (d[static_cast<std::size_t>(t + 2)] +
-                                                          d[static_cast<std::size_t>(t + 3)]) - position;
-      x.row(t) << 1.0, a, e.actions[static_cast<std::size_t>(2 * (t + 1))];
-      y[t] = target[t][0][0].item<double>() - ideal;
-      position += a;
-    }
-    return Eigen::Vector3d(x.colPivHouseholderQr().solve(y));
-  };
-  torch::Tensor mask;
-  const auto mixture = learner.hindsight_target(batch, mask);
-  EXPECT_EQ(mask.sum().item<double>(), static_cast<double>(T - 2));  // the last k + J - 1 = 2 frames leave the fit
-  const Eigen::Vector3d unbiased = slopes(mixture, T - 3);
-  EXPECT_LT(std::abs(unbiased[1]), 0.05) << unbiased.transpose();
-  EXPECT_LT(std::abs(unbiased[2]), 0.05) << unbiased.transpose();
-  learner.config.hindsight_jitter_frames = 0;
-  const Eigen::Vector3d plain = slopes(learner.hindsight_target(batch, mask), T - 3);
-  EXPECT_NEAR(plain[1], 0.5, 0.05) << plain.transpose();
-}
-
-// A linear policy on past observations and commands, refitted in closed loop on its own episodes toward the
-// hindsight target (no teacher), learns to cancel the toy's two vibrations far below the integrator.
-TEST(Rdpg, AHindsightSkipOnlyPolicyLearnsToCancelVibrationsWithoutATeacher) {
-  auto c = small();
-  c.actor_skip = true;
-  c.skip_fit = true;
-  c.skip_fit_target = SkipFitTarget::kHindsight;
-  c.hindsight_frames = 2;
-  c.skip_only = true;
-  c.dagger = true;
-  c.pretrain_steps = 0;
-  c.train_steps_per_episode = 0;
-  c.observation_history = 6;
-  c.command_history = 8;
-  c.integrator_gain = 0.4;
-  c.integrator_episodes = 2;
-  c.warmup_episodes = 2;
-  c.sigma0_rad = 0.05;
-  c.eval_episodes = 2;
-  c.eval_settle_frames = 50;
-  auto p = toy();
-  p.episode_length = 300;
-  ToyEnvironment env(p);
-  Rdpg learner(c, env);
-  for (int k = 0; k < 6; ++k) learner.train_episode();
-  EXPECT_EQ(learner.actor->out->weight.abs().sum().item<double>(), 0.0);  // the layers after the LSTM stay silent
-  control::Integrator integrator(0.4);
-  const double rl = learner.evaluate();
-  const double baseline = rl::evaluate(env, integrator, learner.eval_seeds(), 50).rms;
-  EXPECT_LT(rl, 0.2 * baseline) << rl << " vs the integrator's " << baseline;
 }
 
 // dagger: every frame carries the teacher's command on the trajectory actually flown, the policy's included (the
@@ -1021,66 +802,6 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_NE(message([&] { set_rdpg_key(bad_averages, "teacher_averages", "[0]"); })
                 .find("rdpg.teacher_averages: time constants must be >= 1 frame"),
             std::string::npos);
-  {  // The skip path and its fit: the fit needs the path and supervised steps to fit it for.
-    RdpgConfig skip = t;
-    apply_rdpg_overrides(skip, {"skip_fit=true", "actor_skip=true"});
-    EXPECT_TRUE(skip.actor_skip);
-    EXPECT_NE(skip.to_toml().find("actor_skip = true"), std::string::npos);
-    EXPECT_NE(skip.to_toml().find("skip_fit = true"), std::string::npos);
-    EXPECT_NE(message([&] { set_rdpg_key(skip, "actor_skip", "false"); }).find("set rdpg.actor_skip = true"),
-              std::string::npos);
-    EXPECT_NE(message([&] { set_rdpg_key(skip, "pretrain_steps", "0"); })
-                  .find("rdpg.pretrain_steps > 0 or rdpg.dagger"),
-              std::string::npos);
-    set_rdpg_key(skip, "skip_fit_target", "hindsight");
-    EXPECT_EQ(skip.skip_fit_target, SkipFitTarget::kHindsight);
-    EXPECT_NE(skip.to_toml().find("skip_fit_target = \"hindsight\""), std::string::npos);
-    EXPECT_NE(message([&] { set_rdpg_key(skip, "skip_fit_target", "oracle"); }).find("expected teacher or hindsight"),
-              std::string::npos);
-    EXPECT_NE(message([&] { set_rdpg_key(skip, "hindsight_frames", "0"); }).find("rdpg.hindsight_frames"),
-              std::string::npos);
-    set_rdpg_key(skip, "hindsight_next_weight", "0.5");
-    EXPECT_NE(skip.to_toml().find("hindsight_next_weight = 0.5"), std::string::npos) << skip.to_toml();
-    EXPECT_NE(message([&] { set_rdpg_key(skip, "hindsight_next_weight", "-1"); })
-                  .find("rdpg.hindsight_next_weight must be >= 0"),
-              std::string::npos);
-    EXPECT_NE(message([&] { set_rdpg_key(skip, "hindsight_jitter_frames", "1"); })  // next weight 0.5 still set
-                  .find("set rdpg.hindsight_next_weight = 0"),
-              std::string::npos);
-    RdpgConfig jitter = skip;
-    apply_rdpg_overrides(jitter, {"hindsight_next_weight=0", "hindsight_jitter_frames=1"});
-    EXPECT_NE(jitter.to_toml().find("hindsight_jitter_frames = 1"), std::string::npos);
-    EXPECT_NE(message([&] { set_rdpg_key(jitter, "hindsight_jitter_frames", "-1"); })
-                  .find("rdpg.hindsight_jitter_frames"),
-              std::string::npos);
-    set_rdpg_key(jitter, "input_segments", "[6000]");
-    EXPECT_NE(jitter.to_toml().find("input_segments = [6000]"), std::string::npos);
-    EXPECT_NE(message([&] { set_rdpg_key(jitter, "input_segments", "[600, 300]"); })
-                  .find("rdpg.input_segments must be ascending frames >= 1, got [600, 300]"),
-              std::string::npos);
-    RdpgConfig pol = skip;
-    apply_rdpg_overrides(pol, {"command_integral=true", "command_history=3", "pseudo_open_loop=3"});
-    EXPECT_NE(pol.to_toml().find("pseudo_open_loop = 3"), std::string::npos) << pol.to_toml();
-    EXPECT_NE(message([&] { set_rdpg_key(pol, "command_history", "1"); }).find("rdpg.command_history >= 2"),
-              std::string::npos);
-    set_rdpg_key(skip, "skip_fit_ridge", "1e-6");
-    EXPECT_NE(skip.to_toml().find("skip_fit_ridge = 1e-06"), std::string::npos) << skip.to_toml();
-    EXPECT_NE(message([&] { set_rdpg_key(skip, "skip_fit_ridge", "-1"); }).find("rdpg.skip_fit_ridge must be >= 0"),
-              std::string::npos);
-    EXPECT_NE(message([&] { set_rdpg_key(skip, "skip_only", "true"); }).find("rdpg.train_steps_per_episode = 0"),
-              std::string::npos);
-  }
-  {  // the hindsight skip fit needs no teacher to label DAgger's episodes
-    RdpgConfig plain;
-    apply_rdpg_overrides(plain, {"dagger=true", "actor_skip=true", "skip_fit=true", "skip_fit_target=hindsight",
-                                 "pretrain_steps=0", "train_steps_per_episode=0", "skip_only=true"});
-    EXPECT_TRUE(plain.skip_only);
-    EXPECT_EQ(plain.teacher, Teacher::kIntegrator);
-    // ... but then its rounds have no labels for gradient steps
-    EXPECT_NE(message([&] { apply_rdpg_overrides(plain, {"skip_only=false", "train_steps_per_episode=10"}); })
-                  .find("rounds have no labels to step toward"),
-              std::string::npos);
-  }
   EXPECT_NE(message([&] { set_rdpg_key(t, "teacher", "lqg"); }).find("expected integrator or predictive"),
             std::string::npos);
   EXPECT_NE(message([&] { set_rdpg_key(t, "integrator_episodes", "2"); }).find("rdpg.integrator_episodes (2) must be"),
@@ -1109,7 +830,11 @@ TEST(RdpgConfig, RemovedKeysAreReadAtTheirOldDefaultsAndRefusedOtherwise) {
   const std::vector<std::pair<std::string, std::string>> old_defaults{
       {"critic_head", "\"mlp\""},  {"actor_optimizer", "\"adam\""},  {"n_step", "1"},
       {"twin_critics", "false"},   {"target_noise_rad", "0.0"},      {"target_noise_clip_rad", "0.0"},
-      {"actor_delay", "1"},        {"reward_shift", "0"}};
+      {"actor_delay", "1"},        {"reward_shift", "0"},        {"observation_history", "1"},
+      {"pseudo_open_loop", "0"},   {"input_segments", "[]"},     {"actor_skip", "false"},
+      {"skip_fit", "false"},       {"skip_fit_target", "\"teacher\""}, {"skip_fit_ridge", "1e-09"},
+      {"hindsight_frames", "3"},   {"hindsight_next_weight", "0.0"}, {"hindsight_jitter_frames", "0"},
+      {"skip_only", "false"}};
   const RdpgConfig written = RdpgConfig::stabilised();
   // The configuration as the earlier versions wrote it: every key, the removed ones at `value` but `key`'s.
   auto old_file = [&](const std::string& key = "", const std::string& value = "") {
@@ -1125,7 +850,8 @@ TEST(RdpgConfig, RemovedKeysAreReadAtTheirOldDefaultsAndRefusedOtherwise) {
   EXPECT_EQ(read.to_toml(), written.to_toml());
   EXPECT_NO_THROW(check_retired_rdpg_keys(old_file(), "runs/old/checkpoint.pt"));
   RdpgConfig overridden = written;
-  apply_rdpg_overrides(overridden, {"rdpg.n_step=1", "twin_critics=false", "critic_head=mlp"});
+  apply_rdpg_overrides(overridden, {"rdpg.n_step=1", "twin_critics=false", "critic_head=mlp", "input_segments=[]",
+                                    "skip_fit_target=teacher"});
   EXPECT_EQ(overridden.to_toml(), written.to_toml());
 
   auto message = [](auto&& f) {
@@ -1140,7 +866,11 @@ TEST(RdpgConfig, RemovedKeysAreReadAtTheirOldDefaultsAndRefusedOtherwise) {
       {"critic_head", "\"quadratic\""}, {"actor_optimizer", "\"sgd\""}, {"n_step", "3"},
       {"twin_critics", "true"},         {"target_noise_rad", "0.05"},   {"target_noise_clip_rad", "0.2"},
       {"actor_delay", "2"},             {"reward_shift", "1"},          {"n_step", "1.5"},
-      {"twin_critics", "\"no\""}};
+      {"twin_critics", "\"no\""},      {"observation_history", "20"}, {"pseudo_open_loop", "3"},
+      {"input_segments", "[2000, 6000]"}, {"input_segments", "6000"}, {"actor_skip", "true"},
+      {"skip_fit", "true"},             {"skip_fit_target", "\"hindsight\""}, {"skip_fit_ridge", "1e-06"},
+      {"hindsight_frames", "2"},        {"hindsight_next_weight", "0.5"}, {"hindsight_jitter_frames", "1"},
+      {"skip_only", "true"}};
   for (const auto& [key, value] : other_values) {
     const std::string named = "rdpg." + key + " = " + value + ": this option was removed";
     RdpgConfig c = written;

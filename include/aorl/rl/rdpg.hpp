@@ -56,21 +56,6 @@ std::string to_string(Teacher teacher);
 /// Inverse of to_string; throws aorl::Error naming the accepted values.
 Teacher parse_teacher(std::string_view name);
 
-/// What rdpg.skip_fit fits the actor's skip path to.
-enum class SkipFitTarget {
-  /// The supervised target: the teacher's labels (dagger), its stored commands, or the integrator's command.
-  kTeacher,
-  /// In hindsight, the increment that would have zeroed the residual hindsight_frames later:
-  /// a*_t = a_t + (pi/2) o_{t+k} (the integrator's calibration, as integrator_command), for a loop whose o_{t+k}
-  /// first shows a_t and falls by a_t / (pi/2) with it. Needs no teacher.
-  kHindsight,
-};
-
-/// "teacher" or "hindsight".
-std::string to_string(SkipFitTarget target);
-/// Inverse of to_string; throws aorl::Error naming the accepted values.
-SkipFitTarget parse_skip_fit_target(std::string_view name);
-
 /// What rdpg.bc_weight's behaviour-cloning term pulls the actor toward.
 enum class BcTarget {
   kIntegrator,    ///< a_t = g (pi/2) o_t of integrator_gain.
@@ -94,13 +79,6 @@ struct RdpgConfig {
   /// k past commands in the state, s_t = (o_t, a_{t-1}, ..., a_{t-k}) (NetworkConfig::command_history); 1 = the
   /// paper's (o_t, a_{t-1}). Not in the paper.
   std::int64_t command_history = 1;
-  /// k observations in the state, o_t, ..., o_{t-k+1} (NetworkConfig::observation_history); 1 = the paper's o_t.
-  /// Not in the paper.
-  std::int64_t observation_history = 1;
-  /// k of NetworkConfig::pseudo_open_loop: the older observations and the averages of input_memory hold
-  /// p_t = o_t + u_{t-k} / (pi/2) (the disturbance, by the lag and the integrator's calibration) in place of o_t, and
-  /// the averages are of p alone. 0 = the observations as measured. Not in the paper.
-  std::int64_t pseudo_open_loop = 0;
   /// The sum of the commands since the episode start in the state too (NetworkConfig::command_integral): with it the
   /// networks see the corrector's commanded position, so the disturbance (o_t plus the correction in place) is a
   /// linear function of their inputs. false = the paper's state. Not in the paper.
@@ -109,13 +87,6 @@ struct RdpgConfig {
   /// over each, e.g. [10, 100, 1000]. Needs command_integral. Empty (the default) = the paper's state. Not in the
   /// paper.
   std::vector<std::int64_t> input_memory;
-  /// Segments of the episode (NetworkConfig::input_segments), frames since the episode start, ascending, e.g. [6000]:
-  /// one block of the inputs per segment, so that the skip fit sets one map per segment. Empty (the default) = one
-  /// state for every frame. Not in the paper.
-  std::vector<std::int64_t> input_segments;
-  /// The actor's linear skip path from its inputs to its output's pre-activation (NetworkConfig::actor_skip). false =
-  /// the paper's actor. Not in the paper.
-  bool actor_skip = false;
 
   // Optimisation (Table 2).
   double actor_lr = 1e-5;          ///< Adam learning rate of the actor.
@@ -194,39 +165,6 @@ struct RdpgConfig {
   /// jumped about, at 1e-4 they rose steadily (benchmarks/RESULTS.md).
   double dagger_lr = 0.0;
   double effective_dagger_lr() const { return dagger_lr > 0.0 ? dagger_lr : pretrain_lr; }
-  /// Before the pre-training and before each DAgger round, set the actor's skip path (needs actor_skip) to the
-  /// least-squares fit of what the rest of the actor leaves of the supervised targets, in the tanh's pre-activation,
-  /// over every frame of the replay's episodes (each run from the episode start, as the policy acts): the linear part
-  /// of the teacher's map exactly, where gradient steps on the strongly correlated averages of input_memory creep
-  /// toward it. false = the skip path learns by gradient steps only. Not in the paper.
-  bool skip_fit = false;
-  /// What the skip fit fits (SkipFitTarget): "teacher" (the supervised targets) or "hindsight" (the increment that
-  /// would have zeroed the residual hindsight_frames later: closed-loop least squares with no teacher, model-free but
-  /// for the lag and the integrator's calibration). Not in the paper.
-  SkipFitTarget skip_fit_target = SkipFitTarget::kTeacher;
-  /// The skip fit's ridge, relative to each input's energy (the diagonal of the Gram matrix): the averages of
-  /// input_memory are nearly collinear.
-  double skip_fit_ridge = 1e-9;
-  /// k of the hindsight target: the frames from a command to the first observation that shows it (the servo lag: 3
-  /// in the paper's simulation, 2 in the toy environment of the tests).
-  std::int64_t hindsight_frames = 3;
-  /// w in the hindsight target a*_t = a_t + (pi/2) o_{t+k} + w a_{t+1}: for a delay that varies by a frame per
-  /// command, the chance that the next command already shows in o_{t+k}, which the target then does not make a_t
-  /// cancel (1/2 for the lab bench's delay of 2 or 3 frames with k = 3). 0 = a fixed delay. Not in the paper.
-  double hindsight_next_weight = 0.0;
-  /// J of a hindsight target for a delay drawn per command in hindsight_frames .. hindsight_frames + J (the lab
-  /// bench's 2-3 frames: k = 2, J = 1), the newest arrived command shown. A frame then shows lag k + i with probability
-  /// q_i (analysis::shown_lag_probabilities), the best command makes the position the q-average of the disturbance
-  /// k .. k + J frames on, and the target is its unbiased reconstruction from the observations and the commands:
-  /// a*_t = sum_j q_j (pi/2) o_{t+j} + sum_{j,m} q_j q_m (P_{t+j-m} - P_{t-1}) with j, m in k .. k + J and P the
-  /// integral of the commands (the episode's, zero before it): the positions each o_{t+j} may show, weighted as
-  /// likely. J = 0 is a*_t = a_t + (pi/2) o_{t+k}; the last k + J - 1 frames of an episode leave the fit. Excludes
-  /// hindsight_next_weight. Not in the paper.
-  std::int64_t hindsight_jitter_frames = 0;
-  /// The actor is its skip path alone: the layers after the LSTM give zero (their output layer is zero and kept
-  /// there), so that the policy is the linear map the skip fit sets. Needs skip_fit, dagger (its rounds refit the
-  /// map on the policy's own episodes), pretrain_steps = 0 and train_steps_per_episode = 0. Not in the paper.
-  bool skip_only = false;
   /// Residual control (loop::ResidualEnvironment): the actor's action is a correction added to the command of a base
   /// controller, the teacher (the integrator at integrator_gain, or the predictive controller), and its state holds
   /// the base's command after o_t. The actor's output layer starts at zero, so that the policy starts as the base
@@ -418,11 +356,6 @@ class Rdpg {
   std::optional<double> supervised_steps(std::int64_t steps, double lr, const char* what,
                                          const std::function<bool()>& stop_requested = {});
 
-  /// rdpg.skip_fit: sets the actor's skip path to the ridge least-squares solution S of
-  /// S x_t = atanh(y_t / limit) - out(relu(fc(h_t))) over every frame of the replay (y_t the supervised target, h_t
-  /// the actor's LSTM output from the episode start); returns the RMS of the fit's residual, in the pre-activation.
-  double fit_skip();
-
   /// Runs one episode with the policy (or the teacher when `use_teacher`) plus noise of `sigma_rad`, on the
   /// environment reset with `seed`. `offset` [action size], if given, is added to the command of frame
   /// `offset_frame` only (the critic check's perturbed episodes, critic_check.hpp).
@@ -444,14 +377,7 @@ class Rdpg {
   /// teacher, else the teacher's labels (dagger) or the stored commands, within the actor's reach; [l, N, action], rad.
   torch::Tensor supervised_target(const SequenceBatch& batch, const torch::Tensor& inputs) const;
 
-  /// rdpg.skip_fit_target = "hindsight": a*_t = a_t + (pi/2) o_{t+k} (+ w a_{t+1}, k = config.hindsight_frames,
-  /// w = config.hindsight_next_weight), or the lag mixture of config.hindsight_jitter_frames, within the actor's
-  /// reach, [l, N, action]; `mask` becomes batch.mask without the last k + J - 1 transitions of each window (and the
-  /// last one with w > 0), which have no o_{t+k+J} (a_{t+1}) in it. Each window is taken to start an episode.
-  torch::Tensor hindsight_target(const SequenceBatch& batch, torch::Tensor& mask) const;
-
-  /// Columns first .. first + count - 1 of the observation o_t in `inputs` [l, N, input size] (the observation of the
-  /// frame's segment with NetworkConfig::input_segments, whose other blocks are zero); [l, N, count].
+  /// Columns first .. first + count - 1 of the observation o_t in `inputs` [l, N, input size]; [l, N, count].
   torch::Tensor observed(const torch::Tensor& inputs, std::int64_t first, std::int64_t count) const;
 
   /// The integrator's command a_t = g (pi/2) o_t (config.integrator_gain) for the observations of `inputs`
