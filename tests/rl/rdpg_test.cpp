@@ -3,15 +3,20 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <Eigen/QR>
+#include <algorithm>
 
 #include <cmath>
+#include <fstream>
 #include <limits>
+#include <sstream>
+#include <tuple>
 
 #include "aorl/control/integrator.hpp"
 #include "aorl/control/supervisor.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/units.hpp"
 #include "aorl/rl/policy.hpp"
+#include "aorl/rl/rdpg_keys.hpp"
 #include "aorl/rl/toy_environment.hpp"
 #include "aorl/config/scenario.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
@@ -821,6 +826,59 @@ TEST(RdpgConfig, KeysFromTomlAndOverrides) {
   EXPECT_NE(message([&] { set_rdpg_key(t, "teacher_id_seconds", "-1"); }).find("rdpg.teacher_id_seconds must be"),
             std::string::npos);
   EXPECT_TRUE(apply_rdpg_table(c, "[loop]\nrate_hz = 1.0\n", "none").empty());
+}
+
+// One table holds every key: DIR/rdpg.toml writes each of its keys once, in its order, each can be set by name, the
+// ranges it states are the ones validate() enforces, and docs/rl.md's key list is the table's.
+TEST(RdpgConfig, OneTableOfKeysGivesTheResolvedTomlTheRangesAndTheDocs) {
+  const auto& keys = rdpg_keys();
+  const std::string toml = RdpgConfig::stabilised().to_toml();
+  std::istringstream lines(toml);
+  std::string line;
+  std::size_t i = 0;
+  while (std::getline(lines, line)) {
+    ASSERT_LT(i, keys.size()) << line;
+    EXPECT_EQ(line.rfind(std::string(keys[i].name) + " = ", 0), 0U) << line;
+    RdpgConfig c;
+    apply_rdpg_table(c, "[rdpg]\n" + line + "\n", "one key");  // each key on its own, at the stabilised value
+    ++i;
+  }
+  EXPECT_EQ(i, keys.size());
+  EXPECT_EQ(keys.size(), 51U);
+  auto message = [](const std::string& key, const std::string& value) {
+    try {
+      RdpgConfig c;
+      set_rdpg_key(c, key, value);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // The boundaries of the stated ranges: the first value outside is refused with the range, the boundary accepted.
+  const std::vector<std::tuple<std::string, std::string, std::string, std::string>> edges{
+      {"lstm_size", ">= 1", "0", "1"},         {"tau", "in (0, 1]", "0", "1"},
+      {"gamma", "in [0, 1)", "1", "0"},        {"actor_lr", "> 0", "0", "1e-9"},
+      {"bc_weight", ">= 0 (0 = off)", "-0.1", "0"}, {"eval_every", ">= 0 (0 = never)", "-1", "0"},
+      {"threads", ">= 1", "0", "1"},           {"teacher_id_seconds", ">= 0", "inf", "0"}};
+  for (const auto& [key, range, outside, boundary] : edges) {
+    const auto it = std::find_if(keys.begin(), keys.end(), [&](const RdpgKey& k) { return key == k.name; });
+    ASSERT_NE(it, keys.end()) << key;
+    EXPECT_EQ(it->range.rfind(range, 0), 0U) << key << ": " << it->range;
+    EXPECT_NE(message(key, outside).find("rdpg." + key + " must be " + it->range), std::string::npos)
+        << message(key, outside);
+    EXPECT_EQ(message(key, boundary), "no error") << key;
+  }
+  EXPECT_NE(message("integrator_gain", "nan").find("rdpg.integrator_gain must be finite"), std::string::npos);
+  EXPECT_NE(describe_rdpg_keys().find("rdpg.actor_lr = 1e-05  # Adam learning rate of the actor. [> 0; stabilised: "
+                                      "0.0001]\n"),
+            std::string::npos)
+      << describe_rdpg_keys();
+  std::ifstream guide(std::string(AORL_SOURCE_DIR) + "/docs/rl.md");
+  std::stringstream text;
+  text << guide.rdbuf();
+  EXPECT_NE(text.str().find(describe_rdpg_keys()), std::string::npos)
+      << "docs/rl.md's key list differs from describe_rdpg_keys():\n"
+      << describe_rdpg_keys();
 }
 
 // The keys removed from RdpgConfig (docs/rl.md). Every rdpg.toml, checkpoint and policy written before lists them: at
