@@ -26,14 +26,22 @@ std::string key_of(const std::string& name) {
 // What a baseline was built with, for summary.json.
 nlohmann::json baseline_json(const std::string& name, const control::ModalBaselines& baselines) {
   const control::ModalBaselineOptions& o = baselines.options();
-  const nlohmann::json fit{{"seed", o.fit_seed}, {"frames", o.fit_frames}, {"gain", o.gain}, {"leak", o.leak}};
-  nlohmann::json j{{"controller", name}, {"modal_threshold", o.threshold}};
+  const nlohmann::json fit{{"seed", o.fit_seed},
+                           {"frames", o.fit_frames},
+                           {"gain", o.gain},
+                           {"leak", o.leak},
+                           {"weak_leak", o.weak_leak}};
+  nlohmann::json j{{"controller", name}, {"modal_threshold", o.threshold}, {"slave_below", o.slave_below}};
   if (name == "integrator") {
     j["gain"] = o.gain;
     j["leak"] = o.leak;
+    j["weak_mode"] = o.weak_mode;
+    j["weak_leak"] = o.weak_leak;
   } else if (name == "modal-gains") {
     const Eigen::VectorXd& g = baselines.modal_gains();
     j["leak"] = o.leak;
+    j["weak_mode"] = o.weak_mode;
+    j["weak_leak"] = o.weak_leak;
     j["max_modal_gain"] = o.max_modal_gain;
     j["gain_min"] = g.minCoeff();
     j["gain_mean"] = g.mean();

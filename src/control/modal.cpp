@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <Eigen/SVD>
 
@@ -10,16 +11,65 @@
 
 namespace aorl::control {
 
-ModalBasis::ModalBasis(const Eigen::MatrixXd& interaction, double threshold) {
+Eigen::MatrixXd slaving_matrix(const Eigen::MatrixXd& interaction, int actuators_across, double fraction) {
+  const int k = actuators_across;
+  if (k < 1 || interaction.cols() != static_cast<Eigen::Index>(k) * k) {
+    fail("slaving: the interaction matrix has {} columns, not {} x {} actuators", interaction.cols(), k, k);
+  }
+  if (!(fraction >= 0.0 && fraction < 1.0)) fail("slaving: fraction {} must be in [0, 1)", fraction);
+  const Eigen::VectorXd seen = interaction.colwise().norm();
+  const double floor = fraction * seen.maxCoeff();
+  std::vector<Eigen::Index> column(static_cast<std::size_t>(seen.size()), -1);
+  Eigen::Index controlled = 0;
+  for (Eigen::Index j = 0; j < seen.size(); ++j) {
+    if (seen[j] >= floor) column[static_cast<std::size_t>(j)] = controlled++;
+  }
+  Eigen::MatrixXd slaving = Eigen::MatrixXd::Zero(seen.size(), controlled);
+  for (int iy = 0; iy < k; ++iy) {
+    for (int ix = 0; ix < k; ++ix) {
+      const Eigen::Index j = iy * k + ix;
+      if (column[static_cast<std::size_t>(j)] >= 0) {
+        slaving(j, column[static_cast<std::size_t>(j)]) = 1.0;
+        continue;
+      }
+      std::vector<Eigen::Index> masters;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int y = iy + dy, x = ix + dx;
+          if ((dx == 0 && dy == 0) || y < 0 || y >= k || x < 0 || x >= k) continue;
+          const Eigen::Index c = column[static_cast<std::size_t>(y * k + x)];
+          if (c >= 0) masters.push_back(c);
+        }
+      }
+      for (const Eigen::Index c : masters) slaving(j, c) = 1.0 / static_cast<double>(masters.size());
+    }
+  }
+  return slaving;
+}
+
+ModalBasis::ModalBasis(const Eigen::MatrixXd& interaction, double threshold, const Eigen::MatrixXd& slaving) {
   if (interaction.size() == 0) fail("modal basis: the interaction matrix is empty");
   if (!(threshold >= 0.0 && threshold < 1.0)) fail("modal basis: threshold {} must be in [0, 1)", threshold);
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(interaction, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  if (slaving.size() > 0 && slaving.rows() != interaction.cols()) {
+    fail("modal basis: the slaving matrix has {} rows for {} actuators", slaving.rows(), interaction.cols());
+  }
+  // Q: an orthonormal basis of the mirror shapes the slaving allows (all of them without slaving).
+  Eigen::MatrixXd q;
+  if (slaving.size() > 0) {
+    const Eigen::JacobiSVD<Eigen::MatrixXd> shapes(slaving, Eigen::ComputeThinU);
+    const Eigen::VectorXd& s = shapes.singularValues();
+    Eigen::Index rank = 0;
+    while (rank < s.size() && s[rank] > 1e-9 * s[0]) ++rank;
+    q = shapes.matrixU().leftCols(rank);
+  }
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(slaving.size() > 0 ? Eigen::MatrixXd(interaction * q) : interaction,
+                                              Eigen::ComputeThinU | Eigen::ComputeThinV);
   const Eigen::VectorXd& s = svd.singularValues();
   Eigen::Index kept = 0;
   while (kept < s.size() && s[kept] > threshold * s[0] && s[kept] > 0.0) ++kept;
   singular_values_ = s.head(kept);
   reconstructor_ = singular_values_.cwiseInverse().asDiagonal() * svd.matrixU().leftCols(kept).transpose();
-  v_ = svd.matrixV().leftCols(kept);
+  v_ = slaving.size() > 0 ? Eigen::MatrixXd(q * svd.matrixV().leftCols(kept)) : svd.matrixV().leftCols(kept);
 }
 
 void ModalBasis::coefficients(const Eigen::Ref<const Eigen::VectorXd>& slopes, Eigen::Ref<Eigen::VectorXd> c) const {
@@ -48,6 +98,22 @@ ModalIntegrator::ModalIntegrator(ModalBasis basis, const Eigen::VectorXd& gains,
   } else {
     fail("modal integrator: {} gains for {} modes (give one, or one per mode)", gains.size(), basis_.modes());
   }
+  leaks_ = Eigen::VectorXd::Constant(basis_.modes(), leak);
+}
+
+ModalIntegrator::ModalIntegrator(ModalBasis basis, const Eigen::VectorXd& gains, const Eigen::VectorXd& leaks)
+    : ModalIntegrator(std::move(basis), gains, 0.0) {
+  if (leaks.size() != basis_.modes()) {
+    fail("modal integrator: {} leaks for {} modes (give one per mode)", leaks.size(), basis_.modes());
+  }
+  for (Eigen::Index m = 0; m < leaks.size(); ++m) {
+    if (!(leaks[m] >= 0.0 && leaks[m] < 1.0)) fail("modal integrator: leak {} of mode {} must be in [0, 1)", leaks[m], m);
+  }
+  leaks_ = leaks;
+  leak_ = leaks.maxCoeff();
+  modal_leak_ = true;
+  leaked_.resize(basis_.modes());
+  held_.resize(basis_.actuators());
 }
 
 void ModalIntegrator::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
@@ -56,7 +122,17 @@ void ModalIntegrator::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
   basis_.coefficients(observation, c_);
   c_.array() *= gains_.array();
   basis_.commands(c_, action);
-  if (leak_ > 0.0) action -= leak_ * integrated_;
+  if (!modal_leak_) {
+    if (leak_ > 0.0) action -= leak_ * integrated_;
+    return;
+  }
+  // Per-mode leaks: u = V V^T u + (u - V V^T u), the first bled off mode by mode, the rest at the largest leak.
+  basis_.project(integrated_, leaked_);
+  basis_.commands(leaked_, held_);
+  action -= leak_ * (integrated_ - held_);
+  leaked_.array() *= leaks_.array();
+  basis_.commands(leaked_, held_);
+  action -= held_;
 }
 
 Eigen::MatrixXd record_pseudo_open_loop(loop::Environment& env, Controller& controller, const ModalBasis& basis,

@@ -9,7 +9,19 @@
 namespace aorl::control {
 
 ModalBaselines::ModalBaselines(loop::HighOrderEnvironment& env, const ModalBaselineOptions& options)
-    : env_(env), options_(options), basis_(env.interaction_matrix(), options.threshold) {
+    : env_(env),
+      options_(options),
+      basis_(env.interaction_matrix(), options.threshold,
+             options.slave_below > 0.0
+                 ? slaving_matrix(env.interaction_matrix(), env.scenario().dm->actuators_across, options.slave_below)
+                 : Eigen::MatrixXd()) {
+  if (!(options.leak >= 0.0 && options.leak < 1.0)) fail("modal baselines: leak {} must be in [0, 1)", options.leak);
+  if (!(options.weak_leak >= 0.0 && options.weak_leak < 1.0)) {
+    fail("modal baselines: weak_leak {} must be in [0, 1)", options.weak_leak);
+  }
+  if (!(options.weak_mode >= 0.0 && options.weak_mode < 1.0)) {
+    fail("modal baselines: weak_mode {} must be in [0, 1)", options.weak_mode);
+  }
   if (!(options.gain > 0.0)) fail("modal baselines: gain {} must be positive", options.gain);
   if (!(options.max_modal_gain > 0.0)) {
     fail("modal baselines: max_modal_gain {} must be positive", options.max_modal_gain);
@@ -22,9 +34,18 @@ ModalBaselines::ModalBaselines(loop::HighOrderEnvironment& env, const ModalBasel
   }
 }
 
+Eigen::VectorXd ModalBaselines::leaks() const {
+  Eigen::VectorXd leaks = Eigen::VectorXd::Constant(basis_.modes(), options_.leak);
+  const Eigen::VectorXd& s = basis_.singular_values();
+  for (Eigen::Index m = 0; m < s.size(); ++m) {
+    if (s[m] < options_.weak_mode * s[0]) leaks[m] = std::max(options_.leak, options_.weak_leak);
+  }
+  return leaks;
+}
+
 const Eigen::MatrixXd& ModalBaselines::pseudo_open_loop() {
   if (pol_.size() == 0) {
-    ModalIntegrator integrator(basis_, Eigen::VectorXd::Constant(1, options_.gain), options_.leak);
+    ModalIntegrator integrator(basis_, Eigen::VectorXd::Constant(1, options_.gain), leaks());
     pol_ = record_pseudo_open_loop(env_, integrator, basis_, options_.fit_seed, options_.fit_frames);
   }
   return pol_;
@@ -34,11 +55,11 @@ std::unique_ptr<Controller> ModalBaselines::make(const std::string& name) {
   const int lag = env_.scenario().loop.lag_frames;
   if (name == "none") return std::make_unique<OpenLoop>();
   if (name == "integrator") {
-    return std::make_unique<ModalIntegrator>(basis_, Eigen::VectorXd::Constant(1, options_.gain), options_.leak);
+    return std::make_unique<ModalIntegrator>(basis_, Eigen::VectorXd::Constant(1, options_.gain), leaks());
   }
   if (name == "modal-gains") {
     modal_gains_ = optimal_modal_gains(pseudo_open_loop(), lag, options_.max_modal_gain);
-    return std::make_unique<ModalIntegrator>(basis_, modal_gains_, options_.leak);
+    return std::make_unique<ModalIntegrator>(basis_, modal_gains_, leaks());
   }
   if (name == "predictive") {
     return std::make_unique<ModalPredictiveController>(

@@ -6,6 +6,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "aorl/config/scenario.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/loop/highorder_env.hpp"
@@ -55,6 +57,38 @@ TEST(ModalBaselines, PerModeGainsAreCappedAndDoNotDependOnWhatRanBefore) {
   EXPECT_LE(first.modal_gains().maxCoeff(), short_fit().max_modal_gain + 1e-12);
 }
 
+// The residual of a run from frame `from` to `to` (exclusive), nm RMS.
+double residual_nm(aorl::loop::HighOrderEnvironment& env, aorl::control::Controller& controller, std::uint64_t seed,
+                   int from, int to) {
+  Eigen::VectorXd previous = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(env.action_size())),
+                  action(previous.size());
+  env.reset(seed);
+  controller.reset();
+  double sum = 0.0;
+  for (int k = 0; k < to; ++k) {
+    controller.act(env.current().observation, previous, action);
+    previous = env.step(action).applied;
+    if (k >= from) sum += env.residual_rms_nm() * env.residual_rms_nm();
+  }
+  return std::sqrt(sum / (to - from));
+}
+
+TEST(ModalBaselines, TheIntegratorStaysLockedOverTime) {
+  // With every mode at the well-seen modes' leak (0.01) the rim modes drift on seed 1 until the second row of
+  // lenslets reads a 4 lambda/d spot shift as zero (its slopes wrap at +-2 lambda/d); from then on (frame ~700) the
+  // residual holds at ~550 nm against ~160 nm before.
+  aorl::loop::HighOrderEnvironment env(aorl::config::load_scenario("highorder", {"loop.episode_length=3000"}));
+  ModalBaselines baselines(env, short_fit());
+  const Eigen::VectorXd leaks = baselines.leaks();
+  EXPECT_EQ(leaks[0], short_fit().leak);
+  EXPECT_EQ(leaks[leaks.size() - 1], short_fit().weak_leak);
+  const auto integrator = baselines.make("integrator");
+  const double early = residual_nm(env, *integrator, 1, 200, 1000);
+  const double late = residual_nm(env, *integrator, 1, 1500, 2500);
+  EXPECT_LT(late, 1.3 * early) << "frames 200-1000: " << early << " nm, 1500-2500: " << late << " nm";
+  EXPECT_LT(late, 300.0);
+}
+
 TEST(ModalBaselines, OptionsOutOfTheirDomainAreErrors) {
   aorl::loop::HighOrderEnvironment env(aorl::config::load_scenario("highorder"));
   ModalBaselineOptions options;
@@ -62,6 +96,9 @@ TEST(ModalBaselines, OptionsOutOfTheirDomainAreErrors) {
   EXPECT_THROW(ModalBaselines(env, options), aorl::Error);
   options = ModalBaselineOptions{};
   options.fit_frames = 5;  // fewer than 4 past values and a lag of 2 frames need
+  EXPECT_THROW(ModalBaselines(env, options), aorl::Error);
+  options = ModalBaselineOptions{};
+  options.weak_leak = 1.0;
   EXPECT_THROW(ModalBaselines(env, options), aorl::Error);
 }
 

@@ -36,6 +36,71 @@ TEST(ModalBasis, InvertsTheInteractionMatrixOnItsKeptModes) {
   EXPECT_THROW(ModalBasis(d, 1.0), aorl::Error);
 }
 
+TEST(ModalBasis, SlavedActuatorsFollowTheirControlledNeighbours) {
+  // The preset's 17 x 17 mirror: the corners lie outside the pupil, the middle of the edge rows on its rim.
+  aorl::loop::HighOrderEnvironment env(aorl::config::load_scenario("highorder"));
+  const Eigen::MatrixXd& d = env.interaction_matrix();
+  EXPECT_TRUE(aorl::control::slaving_matrix(d, 17, 0.0).isIdentity());
+  const Eigen::MatrixXd s = aorl::control::slaving_matrix(d, 17, 0.1);
+  ASSERT_EQ(s.rows(), 289);
+  EXPECT_LT(s.cols(), 289);
+  EXPECT_GT(s.cols(), 200);
+  const Eigen::VectorXd seen = d.colwise().norm();
+  int slaved = 0;
+  for (Eigen::Index j = 0; j < s.rows(); ++j) {
+    const double sum = s.row(j).sum();
+    if (seen[j] >= 0.1 * seen.maxCoeff()) {
+      EXPECT_DOUBLE_EQ(s.row(j).maxCoeff(), 1.0);
+      EXPECT_DOUBLE_EQ(sum, 1.0);
+    } else {
+      ++slaved;
+      EXPECT_TRUE(std::abs(sum - 1.0) < 1e-12 || sum == 0.0) << "actuator " << j;  // a mean, or at rest
+    }
+  }
+  EXPECT_EQ(slaved, 289 - s.cols());
+  EXPECT_DOUBLE_EQ(s.row(0).sum(), 0.0);  // the corner: no controlled neighbour
+  // The slaved basis: orthonormal modes whose commands keep every slaved actuator at its neighbours' mean.
+  const ModalBasis basis(d, 0.05, s);
+  Eigen::VectorXd c = Eigen::VectorXd::Ones(basis.modes()), a(289), back(basis.modes());
+  basis.commands(c, a);
+  basis.project(a, back);
+  EXPECT_LT((back - c).norm(), 1e-9 * c.norm());
+  Eigen::VectorXd u(s.cols());  // the controlled actuators' commands, in their order
+  for (Eigen::Index j = 0, c = 0; j < s.rows(); ++j) {
+    if (seen[j] >= 0.1 * seen.maxCoeff()) u[c++] = a[j];
+  }
+  const Eigen::VectorXd expected = s * u;
+  EXPECT_LT((expected - a).norm(), 1e-9 * a.norm());
+  EXPECT_THROW(ModalBasis(d, 0.05, Eigen::MatrixXd::Identity(10, 10)), aorl::Error);
+  EXPECT_THROW(aorl::control::slaving_matrix(d, 16, 0.1), aorl::Error);
+}
+
+TEST(ModalIntegrator, EachModeLeaksAtItsOwnRate) {
+  aorl::Rng rng(3);
+  Eigen::MatrixXd d(30, 10);
+  for (Eigen::Index i = 0; i < d.size(); ++i) d.data()[i] = aorl::standard_normal(rng);
+  const ModalBasis basis(d, 0.0);
+  Eigen::VectorXd leaks = Eigen::VectorXd::Constant(10, 0.01);
+  leaks[3] = 0.2;
+  aorl::control::ModalIntegrator integrator(basis, Eigen::VectorXd::Zero(1), leaks);
+  // The mirror holds one unit of modes 3 and 5 (the sum of the previous commands): with no signal each bleeds off
+  // at its own leak.
+  Eigen::VectorXd c = Eigen::VectorXd::Zero(10), previous(10), action(10), leaked(10);
+  c[3] = 1.0;
+  c[5] = 1.0;
+  basis.commands(c, previous);
+  integrator.act(Eigen::VectorXd::Zero(30), previous, action);
+  basis.project(action, leaked);
+  EXPECT_NEAR(leaked[3], -0.2, 1e-12);
+  EXPECT_NEAR(leaked[5], -0.01, 1e-12);
+  EXPECT_NEAR(leaked[0], 0.0, 1e-12);
+  EXPECT_EQ(integrator.leaks(), leaks);
+  leaks[2] = 1.0;
+  EXPECT_THROW(aorl::control::ModalIntegrator(basis, Eigen::VectorXd::Zero(1), leaks), aorl::Error);
+  EXPECT_THROW(aorl::control::ModalIntegrator(basis, Eigen::VectorXd::Zero(1), Eigen::VectorXd::Zero(3)),
+               aorl::Error);
+}
+
 TEST(ModalGains, FollowEachModesSignalToNoise) {
   // Mode 0: a random walk seen without noise wants a high gain; mode 1: the same walk under strong white noise a
   // low one; mode 2: white noise alone the lowest.

@@ -22,12 +22,21 @@ class Environment;
 
 namespace aorl::control {
 
+/// Slaving of the actuators the sensor barely sees, on a k x k grid (index iy * k + ix): actuator j is slaved when its
+/// column of the interaction matrix D has a norm below `fraction` x the largest column's; a slaved actuator moves as
+/// the mean of its controlled neighbours (the 8 around it), or stays at rest when none is controlled. Returns S
+/// (actuators x controlled actuators, a = S u). fraction = 0 slaves none (S = identity). Throws aorl::Error when D
+/// does not have k^2 columns or fraction is outside [0, 1).
+Eigen::MatrixXd slaving_matrix(const Eigen::MatrixXd& interaction, int actuators_across, double fraction);
+
 /// The singular modes of an interaction matrix D (slopes x actuators), those below threshold x the largest singular
-/// value filtered out.
+/// value filtered out. With a slaving matrix S the modes are those of D restricted to the mirror shapes S allows:
+/// D Q = U S W^T with Q an orthonormal basis of the range of S, and V = Q W (still orthonormal columns).
 class ModalBasis {
  public:
-  /// Throws aorl::Error for an empty matrix or a threshold outside [0, 1).
-  ModalBasis(const Eigen::MatrixXd& interaction, double threshold);
+  /// Throws aorl::Error for an empty matrix, a threshold outside [0, 1) or a slaving matrix of another size (an
+  /// empty one slaves nothing).
+  ModalBasis(const Eigen::MatrixXd& interaction, double threshold, const Eigen::MatrixXd& slaving = {});
 
   int modes() const { return static_cast<int>(singular_values_.size()); }
   int slopes() const { return static_cast<int>(reconstructor_.cols()); }
@@ -54,6 +63,9 @@ class ModalIntegrator final : public Controller {
  public:
   /// `gains`: one per mode of `basis`, or a single gain for all; `leak` in [0, 1). Throws aorl::Error otherwise.
   ModalIntegrator(ModalBasis basis, const Eigen::VectorXd& gains, double leak = 0.0);
+  /// A leak per mode (`leaks`, one per mode, each in [0, 1)): u_{t-1}'s modal coefficients bleed off at their own
+  /// rates, the part of u_{t-1} outside the modes (the action limit's clipping) at the largest of them.
+  ModalIntegrator(ModalBasis basis, const Eigen::VectorXd& gains, const Eigen::VectorXd& leaks);
 
   std::string name() const override { return uniform_ ? "integrator" : "modal-integrator"; }
   void reset() override { integrated_.setZero(); }
@@ -62,13 +74,16 @@ class ModalIntegrator final : public Controller {
 
   const ModalBasis& basis() const { return basis_; }
   const Eigen::VectorXd& gains() const { return gains_; }
+  /// The leak of each mode.
+  const Eigen::VectorXd& leaks() const { return leaks_; }
 
  private:
   ModalBasis basis_;
-  Eigen::VectorXd gains_;
+  Eigen::VectorXd gains_, leaks_;
   bool uniform_;
-  double leak_;
-  Eigen::VectorXd c_, integrated_;
+  double leak_;  // a single leak for all modes, or the largest of the modes' (outside the modes)
+  bool modal_leak_ = false;
+  Eigen::VectorXd c_, integrated_, leaked_, held_;
 };
 
 /// Pseudo-open-loop modal coefficients p_t = R o_t + P DM_t (rows = frames, columns = modes), recorded on

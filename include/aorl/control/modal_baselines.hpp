@@ -23,7 +23,15 @@ namespace aorl::control {
 struct ModalBaselineOptions {
   double threshold = 0.05;        ///< Modal filtering: singular values below this x the largest are dropped.
   double gain = 0.3;              ///< The single-gain integrator's gain.
-  double leak = 0.01;             ///< Both integrators' leak (bleeds off the modes the valid lenslets barely see).
+  double leak = 0.01;             ///< Both integrators' leak on the well-seen modes.
+  /// Modes whose singular value is below weak_mode x the largest (those of the actuators on the pupil's rim and
+  /// beyond, which the partly lit edge lenslets see weakly) leak at weak_leak: without it they drift until the edge
+  /// lenslets' spots pass half the detector window (+-2 lambda/d), where the slopes wrap and a 4 lambda/d shift reads
+  /// zero, and the loop locks there (seed 1: 526 nm over 10 s with 0.01 for every mode, 193 nm over 5 s and 260 nm
+  /// over 20 s with this; benchmarks/RESULTS.md, "High-order loop").
+  double weak_mode = 0.3;
+  double weak_leak = 0.05;        ///< The leak of those modes.
+  double slave_below = 0.0;       ///< Actuators seen below this x the best seen are slaved (control::slaving_matrix).
   double max_modal_gain = 0.5;    ///< Cap of the per-mode gains: the scalar fit ignores the modes' coupling.
   double ridge = 1e-2;            ///< The predictors' ridge; at 1e-6 they extrapolate and the loop diverges.
   int history_frames = 4;         ///< Past values per predictor.
@@ -47,6 +55,9 @@ class ModalBaselines {
   /// first if it is not recorded yet (fit_frames frames of the environment from fit_seed). Throws aorl::Error naming
   /// the baselines for another name.
   std::unique_ptr<Controller> make(const std::string& name);
+
+  /// The integrators' leak of each mode (leak, or weak_leak for the weak modes).
+  Eigen::VectorXd leaks() const;
 
   /// The per-mode gains of the last modal-gains controller made (empty before).
   const Eigen::VectorXd& modal_gains() const { return modal_gains_; }
