@@ -1,75 +1,25 @@
+// The RDPG learner (the paper's Algorithm 1): collect -> store -> sample -> critic update -> actor update -> target
+// update, in that order below. The rest lives beside it: the configuration and its keys in rdpg_config.cpp, the
+// supervised parts (the actor pre-training toward a teacher, DAgger, the behaviour-cloning target) in imitation.cpp,
+// the training run (log, evaluation, policy_best, checkpoints, stop and resume) in rdpg_run.cpp, the checkpoint and
+// policy files in checkpoint.cpp.
+
 #include "aorl/rl/rdpg.hpp"
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <fstream>
 #include <optional>
 
-#if defined(__GLIBC__)
-#include <malloc.h>
-#endif
-
 #include <fmt/format.h>
-#include <spdlog/spdlog.h>
 
 #include "aorl/control/supervisor.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/units.hpp"
-#include "aorl/rl/policy.hpp"
+#include "rdpg_detail.hpp"
 
 namespace aorl::rl {
 
-void configure_runtime(int threads) {
-#if defined(__GLIBC__)
-  // Keep tensor buffers mapped: returning them to the OS made every step page-fault.
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
-#endif
-  if (threads > 0 && torch::get_num_threads() != threads) torch::set_num_threads(threads);
-}
-
-std::string episode_log_header() {
-  return "episode,iterations,train_steps,collector,sigma_rad,length,runaway,rms_lambda_d,return,critic_loss,"
-         "actor_loss,q_mean,eval_rms_lambda_d,eval_settled_rms_lambda_d,supervised_frames,bc_distance,wall_s";
-}
-
-const EpisodeLog* best_evaluated(const std::vector<EpisodeLog>& log, std::int64_t since_episode) {
-  const EpisodeLog* best = nullptr;
-  for (const auto& r : log) {
-    if (r.episode < since_episode || r.eval_rms_lambda_d < 0.0) continue;
-    if (best == nullptr || r.eval_rms_lambda_d < best->eval_rms_lambda_d) best = &r;
-  }
-  return best;
-}
-
-const EpisodeLog* first_evaluated_below(const std::vector<EpisodeLog>& log, double target_lambda_d, bool settled,
-                                        std::int64_t since_episode) {
-  for (const auto& r : log) {
-    const double rms = settled ? r.eval_settled_rms_lambda_d : r.eval_rms_lambda_d;
-    if (r.episode >= since_episode && rms >= 0.0 && rms < target_lambda_d) return &r;
-  }
-  return nullptr;
-}
-
-std::string episode_log_row(const EpisodeLog& r) {
-  // Shortest round-trip form of every number, so that the log restored from a checkpoint is exact.
-  return fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", r.episode, r.iterations, r.train_steps,
-                     r.collector, r.sigma_rad, r.length, r.runaway ? 1 : 0, r.rms_lambda_d, r.episode_return,
-                     r.critic_loss, r.actor_loss, r.q_mean, r.eval_rms_lambda_d, r.eval_settled_rms_lambda_d,
-                     r.supervised_frames, r.bc_distance, r.wall_s);
-}
-
-// ---------------------------------------------------------------------------------------------------------------
-// The learner
-
 namespace {
-
-// `commands` clamped inside the reach of the actor's tanh output (+-action_limit): the supervised targets.
-torch::Tensor within_reach(const torch::Tensor& commands, double action_limit) {
-  const double limit = 0.99 * action_limit;
-  return commands.clamp(-limit, limit);
-}
 
 torch::Device parse_device(const std::string& name) {
   try {
@@ -79,8 +29,21 @@ torch::Device parse_device(const std::string& name) {
   }
 }
 
-// The LSTM state of `lstm` at each window's first frame.
-LstmState initial_state(const LstmCell& lstm, const SequenceBatch& batch, InitialState mode, const LstmState& stored) {
+void clip_gradients(torch::nn::Module& module, double max_norm) {
+  if (max_norm > 0.0) torch::nn::utils::clip_grad_norm_(module.parameters(), max_norm);
+}
+
+// Copies a [1, H] tensor into rows of a flat array.
+void append_row(std::vector<float>& dst, const torch::Tensor& t) {
+  auto c = t.to(torch::kCPU).contiguous();
+  const float* p = c.data_ptr<float>();
+  dst.insert(dst.end(), p, p + c.numel());
+}
+
+}  // namespace
+
+LstmState detail::initial_state(const LstmCell& lstm, const SequenceBatch& batch, InitialState mode,
+                                const LstmState& stored) {
   const auto N = batch.actions.size(1);
   switch (mode) {
     case InitialState::kZero: return lstm->zero_state(N);
@@ -101,19 +64,6 @@ LstmState initial_state(const LstmCell& lstm, const SequenceBatch& batch, Initia
   }
   return lstm->zero_state(N);
 }
-
-void clip_gradients(torch::nn::Module& module, double max_norm) {
-  if (max_norm > 0.0) torch::nn::utils::clip_grad_norm_(module.parameters(), max_norm);
-}
-
-// Copies a [1, H] tensor into rows of a flat array.
-void append_row(std::vector<float>& dst, const torch::Tensor& t) {
-  auto c = t.to(torch::kCPU).contiguous();
-  const float* p = c.data_ptr<float>();
-  dst.insert(dst.end(), p, p + c.numel());
-}
-
-}  // namespace
 
 Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
     : config(cfg),
@@ -152,6 +102,9 @@ Rdpg::Rdpg(const RdpgConfig& cfg, loop::Environment& environment)
   critic_optimizer =
       std::make_unique<torch::optim::Adam>(critic->parameters(), torch::optim::AdamOptions(config.critic_lr));
 }
+
+// ---------------------------------------------------------------------------------------------------------------
+// collect: one episode of the policy (or the teacher) plus exploration noise, stored whole
 
 Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, const Eigen::VectorXd* offset,
                       std::int64_t offset_frame) {
@@ -253,6 +206,9 @@ Rollout Rdpg::collect(std::uint64_t seed, double sigma_rad, bool use_teacher, co
   return out;
 }
 
+// ---------------------------------------------------------------------------------------------------------------
+// sample: N windows of l frames from the replay, and the LSTM states at their first frames
+
 SequenceBatch Rdpg::sample() {
   const auto burn_in = config.initial_state == InitialState::kBurnIn ? config.burn_in : 0;
   return replay.sample(config.batch_size, config.sequence_length, burn_in, replay_rng, device);
@@ -261,11 +217,14 @@ SequenceBatch Rdpg::sample() {
 Rdpg::WindowStates Rdpg::window_states(const SequenceBatch& batch) {
   const auto mode = config.initial_state;
   // With stored states the target networks start from the online networks' stored states (as in R2D2).
-  return {initial_state(actor->lstm, batch, mode, batch.actor_state),
-          initial_state(critic->lstm, batch, mode, batch.critic_state),
-          initial_state(target_actor->lstm, batch, mode, batch.actor_state),
-          initial_state(target_critic->lstm, batch, mode, batch.critic_state)};
+  return {detail::initial_state(actor->lstm, batch, mode, batch.actor_state),
+          detail::initial_state(critic->lstm, batch, mode, batch.critic_state),
+          detail::initial_state(target_actor->lstm, batch, mode, batch.actor_state),
+          detail::initial_state(target_critic->lstm, batch, mode, batch.critic_state)};
 }
+
+// ---------------------------------------------------------------------------------------------------------------
+// targets, critic loss and actor loss of one training step
 
 Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   const auto l = batch.actions.size(0);
@@ -310,6 +269,9 @@ Rdpg::Losses Rdpg::losses(const SequenceBatch& batch) {
   return out;
 }
 
+// ---------------------------------------------------------------------------------------------------------------
+// critic update -> actor update -> target update
+
 TrainStepStats Rdpg::update(const SequenceBatch& batch, bool update_actor) {
   auto L = losses(batch);
   TrainStepStats stats;
@@ -349,116 +311,8 @@ TrainStepStats Rdpg::update(const SequenceBatch& batch, bool update_actor) {
 
 bool Rdpg::actor_learns_at(std::int64_t train_step) const { return train_step >= config.critic_warmup_steps; }
 
-std::optional<double> Rdpg::supervised_steps(std::int64_t steps, double lr, const char* what,
-                                             const std::function<bool()>& stop_requested) {
-  // A stop puts the actor and the replay's sampler back as they were, so that the resumed run does these steps from
-  // the start exactly as an uninterrupted run does (the optimizer is fresh each time, so nothing else is lost).
-  std::vector<torch::Tensor> actor_before;
-  for (const auto& p : actor->parameters()) actor_before.push_back(p.detach().clone());
-  const Rng sampler_before = replay_rng;
-  torch::optim::Adam optimizer(actor->parameters(), torch::optim::AdamOptions(lr));
-  double mse = 0.0, mse_sum = 0.0;
-  const std::int64_t report_every = std::max<std::int64_t>(1000, steps / 10);  // progress
-  for (std::int64_t j = 1; j <= steps; ++j) {
-    if (stop_requested && stop_requested()) {
-      torch::NoGradGuard no_grad;
-      auto params = actor->parameters();
-      for (std::size_t i = 0; i < params.size(); ++i) params[i].copy_(actor_before[i]);
-      replay_rng = sampler_before;
-      spdlog::info("rdpg: {} stopped on request after {} of {} steps (a resumed run does them from the start)", what,
-                   j - 1, steps);
-      return std::nullopt;
-    }
-    mse = pretrain_step(sample(), optimizer);
-    mse_sum += mse;
-    if (j % report_every == 0 && j < steps) spdlog::info("rdpg: {} {}/{} steps, MSE {:.3g} rad^2", what, j, steps, mse);
-  }
-  hard_update(*target_actor, *actor);
-  return steps > 0 ? mse_sum / static_cast<double>(steps) : 0.0;
-}
-
-bool Rdpg::actor_learned() const {
-  // A residual actor starts as the base controller: a policy worth evaluating and writing from the first frame.
-  return config.residual || counters.pretrained || counters.train_steps > 0 || counters.dagger_steps > 0;
-}
-
-bool Rdpg::pretrain_actor(const std::function<bool()>& stop_requested) {
-  const auto mse = supervised_steps(config.pretrain_steps, config.pretrain_lr, "pre-training", stop_requested);
-  if (!mse) return false;
-  set_reference_actor();
-  counters.pretrained = true;
-  const std::string whom = teacher ? fmt::format("the {} controller", teacher->name())
-                                   : fmt::format("the integrator (g = {:.3g})", config.integrator_gain);
-  spdlog::info("rdpg: actor pre-trained to {} in {} steps, mean MSE over them {:.3g} rad^2", whom,
-               config.pretrain_steps, *mse);
-  return true;
-}
-
-torch::Tensor Rdpg::supervised_target(const SequenceBatch& batch, const torch::Tensor& inputs) const {
-  return !teacher ? integrator_command(inputs)
-                  : within_reach(config.dagger ? batch.labels : batch.actions, network.action_limit);
-}
-
-double Rdpg::pretrain_step(const SequenceBatch& batch, torch::optim::Optimizer& optimizer) {
-  const auto l = batch.actions.size(0);
-  const auto inputs = batch.inputs.narrow(0, 0, l);
-  auto state = initial_state(actor->lstm, batch, config.initial_state, batch.actor_state);
-  auto pi = actor->forward(inputs, state);
-  auto target = supervised_target(batch, inputs);
-  auto loss = ((pi - target).pow(2) * batch.mask).sum() / (batch.mask.sum() * network.action_size);
-  optimizer.zero_grad();
-  loss.backward();
-  optimizer.step();
-  return loss.item<double>();
-}
-
-torch::Tensor Rdpg::behaviour_command(const torch::Tensor& inputs, const SequenceBatch& batch) {
-  if (config.bc_target == BcTarget::kIntegrator) return integrator_command(inputs);
-  if (!reference_actor) {
-    fail("rdpg.bc_target = \"initial_actor\": no initial actor yet (it is set when the pre-training ends or from "
-         "init_policy)");
-  }
-  torch::NoGradGuard no_grad;
-  auto state = initial_state(reference_actor->lstm, batch, config.initial_state, batch.actor_state);
-  return reference_actor->forward(inputs, state);
-}
-
-void Rdpg::set_reference_actor() {
-  if (config.bc_target != BcTarget::kInitialActor) return;
-  reference_actor = Actor(network);
-  reference_actor->to(device);
-  hard_update(*reference_actor, *actor);
-  for (auto& p : reference_actor->parameters()) p.set_requires_grad(false);
-}
-
-torch::Tensor Rdpg::base_command(const torch::Tensor& inputs) const {
-  // The ResidualEnvironment's observation ends with b_t.
-  return observed(inputs, network.observation_size - network.action_size, network.action_size);
-}
-
-torch::Tensor Rdpg::observed(const torch::Tensor& inputs, std::int64_t first, std::int64_t count) const {
-  return inputs.narrow(2, first, count);
-}
-
-torch::Tensor Rdpg::integrator_command(const torch::Tensor& inputs) const {
-  return within_reach(config.integrator_gain * units::kRadPerLambdaD * observed(inputs, 0, network.action_size),
-                      network.action_limit);
-}
-
-std::vector<std::uint64_t> Rdpg::eval_seeds() const {
-  std::vector<std::uint64_t> seeds;
-  for (std::int64_t i = 0; i < config.eval_episodes; ++i) {
-    seeds.push_back(streams.derive("evaluation", static_cast<std::uint64_t>(i)));
-  }
-  return seeds;
-}
-
-double Rdpg::evaluate() { return evaluation().rms; }
-
-EvaluationRms Rdpg::evaluation() {
-  RlPolicy policy(actor);
-  return rl::evaluate(env, policy, eval_seeds(), static_cast<std::size_t>(config.eval_settle_frames));
-}
+// ---------------------------------------------------------------------------------------------------------------
+// One outer iteration of Algorithm 1: collect -> store -> (after the warm-up) train steps
 
 EpisodeLog Rdpg::train_episode(const std::function<bool()>& stop_requested) {
   const auto start = std::chrono::steady_clock::now();
@@ -556,95 +410,6 @@ EpisodeLog Rdpg::train_episode(const std::function<bool()>& stop_requested) {
   row.wall_s = counters.wall_s;
   log.push_back(row);
   return row;
-}
-
-std::filesystem::path TrainOptions::checkpoint() const {
-  return output_dir.empty() ? std::filesystem::path{} : output_dir / "checkpoint.pt";
-}
-
-bool TrainOptions::resumes() const { return resume && !output_dir.empty() && std::filesystem::exists(checkpoint()); }
-
-void Rdpg::restart_best(const std::filesystem::path& dir) {
-  counters.best_since_episode = counters.episode;
-  const auto best = dir / "policy_best";
-  if (!std::filesystem::exists(best)) return;
-  const auto kept = dir / fmt::format("policy_best_to_episode_{}", counters.episode);
-  std::filesystem::remove_all(kept);
-  std::filesystem::rename(best, kept);
-  spdlog::info("rdpg: another environment than the checkpoint's: policy_best starts again at episode {} (the earlier "
-               "one is in {})",
-               counters.episode, kept.string());
-}
-
-bool Rdpg::train(const TrainOptions& options) {
-  const auto& dir = options.output_dir;
-  const auto checkpoint = options.checkpoint();
-  std::ofstream csv;
-  if (!dir.empty()) {
-    std::filesystem::create_directories(dir);
-    if (options.resumes()) {
-      load_checkpoint(checkpoint);
-      spdlog::info("rdpg: resumed from {} at episode {}", checkpoint.string(), counters.episode);
-      if (options.environment_changed) restart_best(dir);
-    }
-    std::ofstream(dir / "rdpg.toml") << config.to_toml();
-    // The log is rewritten from the checkpoint's copy, so rows after the last checkpoint are not duplicated.
-    csv.open(dir / "train_log.csv");
-    if (!csv) fail("cannot write {}", (dir / "train_log.csv").string());
-    csv << episode_log_header() << '\n';
-    // (not the row of an episode whose learning is pending: it is written when that is done)
-    const std::size_t learned = log.size() - (counters.learning_pending ? 1 : 0);
-    for (std::size_t i = 0; i < learned; ++i) csv << episode_log_row(log[i]) << '\n';
-    csv.flush();
-  }
-
-  // The policy of the lowest evaluation RMS so far is kept beside the final one (training can drift off a good
-  // policy); the best is recomputed from the log, so a resumed run continues the same comparison.
-  const EpisodeLog* best_so_far = best_evaluated(log, counters.best_since_episode);
-  double best_eval = best_so_far != nullptr ? best_so_far->eval_rms_lambda_d : -1.0;
-
-  bool completed = true;
-  while (counters.episode < config.episodes || counters.learning_pending) {
-    EpisodeLog row;
-    try {
-      row = train_episode(options.stop_requested);
-    } catch (const Error& e) {
-      if (checkpoint.empty()) throw;
-      fail("{}; the last good checkpoint is {}", e.what(), checkpoint.string());
-    }
-    if (counters.learning_pending) {  // stopped during the pre-training or a DAgger round
-      completed = false;
-      break;
-    }
-    spdlog::debug("rdpg: episode {} ({} frames, {}) rms {:.4g} lambda/D{}, critic loss {:.3g}, Q {:.3g}", row.episode,
-                 row.iterations, row.collector, row.rms_lambda_d,
-                 row.eval_rms_lambda_d >= 0.0 ? fmt::format(", eval {:.4g}", row.eval_rms_lambda_d) : std::string{},
-                 row.critic_loss, row.q_mean);
-    if (csv.is_open()) csv << episode_log_row(row) << '\n' << std::flush;
-    if (options.on_episode) options.on_episode(row);
-    if (!dir.empty() && row.eval_rms_lambda_d >= 0.0 && (best_eval < 0.0 || row.eval_rms_lambda_d < best_eval)) {
-      best_eval = row.eval_rms_lambda_d;
-      save_policy(dir / "policy_best");
-    }
-    if (!checkpoint.empty() && config.checkpoint_every > 0 && counters.episode % config.checkpoint_every == 0) {
-      save_checkpoint(checkpoint);
-    }
-    if (options.stop_requested && options.stop_requested() && counters.episode < config.episodes) {
-      spdlog::info("rdpg: stopped at episode {} on request", counters.episode);
-      completed = false;
-      break;
-    }
-  }
-  if (!dir.empty()) {
-    save_checkpoint(checkpoint);
-    if (actor_learned()) {
-      save_policy(dir / "policy");
-    } else {
-      spdlog::info("rdpg: the actor has learned nothing yet: no policy written ({} resumes)",
-                   checkpoint.string());
-    }
-  }
-  return completed;
 }
 
 }  // namespace aorl::rl

@@ -153,7 +153,8 @@ const std::vector<Field>& fields() {
       // Networks (the paper's section 3.1.1).
       {"lstm_size", "units", at_least(1), "LSTM units of the actor and the critic.", &C::lstm_size},
       {"hidden_size", "units", at_least(1), "Units of their fully connected layer.", &C::hidden_size},
-      {"gate_activation", "", {}, "LSTM recurrent gate activation: hard_sigmoid_keras (the paper's), hard_sigmoid_torch or sigmoid.",
+      {"gate_activation", "", {},
+       "LSTM recurrent gate activation: hard_sigmoid_keras (the paper's), hard_sigmoid_torch or sigmoid.",
        choice(&C::gate_activation, &parse_gate_activation)},
       {"output_init", "", at_least(0, "the Keras default, the paper's"), "U(+-this) init of the output layers.",
        &C::output_init},
