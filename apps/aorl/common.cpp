@@ -122,7 +122,15 @@ void progress_done() {
 
 std::size_t frames_for(const config::Scenario& scenario, double seconds) {
   if (!(seconds > 0.0)) fail("--seconds = {} must be positive", seconds);
-  return std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(seconds * scenario.loop.rate_hz)));
+  // Every frame's telemetry is kept in memory (about 100 bytes a frame) and written at the end.
+  constexpr double kMaxFrames = 5e7;
+  const double frames = seconds * scenario.loop.rate_hz;
+  if (!(frames <= kMaxFrames)) {
+    fail("--seconds = {} is {:.3g} frames at {} Hz (loop.rate_hz); a run holds at most {:.0f} frames ({:.0f} s at this "
+         "rate, about 5 GB of telemetry): run it in parts",
+         seconds, frames, scenario.loop.rate_hz, kMaxFrames, kMaxFrames / scenario.loop.rate_hz);
+  }
+  return std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(frames)));
 }
 
 void add_bench_option(CLI::App& app, std::string& prefix) {

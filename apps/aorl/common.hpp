@@ -34,7 +34,7 @@ std::filesystem::path prepare_output(const std::string& out, const config::Scena
 inline constexpr const char* kRunMarkerFile = ".aorl-run";
 
 /// Refuses (aorl::Error naming the folder) an output folder that holds a run of another subcommand, or an unmarked
-/// run (DIR/summary.json or DIR/scenario.toml without DIR/.aorl-run: written by `aorl train`, or before the marker),
+/// run (DIR/summary.json or DIR/scenario.toml without DIR/.aorl-run: written before the marker),
 /// unless `overwrite`, which empties the folder first; then marks the folder as a run of `command`. A rerun of the
 /// same subcommand replaces its own files.
 void claim_run_folder(const std::filesystem::path& dir, const std::string& command, bool overwrite);

@@ -28,6 +28,7 @@
 #include "aorl/rl/rdpg.hpp"
 #include "commands.hpp"
 #include "common.hpp"
+#include "seed_check.hpp"
 #include "train_ls.hpp"
 
 namespace aorl::cli {
@@ -113,11 +114,12 @@ void add_train(CLI::App& app) {
     std::vector<std::string> rdpg;
     std::int64_t episodes = -1;
     double time_budget = 0.0;
-    std::int64_t seed = -1;
+    std::string seed;  // empty: the learner's configured seed
     double tune_seconds = 0.0;  // 0: tune_seconds_for()
     bool resume = false;
     std::string bench;
     bool no_report = false;
+    bool overwrite = false;
     std::string out;
   };
   auto options = std::make_shared<Options>();
@@ -149,19 +151,30 @@ void add_train(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--seed", options->seed,
                   "Seed of the episodes, exploration and validation (hindsight_ls.seed), or of networks, "
-                  "exploration, replay and episodes (rdpg.seed)");
+                  "exploration, replay and episodes (rdpg.seed)")
+      ->check(kSeedCheck);
   add_tune_seconds_option(*cmd, options->tune_seconds,
                           "Duration of each run of the integrator's gain search (the baseline, and the pre-training "
                           "gain unless rdpg.integrator_gain is set)");
   cmd->add_flag("--resume", options->resume, "Continue from DIR/checkpoint.pt if it exists");
   add_bench_option(*cmd, options->bench);
   add_no_report_option(*cmd, options->no_report);
+  add_overwrite_option(*cmd, options->overwrite);
   cmd->add_option("--out", options->out, "Output folder")->required();
 
   cmd->callback([options, preset_option, rdpg_option] {
     // The budget counts from here: the gain search and the baseline are part of the run (13 min on an 18 Hz bench).
     const auto started = std::chrono::steady_clock::now();
     const bool rdpg_options = preset_option->count() > 0 || rdpg_option->count() > 0;
+    // A run folder of another subcommand is not reused; a resumed or repeated training run is its own, and so is a
+    // training run written before the folder marker existed (it has a train_log.csv).
+    {
+      const std::filesystem::path out(options->out);
+      if (!std::filesystem::exists(out / kRunMarkerFile) && std::filesystem::exists(out / "train_log.csv")) {
+        std::ofstream(out / kRunMarkerFile) << "train\n";
+      }
+    }
+    claim_run_folder(options->out, "train", options->overwrite);
     const std::string learner_name =
         !options->learner.empty() ? options->learner : rdpg_options ? "rdpg" : "hindsight-ls";
     if (learner_name == "hindsight-ls") {
@@ -190,7 +203,7 @@ void add_train(CLI::App& app) {
     rl::RdpgConfig config = rl::RdpgConfig::preset(options->preset);
     const auto keys = rl::apply_rdpg_table(config, scenario.extra_toml, scenario.name, options->rdpg);
     if (options->episodes >= 0) rl::set_rdpg_key(config, "episodes", std::to_string(options->episodes));
-    if (options->seed >= 0) rl::set_rdpg_key(config, "seed", std::to_string(options->seed));
+    if (!options->seed.empty()) rl::set_rdpg_key(config, "seed", options->seed);
     // The paper preset has no evaluation episodes; train's curve needs them unless eval_every=0 is asked for.
     const auto given = [&keys](const char* key) { return std::find(keys.begin(), keys.end(), key) != keys.end(); };
     if (config.eval_every == 0 && !given("eval_every")) config.eval_every = 5;

@@ -51,7 +51,7 @@ void train_hindsight_ls(const LinearTrainRequest& request) {
   rl::HindsightLsConfig config;
   std::vector<std::string> overrides = request.overrides;
   if (request.episodes >= 0) overrides.push_back(fmt::format("episodes={}", request.episodes));
-  if (request.seed >= 0) overrides.push_back(fmt::format("seed={}", request.seed));
+  if (!request.seed.empty()) overrides.push_back("seed=" + request.seed);
   const std::vector<std::string> given =
       rl::apply_hindsight_ls_table(config, scenario.extra_toml, scenario.name, overrides);
   // Training episodes of episode_frames, unless the episode length was set on the command line and episode_frames

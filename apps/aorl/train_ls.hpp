@@ -15,7 +15,7 @@ struct LinearTrainRequest {
   ScenarioOptions scenario;
   std::vector<std::string> overrides;  ///< --ls key=value
   std::int64_t episodes = -1;          ///< --episodes (hindsight_ls.episodes), -1 = the config's
-  std::int64_t seed = -1;              ///< --seed (hindsight_ls.seed), -1 = the config's
+  std::string seed;                    ///< --seed (hindsight_ls.seed), empty = the config's
   double time_budget = 0.0;            ///< --time-budget, s; 0 = none
   double tune_seconds = 0.0;           ///< --tune-seconds
   bool resume = false;

@@ -249,6 +249,20 @@ TEST(Cli, GainAndSeedOutOfTheirDomainAreErrors) {
     EXPECT_GT(r.status, 0) << seed << ": " << r.output;
     EXPECT_THAT(r.output, HasSubstr("--seed")) << seed;
   }
+  // A duration whose telemetry cannot be held says so (it was "unexpected error: std::bad_alloc").
+  const CommandResult huge = run_aorl("simulate --scenario vibrations --seconds 1e9 --gain 0.3 --out " +
+                                      (dir / "h").string());
+  EXPECT_GT(huge.status, 0);
+  EXPECT_THAT(huge.output, HasSubstr("--seconds = 1000000000 is 1e+12 frames at 1000 Hz"));
+  for (const char* seed : {"-1", "1e23", "3.5"}) {
+    for (const char* learner : {"hindsight-ls", "rdpg"}) {
+      const CommandResult r = run_aorl(std::string("train --scenario vibrations --learner ") + learner +
+                                       " --episodes 1 --seed " + seed + " --out " + (dir / "t").string());
+      EXPECT_GT(r.status, 0) << learner << " " << seed << ": " << r.output;
+      EXPECT_THAT(r.output, HasSubstr("--seed")) << learner << " " << seed;
+      EXPECT_FALSE(std::filesystem::exists(dir / "t" / "summary.json")) << learner << " " << seed;
+    }
+  }
   const CommandResult largest = run_aorl("simulate --scenario vibrations --seconds 0.1 --gain 0.3 "
                                          "--seed 18446744073709551615 --out " + (dir / "s").string());
   EXPECT_EQ(largest.status, 0) << largest.output;
@@ -270,7 +284,11 @@ TEST(Cli, AnOutFolderOfAnotherRunIsRefusedUnlessOverwritten) {
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_FALSE(std::filesystem::exists(dir / "telemetry.csv"));  // the simulate run's files are gone
   EXPECT_EQ(read_text(dir / ".aorl-run"), "tune-integrator\n");
-  // A run folder written without the marker (by `aorl train`, or an older aorl) counts as another run.
+  // Training into another command's run is refused as well, before any work.
+  r = run_aorl("train --scenario vibrations --episodes 1 --out " + dir.string());
+  EXPECT_GT(r.status, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("holds a run of `aorl tune-integrator`"));
+  // A run folder written without the marker (by an older aorl) counts as another run.
   std::filesystem::remove(dir / ".aorl-run");
   EXPECT_GT(run_aorl(sim).status, 0);
   // A folder without a run is used as it is.
