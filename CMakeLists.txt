@@ -139,10 +139,8 @@ if(AORL_BUILD_TESTS)
     add_executable(aorl_fuzz ${AORL_FUZZ_SOURCES})
     target_link_libraries(aorl_fuzz PRIVATE aorl_core aorl_rt)
     if(TARGET aorl_rl)
-      # The policy and checkpoint targets are built (scripts/fuzz runs them) but not run by the suite: their first
-      # runs found a crash on a policy.pt input and an uncaught torch exception in load_checkpoint, not fixed yet
-      # (benchmarks/RESULTS.md, "Fuzzing").
       target_link_libraries(aorl_fuzz PRIVATE aorl_rl)
+      list(APPEND AORL_FUZZ_TARGETS policy checkpoint)
     endif()
     foreach(fuzz ${AORL_FUZZ_TARGETS})
       set(inputs ${CMAKE_SOURCE_DIR}/tests/data/fuzz/${fuzz})

@@ -1,5 +1,6 @@
 #include "aorl/rl/checkpoint.hpp"
 
+#include <charconv>
 #include <fstream>
 #include <mutex>
 #include <sstream>
@@ -43,6 +44,13 @@ std::int64_t module_checksum(const torch::nn::Module& module) {
   return rt::crc32(bytes);
 }
 
+// torch's message without its C++ backtrace. Not every torch error is a c10::Error: a missing attribute of a damaged
+// archive is a torch::jit::ObjectAttributeError, a plain std::exception.
+std::string torch_message(const std::exception& e) {
+  if (const auto* c10_error = dynamic_cast<const c10::Error*>(&e)) return c10_error->what_without_backtrace();
+  return e.what();
+}
+
 // The name of a parameter of `module` holding a NaN or an infinity, or "" if all are finite.
 std::string non_finite_parameter(const torch::nn::Module& module) {
   for (const auto& p : module.named_parameters()) {
@@ -59,16 +67,89 @@ void write_module(torch::serialize::OutputArchive& archive, const std::string& k
   archive.write(checksum_key(key), c10::IValue(module_checksum(module)));
 }
 
+// The whole file's checksum, kept in the zip archive's comment (the last field of the file: zip readers, torch's and
+// Python's included, skip it). torch's TorchScript reader is not safe on damaged bytes (a mutated policy.pt crashed
+// it inside its type parser), so a file is checked before torch reads any of it.
+constexpr std::size_t kEndRecordSize = 22;  // the zip end-of-central-directory record without its comment
+constexpr std::string_view kChecksumTag = "aorl-crc32:";
+constexpr std::size_t kChecksumCommentSize = kChecksumTag.size() + 8;
+
+// The CRC-32 of the archive as torch wrote it: every byte up to the end record, with a comment length of 0.
+std::uint32_t archive_checksum(std::vector<std::uint8_t> bytes) {
+  bytes[bytes.size() - 2] = 0;
+  bytes[bytes.size() - 1] = 0;
+  return rt::crc32(bytes);
+}
+
+// Appends the checksum comment to an archive torch wrote (whose end record has no comment).
+void append_checksum(std::vector<std::uint8_t>& bytes, const std::filesystem::path& file) {
+  const std::size_t n = bytes.size();
+  if (n < kEndRecordSize || bytes[n - 22] != 0x50 || bytes[n - 21] != 0x4b || bytes[n - 20] != 0x05 ||
+      bytes[n - 19] != 0x06 || bytes[n - 2] != 0 || bytes[n - 1] != 0) {
+    fail("cannot write {}: torch wrote an archive without the zip end record expected", file.string());
+  }
+  const std::string comment = fmt::format("{}{:08x}", kChecksumTag, archive_checksum(bytes));
+  bytes[n - 2] = static_cast<std::uint8_t>(comment.size() & 0xff);
+  bytes[n - 1] = static_cast<std::uint8_t>(comment.size() >> 8);
+  bytes.insert(bytes.end(), comment.begin(), comment.end());
+}
+
+// Reads a file written by save_archive() and checks its checksum; returns the bytes torch wrote.
+std::vector<std::uint8_t> read_checked_archive(const std::filesystem::path& file) {
+  constexpr std::uintmax_t kLargest = std::uintmax_t{16} << 30;  // 16 GiB (a checkpoint holds its replay buffer)
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(file, ec);
+  if (ec) fail("{}: cannot read: {}", file.string(), ec.message());
+  if (size > kLargest) fail("{}: {} bytes is larger than any aorl archive (at most 16 GiB)", file.string(), size);
+  std::vector<std::uint8_t> bytes(static_cast<std::size_t>(size));
+  std::ifstream in(file, std::ios::binary);
+  if (!in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()))) {
+    fail("{}: cannot read", file.string());
+  }
+  const std::size_t n = bytes.size();
+  const std::size_t end_record = n >= kEndRecordSize + kChecksumCommentSize ? n - kChecksumCommentSize : 0;
+  const std::string tail(bytes.end() - static_cast<std::ptrdiff_t>(std::min(n, kChecksumCommentSize)), bytes.end());
+  if (end_record < kEndRecordSize || tail.rfind(kChecksumTag, 0) != 0 ||
+      bytes[end_record - 2] != kChecksumCommentSize || bytes[end_record - 1] != 0) {
+    fail("{}: not a readable aorl archive: no aorl checksum at its end (truncated, or not written by aorl)",
+         file.string());
+  }
+  std::uint32_t recorded = 0;
+  const std::string hex = tail.substr(kChecksumTag.size());
+  const auto [ptr, err] = std::from_chars(hex.data(), hex.data() + hex.size(), recorded, 16);
+  bytes.resize(end_record);
+  if (err != std::errc() || ptr != hex.data() + hex.size() || archive_checksum(bytes) != recorded) {
+    fail("{}: not a readable aorl archive: its bytes do not match their checksum (damaged, or changed after aorl "
+         "wrote it)",
+         file.string());
+  }
+  bytes[end_record - 2] = 0;
+  bytes[end_record - 1] = 0;
+  return bytes;
+}
+
 }  // namespace
 
 void save_archive(torch::serialize::OutputArchive& archive, const std::filesystem::path& file) {
   if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path());
   auto tmp = file;
   tmp += ".tmp";
+  std::vector<std::uint8_t> bytes;
   try {
-    archive.save_to(tmp.string());
-  } catch (const c10::Error& e) {
-    fail("cannot write {}: {}", tmp.string(), e.what_without_backtrace());
+    archive.save_to([&bytes](const void* data, std::size_t size) {
+      const auto* p = static_cast<const std::uint8_t*>(data);
+      bytes.insert(bytes.end(), p, p + size);
+      return size;
+    });
+  } catch (const std::exception& e) {
+    fail("cannot write {}: {}", tmp.string(), torch_message(e));
+  }
+  append_checksum(bytes, file);
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.close();
+    if (!out) fail("cannot write {}", tmp.string());
   }
   std::error_code ec;
   std::filesystem::rename(tmp, file, ec);
@@ -94,14 +175,13 @@ std::string printable_message(const std::string& text) {
 
 torch::serialize::InputArchive load_archive(const std::filesystem::path& file) {
   if (!std::filesystem::is_regular_file(file)) fail("{}: no such file", file.string());
+  const std::vector<std::uint8_t> bytes = read_checked_archive(file);
   torch::serialize::InputArchive archive;
   try {
-    archive.load_from(file.string());
-  } catch (const c10::Error& e) {
-    fail("{}: not a readable aorl archive (truncated or another format): {}", file.string(),
-         printable_message(e.what_without_backtrace()));
+    archive.load_from(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   } catch (const std::exception& e) {
-    fail("{}: not a readable aorl archive (damaged): {}", file.string(), printable_message(e.what()));
+    fail("{}: not a readable aorl archive (truncated, damaged or another format): {}", file.string(),
+         printable_message(torch_message(e)));
   }
   return archive;
 }
@@ -118,7 +198,7 @@ bool read_value(torch::serialize::InputArchive& archive, const std::string& key,
       if (!v.isInt()) return false;
       out = v.toInt();
     }
-  } catch (const c10::Error&) {
+  } catch (const std::exception&) {
     return false;
   }
   return true;
@@ -172,11 +252,9 @@ void load_module(torch::serialize::InputArchive& archive, const std::string& key
     torch::serialize::InputArchive sub;
     archive.read(key, sub);
     module.load(sub);
-  } catch (const c10::Error& e) {
-    fail("{}: cannot load '{}' (missing or of another architecture): {}", file.string(), key,
-         printable_message(e.what_without_backtrace()));
   } catch (const std::exception& e) {
-    fail("{}: cannot load '{}' (damaged): {}", file.string(), key, printable_message(e.what()));
+    fail("{}: cannot load '{}' (missing, damaged or of another architecture): {}", file.string(), key,
+         printable_message(torch_message(e)));
   }
   const auto loaded = module.named_parameters();
   for (const auto& [name, shape] : expected) {
@@ -342,12 +420,15 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
     replay_rng_state = v.toStringRef();
     archive.read("log", v);
     log_text = v.toStringRef();
-  } catch (const c10::Error& e) {
-    fail("{}: incomplete checkpoint: {}", file.string(), e.what_without_backtrace());
+  } catch (const std::exception& e) {
+    fail("{}: incomplete checkpoint: {}", file.string(), printable_message(torch_message(e)));
   }
   // (Checkpoints written before best_since_episode existed hold four counters, before learning_pending five, before
   // dagger_steps six.)
-  if (counts.numel() < 4 || counts.numel() > 7) fail("{}: corrupt counters", file.string());
+  if (counts.numel() < 4 || counts.numel() > 7 || counts.scalar_type() != torch::kInt64 || counts.dim() != 1) {
+    fail("{}: corrupt counters", file.string());
+  }
+  if (wall.numel() != 1 || wall.scalar_type() != torch::kFloat64) fail("{}: corrupt counters.wall_s", file.string());
   if (config.bc_target == BcTarget::kInitialActor && counts[3].item<std::int64_t>() != 0 && !new_reference) {
     fail("{}: rdpg.bc_target = \"initial_actor\", but the run that wrote it kept no initial actor (its bc_target was "
          "\"integrator\"; resume with that value)",
@@ -357,9 +438,19 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
     // Validate the optimizer states on throw-away optimizers before touching the live ones.
     torch::optim::Adam(new_actor->parameters(), torch::optim::AdamOptions(config.actor_lr)).load(actor_opt);
     torch::optim::Adam(new_critic->parameters(), torch::optim::AdamOptions(config.critic_lr)).load(critic_opt);
-  } catch (const c10::Error& e) {
-    fail("{}: cannot load the optimizer states: {}", file.string(), e.what_without_backtrace());
+  } catch (const std::exception& e) {
+    fail("{}: cannot load the optimizer states: {}", file.string(), printable_message(torch_message(e)));
   }
+  // The random-number states and the log, parsed into temporaries as well (the torch state on a scratch generator).
+  Rng new_exploration_rng = noise.rng(), new_replay_rng = replay_rng;
+  set_rng_state(new_exploration_rng, exploration_rng, file);
+  set_rng_state(new_replay_rng, replay_rng_state, file);
+  try {
+    at::make_generator<at::CPUGeneratorImpl>().set_state(torch_rng);
+  } catch (const std::exception& e) {
+    fail("{}: corrupt torch random-number state: {}", file.string(), printable_message(torch_message(e)));
+  }
+  std::vector<EpisodeLog> new_log = parse_log(log_text, file);
 
   // Commit: copy the parameters into the live modules (the optimizers hold references to them).
   hard_update(*actor, *new_actor);
@@ -374,17 +465,13 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   try {
     actor_optimizer->load(actor_opt);
     critic_optimizer->load(critic_opt);
-  } catch (const c10::Error& e) {
-    fail("{}: cannot load the optimizer states: {}", file.string(), e.what_without_backtrace());
+  } catch (const std::exception& e) {
+    fail("{}: cannot load the optimizer states: {}", file.string(), printable_message(torch_message(e)));
   }
   replay = std::move(new_replay);
-  set_rng_state(noise.rng(), exploration_rng, file);
-  set_rng_state(replay_rng, replay_rng_state, file);
-  try {
-    set_torch_rng_state(torch_rng);
-  } catch (const c10::Error& e) {
-    fail("{}: corrupt torch random-number state: {}", file.string(), e.what_without_backtrace());
-  }
+  noise.rng() = new_exploration_rng;
+  replay_rng = new_replay_rng;
+  set_torch_rng_state(torch_rng);
   counters.episode = counts[0].item<std::int64_t>();
   counters.iterations = counts[1].item<std::int64_t>();
   counters.train_steps = counts[2].item<std::int64_t>();
@@ -393,7 +480,7 @@ void Rdpg::load_checkpoint(const std::filesystem::path& file) {
   counters.learning_pending = counts.numel() > 5 && counts[5].item<std::int64_t>() != 0;
   counters.dagger_steps = counts.numel() > 6 ? counts[6].item<std::int64_t>() : 0;
   counters.wall_s = wall.item<double>();
-  log = parse_log(log_text, file);
+  log = std::move(new_log);
 }
 
 void write_policy(const std::filesystem::path& dir, const torch::nn::Module& actor, const std::string& architecture,
