@@ -438,6 +438,23 @@ TEST(Checkpoint, BadFilesAreClearErrors) {
   }
   expect_error(dir.path() / "truncated.pt", "not a readable aorl archive");
   expect_error(dir.path() / "garbage.pt", "not a readable aorl archive");
+  // The whole file's checksum (the zip comment "aorl-crc32:XXXXXXXX") is checked before torch reads any byte: one
+  // flipped byte in the middle, or a file without the comment (torch's own output), is refused.
+  {
+    std::ifstream in(good, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    ASSERT_GT(bytes.size(), 100u);
+    EXPECT_EQ(bytes.substr(bytes.size() - 19, 11), "aorl-crc32:");
+    std::string flipped = bytes;
+    flipped[flipped.size() / 2] = static_cast<char>(flipped[flipped.size() / 2] ^ 0x01);
+    std::ofstream(dir.path() / "flipped.pt", std::ios::binary) << flipped;
+    std::string bare = bytes.substr(0, bytes.size() - 19);
+    bare[bare.size() - 2] = 0;
+    std::ofstream(dir.path() / "bare.pt", std::ios::binary) << bare;
+  }
+  expect_error(dir.path() / "flipped.pt",
+               "flipped.pt: not a readable aorl archive: its bytes do not match their checksum");
+  expect_error(dir.path() / "bare.pt", "bare.pt: not a readable aorl archive: no aorl checksum at its end");
   // Another architecture.
   {
     ToyEnvironment e(toy());
