@@ -6,7 +6,7 @@ set(AORL_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)
 file(GLOB AORL_PYTHON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 # aorl.compare() runs the CLI's own `compare` command in-process, so that it returns exactly what `aorl compare` writes.
 set(AORL_PYTHON_CLI_SOURCES ${CMAKE_SOURCE_DIR}/apps/aorl/compare.cpp ${CMAKE_SOURCE_DIR}/apps/aorl/common.cpp
-  ${CMAKE_SOURCE_DIR}/apps/aorl/rl_controller.cpp)
+  ${CMAKE_SOURCE_DIR}/apps/aorl/rl_controller.cpp ${CMAKE_SOURCE_DIR}/apps/aorl/highorder.cpp)
 pybind11_add_module(aorl_python MODULE ${AORL_PYTHON_SOURCES} ${AORL_PYTHON_CLI_SOURCES})
 set_target_properties(aorl_python PROPERTIES OUTPUT_NAME _aorl LIBRARY_OUTPUT_DIRECTORY ${AORL_PYTHON_DIR}/aorl)
 target_include_directories(aorl_python PRIVATE ${CMAKE_SOURCE_DIR}/apps/aorl)
