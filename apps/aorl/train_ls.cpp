@@ -12,6 +12,7 @@
 #include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/lab/bench_env.hpp"
 #include "aorl/rl/hindsight_ls.hpp"
 #include "aorl/rt/model.hpp"
 
@@ -74,9 +75,16 @@ void train_hindsight_ls(const LinearTrainRequest& request) {
   // The baseline: the optimal integrator (its gain flies the warm-up, its residual scales the exploration).
   const control::GainSearch search = recorded_gain_search(
       environment, scenario, request.tune_seconds, static_cast<std::uint64_t>(config.seed), dir / kGainSearchFile, {});
+  // The loop's delay: the scenario's, or on a bench the delay its [bench] table describes (the simulator of a lab
+  // preset flies the nominal delay; the bench draws each command's delay from [min_frames, max_frames]).
   rl::LoopFacts facts;
   facts.lag_frames = scenario.loop.lag_frames;
   facts.lag_jitter_frames = scenario.loop.lag_jitter_frames;
+  if (environment.bench) {
+    const lab::DelayParams& delay = environment.bench->params().delay;
+    facts.lag_frames = delay.min_frames;
+    facts.lag_jitter_frames = delay.max_frames - delay.min_frames;
+  }
   facts.integrator_gain = search.gain;
   facts.integrator_rms = search.rms;
   rl::HindsightLs learner(config, env, facts);
@@ -91,9 +99,7 @@ void train_hindsight_ls(const LinearTrainRequest& request) {
       search.gain, learner.sigma_rad(), static_cast<long long>(f.input_size()),
       static_cast<long long>(f.observation_history), fmt::format("{}", fmt::join(f.input_memory, ", ")).c_str(),
       fmt::format("{}", fmt::join(f.input_segments, ", ")).c_str(), static_cast<long long>(f.pseudo_open_loop),
-      scenario.loop.lag_jitter_frames > 0
-          ? fmt::format("-{}", scenario.loop.lag_frames + scenario.loop.lag_jitter_frames).c_str()
-          : "");
+      facts.lag_jitter_frames > 0 ? fmt::format("-{}", facts.lag_frames + facts.lag_jitter_frames).c_str() : "");
   std::printf("integrator on the validation episodes: RMS %.4f lambda/D\n", validation_baseline);
   std::fflush(stdout);
 

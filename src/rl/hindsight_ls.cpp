@@ -63,10 +63,12 @@ const std::vector<Field>& fields() {
         "L: the policy's commands are L tanh(S x); 0 = 4 x the loop's action limit (tanh nearly linear within it)."},
        &C::action_limit_rad},
       {{"lag_frames", "frames", 0, 1000,
-        "Lag k of the hindsight target and of the pseudo-open-loop inputs; 0 = the scenario's loop.lag_frames."},
+        "Lag k of the hindsight target and of the pseudo-open-loop inputs; 0 = the scenario's loop.lag_frames (on a "
+        "bench: bench.delay.min_frames)."},
        &C::lag_frames},
       {{"lag_jitter_frames", "frames", -1, 1000,
-        "Extra lag J of a varying delay (k..k+J); -1 = the scenario's loop.lag_jitter_frames."},
+        "Extra lag J of a varying delay (k..k+J); -1 = the scenario's loop.lag_jitter_frames (on a bench: "
+        "bench.delay.max_frames - min_frames)."},
        &C::lag_jitter_frames},
       {{"validate_every", "episodes", 0, 1e6,
         "Validation of the fitted policy every this many episodes after the warm-up (and after the last); 0 = "
