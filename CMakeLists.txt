@@ -38,7 +38,7 @@ pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 
 # Everything except the LibTorch module: physics, control, analysis, configuration.
 file(GLOB_RECURSE AORL_CORE_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_SOURCE_DIR}/src/core/*.cpp ${CMAKE_SOURCE_DIR}/src/config/*.cpp ${CMAKE_SOURCE_DIR}/src/optics/*.cpp
+  ${CMAKE_SOURCE_DIR}/src/core/*.cpp ${CMAKE_SOURCE_DIR}/src/io/*.cpp ${CMAKE_SOURCE_DIR}/src/config/*.cpp ${CMAKE_SOURCE_DIR}/src/optics/*.cpp
   ${CMAKE_SOURCE_DIR}/src/disturbance/*.cpp ${CMAKE_SOURCE_DIR}/src/loop/*.cpp ${CMAKE_SOURCE_DIR}/src/control/*.cpp
   ${CMAKE_SOURCE_DIR}/src/analysis/*.cpp ${CMAKE_SOURCE_DIR}/src/lab/*.cpp ${CMAKE_SOURCE_DIR}/src/report/*.cpp)
 add_library(aorl_core STATIC ${AORL_CORE_SOURCES})

@@ -6,8 +6,8 @@
 
 #include <fmt/format.h>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/lab/bench_config.hpp"
 #include "aorl/lab/emulator.hpp"
 #include "aorl/lab/stream.hpp"
@@ -98,7 +98,7 @@ void add_bench_emulator(CLI::App& app) {
                  static_cast<unsigned long long>(r.commands), static_cast<unsigned long long>(r.lockstep_timeouts),
                  static_cast<unsigned long long>(r.overruns), static_cast<unsigned long long>(r.clipped_frames));
     if (!options->report.empty()) {
-      analysis::write_json(options->report, {{"frames", r.frames},
+      io::write_json(options->report, {{"frames", r.frames},
                                              {"episodes", r.episodes},
                                              {"commands", r.commands},
                                              {"lockstep_timeouts", r.lockstep_timeouts},

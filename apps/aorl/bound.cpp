@@ -5,7 +5,7 @@
 #include <fmt/format.h>
 
 #include "aorl/analysis/bound.hpp"
-#include "aorl/analysis/writers.hpp"
+#include "aorl/io/files.hpp"
 #include "commands.hpp"
 #include "common.hpp"
 
@@ -54,7 +54,7 @@ void add_bound(CLI::App& app) {
       table.col(1 + static_cast<Eigen::Index>(axis)) = psd.col(0);
       table.col(3 + static_cast<Eigen::Index>(axis)) = psd.col(1);
     }
-    analysis::write_csv(dir / "bound_psd.csv", {"frequency_hz", "bound_x", "bound_y", "disturbance_x", "disturbance_y"},
+    io::write_csv(dir / "bound_psd.csv", {"frequency_hz", "bound_x", "bound_y", "disturbance_x", "disturbance_y"},
                         table);
 
     nlohmann::json summary = analysis::to_json(b);
@@ -72,7 +72,7 @@ void add_bound(CLI::App& app) {
         "is that of the lag mixture for a controller that knows the past disturbance (a floor), no residual PSD is "
         "computed (bound_psd.csv has NaN there) and the integrator is tuned by simulation (integrator_method). See "
         "docs/controllers.md.";
-    analysis::write_json(dir / "summary.json", summary);
+    io::write_json(dir / "summary.json", summary);
 
     const int longest = b.horizon_frames + b.lag_jitter_frames;
     const std::string lag = b.lag_jitter_frames > 0 ? fmt::format("lag {}-{} frames", b.horizon_frames, longest)

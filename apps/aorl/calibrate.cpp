@@ -2,8 +2,8 @@
 
 #include <sstream>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/optics/tiptilt_imager.hpp"
 #include "commands.hpp"
 #include "common.hpp"
@@ -54,7 +54,7 @@ void add_calibrate(CLI::App& app) {
                                                                     : Eigen::Vector2d(tilts[i], 0.0);
       table.row(static_cast<Eigen::Index>(i)) << tilts[i], 0.0, cog[0], cog[1];
     }
-    analysis::write_csv(dir / "calibration.csv", {"tilt_x", "tilt_y", "cog_x", "cog_y"}, table);
+    io::write_csv(dir / "calibration.csv", {"tilt_x", "tilt_y", "cog_x", "cog_y"}, table);
     std::printf("calibration of %zu tilts (N=%d, q=%d, field +-%g lambda/D) -> %s\n", tilts.size(),
                 scenario.optics.pupil_samples, scenario.optics.focal_q, scenario.optics.focal_num_airy,
                 (dir / "calibration.csv").string().c_str());

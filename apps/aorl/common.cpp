@@ -13,9 +13,9 @@
 #include <stdexcept>
 #include <vector>
 
-#include "aorl/analysis/statistics.hpp"
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/core/statistics.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/lab/experiments.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 #include "aorl/report/report.hpp"
@@ -78,7 +78,7 @@ void add_overwrite_option(CLI::App& app, bool& overwrite) {
                "Replace a run of another subcommand in the --out folder (its files are removed first)");
 }
 
-void write_telemetry(const std::filesystem::path& dir, const std::string& stem, const loop::Telemetry& t) {
+void write_telemetry(const std::filesystem::path& dir, const std::string& stem, const control::Telemetry& t) {
   const auto n = static_cast<Eigen::Index>(t.frames());
   Eigen::MatrixXd table(n, 12);
   for (Eigen::Index k = 0; k < n; ++k) table(k, 0) = static_cast<double>(k) / t.rate_hz;
@@ -90,21 +90,21 @@ void write_telemetry(const std::filesystem::path& dir, const std::string& stem, 
   table.col(11) = t.reward;
   const std::vector<std::string> columns{"t_s",   "dist_x", "dist_y", "res_x", "res_y", "obs_x",
                                          "obs_y", "cmd_x",  "cmd_y",  "dm_x",  "dm_y",  "reward"};
-  analysis::write_csv(dir / (stem + ".csv"), columns, table);
-  analysis::write_fits_table(dir / (stem + ".fits"), columns, table);
+  io::write_csv(dir / (stem + ".csv"), columns, table);
+  io::write_fits_table(dir / (stem + ".fits"), columns, table);
 }
 
-void write_residual_psd(const std::filesystem::path& dir, const std::string& stem, const loop::Telemetry& t) {
+void write_residual_psd(const std::filesystem::path& dir, const std::string& stem, const control::Telemetry& t) {
   const int segment = static_cast<int>(std::min<std::size_t>(t.frames(), 1024));
-  const analysis::Psd psd = analysis::welch_psd(t.residual, t.rate_hz, segment);
+  const stats::Psd psd = stats::welch_psd(t.residual, t.rate_hz, segment);
   Eigen::MatrixXd table(psd.frequency_hz.size(), 1 + psd.power.cols());
   table.col(0) = psd.frequency_hz;
   table.rightCols(psd.power.cols()) = psd.power;
-  analysis::write_csv(dir / (stem + ".csv"), {"frequency_hz", "psd_x", "psd_y"}, table);
+  io::write_csv(dir / (stem + ".csv"), {"frequency_hz", "psd_x", "psd_y"}, table);
 }
 
 nlohmann::json rms_json(const Eigen::Ref<const Eigen::MatrixXd>& residual) {
-  const analysis::Rms r = analysis::rms(residual);
+  const stats::Rms r = stats::rms(residual);
   return {{"rms", r.total}, {"rms_x", r.per_axis[0]}, {"rms_y", r.per_axis[1]}};
 }
 
@@ -315,7 +315,7 @@ control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario&
   const auto on_run = [&](std::size_t k, std::size_t runs, double gain, double rms) {
     measured.gains.push_back(gain);
     measured.rms_values.push_back(rms);
-    analysis::write_json(partial, {{"gains", measured.gains},
+    io::write_json(partial, {{"gains", measured.gains},
                                    {"rms_values", measured.rms_values},
                                    {"inputs", inputs},
                                    {"units", {{"rms", "lambda/D"}, {"seconds_per_gain", "s"}}}});

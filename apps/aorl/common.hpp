@@ -11,10 +11,10 @@
 #include <nlohmann/json.hpp>
 
 #include "aorl/config/scenario.hpp"
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/control/predictive.hpp"
 #include "aorl/lab/bench_env.hpp"
-#include "aorl/loop/closed_loop.hpp"
 
 namespace aorl::cli {
 
@@ -48,10 +48,10 @@ void add_overwrite_option(CLI::App& app, bool& overwrite);
 
 /// Writes telemetry as DIR/<stem>.csv and DIR/<stem>.fits with columns t_s, dist_x/y, res_x/y, obs_x/y (lambda/D),
 /// cmd_x/y, dm_x/y (rad RMS), reward.
-void write_telemetry(const std::filesystem::path& dir, const std::string& stem, const loop::Telemetry& telemetry);
+void write_telemetry(const std::filesystem::path& dir, const std::string& stem, const control::Telemetry& telemetry);
 
 /// Writes the Welch PSD of the residual (columns frequency_hz, psd_x, psd_y in (lambda/D)^2/Hz) to DIR/<stem>.csv.
-void write_residual_psd(const std::filesystem::path& dir, const std::string& stem, const loop::Telemetry& telemetry);
+void write_residual_psd(const std::filesystem::path& dir, const std::string& stem, const control::Telemetry& telemetry);
 
 /// RMS fields {rms, rms_x, rms_y} of a residual, lambda/D.
 nlohmann::json rms_json(const Eigen::Ref<const Eigen::MatrixXd>& residual);

@@ -10,13 +10,13 @@
 #include <fstream>
 
 #include "aorl/analysis/bound.hpp"
-#include "aorl/analysis/statistics.hpp"
-#include "aorl/analysis/writers.hpp"
 #include "aorl/control/identification.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/control/lqg.hpp"
 #include "aorl/control/predictive.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/core/statistics.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 #include "commands.hpp"
 #include "seed_check.hpp"
@@ -137,7 +137,7 @@ void add_compare(CLI::App& app) {
         cli::predictor_options(options->history, options->startup, options->averages);
     if (regularization->count() > 0) predictor_options.regularization = options->regularization;
     const double id_seconds = id_seconds_for(scenario, options->id_seconds, memory_frames(predictor_options));
-    const loop::Telemetry id = control::identification_run(scenario, id_seconds, id_seed, search.gain);
+    const control::Telemetry id = control::identification_run(scenario, id_seconds, id_seed, search.gain);
     const Eigen::MatrixXd pol = control::pseudo_open_loop(id);
     control::IdentificationOptions id_options;
     id_options.turbulence_order = options->turbulence_order;
@@ -145,13 +145,13 @@ void add_compare(CLI::App& app) {
     const std::vector<control::LinearPredictor> predictors =
         control::fit_predictors(pol, lag, predictor_options);
     progress_done();
-    analysis::write_json(dir / "lqg_model.json", model.to_json());
+    io::write_json(dir / "lqg_model.json", model.to_json());
     Eigen::MatrixXd coefficients(options->history, static_cast<Eigen::Index>(predictors.size()) + 1);
     for (int k = 0; k < options->history; ++k) coefficients(k, 0) = k;
     for (std::size_t a = 0; a < predictors.size(); ++a) {
       coefficients.col(static_cast<Eigen::Index>(a) + 1) = predictors[a].coefficients.head(options->history);
     }
-    analysis::write_csv(dir / "predictor.csv", {"lag_k", "w_x", "w_y"}, coefficients);
+    io::write_csv(dir / "predictor.csv", {"lag_k", "w_x", "w_y"}, coefficients);
 
     // evaluate: the same realization (seed) for every controller.
     control::OpenLoop open_loop;
@@ -177,14 +177,14 @@ void add_compare(CLI::App& app) {
     std::vector<Row> rows;
     Eigen::VectorXd frequency;
     for (const Entry& e : entries) {
-      const loop::Telemetry t = loop::run_closed_loop(env, *e.controller, options->seed, frames, [&](std::size_t k) {
+      const control::Telemetry t = control::run_closed_loop(env, *e.controller, options->seed, frames, [&](std::size_t k) {
         progress_line(fmt::format("compare {}: {}/{} frames", e.key, k, frames));
       });
       progress_done();
       Row row{e.key, e.label, rms_json(t.residual), {}};
-      row.json["rms_settled"] = analysis::rms(t.residual.bottomRows(t.residual.rows() - settle)).total;
+      row.json["rms_settled"] = stats::rms(t.residual.bottomRows(t.residual.rows() - settle)).total;
       row.json["runaway_frames"] = t.runaway_frames;
-      const analysis::Psd psd = analysis::welch_psd(t.residual, t.rate_hz, segment);
+      const stats::Psd psd = stats::welch_psd(t.residual, t.rate_hz, segment);
       frequency = psd.frequency_hz;
       row.psd = psd.power;
       write_telemetry(dir, std::string("telemetry_") + e.key, t);
@@ -238,9 +238,9 @@ void add_compare(CLI::App& app) {
       if (!rows[i].psd.allFinite()) continue;  // the bound of a jittering lag has no PSD: no figure line
       Eigen::MatrixXd per_axis(frequency.size(), 3);
       per_axis << frequency, rows[i].psd;
-      analysis::write_csv(dir / ("psd_" + rows[i].key + ".csv"), {"frequency_hz", "psd_x", "psd_y"}, per_axis);
+      io::write_csv(dir / ("psd_" + rows[i].key + ".csv"), {"frequency_hz", "psd_x", "psd_y"}, per_axis);
     }
-    analysis::write_csv(dir / "psd.csv", columns, table);
+    io::write_csv(dir / "psd.csv", columns, table);
 
     nlohmann::json summary{
         {"scenario", scenario.name},
@@ -251,7 +251,7 @@ void add_compare(CLI::App& app) {
         {"identification", {{"seed", id_seed}, {"seconds", id_seconds}, {"gain", search.gain}}},
         {"units", {{"rms", "lambda/D"}, {"psd", "(lambda/D)^2/Hz, x + y, one-sided"}}}};
     for (const Row& row : rows) summary[row.key] = row.json;
-    analysis::write_json(dir / "summary.json", summary);
+    io::write_json(dir / "summary.json", summary);
 
     std::ofstream md(dir / "table.md");
     md << "| controller | RMS (λ/D) | RMS x | RMS y | RMS after " << settle_seconds << " s |\n"

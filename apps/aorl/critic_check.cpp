@@ -6,8 +6,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/rl/critic_check.hpp"
 #include "commands.hpp"
 #include "common.hpp"
@@ -87,7 +87,7 @@ void add_critic_check(CLI::App& app) {
     nlohmann::json json = rl::to_json(check);
     json["checkpoint"] = checkpoint.string();
     json["iterations"] = learner.counters.iterations;
-    analysis::write_json(out, json);
+    io::write_json(out, json);
     std::printf("dQ/da against the measured d(return)/da over %zu samples (offset %.3g rad, return over %lld frames, "
                 "truncation weight %.2g):\n"
                 "  cosine %.3f, same sign %.0f %%, slope %.3f (1 = the right size)\n"

@@ -13,8 +13,8 @@
 
 #include <fmt/format.h>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/rl/checkpoint.hpp"
 #include "aorl/rl/es.hpp"
 #include "commands.hpp"
@@ -192,7 +192,7 @@ void add_es_tune(CLI::App& app) {
                            {"best_iteration", best_iteration},
                            {"wall_s", elapsed()},
                            {"units", {{"rms", "lambda/D"}}}};
-    analysis::write_json(dir / "summary.json", summary);
+    io::write_json(dir / "summary.json", summary);
     std::printf("validation %.5f -> %.5f lambda/D (best %.5f at iteration %lld) in %.0f s\n-> %s\n", start_rms,
                 final_rms, best_rms, static_cast<long long>(best_iteration), elapsed(), dir.string().c_str());
   });

@@ -8,9 +8,9 @@
 
 #include <fmt/format.h>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/control/supervisor.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/lab/bench_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "commands.hpp"
@@ -107,12 +107,12 @@ void add_evaluate(CLI::App& app) {
     struct Row {
       const char* key;
       control::Controller* controller;
-      loop::Telemetry telemetry;
+      control::Telemetry telemetry;
     };
     std::vector<Row> rows{
         {"open_loop", &open_loop, {}}, {"integrator", &integrator, {}}, {"rl", rl_controller, {}}};
     for (Row& row : rows) {
-      row.telemetry = loop::run_closed_loop(env, *row.controller, options->seed, frames, [&](std::size_t k) {
+      row.telemetry = control::run_closed_loop(env, *row.controller, options->seed, frames, [&](std::size_t k) {
         progress_line(fmt::format("evaluate {}: {}/{} frames", row.key, k, frames));
       });
       progress_done();
@@ -156,7 +156,7 @@ void add_evaluate(CLI::App& app) {
                                {"frames", c.frames}};
     }
     if (environment.bench) summary["bench"] = bench_summary(*environment.bench, options->bench);
-    analysis::write_json(dir / "summary.json", summary);
+    io::write_json(dir / "summary.json", summary);
     std::printf("%s, %.1f s, seed %llu:\n", scenario.name.c_str(), options->seconds,
                 static_cast<unsigned long long>(options->seed));
     std::printf("  open loop            RMS %.4f lambda/D\n", open["rms"].get<double>());

@@ -7,8 +7,8 @@
 #include <fstream>
 
 #include "aorl/analysis/highorder_run.hpp"
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/loop/highorder_env.hpp"
 #include "common.hpp"
 
@@ -124,7 +124,7 @@ void simulate_highorder(const config::Scenario& scenario, const std::string& con
   summary["scenario"] = scenario.name;
   summary["seed"] = seed;
   summary["seconds"] = seconds;
-  analysis::write_json(dir / "summary.json", summary);
+  io::write_json(dir / "summary.json", summary);
   std::printf("%s on %s: residual %.1f nm, Strehl %.3f, contrast %.2e / %.2e / %.2e / %.2e at 2/3/5/8 lambda/D -> %s\n",
               controller.c_str(), scenario.name.c_str(), m.run.residual_rms_nm, m.run.strehl, m.run.contrast[1],
               m.run.contrast[2], m.run.contrast[4], m.run.contrast[7], dir.string().c_str());
@@ -159,7 +159,7 @@ void compare_highorder(const config::Scenario& scenario, const control::ModalBas
     const std::string key = key_of(name);
     Measured m = measure(env, baselines, name, seed, frames, settle);
     analysis::write_highorder_run(dir / key, m.run);
-    analysis::write_json(dir / key / "summary.json", m.json);
+    io::write_json(dir / key / "summary.json", m.json);
     if (curves.size() == 0) {
       curves.resize(m.run.contrast.size(), static_cast<Eigen::Index>(control::kModalBaselineNames.size()) + 1);
       curves.col(0) = m.run.separation_lambda_d;
@@ -176,8 +176,8 @@ void compare_highorder(const config::Scenario& scenario, const control::ModalBas
     m.json.erase("units");
     summary[key] = m.json;
   }
-  analysis::write_csv(dir / "contrast.csv", columns, curves);
-  analysis::write_json(dir / "summary.json", summary);
+  io::write_csv(dir / "contrast.csv", columns, curves);
+  io::write_json(dir / "summary.json", summary);
   std::ofstream md(dir / "table.md");
   if (!md) fail("{}: cannot write", (dir / "table.md").string());
   md << table;

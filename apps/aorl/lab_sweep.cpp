@@ -12,14 +12,14 @@
 
 #include <fmt/format.h>
 
-#include "aorl/analysis/statistics.hpp"
-#include "aorl/analysis/writers.hpp"
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/core/statistics.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/lab/bench_config.hpp"
 #include "aorl/lab/bench_env.hpp"
 #include "aorl/lab/experiments.hpp"
-#include "aorl/loop/closed_loop.hpp"
 #include "commands.hpp"
 #include "seed_check.hpp"
 #include "common.hpp"
@@ -108,11 +108,11 @@ void add_lab_sweep(CLI::App& app) {
         p.telemetry_dir = (point / fmt::format("bench_{}", controllers[c].key)).string();
         lab::BenchEnvironment env(s, p, prefix);
         progress_line(fmt::format("lab-sweep: {:.3f} Hz, {}", f, controllers[c].key));
-        const loop::Telemetry t = loop::run_closed_loop(env, *controllers[c].controller, options->seed,
+        const control::Telemetry t = control::run_closed_loop(env, *controllers[c].controller, options->seed,
                                                         static_cast<std::size_t>(options->frames));
         write_telemetry(point, std::string("telemetry_") + controllers[c].key, t);
-        const double rms_measured = analysis::rms(t.observation).total;
-        const double rms_true = analysis::rms(t.residual).total;
+        const double rms_measured = stats::rms(t.observation).total;
+        const double rms_true = stats::rms(t.residual).total;
         measured(row, static_cast<Eigen::Index>(c + 1)) = rms_measured;
         truth(row, static_cast<Eigen::Index>(c + 1)) = rms_true;
         entry[controllers[c].key] = {{"rms", rms_measured},
@@ -134,8 +134,8 @@ void add_lab_sweep(CLI::App& app) {
 
     std::vector<std::string> columns{"frequency_hz"};
     for (const Row& r : controllers) columns.push_back(std::string("rms_") + r.key);
-    analysis::write_csv(dir / "rms_vs_frequency.csv", columns, measured);
-    analysis::write_csv(dir / "rms_vs_frequency_true.csv", columns, truth);
+    io::write_csv(dir / "rms_vs_frequency.csv", columns, measured);
+    io::write_csv(dir / "rms_vs_frequency_true.csv", columns, truth);
     nlohmann::json summary{{"experiment", "varying vibration, residual RMS vs frequency (paper section 4.3)"},
                            {"scenario", base.name},
                            {"gain", options->gain},
@@ -160,7 +160,7 @@ void add_lab_sweep(CLI::App& app) {
       summary["rl_below_integrator"] = {
           {"frequencies", below}, {"of", frequencies.size()}, {"not_below_hz", not_below}};
     }
-    analysis::write_json(dir / "summary.json", summary);
+    io::write_json(dir / "summary.json", summary);
     std::printf("-> %s\n", (dir / "rms_vs_frequency.csv").c_str());
     if (!options->no_report) render_report(dir);
   });

@@ -16,8 +16,8 @@
 
 #include <Eigen/Core>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/rdpg.hpp"
@@ -232,7 +232,7 @@ void add_latency(CLI::App& app) {
          {{"*_us", "microseconds per step"}, {"max_abs_diff", "action units (rad RMS), max over steps and axes"}}}};
     if (!options->out.empty()) {
       const std::filesystem::path dir = prepare_output(options->out, scenario, "latency", options->overwrite);
-      analysis::write_json(dir / "latency.json", result);
+      io::write_json(dir / "latency.json", result);
     }
     std::printf("%zu closed-loop steps on %s (%s; runtime: %s)\n", options->steps, scenario.name.c_str(),
                 cpu_model().c_str(), rt::detail::instruction_set());

@@ -5,11 +5,11 @@
 
 #include <fmt/format.h>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/control/lqg.hpp"
 #include "aorl/control/predictive.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/lab/bench_env.hpp"
 #include "commands.hpp"
 #include "seed_check.hpp"
@@ -145,8 +145,8 @@ void add_simulate(CLI::App& app) {
       controller = std::make_unique<control::OpenLoop>();
     }
 
-    const loop::Telemetry telemetry =
-        loop::run_closed_loop(env, *controller, options->seed, frames,
+    const control::Telemetry telemetry =
+        control::run_closed_loop(env, *controller, options->seed, frames,
                               [&](std::size_t k) { progress_line(fmt::format("simulate: {}/{} frames", k, frames)); });
     progress_done();
     if (environment.bench) lab::require_valid_frames(environment.bench->faults(), options->bench);
@@ -173,7 +173,7 @@ void add_simulate(CLI::App& app) {
       summary["policy"] = std::filesystem::absolute(options->policy).string();
       summary.update(rl.describe());
     }
-    analysis::write_json(dir / "summary.json", summary);
+    io::write_json(dir / "summary.json", summary);
     const std::string with_gain = integrator ? fmt::format(", gain {:.3f}", gain) : "";
     std::printf("%s on %s: RMS %.4f lambda/D (x %.4f, y %.4f)%s -> %s\n", options->controller.c_str(),
                 scenario.name.c_str(), summary["rms"].get<double>(), summary["rms_x"].get<double>(),

@@ -18,12 +18,12 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/control/predictive.hpp"
+#include "aorl/control/residual_env.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/lab/bench_env.hpp"
-#include "aorl/loop/residual_env.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/rdpg.hpp"
 #include "commands.hpp"
@@ -280,7 +280,7 @@ void add_train(CLI::App& app) {
     // Residual control: the learner's environment is the loop with the teacher (or the integrator) in it, and the
     // actor learns the correction to add to its command.
     std::unique_ptr<control::Controller> base;
-    std::optional<loop::ResidualEnvironment> residual_env;
+    std::optional<control::ResidualEnvironment> residual_env;
     if (config.residual) {
       base = teacher ? std::move(teacher) : std::make_unique<control::Integrator>(config.integrator_gain);
       residual_env.emplace(env, *base);
@@ -401,7 +401,7 @@ void add_train(CLI::App& app) {
       summary["final_evaluation"] = bench_lost ? "skipped: the bench stopped answering"
                                                : "skipped: the actor has learned nothing yet";
     }
-    analysis::write_json(dir / "summary.json", summary);
+    io::write_json(dir / "summary.json", summary);
     if (untrained) {
       std::printf("no policy: the actor has learned nothing yet (the run ended in the warm-up or the pre-training; "
                   "rdpg.warmup_episodes = %lld)\n",

@@ -9,9 +9,9 @@
 #include <cstdio>
 #include <fstream>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/lab/bench_env.hpp"
 #include "aorl/rl/hindsight_ls.hpp"
 #include "aorl/rt/model.hpp"
@@ -37,7 +37,7 @@ void write_policy(const std::filesystem::path& dir, const rt::Model& model, cons
   } catch (const rt::Error& e) {
     fail("{}", e.what());
   }
-  analysis::write_json(dir / "policy.json", about);
+  io::write_json(dir / "policy.json", about);
 }
 
 }  // namespace
@@ -185,7 +185,7 @@ void train_hindsight_ls(const LinearTrainRequest& request) {
                 static_cast<long long>(config.warmup_episodes));
   }
   if (environment.bench) summary["bench"] = bench_summary(*environment.bench, request.bench);
-  analysis::write_json(dir / "summary.json", summary);
+  io::write_json(dir / "summary.json", summary);
   if (!request.no_report) render_report(dir);
   if (!completed) {
     std::printf("stopped at episode %zu of %lld (%s)\n", learner.log().size(), static_cast<long long>(config.episodes),

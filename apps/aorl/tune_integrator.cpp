@@ -1,8 +1,8 @@
 // aorl tune-integrator: find the integrator gain with the lowest residual RMS.
 
-#include "aorl/analysis/statistics.hpp"
-#include "aorl/analysis/writers.hpp"
 #include "aorl/control/integrator.hpp"
+#include "aorl/core/statistics.hpp"
+#include "aorl/io/files.hpp"
 #include "commands.hpp"
 #include "seed_check.hpp"
 #include "common.hpp"
@@ -45,16 +45,16 @@ void add_tune_integrator(CLI::App& app) {
       scan(static_cast<Eigen::Index>(i), 0) = search.gains[i];
       scan(static_cast<Eigen::Index>(i), 1) = search.rms_values[i];
     }
-    analysis::write_csv(dir / "gain_scan.csv", {"gain", "rms"}, scan);
+    io::write_csv(dir / "gain_scan.csv", {"gain", "rms"}, scan);
     const nlohmann::json summary{{"gain", search.gain},
                                  {"rms", search.rms},
                                  {"seconds", seconds},
                                  {"seed", options->seed},
                                  {"scenario", scenario.name},
-                                 {"gain_limit", analysis::integrator_gain_limit(scenario.loop.lag_frames)},
+                                 {"gain_limit", stats::integrator_gain_limit(scenario.loop.lag_frames)},
                                  {"gains_tried", search.gains.size()},
                                  {"units", {{"rms", "lambda/D"}, {"gain", "dimensionless loop gain"}}}};
-    analysis::write_json(dir / "summary.json", summary);
+    io::write_json(dir / "summary.json", summary);
     std::printf("optimal integrator on %s: gain %.3f, RMS %.4f lambda/D (%zu gains tried) -> %s\n",
                 scenario.name.c_str(), search.gain, search.rms, search.gains.size(), dir.string().c_str());
   });

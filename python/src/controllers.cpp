@@ -1,16 +1,16 @@
 // Controllers (integrator, LQG, predictive, the learned policies through LibTorch or the runtime) behind one Python
-// class, and the closed-loop run of loop::run_closed_loop. The defaults of the fits are the CLI's (apps/aorl/common).
+// class, and the closed-loop run of control::run_closed_loop. The defaults of the fits are the CLI's (apps/aorl/common).
 
 #include <memory>
 
 #include <fmt/format.h>
 #include <pybind11/stl.h>
 
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/control/lqg.hpp"
 #include "aorl/control/predictive.hpp"
 #include "aorl/core/error.hpp"
-#include "aorl/loop/closed_loop.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 #include "bindings.hpp"
 #include "common.hpp"
@@ -135,16 +135,16 @@ class Controller {
   Eigen::VectorXd previous_, action_, observation_;
 };
 
-// loop::run_closed_loop on the scenario with its episode as long as the run (as `aorl simulate` does), without the GIL.
+// control::run_closed_loop on the scenario with its episode as long as the run (as `aorl simulate` does), without the GIL.
 py::dict simulate(const ScenarioHandle& handle, Controller& controller, double seconds, std::uint64_t seed) {
   const std::size_t frames = cli::frames_for(handle.scenario, seconds);
   config::Scenario run = handle.scenario;
   run.loop.episode_length = static_cast<int>(frames);
-  loop::Telemetry t;
+  control::Telemetry t;
   {
     py::gil_scoped_release release;
     loop::TipTiltEnvironment env(run);
-    t = loop::run_closed_loop(env, controller.controller(), seed, frames);
+    t = control::run_closed_loop(env, controller.controller(), seed, frames);
   }
   Eigen::VectorXd time(static_cast<Eigen::Index>(frames));
   for (Eigen::Index k = 0; k < time.size(); ++k) time[k] = static_cast<double>(k) / t.rate_hz;

@@ -7,8 +7,8 @@
 
 #include <pybind11/stl.h>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/io/files.hpp"
 #include "bindings.hpp"
 #ifdef AORL_PYTHON_RT
 #include "aorl/rt/model.hpp"
@@ -122,10 +122,10 @@ py::tuple read_table(const std::string& file) {
   const std::filesystem::path path(file);
   const std::string name = path.filename().string();
   const bool fits = name.ends_with(".fits") || name.ends_with(".fits.gz") || name.ends_with(".fit");
-  analysis::CsvTable table;
+  io::CsvTable table;
   {
     py::gil_scoped_release release;
-    table = fits ? analysis::read_fits(path) : analysis::read_csv(path);
+    table = fits ? io::read_fits(path) : io::read_csv(path);
   }
   return py::make_tuple(table.columns, matrix_array(table.data));
 }

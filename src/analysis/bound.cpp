@@ -9,10 +9,11 @@
 #include <Eigen/Cholesky>
 #include <unsupported/Eigen/FFT>
 
-#include "aorl/analysis/statistics.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/random.hpp"
+#include "aorl/core/statistics.hpp"
+#include "aorl/loop/delay.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 
 namespace aorl::analysis {
@@ -181,7 +182,7 @@ std::vector<AxisModel> estimated_models(const config::Scenario& s, const BoundOp
   // estimate: Welch with segments of a power of two, at most 8192 and at least 8 per series.
   int length = 64;
   while (length * 2 <= std::min<Eigen::Index>(8192, n / 8)) length *= 2;
-  const Psd psd = welch_psd(series, rate, length);
+  const stats::Psd psd = stats::welch_psd(series, rate, length);
   std::vector<AxisModel> axes(2);
   for (Eigen::Index c = 0; c < 2; ++c) {
     AxisModel& a = axes[static_cast<std::size_t>(c)];
@@ -257,21 +258,6 @@ double finite_memory_prediction_error(const Eigen::Ref<const Eigen::VectorXd>& s
   return finite_memory_mixture_error(signal, noise_variance, horizon_frames, {1.0}, memory_frames);
 }
 
-std::vector<double> shown_lag_probabilities(int lag_min_frames, int jitter_frames) {
-  if (lag_min_frames < 0 || jitter_frames < 0) {
-    fail("shown_lag_probabilities: lag {} and jitter {} frames must not be negative", lag_min_frames, jitter_frames);
-  }
-  // A frame shows lag lag_min + i when the i newer commands are all still in flight and this one has arrived.
-  const double values = jitter_frames + 1.0;
-  std::vector<double> q;
-  double in_flight = 1.0;
-  for (int i = 0; i <= jitter_frames; ++i) {
-    q.push_back(in_flight * (i + 1.0) / values);  // P(d <= lag_min + i)
-    in_flight *= (jitter_frames - i) / values;    // P(d > lag_min + i)
-  }
-  return q;
-}
-
 double mixture_prediction_error_variance(const SpectralFactor& factor, int lag_min_frames,
                                          const std::vector<double>& probabilities) {
   const auto lags = static_cast<Eigen::Index>(probabilities.size());
@@ -343,7 +329,7 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
          scenario.loop.lag_jitter_dwell_frames);
   }
   b.lag_jitter_frames = jitter;
-  b.shown_lag_probabilities = shown_lag_probabilities(tau, jitter);
+  b.shown_lag_probabilities = loop::shown_lag_probabilities(tau, jitter);
   b.residual_psd_computed = jitter == 0;
   const std::vector<double>& lag_probabilities = b.shown_lag_probabilities;
 
@@ -450,7 +436,7 @@ ScenarioBound scenario_bound(const config::Scenario& scenario, const BoundOption
         for (const IntegratorError& axis_error : errors) e += axis_error(g);
         return e;
       },
-      integrator_gain_limit(tau));
+      stats::integrator_gain_limit(tau));
   b.integrator_gain = gain;
   b.integrator_rms = std::sqrt(error);
   return b;

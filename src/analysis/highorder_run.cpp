@@ -7,9 +7,9 @@
 #include <limits>
 #include <numbers>
 
-#include "aorl/analysis/statistics.hpp"
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/core/statistics.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/loop/highorder_env.hpp"
 
 namespace aorl::analysis {
@@ -33,7 +33,7 @@ HighOrderRun run_highorder(loop::HighOrderEnvironment& env, control::Controller&
   run.modal_residual_um.resize(static_cast<Eigen::Index>(frames - settle_frames), basis.modes());
   run.singular_values = basis.singular_values();
 
-  // closed loop: the frame timing of loop::run_closed_loop (a_t from o_t and a_{t-1}).
+  // closed loop: the frame timing of control::run_closed_loop (a_t from o_t and a_{t-1}).
   Eigen::VectorXd previous = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(env.action_size()));
   Eigen::VectorXd action(previous.size()), modes(basis.modes());
   double sum2 = 0.0, strehl = 0.0, marechal = 0.0;
@@ -128,20 +128,20 @@ nlohmann::json highorder_summary(const HighOrderRun& run) {
 void write_highorder_run(const std::filesystem::path& dir, const HighOrderRun& run) {
   Eigen::MatrixXd curve(run.contrast.size(), 2);
   curve << run.separation_lambda_d, run.contrast;
-  write_csv(dir / "contrast.csv", {"separation_lambda_d", "contrast"}, curve);
-  write_fits_image(dir / "psf.fits", run.psf, "fraction of the unaberrated peak");
-  write_fits_image(dir / "coronagraph.fits", run.coronagraph, "fraction of the unaberrated peak");
-  write_fits_image(dir / "residual_phase.fits", run.residual_phase_nm, "nm");
+  io::write_csv(dir / "contrast.csv", {"separation_lambda_d", "contrast"}, curve);
+  io::write_fits_image(dir / "psf.fits", run.psf, "fraction of the unaberrated peak");
+  io::write_fits_image(dir / "coronagraph.fits", run.coronagraph, "fraction of the unaberrated peak");
+  io::write_fits_image(dir / "residual_phase.fits", run.residual_phase_nm, "nm");
 
   // modes: Welch PSDs of 256-frame segments (a shorter run: one segment), and each mode's RMS.
   const auto modes = run.modal_residual_um.cols();
   const int segment = static_cast<int>(std::min<Eigen::Index>(run.modal_residual_um.rows(), 256));
-  const Psd psd = welch_psd(run.modal_residual_um, run.rate_hz, segment);
+  const stats::Psd psd = stats::welch_psd(run.modal_residual_um, run.rate_hz, segment);
   Eigen::MatrixXd table(psd.frequency_hz.size(), modes + 1);
   table << psd.frequency_hz, psd.power;
   std::vector<std::string> columns{"frequency_hz"};
   for (Eigen::Index m = 0; m < modes; ++m) columns.push_back(fmt::format("mode_{}", m + 1));
-  write_csv(dir / "modal_psd.csv", columns, table);
+  io::write_csv(dir / "modal_psd.csv", columns, table);
   Eigen::MatrixXd rms(modes, 3);
   for (Eigen::Index m = 0; m < modes; ++m) {
     rms(m, 0) = static_cast<double>(m + 1);
@@ -149,7 +149,7 @@ void write_highorder_run(const std::filesystem::path& dir, const HighOrderRun& r
     rms(m, 2) =
         std::sqrt(run.modal_residual_um.col(m).squaredNorm() / static_cast<double>(run.modal_residual_um.rows()));
   }
-  write_csv(dir / "modal_rms.csv", {"mode", "singular_value", "rms_um"}, rms);
+  io::write_csv(dir / "modal_rms.csv", {"mode", "singular_value", "rms_um"}, rms);
 }
 
 }  // namespace aorl::analysis

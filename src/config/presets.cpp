@@ -7,9 +7,9 @@
 
 #include <fmt/format.h>
 
+#include "aorl/config/lab_presets.hpp"
 #include "aorl/config/scenario.hpp"
 #include "aorl/core/error.hpp"
-#include "aorl/lab/lab_presets.hpp"
 
 namespace aorl::config {
 namespace {
@@ -184,7 +184,7 @@ const std::map<std::string, const char*>& presets() {
     std::map<std::string, const char*> t{
         {"vibrations", kVibrations}, {"powerlaw", kPowerLaw}, {"varying-vibration", kVaryingVibration},
         {"highorder", kHighOrder}, {"highorder-large", kHighOrderLarge}};
-    for (const auto& [name, text] : lab::lab_presets()) t.emplace(name, text);  // the lab bench's (src/lab)
+    for (const auto& [name, text] : lab_presets()) t.emplace(name, text);  // the lab bench's ([bench]: src/lab)
     return t;
   }();
   return table;

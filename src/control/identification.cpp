@@ -8,9 +8,9 @@
 #include <Eigen/Cholesky>
 #include <unsupported/Eigen/FFT>
 
-#include "aorl/analysis/statistics.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/core/statistics.hpp"
 #include "aorl/core/units.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 
@@ -202,12 +202,12 @@ bool stationary(const Eigen::VectorXd& a) {
 
 }  // namespace
 
-Eigen::MatrixXd pseudo_open_loop(const loop::Telemetry& telemetry) {
+Eigen::MatrixXd pseudo_open_loop(const control::Telemetry& telemetry) {
   return telemetry.observation + telemetry.correction / units::kRadPerLambdaD;
 }
 
-loop::Telemetry identification_run(const config::Scenario& scenario, double seconds, std::uint64_t seed, double gain) {
-  const double limit = analysis::integrator_gain_limit(scenario.loop.lag_frames);
+control::Telemetry identification_run(const config::Scenario& scenario, double seconds, std::uint64_t seed, double gain) {
+  const double limit = stats::integrator_gain_limit(scenario.loop.lag_frames);
   if (!(gain > 0.0 && gain < limit))
     fail("identification run: gain {} is not in (0, {}) (stability limit)", gain, limit);
   if (!(seconds > 0.0)) fail("identification run: {} s must be positive", seconds);
@@ -216,10 +216,10 @@ loop::Telemetry identification_run(const config::Scenario& scenario, double seco
   s.loop.episode_length = static_cast<int>(frames);
   loop::TipTiltEnvironment env(s);
   Integrator integrator(gain, 0.0, env.action_size());
-  return loop::run_closed_loop(env, integrator, seed, frames);
+  return control::run_closed_loop(env, integrator, seed, frames);
 }
 
-double default_identification_gain(int lag_frames) { return 0.5 * analysis::integrator_gain_limit(lag_frames); }
+double default_identification_gain(int lag_frames) { return 0.5 * stats::integrator_gain_limit(lag_frames); }
 
 Eigen::Vector2d Resonance::ar_coefficients(double rate_hz) const {
   const double wn = kTwoPi * frequency_hz / rate_hz;
@@ -261,7 +261,7 @@ DisturbanceModel identify_disturbance(const Eigen::Ref<const Eigen::MatrixXd>& p
   }
   int length = 64;
   while (length * 2 <= std::min<Eigen::Index>(options.segment_length, n / 4)) length *= 2;
-  const analysis::Psd psd = analysis::welch_psd(pol, rate_hz, length);
+  const stats::Psd psd = stats::welch_psd(pol, rate_hz, length);
   const Eigen::Index bins = length / 2 + 1;
   const double df = rate_hz / length;
   const WelchKernel kernel(length, rate_hz);

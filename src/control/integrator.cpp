@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "aorl/analysis/statistics.hpp"
+#include "aorl/control/closed_loop.hpp"
+#include "aorl/core/statistics.hpp"
 #include "aorl/core/units.hpp"
-#include "aorl/loop/closed_loop.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 
 namespace aorl::control {
@@ -30,8 +30,8 @@ GainSearch tune_integrator(const config::Scenario& scenario, double seconds, std
   GainSearch result;
   auto evaluate = [&](double gain) {
     Integrator integrator(gain, 0.0, env.action_size());
-    const loop::Telemetry t = loop::run_closed_loop(env, integrator, seed, frames);
-    const double value = analysis::rms(t.residual).total;
+    const control::Telemetry t = control::run_closed_loop(env, integrator, seed, frames);
+    const double value = stats::rms(t.residual).total;
     result.gains.push_back(gain);
     result.rms_values.push_back(std::isfinite(value) ? value : std::numeric_limits<double>::infinity());
     return result.rms_values.back();
@@ -41,7 +41,7 @@ GainSearch tune_integrator(const config::Scenario& scenario, double seconds, std
     return result.gains[static_cast<std::size_t>(it - result.rms_values.begin())];
   };
 
-  const double limit = analysis::integrator_gain_limit(s.loop.lag_frames);
+  const double limit = stats::integrator_gain_limit(s.loop.lag_frames);
   for (int i = 1; 0.02 * i < limit; ++i) evaluate(0.02 * i);
   const int coarse_milli = static_cast<int>(std::lround(best_of() * 1000.0));
   for (int j = coarse_milli - 20; j <= coarse_milli + 20; ++j) {

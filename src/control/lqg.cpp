@@ -162,7 +162,7 @@ void Lqg::act(const Eigen::Ref<const Eigen::VectorXd>& observation, const Eigen:
 Lqg fit_lqg(const config::Scenario& scenario, double seconds, std::uint64_t seed, double gain,
             const IdentificationOptions& identification, const LqgOptions& options) {
   const int lag = scenario.loop.lag_frames;
-  const loop::Telemetry run =
+  const control::Telemetry run =
       identification_run(scenario, seconds, seed, gain > 0.0 ? gain : default_identification_gain(lag));
   return Lqg(identify_disturbance(pseudo_open_loop(run), scenario.loop.rate_hz, identification), lag, options);
 }

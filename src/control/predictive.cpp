@@ -230,7 +230,7 @@ void PredictiveController::act(const Eigen::Ref<const Eigen::VectorXd>& observat
 PredictiveController fit_predictive(const config::Scenario& scenario, double seconds, std::uint64_t seed,
                                     const PredictorOptions& options, double gain) {
   const int lag = scenario.loop.lag_frames;
-  const loop::Telemetry run =
+  const control::Telemetry run =
       identification_run(scenario, seconds, seed, gain > 0.0 ? gain : default_identification_gain(lag));
   return PredictiveController(fit_predictors(pseudo_open_loop(run), lag, options), lag);
 }

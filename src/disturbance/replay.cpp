@@ -11,9 +11,9 @@
 
 #include <fmt/format.h>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/disturbance/sources.hpp"
+#include "aorl/io/files.hpp"
 
 namespace aorl::disturbance {
 namespace {
@@ -35,38 +35,6 @@ bool is_fits(const fs::path& file) {
   std::string name = lower(file.filename().string());
   if (ends_with(name, ".gz")) name.resize(name.size() - 3);
   return ends_with(name, ".fits") || ends_with(name, ".fit") || ends_with(name, ".fts");
-}
-
-std::string_view trim(std::string_view text) {
-  const auto first = text.find_first_not_of(" \t\r");
-  if (first == std::string_view::npos) return {};
-  const auto last = text.find_last_not_of(" \t\r");
-  return text.substr(first, last - first + 1);
-}
-
-std::vector<std::string_view> split(std::string_view line) {
-  std::vector<std::string_view> fields;
-  std::size_t start = 0;
-  while (true) {
-    const auto comma = line.find(',', start);
-    fields.push_back(
-        trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
-  }
-  return fields;
-}
-
-std::string unquote(std::string_view name) {
-  if (name.size() >= 2 && name.front() == '"' && name.back() == '"') name = name.substr(1, name.size() - 2);
-  return std::string(name);
-}
-
-bool parse_double(std::string_view text, double& value) {
-  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
-  if (text.empty()) return false;
-  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-  return ec == std::errc() && end == text.data() + text.size();
 }
 
 // The indices of the columns named x and y (any case), or -1 each.
@@ -143,19 +111,19 @@ TiptiltRecording read_csv_series(const fs::path& file) {
   std::size_t n_fields = 0;
   while (std::getline(in, line)) {
     ++line_number;
-    const std::string_view text = trim(line);
+    const std::string_view text = io::trim(line);
     if (text.empty() || text.front() == '#') continue;
-    const auto fields = split(text);
+    const auto fields = io::split_fields(text);
 
     if (!header_done) {
       header_done = true;
       n_fields = fields.size();
       const bool numeric = std::all_of(fields.begin(), fields.end(), [](std::string_view f) {
         double ignored = 0.0;
-        return parse_double(f, ignored);
+        return io::parse_double(f, ignored);
       });
       if (!numeric) {
-        for (auto field : fields) names.push_back(unquote(field));
+        for (auto field : fields) names.push_back(io::unquote(field));
         columns = find_xy(names);
         time_column = find_time(names);
         continue;
@@ -172,7 +140,7 @@ TiptiltRecording read_csv_series(const fs::path& file) {
       std::vector<int> numeric;
       for (std::size_t c = 0; c < fields.size(); ++c) {
         double ignored = 0.0;
-        if (parse_double(fields[c], ignored)) numeric.push_back(static_cast<int>(c));
+        if (io::parse_double(fields[c], ignored)) numeric.push_back(static_cast<int>(c));
       }
       if (numeric.size() < 2) {
         fail("{}:{}: no columns named x and y, and fewer than two numeric columns on the first data line: '{}'",
@@ -183,7 +151,7 @@ TiptiltRecording read_csv_series(const fs::path& file) {
     for (int c : columns) {
       const std::string_view field = fields[static_cast<std::size_t>(c)];
       double value = 0.0;
-      if (!parse_double(field, value) || !std::isfinite(value)) {
+      if (!io::parse_double(field, value) || !std::isfinite(value)) {
         fail("{}:{}: column {} ('{}'): '{}' is not a finite number", file.string(), line_number, c + 1,
              names[static_cast<std::size_t>(c)], field);
       }
@@ -192,7 +160,7 @@ TiptiltRecording read_csv_series(const fs::path& file) {
     if (time_column >= 0) {
       const std::string_view field = fields[static_cast<std::size_t>(time_column)];
       double t = 0.0;
-      if (!parse_double(field, t) || !std::isfinite(t)) {
+      if (!io::parse_double(field, t) || !std::isfinite(t)) {
         fail("{}:{}: column {} ('{}'): '{}' is not a finite time", file.string(), line_number, time_column + 1,
              names[static_cast<std::size_t>(time_column)], field);
       }
@@ -211,7 +179,7 @@ TiptiltRecording read_csv_series(const fs::path& file) {
 }
 
 TiptiltRecording read_fits_series(const fs::path& file) {
-  const analysis::CsvTable table = analysis::read_fits(file);
+  const io::CsvTable table = io::read_fits(file);
   TiptiltRecording recording;
   Eigen::MatrixXd& series = recording.xy;
   if (table.image) {

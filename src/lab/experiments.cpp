@@ -12,9 +12,9 @@
 #include <sstream>
 #include <thread>
 
-#include "aorl/analysis/statistics.hpp"
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/core/error.hpp"
-#include "aorl/loop/closed_loop.hpp"
+#include "aorl/core/statistics.hpp"
 
 namespace aorl::lab {
 
@@ -99,8 +99,8 @@ control::GainSearch tune_integrator_on(
       value = done.rms_values[static_cast<std::size_t>(it - done.gains.begin())];
     } else {
       control::Integrator integrator(gain, 0.0, env.action_size());
-      const loop::Telemetry t = loop::run_closed_loop(env, integrator, seed, frames);
-      value = analysis::rms(t.observation).total;
+      const control::Telemetry t = control::run_closed_loop(env, integrator, seed, frames);
+      value = stats::rms(t.observation).total;
     }
     result.gains.push_back(gain);
     result.rms_values.push_back(std::isfinite(value) ? value : std::numeric_limits<double>::infinity());

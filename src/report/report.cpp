@@ -13,8 +13,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/io/files.hpp"
 
 namespace aorl::report {
 namespace {
@@ -328,7 +328,7 @@ std::optional<Figure> image_figure(const fs::path& dir, const fs::path& figures,
   const fs::path fits = dir / (stem + ".fits");
   const auto pixel = summary_number(dir, {pixel_key});
   if (!fs::exists(fits) || !pixel) return std::nullopt;
-  const analysis::CsvTable image = analysis::read_fits(fits);
+  const io::CsvTable image = io::read_fits(fits);
   if (!image.image || image.data.size() == 0) fail("{}: no image in the file", fits.string());
   const fs::path dat = figures / (stem + ".dat");
   std::ofstream out(dat);

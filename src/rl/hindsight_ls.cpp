@@ -14,9 +14,9 @@
 #include <sstream>
 #include <variant>
 
-#include "aorl/analysis/bound.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/units.hpp"
+#include "aorl/loop/delay.hpp"
 #include "aorl/rt/controller.hpp"
 
 namespace aorl::rl {
@@ -244,7 +244,7 @@ HindsightLs::HindsightLs(const HindsightLsConfig& config, loop::Environment& env
   lag_ = config_.lag_frames > 0 ? static_cast<int>(config_.lag_frames) : loop.lag_frames;
   jitter_ = config_.lag_jitter_frames >= 0 ? static_cast<int>(config_.lag_jitter_frames) : loop.lag_jitter_frames;
   if (lag_ < 1) fail("hindsight_ls: the loop's lag must be >= 1 frame, got {}", lag_);
-  q_ = analysis::shown_lag_probabilities(lag_, jitter_);
+  q_ = loop::shown_lag_probabilities(lag_, jitter_);
   if (!(loop.integrator_rms > 0.0) || !std::isfinite(loop.integrator_rms)) {
     fail("hindsight_ls: the integrator's residual RMS must be finite and > 0 (it scales the exploration), got {}",
          loop.integrator_rms);

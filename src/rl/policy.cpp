@@ -69,7 +69,7 @@ void RlPolicy::act(const Eigen::Ref<const Eigen::VectorXd>& observation,
                    const Eigen::Ref<const Eigen::VectorXd>& previous_action, Eigen::Ref<Eigen::VectorXd> action) {
   torch::InferenceMode inference;
   if (residual_) {
-    // (o_t, b_t) and the correction applied last frame, as loop::ResidualEnvironment gives them.
+    // (o_t, b_t) and the correction applied last frame, as control::ResidualEnvironment gives them.
     residual_->next(observation, previous_action);
     observation_ << observation, residual_->command();
     rows_.push(residual_->applied_correction());

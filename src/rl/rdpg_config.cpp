@@ -243,7 +243,7 @@ const std::vector<Field>& fields() {
        &C::dagger},
       {"dagger_lr", "", at_least(0, "pretrain_lr"), "Adam learning rate of the DAgger rounds.", &C::dagger_lr},
       {"residual", "", {},
-       "The actor's action is a correction added to the teacher's command (loop::ResidualEnvironment); it starts at "
+       "The actor's action is a correction added to the teacher's command (control::ResidualEnvironment); it starts at "
        "zero.",
        &C::residual},
       {"critic_warmup_steps", "steps", at_least(0), "Training steps that update only the critic.",

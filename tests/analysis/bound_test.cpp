@@ -10,13 +10,14 @@
 #include <Eigen/QR>
 #include <gtest/gtest.h>
 
-#include "aorl/analysis/statistics.hpp"
-#include "aorl/analysis/writers.hpp"
 #include "aorl/config/scenario.hpp"
+#include "aorl/core/statistics.hpp"
+#include "aorl/io/files.hpp"
 #include "../support/command.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/random.hpp"
 #include "aorl/core/units.hpp"
+#include "aorl/loop/delay.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 
 namespace aorl::analysis {
@@ -58,10 +59,10 @@ TEST(Bound, Ar1PredictionErrorEqualsTheClosedForm) {
 }
 
 TEST(Bound, ShownLagProbabilitiesAreThoseOfTheSimulatorsJitteringLag) {
-  EXPECT_EQ(shown_lag_probabilities(3, 0), std::vector<double>{1.0});
+  EXPECT_EQ(loop::shown_lag_probabilities(3, 0), std::vector<double>{1.0});
   const std::vector<std::vector<double>> expected{{0.5, 0.5}, {1.0 / 3.0, 4.0 / 9.0, 2.0 / 9.0}};
   for (const int jitter : {1, 2}) {
-    const std::vector<double> q = shown_lag_probabilities(2, jitter);
+    const std::vector<double> q = loop::shown_lag_probabilities(2, jitter);
     ASSERT_EQ(q.size(), expected[jitter - 1].size());
     for (std::size_t i = 0; i < q.size(); ++i) EXPECT_NEAR(q[i], expected[jitter - 1][i], 1e-15);
 
@@ -97,7 +98,7 @@ TEST(Bound, Ar1MixtureErrorEqualsTheClosedForm) {
   const Eigen::VectorXd r = autocovariance_from_spectrum(s, 40);
   EXPECT_DOUBLE_EQ(mixture_prediction_error_variance(f, 3, {1.0}), prediction_error_variance(f, 3));
   for (const int jitter : {1, 2}) {
-    const std::vector<double> q = shown_lag_probabilities(2, jitter);
+    const std::vector<double> q = loop::shown_lag_probabilities(2, jitter);
     double future = 0.0, mean = 0.0, square = 0.0;
     for (std::size_t i = 0; i < q.size(); ++i) {
       const double lead = std::pow(phi, 2.0 + static_cast<double>(i));
@@ -138,7 +139,7 @@ TEST(Bound, AControllerThatKnowsThePastDisturbanceReachesTheJitterBound) {
     d[t] = value[0];
   }
   const auto fit = [&](int jitter) {
-    const std::vector<double> q = shown_lag_probabilities(2, jitter);
+    const std::vector<double> q = loop::shown_lag_probabilities(2, jitter);
     const int rows = frames - memory - 3;
     Eigen::MatrixXd x(rows, memory);
     Eigen::VectorXd y = Eigen::VectorXd::Zero(rows);
@@ -249,7 +250,7 @@ TEST(Bound, IntegratorModelMatchesTheRejectionTransferFunction) {
   double e = 0.0;
   for (const auto& v : s.disturbance.vibration) {
     e += 0.5 * v.amplitude * v.amplitude *
-         std::norm(integrator_rejection(v.frequency_hz, b.integrator_gain, 3, s.loop.rate_hz));
+         std::norm(stats::integrator_rejection(v.frequency_hz, b.integrator_gain, 3, s.loop.rate_hz));
   }
   EXPECT_NEAR(b.integrator_rms, std::sqrt(e), 1e-12);
 }
@@ -323,7 +324,7 @@ std::filesystem::path fresh_dir(const std::string& name) {
 TEST(BoundCli, WritesTheBoundAndTheIntegrator) {
   const auto dir = fresh_dir("bound");
   ASSERT_EQ(run_aorl("bound --scenario powerlaw --memory 10 --out " + dir.string()), 0);
-  const nlohmann::json s = read_json(dir / "summary.json");
+  const nlohmann::json s = io::read_json(dir / "summary.json");
   EXPECT_NEAR(s.at("bound_rms").get<double>(), scenario_bound(config::load_scenario("powerlaw")).bound_rms, 1e-12);
   EXPECT_GT(s.at("integrator_rms").get<double>(), s.at("bound_rms").get<double>());
   EXPECT_EQ(s.at("horizon_frames"), 3);
@@ -336,7 +337,7 @@ TEST(BoundCli, AJitteringLagSimulatesTheIntegrator) {
   ASSERT_EQ(run_aorl("bound --scenario lab-powerlaw --set loop.lag_jitter_frames=1 --estimate-frames 4096 --out " +
                      dir.string()),
             0);
-  const nlohmann::json s = read_json(dir / "summary.json");
+  const nlohmann::json s = io::read_json(dir / "summary.json");
   EXPECT_EQ(s.at("lag_jitter_frames"), 1);
   EXPECT_EQ(s.at("integrator_method"), "simulated");
   EXPECT_NEAR(s.at("integrator_seconds").get<double>(), 4096 / 18.0, 1e-9);
@@ -350,7 +351,7 @@ TEST(CompareCli, OneRowPerControllerOnTheSameRealization) {
                      "--settle-seconds 0.5 --out " +
                      dir.string()),
             0);
-  const nlohmann::json s = read_json(dir / "summary.json");
+  const nlohmann::json s = io::read_json(dir / "summary.json");
   for (const char* key : {"open_loop", "integrator", "lqg", "predictive", "bound"}) {
     ASSERT_TRUE(s.contains(key)) << key;
     EXPECT_GE(s[key].at("rms").get<double>(), 0.0) << key;
@@ -362,12 +363,12 @@ TEST(CompareCli, OneRowPerControllerOnTheSameRealization) {
   EXPECT_LT(s["lqg"]["rms_settled"].get<double>(), 0.1 * s["integrator"]["rms"].get<double>());
   EXPECT_LT(s["predictive"]["rms_settled"].get<double>(), 0.1 * s["integrator"]["rms"].get<double>());
   EXPECT_DOUBLE_EQ(s["bound"]["rms"].get<double>(), 0.0);
-  const CsvTable psd = read_csv(dir / "psd.csv");
+  const io::CsvTable psd = io::read_csv(dir / "psd.csv");
   EXPECT_EQ(psd.columns, (std::vector<std::string>{"frequency_hz", "open_loop", "integrator", "lqg", "predictive",
                                                    "bound"}));
   // One PSD file per row (x and y) and one telemetry file per controller, drawn by the report at the end.
   for (const char* key : {"open_loop", "integrator", "lqg", "predictive", "bound"}) {
-    EXPECT_EQ(read_csv(dir / (std::string("psd_") + key + ".csv")).columns,
+    EXPECT_EQ(io::read_csv(dir / (std::string("psd_") + key + ".csv")).columns,
               (std::vector<std::string>{"frequency_hz", "psd_x", "psd_y"}))
         << key;
   }

@@ -13,7 +13,7 @@
 #include <string>
 
 #include "../support/command.hpp"
-#include "aorl/analysis/writers.hpp"
+#include "aorl/io/files.hpp"
 
 namespace {
 
@@ -74,24 +74,24 @@ TEST(HighOrderCli, SimulateWritesTheRunsFilesAndItsStrehlFollowsItsResidual) {
   EXPECT_GE(s.at("marechal_strehl").get<double>(), std::exp(-sigma * sigma) - 1e-12);
 
   // The contrast curve: separations 1 .. 9 lambda/D (the field's half-width is 10 lambda/D).
-  const auto curve = aorl::analysis::read_csv(dir / "contrast.csv");
+  const auto curve = aorl::io::read_csv(dir / "contrast.csv");
   EXPECT_THAT(curve.columns, ElementsAre("separation_lambda_d", "contrast"));
   ASSERT_EQ(curve.data.rows(), 9);
   EXPECT_DOUBLE_EQ(curve.data(2, 0), 3.0);
   EXPECT_DOUBLE_EQ(curve.data(2, 1), s.at("contrast").at("3").get<double>());
 
   // The long exposure: 40 x 40 focal pixels, its centre the mean Strehl ratio (normalised to the unaberrated peak).
-  const auto psf = aorl::analysis::read_fits(dir / "psf.fits");
+  const auto psf = aorl::io::read_fits(dir / "psf.fits");
   ASSERT_TRUE(psf.image);
   ASSERT_EQ(psf.data.rows(), 40);
   ASSERT_EQ(psf.data.cols(), 40);
   EXPECT_LE(psf.data.maxCoeff(), 1.0);
   EXPECT_GT(psf.data.maxCoeff(), 0.5 * strehl);
-  const auto coronagraph = aorl::analysis::read_fits(dir / "coronagraph.fits");
+  const auto coronagraph = aorl::io::read_fits(dir / "coronagraph.fits");
   EXPECT_LT(coronagraph.data.maxCoeff(), psf.data.maxCoeff());
 
   // The residual phase: 64 x 64 pupil pixels in nm, NaN off the pupil, piston-free on it.
-  const auto phase = aorl::analysis::read_fits(dir / "residual_phase.fits");
+  const auto phase = aorl::io::read_fits(dir / "residual_phase.fits");
   ASSERT_EQ(phase.data.rows(), 64);
   EXPECT_TRUE(std::isnan(phase.data(0, 0)));
   EXPECT_TRUE(std::isfinite(phase.data(32, 32)));
@@ -109,12 +109,12 @@ TEST(HighOrderCli, SimulateWritesTheRunsFilesAndItsStrehlFollowsItsResidual) {
 
   // One PSD column per mode of the basis, and each mode's RMS.
   const int modes = s.at("modes").get<int>();
-  const auto psd = aorl::analysis::read_csv(dir / "modal_psd.csv");
+  const auto psd = aorl::io::read_csv(dir / "modal_psd.csv");
   ASSERT_EQ(static_cast<int>(psd.columns.size()), modes + 1);
   EXPECT_EQ(psd.columns.front(), "frequency_hz");
   EXPECT_EQ(psd.columns.back(), "mode_" + std::to_string(modes));
   EXPECT_DOUBLE_EQ(psd.data(psd.data.rows() - 1, 0), 500.0);  // up to Nyquist
-  const auto rms = aorl::analysis::read_csv(dir / "modal_rms.csv");
+  const auto rms = aorl::io::read_csv(dir / "modal_rms.csv");
   EXPECT_THAT(rms.columns, ElementsAre("mode", "singular_value", "rms_um"));
   EXPECT_EQ(rms.data.rows(), modes);
   EXPECT_GE(rms.data(0, 1), rms.data(modes - 1, 1));  // strongest first
@@ -141,7 +141,7 @@ TEST(HighOrderCli, CompareRunsEveryBaselineOnOneRealizationAndReportsIt) {
   for (const char* at : {"2", "3", "5", "8"}) {
     EXPECT_GT(open.at("contrast").at(at).get<double>(), 1.5 * integrator.at("contrast").at(at).get<double>()) << at;
   }
-  const auto curves = aorl::analysis::read_csv(dir / "contrast.csv");
+  const auto curves = aorl::io::read_csv(dir / "contrast.csv");
   EXPECT_THAT(curves.columns,
               ElementsAre("separation_lambda_d", "open_loop", "integrator", "modal_gains", "predictive"));
   EXPECT_THAT(read_text(dir / "table.md"), HasSubstr("| integrator |"));

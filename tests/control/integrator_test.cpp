@@ -4,9 +4,9 @@
 
 #include <gtest/gtest.h>
 
-#include "aorl/analysis/statistics.hpp"
+#include "aorl/control/closed_loop.hpp"
+#include "aorl/core/statistics.hpp"
 #include "aorl/core/units.hpp"
-#include "aorl/loop/closed_loop.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 
 namespace aorl::control {
@@ -38,14 +38,14 @@ TEST(Integrator, GainSearchFindsTheOptimumToHalfAMilli) {
   const config::Scenario s = config::load_scenario("vibrations", {"sensor.model=linear"});
   const GainSearch search = tune_integrator(s, 1.0, 3);
   ASSERT_GT(search.gain, 0.05);
-  ASSERT_LT(search.gain, analysis::integrator_gain_limit(3));
+  ASSERT_LT(search.gain, stats::integrator_gain_limit(3));
   // Every neighbour at +-0.005 on the same realization is worse.
   config::Scenario run = s;
   run.loop.episode_length = 1000;
   loop::TipTiltEnvironment env(run);
   for (double dg : {-0.005, 0.005}) {
     Integrator integrator(search.gain + dg);
-    const double rms = analysis::rms(loop::run_closed_loop(env, integrator, 3, 1000).residual).total;
+    const double rms = stats::rms(control::run_closed_loop(env, integrator, 3, 1000).residual).total;
     EXPECT_GT(rms, search.rms);
   }
   // The scan is sorted and contains the optimum.

@@ -6,12 +6,12 @@
 #include <gtest/gtest.h>
 #include <Eigen/Eigenvalues>
 
-#include "aorl/analysis/statistics.hpp"
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/control/identification.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/core/statistics.hpp"
 #include "aorl/core/units.hpp"
-#include "aorl/loop/closed_loop.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 
 namespace aorl::control {
@@ -95,27 +95,27 @@ TEST(Lqg, TrueModelOfANoiseFreeSinusoidDrivesTheResidualToZero) {
   }
   Lqg lqg(model, 3);
   loop::TipTiltEnvironment env(s);
-  const loop::Telemetry t = loop::run_closed_loop(env, lqg, 5, 4000);
+  const control::Telemetry t = control::run_closed_loop(env, lqg, 5, 4000);
   // After the filter has locked on (a few hundred frames) the residual is three orders below the amplitude.
-  const double late = analysis::rms(t.residual.bottomRows(2000)).total;
+  const double late = stats::rms(t.residual.bottomRows(2000)).total;
   EXPECT_LT(late, 1e-3);
   // The integrator on the same realization leaves far more.
   Integrator integrator(0.3);
   const double reference =
-      analysis::rms(loop::run_closed_loop(env, integrator, 5, 4000).residual.bottomRows(2000)).total;
+      stats::rms(control::run_closed_loop(env, integrator, 5, 4000).residual.bottomRows(2000)).total;
   EXPECT_GT(reference, 0.1);
 }
 
 TEST(Identification, PseudoOpenLoopIsTheDisturbanceForTheLinearSensor) {
   const config::Scenario s = config::load_scenario("vibrations", {"sensor.model=linear"});
-  const loop::Telemetry t = identification_run(s, 1.0, 2, 0.3);
+  const control::Telemetry t = identification_run(s, 1.0, 2, 0.3);
   EXPECT_LT((pseudo_open_loop(t) - t.disturbance).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_THROW(identification_run(s, 1.0, 2, 0.7), Error);  // beyond the stability limit at lag 3
 }
 
 TEST(Identification, FindsTheVibrationsOfThePreset) {
   const config::Scenario s = config::load_scenario("vibrations", {"sensor.model=linear"});
-  const loop::Telemetry t = identification_run(s, 20.0, 11, 0.3);
+  const control::Telemetry t = identification_run(s, 20.0, 11, 0.3);
   const DisturbanceModel m = identify_disturbance(pseudo_open_loop(t), 1000.0);
   ASSERT_EQ(m.axes.size(), 2u);
   for (int axis = 0; axis < 2; ++axis) {
@@ -139,13 +139,13 @@ TEST(Identification, FindsTheVibrationsOfThePreset) {
 TEST(Lqg, IdentifiedOnOneSeedBeatsTheIntegratorOnAnother) {
   for (const char* preset : {"vibrations", "powerlaw"}) {
     config::Scenario s = config::load_scenario(preset, {"sensor.model=linear"});
-    const loop::Telemetry id = identification_run(s, 20.0, 101, 0.3);
+    const control::Telemetry id = identification_run(s, 20.0, 101, 0.3);
     Lqg lqg(identify_disturbance(pseudo_open_loop(id), 1000.0), 3);
     s.loop.episode_length = 5000;
     loop::TipTiltEnvironment env(s);
-    const double lqg_rms = analysis::rms(loop::run_closed_loop(env, lqg, 7, 5000).residual).total;
+    const double lqg_rms = stats::rms(control::run_closed_loop(env, lqg, 7, 5000).residual).total;
     Integrator integrator(std::string(preset) == "vibrations" ? 0.286 : 0.387);
-    const double int_rms = analysis::rms(loop::run_closed_loop(env, integrator, 7, 5000).residual).total;
+    const double int_rms = stats::rms(control::run_closed_loop(env, integrator, 7, 5000).residual).total;
     EXPECT_LT(lqg_rms, 0.9 * int_rms) << preset;
     if (std::string(preset) == "vibrations") {
       EXPECT_LT(lqg_rms, 0.2 * int_rms);

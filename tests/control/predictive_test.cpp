@@ -6,11 +6,11 @@
 #include <cstdio>
 
 #include "aorl/analysis/bound.hpp"
-#include "aorl/analysis/statistics.hpp"
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/control/identification.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/random.hpp"
-#include "aorl/loop/closed_loop.hpp"
+#include "aorl/core/statistics.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 
 namespace aorl::control {
@@ -81,8 +81,8 @@ TEST(Predictive, ClosedLoopResidualIsThePredictionErrorTauFramesAhead) {
     PredictiveController controller(predictors, lag);
     s.loop.episode_length = 20000;
     loop::TipTiltEnvironment env(s);
-    const loop::Telemetry t = loop::run_closed_loop(env, controller, 22, 20000);
-    const double closed = analysis::rms(t.residual.bottomRows(19000)).total;
+    const control::Telemetry t = control::run_closed_loop(env, controller, 22, 20000);
+    const double closed = stats::rms(t.residual.bottomRows(19000)).total;
     const double fitted = std::sqrt(predictors[0].fit_error_variance + predictors[1].fit_error_variance);
     EXPECT_NEAR(closed, fitted, 0.05 * fitted) << "lag " << lag;
   }
@@ -109,13 +109,13 @@ TEST(Predictive, StartupPredictorsRemoveTheTransientOfALongHistory) {
   s.loop.episode_length = 2000;
   loop::TipTiltEnvironment env_plain(s), env_started(s);
   PredictiveController without(plain, lag), with(started, lag);
-  const loop::Telemetry a = loop::run_closed_loop(env_plain, without, 42, 2000);
-  const loop::Telemetry b = loop::run_closed_loop(env_started, with, 42, 2000);
+  const control::Telemetry a = control::run_closed_loop(env_plain, without, 42, 2000);
+  const control::Telemetry b = control::run_closed_loop(env_started, with, 42, 2000);
   // (the first lag frames are uncorrected whatever the controller)
-  const double first_without = analysis::rms(a.residual.middleRows(lag, n - lag)).total;
-  const double first_with = analysis::rms(b.residual.middleRows(lag, n - lag)).total;
+  const double first_without = stats::rms(a.residual.middleRows(lag, n - lag)).total;
+  const double first_with = stats::rms(b.residual.middleRows(lag, n - lag)).total;
   const Eigen::Index later = 2000 - n - lag;
-  const double steady = analysis::rms(b.residual.bottomRows(later)).total;
+  const double steady = stats::rms(b.residual.bottomRows(later)).total;
   // (measured: 0.173 with, 0.185 without, 0.176 later; on the power law preset over 10 s with n = 1000 the
   // transient is far larger: 0.169 with, 0.277 without, benchmarks/RESULTS.md)
   EXPECT_LT(first_with, 1.02 * steady) << first_with << " vs " << steady;
@@ -167,7 +167,7 @@ TEST(Predictive, AveragesOfThePastApproachTheBoundOnThePowerLaw) {
   const auto closed_loop = [&](const std::vector<LinearPredictor>& predictors) {
     PredictiveController controller(predictors, 3);
     loop::TipTiltEnvironment env(s);
-    return analysis::rms(loop::run_closed_loop(env, controller, 32, 60000).residual.bottomRows(59000)).total;
+    return stats::rms(control::run_closed_loop(env, controller, 32, 60000).residual.bottomRows(59000)).total;
   };
   const double with = closed_loop(averaged), without = closed_loop(plain);
   const double fitted = std::sqrt(averaged[0].fit_error_variance + averaged[1].fit_error_variance);
@@ -190,7 +190,7 @@ TEST(Predictive, LongHistoryOnThePowerLawApproachesTheBound) {
   PredictiveController controller(predictors, 3);
   s.loop.episode_length = 20000;
   loop::TipTiltEnvironment env(s);
-  const double rms = analysis::rms(loop::run_closed_loop(env, controller, 32, 20000).residual.bottomRows(19000)).total;
+  const double rms = stats::rms(control::run_closed_loop(env, controller, 32, 20000).residual.bottomRows(19000)).total;
   EXPECT_GT(rms, 0.97 * bound.bound_rms);
   EXPECT_LT(rms, 1.10 * bound.bound_rms);
   EXPECT_LT(rms, 0.8 * bound.integrator_rms);

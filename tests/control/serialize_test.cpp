@@ -2,10 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/control/predictive.hpp"
 #include "aorl/core/error.hpp"
-#include "aorl/loop/closed_loop.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 
 namespace aorl::control {
@@ -16,7 +16,7 @@ Eigen::MatrixXd commands(Controller& controller) {
   config::Scenario s = config::load_scenario("powerlaw", {"sensor.model=linear"});
   s.loop.episode_length = 300;
   loop::TipTiltEnvironment env(s);
-  return loop::run_closed_loop(env, controller, 5, 300).command;
+  return control::run_closed_loop(env, controller, 5, 300).command;
 }
 
 TEST(ControllerJson, ReadsBackTheSameControllers) {

@@ -4,11 +4,11 @@
 
 #include <gtest/gtest.h>
 
-#include "aorl/analysis/statistics.hpp"
 #include "aorl/config/scenario.hpp"
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/core/error.hpp"
-#include "aorl/loop/closed_loop.hpp"
+#include "aorl/core/statistics.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 
 namespace aorl::control {
@@ -81,14 +81,14 @@ TEST(Supervisor, KeepsAPositiveFeedbackControllerBoundedOnTheLoop) {
   s.loop.episode_length = 2000;
   loop::TipTiltEnvironment env(s);
   Integrator wrong(-0.2), integrator(0.3);
-  const auto alone = loop::run_closed_loop(env, wrong, 5, 2000);
+  const auto alone = control::run_closed_loop(env, wrong, 5, 2000);
   Supervisor supervisor(wrong, integrator, {0.5, 20});
-  const auto supervised = loop::run_closed_loop(env, supervisor, 5, 2000);
+  const auto supervised = control::run_closed_loop(env, supervisor, 5, 2000);
   EXPECT_GT(alone.runaway_frames, 0u);
   EXPECT_EQ(supervised.runaway_frames, 0u);
   EXPECT_GT(supervisor.counters().takeovers, 0u);
   EXPECT_LT(supervisor.counters().fallback_frames, 2000u);
-  EXPECT_LT(analysis::rms(supervised.residual).total, 0.5 * analysis::rms(alone.residual).total);
+  EXPECT_LT(stats::rms(supervised.residual).total, 0.5 * stats::rms(alone.residual).total);
 }
 
 TEST(Supervisor, RejectsABadConfiguration) {

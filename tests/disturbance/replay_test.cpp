@@ -11,9 +11,9 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/disturbance/sources.hpp"
+#include "aorl/io/files.hpp"
 
 namespace aorl::disturbance {
 namespace {
@@ -130,16 +130,16 @@ TEST_F(ReplayTest, RandomStartIsUniformOverTheRecordingAndReproducible) {
 }
 
 TEST_F(ReplayTest, FitsTableRoundTripIsIdentical) {
-  const analysis::CsvTable csv = analysis::read_csv(kKeck);
+  const io::CsvTable csv = io::read_csv(kKeck);
   const fs::path fits = dir_ / "keck.fits";
-  analysis::write_fits_table(fits, csv.columns, csv.data);
+  io::write_fits_table(fits, csv.columns, csv.data);
   EXPECT_TRUE(bit_identical(read_tiptilt_series(fits), read_tiptilt_series(kKeck)));
 
   // Upper-case names in another order, and a gzip-compressed file.
   Eigen::MatrixXd swapped(csv.data.rows(), 3);
   swapped << csv.data.col(2), csv.data.col(1), csv.data.col(0);
   const fs::path upper = dir_ / "keck_upper.fits.gz";
-  analysis::write_fits_table(upper, {"Y", "X", "TIME"}, swapped);
+  io::write_fits_table(upper, {"Y", "X", "TIME"}, swapped);
   EXPECT_TRUE(bit_identical(read_tiptilt_series(upper), read_tiptilt_series(kKeck)));
 
   Replay replay({.file = fits, .scale = 3.0, .remove_mean = false, .random_start = false});
@@ -249,7 +249,7 @@ TEST_F(ReplayTest, TimesOutOfOrderOrDuplicatedAreErrorsNamingTheLine) {
   Eigen::MatrixXd table(3, 3);
   table << 0.0, 1, 2, 0.002, 1, 2, 0.001, 1, 2;
   const fs::path fits = dir_ / "order.fits";
-  analysis::write_fits_table(fits, {"t_s", "x", "y"}, table);
+  io::write_fits_table(fits, {"t_s", "x", "y"}, table);
   EXPECT_THAT(error_of([&] { read_tiptilt_series(fits); }), HasSubstr("table row 3"));
 }
 

@@ -11,11 +11,11 @@
 
 #include <Eigen/Core>
 
-#include "aorl/analysis/writers.hpp"
 #include "aorl/config/scenario.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/random.hpp"
 #include "aorl/disturbance/sources.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/lab/stream.hpp"
 #include "aorl/rt/aorl_rt.h"
 #include "aorl/rt/model.hpp"
@@ -115,9 +115,9 @@ std::vector<std::vector<std::uint8_t>> replay_fits_seeds() {
   const fs::path file = fs::path(scratch_dir()) / "seed.fits";
   Eigen::MatrixXd table(12, 3);
   for (int k = 0; k < 12; ++k) table.row(k) << k * 1e-3, std::sin(0.2 * k), std::cos(0.2 * k);
-  analysis::write_fits_table(file, {"t_s", "x", "y"}, table);
+  io::write_fits_table(file, {"t_s", "x", "y"}, table);
   seeds.push_back(read_file(file));
-  analysis::write_fits_table(file, {"tip", "tilt"}, table.rightCols(2));
+  io::write_fits_table(file, {"tip", "tilt"}, table.rightCols(2));
   seeds.push_back(read_file(file));
   fs::remove(file);
   return seeds;

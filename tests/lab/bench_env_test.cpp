@@ -14,14 +14,14 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "aorl/analysis/statistics.hpp"
-#include "aorl/analysis/writers.hpp"
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/core/error.hpp"
+#include "aorl/core/statistics.hpp"
 #include "aorl/core/units.hpp"
 #include "aorl/disturbance/sources.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/lab/emulator.hpp"
-#include "aorl/loop/closed_loop.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 #include "lab_test_support.hpp"
 
@@ -100,8 +100,8 @@ TEST_F(BenchEnvTest, TimingMatchesTheSimulatorForEveryFixedDelay) {
     BenchEnvironment bench(s, p, prefix);
     loop::TipTiltEnvironment sim(s);
     control::Integrator a(0.5), b(0.5);
-    const loop::Telemetry on_bench = loop::run_closed_loop(bench, a, 5, 120);
-    const loop::Telemetry on_sim = loop::run_closed_loop(sim, b, 5, 120);
+    const control::Telemetry on_bench = control::run_closed_loop(bench, a, 5, 120);
+    const control::Telemetry on_sim = control::run_closed_loop(sim, b, 5, 120);
     EXPECT_TRUE(bench.has_truth());
     for (Eigen::Index k = 0; k < 120; ++k) {
       ASSERT_NEAR(on_bench.observation(k, 0), on_sim.observation(k, 0), 1e-3) << "delay " << delay << " frame " << k;
@@ -121,18 +121,18 @@ TEST_F(BenchEnvTest, IntegratorClosesTheLoopOnTheLabBenchAndRerunsAreIdentical) 
   BenchEnvironment bench(s, p, prefix);
   control::OpenLoop open;
   control::Integrator integrator(0.5);
-  const loop::Telemetry t_open = loop::run_closed_loop(bench, open, 3, 400);
-  const loop::Telemetry t_int = loop::run_closed_loop(bench, integrator, 3, 400);
-  const loop::Telemetry t_again = loop::run_closed_loop(bench, integrator, 3, 400);
-  const double rms_open = analysis::rms(t_open.observation).total;
-  const double rms_int = analysis::rms(t_int.observation).total;
+  const control::Telemetry t_open = control::run_closed_loop(bench, open, 3, 400);
+  const control::Telemetry t_int = control::run_closed_loop(bench, integrator, 3, 400);
+  const control::Telemetry t_again = control::run_closed_loop(bench, integrator, 3, 400);
+  const double rms_open = stats::rms(t_open.observation).total;
+  const double rms_int = stats::rms(t_int.observation).total;
   EXPECT_GT(rms_open, 0.03);
   EXPECT_LT(rms_int, 0.5 * rms_open);
   // The same seed gives the same disturbance, delays and noise: the same frames, bit for bit.
   EXPECT_EQ(t_int.observation, t_again.observation);
   EXPECT_EQ(t_int.command, t_again.command);
   // The truth residual differs from the observation by the camera noise only.
-  const double noise = analysis::rms(t_int.observation - t_int.residual).total / std::sqrt(2.0);
+  const double noise = stats::rms(t_int.observation - t_int.residual).total / std::sqrt(2.0);
   EXPECT_NEAR(noise, 0.002, 0.0005);
 }
 
@@ -157,7 +157,7 @@ TEST_F(BenchEnvTest, StallPausesTheStepHoldsTheCorrectorAndWritesTheData) {
     command_seen.read(c);
     held = c;
     if (std::filesystem::exists(episode_file(telemetry, 1))) {
-      rows_on_disk = static_cast<std::size_t>(analysis::read_fits(episode_file(telemetry, 1)).data.rows());
+      rows_on_disk = static_cast<std::size_t>(io::read_fits(episode_file(telemetry, 1)).data.rows());
     }
   });
   control::Integrator integrator(0.4);
@@ -194,7 +194,7 @@ TEST_F(BenchEnvTest, StallPausesTheStepHoldsTheCorrectorAndWritesTheData) {
   // The frames before the stall were on disk while it lasted; the whole cut episode is written at the next reset.
   EXPECT_EQ(rows_on_disk, steps);
   bench.reset(3);
-  const analysis::CsvTable t = analysis::read_fits(episode_file(telemetry, 1));
+  const io::CsvTable t = io::read_fits(episode_file(telemetry, 1));
   const auto n = static_cast<Eigen::Index>(steps);
   ASSERT_EQ(t.data.rows(), n + 1);
   EXPECT_EQ(t.data(n, kColStall), 1.0);
@@ -310,12 +310,12 @@ TEST_F(BenchEnvTest, TelemetryHoldsEveryFrameAndReplaysAsTheDisturbance) {
     EmulatorThread emulator(s, p, lockstep(prefix));
     BenchEnvironment bench(s, p, prefix);
     control::Integrator integrator(0.5);
-    loop::run_closed_loop(bench, integrator, 9, 300);  // two episodes
+    control::run_closed_loop(bench, integrator, 9, 300);  // two episodes
   }
   const std::filesystem::path file = episode_file(telemetry, 2);
   ASSERT_TRUE(std::filesystem::exists(episode_file(telemetry, 1)));
   ASSERT_TRUE(std::filesystem::exists(file));
-  const analysis::CsvTable t = analysis::read_fits(file);
+  const io::CsvTable t = io::read_fits(file);
   ASSERT_EQ(t.columns, telemetry_column_names());
   ASSERT_EQ(t.data.rows(), 151);
   for (Eigen::Index k = 1; k < t.data.rows(); ++k) {
@@ -345,11 +345,11 @@ TEST_F(BenchEnvTest, TelemetryHoldsEveryFrameAndReplaysAsTheDisturbance) {
     EmulatorThread emulator(s, p, lockstep(prefix));
     BenchEnvironment bench(s, p, prefix);
     control::Integrator integrator(0.5);
-    loop::run_closed_loop(bench, integrator, 10, 150);  // one episode, another seed
+    control::run_closed_loop(bench, integrator, 10, 150);  // one episode, another seed
   }
   ASSERT_TRUE(std::filesystem::exists(episode_file(telemetry, 3)));
   EXPECT_EQ(last_episode_index(telemetry), 3u);
-  EXPECT_EQ(analysis::read_fits(file).data, t.data);  // episode 2 as it was
+  EXPECT_EQ(io::read_fits(file).data, t.data);  // episode 2 as it was
 }
 
 
@@ -369,11 +369,11 @@ TEST_F(BenchEnvTest, CommandStreamMayBeACacaoChannelAndRealTimeKeepsTheRate) {
   EXPECT_FALSE(std::filesystem::exists(Stream::path_of(prefix + "cmd")));
   control::Integrator integrator(0.4);
   const auto start = std::chrono::steady_clock::now();
-  loop::run_closed_loop(bench, integrator, 1, 60);
+  control::run_closed_loop(bench, integrator, 1, 60);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_GT(wall, 0.55);  // 60 frames and the reset's at 10 ms each
   bench.flush_telemetry();
-  const analysis::CsvTable t = analysis::read_fits(episode_file(telemetry, 1));
+  const io::CsvTable t = io::read_fits(episode_file(telemetry, 1));
   const double period = (t.data(60, kColTime) - t.data(0, kColTime)) / 60.0;
   EXPECT_NEAR(period, 0.01, 0.002);
   EXPECT_EQ(emulator.error(), "");

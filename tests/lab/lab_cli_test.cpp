@@ -17,12 +17,12 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "aorl/analysis/writers.hpp"
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/control/integrator.hpp"
+#include "aorl/io/files.hpp"
 #include "aorl/lab/bench_env.hpp"
 #include "aorl/lab/experiments.hpp"
 #include "aorl/lab/stream.hpp"
-#include "aorl/loop/closed_loop.hpp"
 #include "../support/command.hpp"
 #include "lab_test_support.hpp"
 
@@ -132,7 +132,7 @@ TEST_F(LabCli, EnvironmentSurvivesAKilledAndRestartedEmulatorProcess) {
   BenchEnvironment bench(s, parse_bench_params(s), prefix);
   EXPECT_TRUE(bench.has_truth());
   control::Integrator integrator(0.4);
-  const loop::Telemetry t = loop::run_closed_loop(bench, integrator, 1, 200);
+  const control::Telemetry t = control::run_closed_loop(bench, integrator, 1, 200);
   EXPECT_EQ(bench.faults().timeouts, 0u);
   EXPECT_GT(t.observation.cwiseAbs().maxCoeff(), 0.0);
 
@@ -176,7 +176,7 @@ TEST_F(LabCli, SimulateOnTheEmulatorRecordsTheBenchAndItsTelemetry) {
   EXPECT_NE(toml.find("dwell_frames = 1.0"), std::string::npos) << toml;
   EXPECT_NE(toml.find("#   DLYDWELL        = 7  / mean commands a drawn delay holds"), std::string::npos) << toml;
   EXPECT_NE(toml.find("#   SCENARIO        = 'lab-powerlaw'"), std::string::npos) << toml;
-  const analysis::CsvTable t = analysis::read_fits(out / "bench_telemetry" / "episode_000001.fits");
+  const io::CsvTable t = io::read_fits(out / "bench_telemetry" / "episode_000001.fits");
   EXPECT_EQ(t.data.rows(), 541);  // 30 s at 18 Hz, and frame 0
   EXPECT_EQ(emulator.stop(), 0);
 }
@@ -208,7 +208,7 @@ TEST_F(LabCli, GainSearchOnTheBenchGoesOnFromTheRunsOfAnInterruptedOne) {
     partial["gains"].push_back(gains[k]);
     partial["rms_values"].push_back(10.0 * full.at("rms_values")[k].get<double>());
   }
-  analysis::write_json(out / "gain_search.partial.json", partial);
+  io::write_json(out / "gain_search.partial.json", partial);
   const auto again = run_aorl(command);
   ASSERT_EQ(again.status, 0) << again.output;
   EXPECT_THAT(again.output, HasSubstr("reusing the 4 runs of an interrupted gain search recorded in"));
@@ -222,7 +222,7 @@ TEST_F(LabCli, GainSearchOnTheBenchGoesOnFromTheRunsOfAnInterruptedOne) {
 
   // Runs of another search (here another seed) are not reused.
   partial["inputs"]["seed"] = 4;
-  analysis::write_json(out / "gain_search.partial.json", partial);
+  io::write_json(out / "gain_search.partial.json", partial);
   const auto other = run_aorl(command);
   ASSERT_EQ(other.status, 0) << other.output;
   EXPECT_THAT(other.output, HasSubstr("gain_search.partial.json is of another search: its runs are not reused"));
@@ -331,7 +331,7 @@ TEST_F(LabCli, TrainAndEvaluateOverTheEmulator) {
   const auto s = run_aorl("lab-sweep --frequencies 0,0.3,1.6 --frames 200 --policy " + (train / "policy").string() +
                           " --no-report --out " + sweep.string());
   ASSERT_EQ(s.status, 0) << s.output;
-  const analysis::CsvTable t = analysis::read_csv(sweep / "rms_vs_frequency.csv");
+  const io::CsvTable t = io::read_csv(sweep / "rms_vs_frequency.csv");
   ASSERT_EQ(t.columns, (std::vector<std::string>{"frequency_hz", "rms_integrator", "rms_rl", "rms_open_loop"}));
   std::vector<double> not_below;
   for (Eigen::Index row = 0; row < t.data.rows(); ++row) {
@@ -385,7 +385,7 @@ TEST_F(LabCli, LabSweepWritesRmsAgainstFrequency) {
   const auto out = dir_ / "sweep";
   const auto r = run_aorl("lab-sweep --frequencies 0.3,1.6 --frames 400 --out " + out.string());
   ASSERT_EQ(r.status, 0) << r.output;
-  const analysis::CsvTable t = analysis::read_csv(out / "rms_vs_frequency.csv");
+  const io::CsvTable t = io::read_csv(out / "rms_vs_frequency.csv");
   ASSERT_EQ(t.columns, (std::vector<std::string>{"frequency_hz", "rms_integrator", "rms_open_loop"}));
   ASSERT_EQ(t.data.rows(), 2);
   // The gain-0.6 integrator corrects a slow vibration and amplifies one outside its bandwidth (paper: from 1.25 Hz).

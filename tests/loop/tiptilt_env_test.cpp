@@ -9,10 +9,10 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "aorl/analysis/statistics.hpp"
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/control/integrator.hpp"
+#include "aorl/core/statistics.hpp"
 #include "aorl/core/units.hpp"
-#include "aorl/loop/closed_loop.hpp"
 
 namespace aorl::loop {
 namespace {
@@ -148,7 +148,7 @@ TEST(TipTiltEnvironment, IntegratorStabilityLimitMatchesTheory) {
     for (double factor : {0.97, 1.03}) {
       TipTiltEnvironment env(step_scenario(lag, frames));
       control::Integrator integrator(limit * factor);
-      const Telemetry t = run_closed_loop(env, integrator, 1, frames);
+      const control::Telemetry t = control::run_closed_loop(env, integrator, 1, frames);
       const double late = t.residual.col(0).tail(200).cwiseAbs().maxCoeff();
       if (factor < 1.0) {
         EXPECT_LT(late, 1e-3) << "lag " << lag << " gain " << limit * factor;
@@ -173,10 +173,10 @@ TEST(TipTiltEnvironment, SimulatedRejectionEqualsTransferFunction) {
     s.loop.episode_length = frames;
     TipTiltEnvironment env(s);
     control::Integrator integrator(gain);
-    const Telemetry t = run_closed_loop(env, integrator, 7, frames);
+    const control::Telemetry t = control::run_closed_loop(env, integrator, 7, frames);
     const double out = std::sqrt(t.residual.col(0).tail(16000).squaredNorm() / 16000.0);
     const double in = std::sqrt(t.disturbance.col(0).tail(16000).squaredNorm() / 16000.0);
-    const double expected = std::abs(analysis::integrator_rejection(f, gain, lag, s.loop.rate_hz));
+    const double expected = std::abs(stats::integrator_rejection(f, gain, lag, s.loop.rate_hz));
     EXPECT_NEAR(out / in, expected, 0.01 * expected) << f << " Hz";
   }
 }
@@ -187,9 +187,9 @@ TEST(TipTiltEnvironment, SameSeedGivesBitIdenticalTelemetry) {
   auto run = [&](std::uint64_t seed) {
     TipTiltEnvironment env(s);
     control::Integrator integrator(0.3);
-    return run_closed_loop(env, integrator, seed, 1200);  // spans three episodes
+    return control::run_closed_loop(env, integrator, seed, 1200);  // spans three episodes
   };
-  const Telemetry a = run(11), b = run(11), c = run(12);
+  const control::Telemetry a = run(11), b = run(11), c = run(12);
   EXPECT_TRUE(a.residual == b.residual);
   EXPECT_TRUE(a.observation == b.observation);
   EXPECT_TRUE(a.command == b.command);
@@ -197,7 +197,7 @@ TEST(TipTiltEnvironment, SameSeedGivesBitIdenticalTelemetry) {
   // Sensor noise is its own stream: removing it leaves the disturbance realization unchanged.
   TipTiltEnvironment quiet(config::load_scenario("vibrations", {"disturbance.power_law.rms=0.3"}));
   control::OpenLoop none;
-  const Telemetry d = run_closed_loop(quiet, none, 11, 400);
+  const control::Telemetry d = control::run_closed_loop(quiet, none, 11, 400);
   EXPECT_TRUE(d.disturbance == a.disturbance.topRows(400));
 }
 

@@ -28,7 +28,7 @@ def cli_telemetry(tmp_path, preset, keys, seconds, seed, *controller):
 
 
 def python_loop(scenario, controller, frames, seed):
-    """The loop of loop::run_closed_loop, in Python: record frame k, act on it, step."""
+    """The loop of control::run_closed_loop, in Python: record frame k, act on it, step."""
     env = aorl.TipTiltEnv(scenario)
     obs, _ = env.reset(seed=seed)
     controller.reset()

@@ -7,9 +7,9 @@
 #include <random>
 
 #include "aorl/control/integrator.hpp"
+#include "aorl/control/residual_env.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/units.hpp"
-#include "aorl/loop/residual_env.hpp"
 #include "aorl/rl/export.hpp"
 #include "aorl/rl/policy.hpp"
 #include "aorl/rl/rdpg.hpp"
@@ -665,7 +665,7 @@ RdpgConfig residual_config(std::int64_t episodes) {
 TEST(Residual, TheActorStartsAsItsBaseController) {
   ToyEnvironment inner(toy());
   control::Integrator base(0.5);
-  loop::ResidualEnvironment env(inner, base);
+  control::ResidualEnvironment env(inner, base);
   Rdpg learner(residual_config(3), env);
   learner.base = &base;
   EXPECT_EQ(learner.network.observation_size, 4);  // o_t and the base's command
@@ -691,7 +691,7 @@ TEST(Residual, APolicyCarriesItsBaseAndActsAsInTraining) {
   TempDir dir;
   ToyEnvironment inner(toy());
   control::Integrator base(0.5);
-  loop::ResidualEnvironment env(inner, base);
+  control::ResidualEnvironment env(inner, base);
   const RdpgConfig c = residual_config(4);
   Rdpg learner(c, env);
   learner.base = &base;
@@ -722,7 +722,7 @@ TEST(Residual, APolicyCarriesItsBaseAndActsAsInTraining) {
 TEST(Residual, BehaviourCloningMeasuresTheCorrectionAgainstTheBasesCommands) {
   ToyEnvironment inner(toy());
   control::Integrator base(0.5);
-  loop::ResidualEnvironment env(inner, base);
+  control::ResidualEnvironment env(inner, base);
   RdpgConfig c = residual_config(5);
   c.bc_weight = 0.5;
   c.bc_target = BcTarget::kInitialActor;

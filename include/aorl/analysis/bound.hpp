@@ -59,13 +59,6 @@ Eigen::VectorXd autocovariance_from_spectrum(const Eigen::Ref<const Eigen::Vecto
 double finite_memory_prediction_error(const Eigen::Ref<const Eigen::VectorXd>& signal, double noise_variance,
                                       int horizon_frames, int memory_frames);
 
-/// The probabilities q_i that a frame shows the position commanded lag_min + i frames before it (i = 0 .. jitter),
-/// when every command draws its own delay uniformly in [lag_min, lag_min + jitter] frames, independently of the others,
-/// and the corrector shows the newest position that has arrived (loop::TipTiltEnvironment with loop.lag_jitter_frames,
-/// the bench emulator): q_i = P(d > lag_min) ... P(d > lag_min + i - 1) P(d <= lag_min + i). They sum to 1; jitter 0
-/// gives {1}. For a delay of 2 or 3 frames, {1/2, 1/2}.
-std::vector<double> shown_lag_probabilities(int lag_min_frames, int jitter_frames);
-
 /// The error variance of the best predictor from the infinite past when the prediction is shown at a random lag:
 /// horizon lag_min + i with probability probabilities[i], the lag unknown when the prediction is made (it is drawn
 /// after). The best prediction is then P = sum_i q_i E[x_{t+lag_min+i} | past], and with the Wold coefficients psi

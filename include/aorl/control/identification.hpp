@@ -23,16 +23,16 @@
 #include <nlohmann/json.hpp>
 
 #include "aorl/config/scenario.hpp"
-#include "aorl/loop/closed_loop.hpp"
+#include "aorl/control/closed_loop.hpp"
 
 namespace aorl::control {
 
 /// The pseudo-open-loop series o_t + DM_t / c of a run (rows = frames, columns = axes), lambda/D.
-Eigen::MatrixXd pseudo_open_loop(const loop::Telemetry& telemetry);
+Eigen::MatrixXd pseudo_open_loop(const control::Telemetry& telemetry);
 
 /// Runs `seconds` of closed loop (one episode) with an integrator of loop gain `gain` on `scenario` with `seed`, the
 /// identification run of the peer controllers. Throws aorl::Error if the gain is not in (0, stability limit).
-loop::Telemetry identification_run(const config::Scenario& scenario, double seconds, std::uint64_t seed, double gain);
+control::Telemetry identification_run(const config::Scenario& scenario, double seconds, std::uint64_t seed, double gain);
 
 /// The integrator gain used for identification runs when none is given: half the stability limit of the lag (0.309 at
 /// lag 3), safely stable and close to the optimum of the presets.

@@ -16,7 +16,7 @@
 //             rad per component; the rows x_t, the applied commands a_t and the observations are kept
 //   target    the hindsight command: with the lag k, a*_t = a_t + (pi/2) o_{t+k} (the increment that would have
 //             zeroed the residual k frames later); with a lag of k..k+J frames (loop.lag_jitter_frames = J), the
-//             average over the lags a frame shows, q_j = analysis::shown_lag_probabilities:
+//             average over the lags a frame shows, q_j = loop::shown_lag_probabilities:
 //             a*_t = sum_j q_j (pi/2) o_{t+k+j} + sum_{j,m} q_j q_m (P_{t+j-m} - P_{t-1}), P_n = a_0 + ... + a_n
 //   fit       S = argmin sum over the last replay_episodes episodes of |atanh(a*_t / L) - S x_t|^2 + ridge terms
 //             (each input's ridge relative to its energy), from the episodes' normal equations

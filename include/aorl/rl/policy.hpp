@@ -6,7 +6,7 @@
 // real-time use.
 // A residual policy (RdpgConfig::residual) carries its base controller: act() returns the base's command b_t plus the
 // actor's correction, the actor reading (o_t, b_t) and the previous correction (the applied command minus b_{t-1}),
-// as loop::ResidualEnvironment hands them to the learner.
+// as control::ResidualEnvironment hands them to the learner.
 
 #include <cstdint>
 #include <filesystem>
@@ -18,8 +18,8 @@
 #include <torch/torch.h>
 
 #include "aorl/control/controller.hpp"
+#include "aorl/control/residual_env.hpp"
 #include "aorl/loop/environment.hpp"
-#include "aorl/loop/residual_env.hpp"
 #include "aorl/rl/evaluation.hpp"
 #include "aorl/rl/networks.hpp"
 
@@ -51,7 +51,7 @@ class RlPolicy final : public control::Controller {
   Actor actor_;
   std::string name_;
   std::unique_ptr<control::Controller> base_;
-  std::optional<loop::ResidualBase> residual_;  // over *base_, for a residual policy
+  std::optional<control::ResidualBase> residual_;  // over *base_, for a residual policy
   Eigen::VectorXd observation_;                 // the actor's observation: o_t, then b_t for a residual policy
   LstmState state_;
   InputRows rows_;

@@ -165,7 +165,7 @@ struct RdpgConfig {
   /// jumped about, at 1e-4 they rose steadily (benchmarks/RESULTS.md).
   double dagger_lr = 0.0;
   double effective_dagger_lr() const { return dagger_lr > 0.0 ? dagger_lr : pretrain_lr; }
-  /// Residual control (loop::ResidualEnvironment): the actor's action is a correction added to the command of a base
+  /// Residual control (control::ResidualEnvironment): the actor's action is a correction added to the command of a base
   /// controller, the teacher (the integrator at integrator_gain, or the predictive controller), and its state holds
   /// the base's command after o_t. The actor's output layer starts at zero, so that the policy starts as the base
   /// itself and RL learns what to add to it. The caller wraps the environment and sets Rdpg::base; the policies

@@ -11,14 +11,14 @@
 #include "aorl/control/controller.hpp"
 #include "aorl/loop/environment.hpp"
 
-namespace aorl::loop {
+namespace aorl::control {
 
 /// The base controller's side of residual control, one frame at a time, shared by the learner's environment and the
 /// acting policy (rl::RlPolicy) so that both compute b_t and the applied correction alike.
 class ResidualBase {
  public:
   /// `base` is not owned and must outlive this; `action_size` is that of the loop.
-  ResidualBase(control::Controller& base, std::size_t action_size);
+  ResidualBase(Controller& base, std::size_t action_size);
 
   /// The episode start: the base reset, no command yet (the next frame's applied total is zero).
   void reset();
@@ -32,15 +32,15 @@ class ResidualBase {
   const Eigen::VectorXd& applied_correction() const { return correction_; }
 
  private:
-  control::Controller& base_;
+  Controller& base_;
   Eigen::VectorXd command_;     // b_t
   Eigen::VectorXd correction_;  // c_{t-1} - b_{t-1}
 };
 
-class ResidualEnvironment final : public Environment {
+class ResidualEnvironment final : public loop::Environment {
  public:
   /// Wraps `inner` and `base` (neither owned; both must outlive this). The base is reset with every episode.
-  ResidualEnvironment(Environment& inner, control::Controller& base);
+  ResidualEnvironment(loop::Environment& inner, Controller& base);
 
   /// The inner observation followed by the base's command: observation_size() = inner + action_size().
   std::size_t observation_size() const override { return inner_.observation_size() + inner_.action_size(); }
@@ -50,18 +50,18 @@ class ResidualEnvironment final : public Environment {
   double rate_hz() const override { return inner_.rate_hz(); }
 
   const Eigen::VectorXd& reset(std::uint64_t seed) override;
-  const Step& step(const Eigen::Ref<const Eigen::VectorXd>& correction) override;
-  const Step& current() const override { return step_; }
+  const loop::Step& step(const Eigen::Ref<const Eigen::VectorXd>& correction) override;
+  const loop::Step& current() const override { return step_; }
 
  private:
   // Copies the inner step and appends b_t to its observation.
-  void take(const Step& inner_step);
+  void take(const loop::Step& inner_step);
 
-  Environment& inner_;
+  loop::Environment& inner_;
   ResidualBase base_;
-  Step step_;
+  loop::Step step_;
   Eigen::VectorXd total_;    // c_t = b_t + r_t
   Eigen::VectorXd applied_;  // the applied c_t
 };
 
-}  // namespace aorl::loop
+}  // namespace aorl::control

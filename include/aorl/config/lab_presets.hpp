@@ -7,9 +7,9 @@
 #include <utility>
 #include <vector>
 
-namespace aorl::lab {
+namespace aorl::config {
 
 /// (name, TOML text) of each lab preset.
 const std::vector<std::pair<std::string, const char*>>& lab_presets();
 
-}  // namespace aorl::lab
+}  // namespace aorl::config

@@ -1,4 +1,4 @@
-#include "aorl/analysis/writers.hpp"
+#include "aorl/io/files.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -19,7 +19,7 @@
 
 #include "aorl/core/error.hpp"
 
-namespace aorl::analysis {
+namespace aorl::io {
 namespace {
 
 namespace fs = std::filesystem;
@@ -30,39 +30,6 @@ void create_parent(const fs::path& file) {
   std::error_code ec;
   fs::create_directories(parent, ec);
   if (ec) fail("cannot create the directory {} for {}: {}", parent.string(), file.string(), ec.message());
-}
-
-std::string_view trim(std::string_view text) {
-  const auto first = text.find_first_not_of(" \t\r");
-  if (first == std::string_view::npos) return {};
-  const auto last = text.find_last_not_of(" \t\r");
-  return text.substr(first, last - first + 1);
-}
-
-std::vector<std::string_view> split(std::string_view line) {
-  std::vector<std::string_view> fields;
-  std::size_t start = 0;
-  while (true) {
-    const auto comma = line.find(',', start);
-    fields.push_back(
-        trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
-  }
-  return fields;
-}
-
-// Parses a whole field as a double (locale independent, exact round trip of %.17g, accepts nan/inf and a leading '+').
-bool parse_double(std::string_view text, double& value) {
-  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
-  if (text.empty()) return false;
-  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-  return ec == std::errc() && end == text.data() + text.size();
-}
-
-std::string unquote(std::string_view name) {
-  if (name.size() >= 2 && name.front() == '"' && name.back() == '"') name = name.substr(1, name.size() - 2);
-  return std::string(name);
 }
 
 // cfitsio's text for a status code and the top of its error-message stack.
@@ -242,6 +209,38 @@ void check_fits_size(const fs::path& file, std::string_view what, double values,
 
 }  // namespace
 
+std::string_view trim(std::string_view text) {
+  const auto first = text.find_first_not_of(" \t\r");
+  if (first == std::string_view::npos) return {};
+  const auto last = text.find_last_not_of(" \t\r");
+  return text.substr(first, last - first + 1);
+}
+
+std::vector<std::string_view> split_fields(std::string_view line) {
+  std::vector<std::string_view> fields;
+  std::size_t start = 0;
+  while (true) {
+    const auto comma = line.find(',', start);
+    fields.push_back(
+        trim(line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start)));
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+  return fields;
+}
+
+bool parse_double(std::string_view text, double& value) {
+  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
+  if (text.empty()) return false;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  return ec == std::errc() && end == text.data() + text.size();
+}
+
+std::string unquote(std::string_view name) {
+  if (name.size() >= 2 && name.front() == '"' && name.back() == '"') name = name.substr(1, name.size() - 2);
+  return std::string(name);
+}
+
 void write_json(const fs::path& file, const nlohmann::json& value) {
   create_parent(file);
   // A temporary next to the target (same filesystem) so that the rename is atomic.
@@ -311,7 +310,7 @@ CsvTable read_csv(const fs::path& file) {
     ++line_number;
     const std::string_view text = trim(line);
     if (text.empty() || text.front() == '#') continue;
-    const auto fields = split(text);
+    const auto fields = split_fields(text);
     if (!have_header) {
       for (auto field : fields) table.columns.push_back(unquote(field));
       have_header = true;
@@ -455,4 +454,4 @@ CsvTable read_fits(const fs::path& file) {
   return table;
 }
 
-}  // namespace aorl::analysis
+}  // namespace aorl::io

@@ -1,7 +1,7 @@
 // Analytic checks of the residual statistics: RMS, Welch PSD (peak, Parseval, white-noise level, an independent
 // direct-DFT reference of scipy's formula) and the integrator's rejection and stability limit.
 
-#include "aorl/analysis/statistics.hpp"
+#include "aorl/core/statistics.hpp"
 
 #include <cmath>
 #include <complex>
@@ -17,7 +17,7 @@
 #include "aorl/core/error.hpp"
 #include "aorl/core/random.hpp"
 
-namespace aorl::analysis {
+namespace aorl::stats {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
@@ -213,4 +213,4 @@ TEST(Integrator, GainLimitIsTheClosedLoopStabilityBoundary) {
 }
 
 }  // namespace
-}  // namespace aorl::analysis
+}  // namespace aorl::stats

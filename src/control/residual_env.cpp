@@ -1,10 +1,10 @@
-#include "aorl/loop/residual_env.hpp"
+#include "aorl/control/residual_env.hpp"
 
 #include <algorithm>
 
-namespace aorl::loop {
+namespace aorl::control {
 
-ResidualBase::ResidualBase(control::Controller& base, std::size_t action_size)
+ResidualBase::ResidualBase(Controller& base, std::size_t action_size)
     : base_(base),
       command_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(action_size))),
       correction_(command_) {}
@@ -20,7 +20,7 @@ void ResidualBase::next(const Eigen::Ref<const Eigen::VectorXd>& observation,
   base_.act(observation, applied, command_);
 }
 
-ResidualEnvironment::ResidualEnvironment(Environment& inner, control::Controller& base)
+ResidualEnvironment::ResidualEnvironment(loop::Environment& inner, Controller& base)
     : inner_(inner),
       base_(base, inner.action_size()),
       total_(Eigen::VectorXd::Zero(static_cast<Eigen::Index>(inner.action_size()))),
@@ -29,7 +29,7 @@ ResidualEnvironment::ResidualEnvironment(Environment& inner, control::Controller
   step_.applied = total_;
 }
 
-void ResidualEnvironment::take(const Step& inner_step) {
+void ResidualEnvironment::take(const loop::Step& inner_step) {
   const Eigen::Index O = static_cast<Eigen::Index>(inner_.observation_size());
   step_.observation.head(O) = inner_step.observation;
   step_.observation.tail(applied_.size()) = base_.command();
@@ -51,9 +51,9 @@ const Eigen::VectorXd& ResidualEnvironment::reset(std::uint64_t seed) {
   return step_.observation;
 }
 
-const Step& ResidualEnvironment::step(const Eigen::Ref<const Eigen::VectorXd>& correction) {
+const loop::Step& ResidualEnvironment::step(const Eigen::Ref<const Eigen::VectorXd>& correction) {
   total_ = base_.command() + correction;
-  const Step& s = inner_.step(total_);
+  const loop::Step& s = inner_.step(total_);
   if (s.applied.size() == total_.size()) {
     applied_ = s.applied;
   } else {
@@ -66,4 +66,4 @@ const Step& ResidualEnvironment::step(const Eigen::Ref<const Eigen::VectorXd>& c
   return step_;
 }
 
-}  // namespace aorl::loop
+}  // namespace aorl::control

@@ -1,4 +1,4 @@
-#include "aorl/analysis/statistics.hpp"
+#include "aorl/core/statistics.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 
 #include "aorl/core/error.hpp"
 
-namespace aorl::analysis {
+namespace aorl::stats {
 
 Rms rms(const Eigen::Ref<const Eigen::MatrixXd>& series) {
   if (series.rows() == 0) fail("rms: the series has no frames");
@@ -81,4 +81,4 @@ double integrator_gain_limit(int lag_frames) {
   return 2.0 * std::sin(std::numbers::pi / (2.0 * (2.0 * lag_frames - 1.0)));
 }
 
-}  // namespace aorl::analysis
+}  // namespace aorl::stats

@@ -3,12 +3,13 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
-namespace aorl::analysis {
+namespace aorl::io {
 
 /// Writes `value` as indented JSON to `file` (atomically: a temporary file next to it renamed into place). Missing
 /// parent directories are created, as by every writer here.
@@ -51,4 +52,13 @@ void write_fits_image(const std::filesystem::path& file, const Eigen::Ref<const 
 /// is one row. Gzip-compressed files (.fits.gz) are read transparently.
 CsvTable read_fits(const std::filesystem::path& file);
 
-}  // namespace aorl::analysis
+/// The pieces of a text table's line, shared by every reader of CSV text: `text` without leading and trailing blanks
+/// (spaces, tabs, '\r'); the comma-separated fields of `line`, each trimmed; a whole field as a double
+/// (locale-independent, an exact round trip of "%.17g", nan and inf accepted, a leading '+' too); a name without the
+/// double quotes around it.
+std::string_view trim(std::string_view text);
+std::vector<std::string_view> split_fields(std::string_view line);
+bool parse_double(std::string_view text, double& value);
+std::string unquote(std::string_view name);
+
+}  // namespace aorl::io

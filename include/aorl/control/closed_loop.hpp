@@ -9,7 +9,7 @@
 #include "aorl/control/controller.hpp"
 #include "aorl/loop/environment.hpp"
 
-namespace aorl::loop {
+namespace aorl::control {
 
 /// Frame-by-frame record of a closed-loop run; row t is frame t, columns are axes.
 struct Telemetry {
@@ -28,7 +28,7 @@ struct Telemetry {
 /// Resets `env` with `seed` and `controller`, then runs `frames` frames (one episode of the environment, or several
 /// if frames exceeds it: the environment and controller are reset at each episode start with seed + episode).
 /// `progress`, if given, is called with the number of frames done, every few thousand frames.
-Telemetry run_closed_loop(Environment& env, control::Controller& controller, std::uint64_t seed, std::size_t frames,
+Telemetry run_closed_loop(loop::Environment& env, Controller& controller, std::uint64_t seed, std::size_t frames,
                           const std::function<void(std::size_t)>& progress = {});
 
-}  // namespace aorl::loop
+}  // namespace aorl::control

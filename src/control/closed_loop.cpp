@@ -1,8 +1,8 @@
-#include "aorl/loop/closed_loop.hpp"
+#include "aorl/control/closed_loop.hpp"
 
-namespace aorl::loop {
+namespace aorl::control {
 
-Telemetry run_closed_loop(Environment& env, control::Controller& controller, std::uint64_t seed, std::size_t frames,
+Telemetry run_closed_loop(loop::Environment& env, Controller& controller, std::uint64_t seed, std::size_t frames,
                           const std::function<void(std::size_t)>& progress) {
   const auto n = static_cast<Eigen::Index>(frames);
   const auto n_obs = static_cast<Eigen::Index>(env.observation_size());
@@ -24,7 +24,7 @@ Telemetry run_closed_loop(Environment& env, control::Controller& controller, std
 
   for (Eigen::Index k = 0; k < n; ++k) {
     // sense: record frame k as the environment presents it.
-    const Step& now = env.current();
+    const loop::Step& now = env.current();
     t.observation.row(k) = now.observation.transpose();
     t.residual.row(k) = now.residual.transpose();
     t.disturbance.row(k) = now.disturbance.transpose();
@@ -33,7 +33,7 @@ Telemetry run_closed_loop(Environment& env, control::Controller& controller, std
 
     // act, then apply: the command computed at frame k (what the corrector will receive after the lag).
     controller.act(now.observation, previous, action);
-    const Step& next = env.step(action);
+    const loop::Step& next = env.step(action);
     t.command.row(k) = next.applied.transpose();
     previous = next.applied;
     if (next.runaway) ++t.runaway_frames;
@@ -49,4 +49,4 @@ Telemetry run_closed_loop(Environment& env, control::Controller& controller, std
   return t;
 }
 
-}  // namespace aorl::loop
+}  // namespace aorl::control

@@ -11,11 +11,11 @@
 // units, section 4: "the same hyperparameters") into rad RMS and scales the networks' inputs; everything else is the
 // simulation's.
 
-#include "aorl/lab/lab_presets.hpp"
+#include "aorl/config/lab_presets.hpp"
 
 #include <string>
 
-namespace aorl::lab {
+namespace aorl::config {
 namespace {
 
 // The frequencies sit where the simulation's sit relative to the integrator's bandwidth: at 1 kHz with a lag of 3 an
@@ -150,4 +150,4 @@ const std::vector<std::pair<std::string, const char*>>& lab_presets() {
   return presets;
 }
 
-}  // namespace aorl::lab
+}  // namespace aorl::config

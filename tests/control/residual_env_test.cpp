@@ -1,15 +1,19 @@
-#include "aorl/loop/residual_env.hpp"
+#include "aorl/control/residual_env.hpp"
 
 #include <gtest/gtest.h>
 
+#include "aorl/control/closed_loop.hpp"
 #include "aorl/control/integrator.hpp"
 #include "aorl/control/predictive.hpp"
 #include "aorl/core/units.hpp"
-#include "aorl/loop/closed_loop.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 
 namespace aorl::loop {
 namespace {
+
+using control::ResidualEnvironment;
+using control::run_closed_loop;
+using control::Telemetry;
 
 TEST(ResidualEnvironment, AZeroCorrectionIsTheBaseControllerAlone) {
   // (a limit the commands never reach, so that the telemetry's clipped commands are the base's)

@@ -6,7 +6,7 @@
 
 #include <Eigen/Core>
 
-namespace aorl::analysis {
+namespace aorl::stats {
 
 /// RMS of a residual series (rows = frames, columns = axes), lambda/D.
 struct Rms {
@@ -39,4 +39,4 @@ std::complex<double> integrator_rejection(double frequency_hz, double gain, int 
 /// The integrator's stability limit 2 sin(pi / (2 (2 lag - 1))) for the loop above.
 double integrator_gain_limit(int lag_frames);
 
-}  // namespace aorl::analysis
+}  // namespace aorl::stats

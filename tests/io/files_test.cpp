@@ -1,6 +1,6 @@
 // Round trips of the result writers (JSON, CSV, FITS bit-exact) and their error messages.
 
-#include "aorl/analysis/writers.hpp"
+#include "aorl/io/files.hpp"
 
 #include <csignal>
 #include <cstring>
@@ -18,7 +18,7 @@
 #include "aorl/core/error.hpp"
 #include "aorl/core/random.hpp"
 
-namespace aorl::analysis {
+namespace aorl::io {
 namespace {
 
 namespace fs = std::filesystem;
@@ -289,4 +289,4 @@ TEST_F(WritersTest, FitsErrorsNameTheFile) {
 }
 
 }  // namespace
-}  // namespace aorl::analysis
+}  // namespace aorl::io
