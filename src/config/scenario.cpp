@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "aorl/config/toml_reader.hpp"
 #include "aorl/core/error.hpp"
 
 namespace aorl::config {
@@ -116,67 +117,12 @@ void visit_scenario(V& v, Scenario& s) {
 // ---------------------------------------------------------------------------------------------------------------
 // Reader: TOML -> Scenario, with type, range and unknown-key checks.
 
-class Reader {
+class Reader : public TomlReader {
  public:
   Reader(const toml::table& root, std::string source, std::filesystem::path base_dir)
-      : source_(std::move(source)), base_dir_(std::move(base_dir)) {
-    stack_.push_back({&root, "", {}});
-  }
+      : TomlReader(&root, std::move(source), "", "aorl scenario keys"), base_dir_(std::move(base_dir)) {}
 
-  void number(const char* key, double& value, double lo, double hi, const char*) {
-    const toml::node* node = find(key);
-    if (!node) return;
-    if (auto f = node->value_exact<double>()) {
-      value = *f;
-    } else if (auto i = node->value_exact<std::int64_t>()) {
-      value = static_cast<double>(*i);
-    } else {
-      fail_key(key, node, "a number");
-    }
-    if (!std::isfinite(value) || value < lo || value > hi) {
-      fail("{}: key '{}' = {} is out of range [{}, {}]", source_, path(key), value, lo, hi);
-    }
-  }
-
-  void optional_number(const char* key, std::optional<double>& value, double lo, double hi, const char* doc) {
-    if (!find(key)) return;
-    double x = 0.0;
-    number(key, x, lo, hi, doc);
-    value = x;
-  }
-
-  void integer(const char* key, int& value, int lo, int hi, const char*) {
-    const toml::node* node = find(key);
-    if (!node) return;
-    auto i = node->value_exact<std::int64_t>();
-    if (!i) fail_key(key, node, "an integer");
-    if (*i < lo || *i > hi) fail("{}: key '{}' = {} is out of range [{}, {}]", source_, path(key), *i, lo, hi);
-    value = static_cast<int>(*i);
-  }
-
-  void text(const char* key, std::string& value, std::initializer_list<const char*> allowed, const char*) {
-    const toml::node* node = find(key);
-    if (!node) return;
-    auto s = node->value_exact<std::string>();
-    if (!s) fail_key(key, node, "a string");
-    if (allowed.size() > 0) {
-      bool ok = false;
-      for (const char* a : allowed) ok = ok || *s == a;
-      if (!ok) {
-        fail("{}: key '{}' = \"{}\" is not one of {}", source_, path(key), *s,
-             fmt::join(allowed.begin(), allowed.end(), ", "));
-      }
-    }
-    value = *s;
-  }
-
-  void flag(const char* key, bool& value, const char*) {
-    const toml::node* node = find(key);
-    if (!node) return;
-    auto b = node->value_exact<bool>();
-    if (!b) fail_key(key, node, "a boolean");
-    value = *b;
-  }
+  using TomlReader::text;
 
   void axis(const char* key, int& value, const char*) {
     std::string name = axis_name(value);
@@ -192,7 +138,7 @@ class Reader {
     value.clear();
     for (const toml::node& item : *array) {
       auto s = item.value_exact<std::string>();
-      if (!s || (*s != "x" && *s != "y")) fail("{}: key '{}' must hold only \"x\" and \"y\"", source_, path(key));
+      if (!s || (*s != "x" && *s != "y")) fail("{}: key '{}' must hold only \"x\" and \"y\"", source(), path(key));
       value.push_back(*s == "x" ? 0 : 1);
     }
   }
@@ -201,7 +147,7 @@ class Reader {
     std::string text_value;
     const toml::node* node = find(key);
     if (!node) {
-      if (value.empty()) fail("{}: key '{}' is required", source_, path(key));
+      if (value.empty()) fail("{}: key '{}' is required", source(), path(key));
       return;
     }
     text(key, text_value, {}, "");
@@ -209,98 +155,12 @@ class Reader {
     value = p.is_absolute() ? p : base_dir_ / p;
   }
 
-  template <typename F>
-  void table(const char* key, F&& body) {
-    const toml::node* node = find(key);
-    const toml::table* sub = nullptr;
-    if (node) {
-      sub = node->as_table();
-      if (!sub) fail_key(key, node, "a table");
-    }
-    enter(sub, key);
-    body();
-    leave();
-  }
-
-  template <typename T, typename F>
-  void optional_table(const char* key, std::optional<T>& value, F&& body) {
-    const toml::node* node = find(key);
-    if (!node) return;
-    if (!node->as_table()) fail_key(key, node, "a table");
-    value.emplace();
-    table(key, [&] { body(*value); });
-  }
-
-  template <typename T, typename F>
-  void table_array(const char* key, std::vector<T>& value, F&& body) {
-    const toml::node* node = find(key);
-    if (!node) return;
-    const toml::array* array = node->as_array();
-    if (!array) fail_key(key, node, "an array of tables ([[...]])");
-    value.clear();
-    for (std::size_t i = 0; i < array->size(); ++i) {
-      const toml::table* sub = (*array)[i].as_table();
-      const std::string item = fmt::format("{}.{}", key, i);
-      if (!sub) fail("{}: key '{}' must be a table", source_, path(item.c_str()));
-      value.emplace_back();
-      enter(sub, item);
-      body(value.back());
-      leave();
-    }
-  }
-
   /// Checks that every key of the root table was read (module tables excepted).
-  void finish_root() { check_unknown(*stack_.front().table, "", true); }
+  void finish_root() { finish(kModuleTables); }
 
  private:
-  struct Level {
-    const toml::table* table;  // null: the table is absent, every key takes its default
-    std::string prefix;
-    std::set<std::string> seen;
-  };
-
-  const toml::node* find(const char* key) {
-    Level& level = stack_.back();
-    level.seen.insert(key);
-    return level.table ? level.table->get(key) : nullptr;
-  }
-
-  std::string path(const char* key) const {
-    const std::string& prefix = stack_.back().prefix;
-    return prefix.empty() ? std::string(key) : prefix + "." + key;
-  }
-
-  [[noreturn]] void fail_key(const char* key, const toml::node* node, const char* expected) const {
-    std::ostringstream shown;
-    node->visit([&](const auto& value) { shown << value; });
-    fail("{}: key '{}' must be {}, got {}", source_, path(key), expected, shown.str());
-  }
-
-  void enter(const toml::table* table, const std::string& key) {
-    stack_.push_back({table, path(key.c_str()), {}});
-  }
-
-  void leave() {
-    const Level& level = stack_.back();
-    if (level.table) check_unknown(*level.table, level.prefix, false, &level.seen);
-    stack_.pop_back();
-  }
-
-  void check_unknown(const toml::table& table, const std::string& prefix, bool root,
-                     const std::set<std::string>* seen = nullptr) const {
-    const std::set<std::string>& known = seen ? *seen : stack_.front().seen;
-    for (const auto& [key, node] : table) {
-      const std::string name(key.str());
-      if (known.count(name)) continue;
-      if (root && kModuleTables.count(name)) continue;
-      const std::string full = prefix.empty() ? name : prefix + "." + name;
-      fail("{}: unknown key '{}' (run `aorl scenario keys` for the list)", source_, full);
-    }
-  }
-
-  std::string source_;
+  using TomlReader::path;
   std::filesystem::path base_dir_;
-  std::vector<Level> stack_;
 };
 
 // ---------------------------------------------------------------------------------------------------------------

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "aorl/config/toml_reader.hpp"
 #include "aorl/core/error.hpp"
 
 namespace aorl::lab {
@@ -63,93 +64,6 @@ void visit_bench(V& v, BenchParams& p) {
     v.number("read_noise", p.camera.read_noise, 0.0, kInf, "Gaussian noise per pixel, units of the PSF peak.");
   });
 }
-
-class Reader {
- public:
-  Reader(const toml::table* root, std::string source) : source_(std::move(source)) {
-    stack_.push_back({root, "bench", {}});
-  }
-
-  void text(const char* key, std::string& value, const char*) {
-    if (const toml::node* n = find(key)) {
-      auto s = n->value_exact<std::string>();
-      if (!s) wrong(key, n, "a string");
-      value = *s;
-    }
-  }
-  void number(const char* key, double& value, double lo, double hi, const char*) {
-    const toml::node* n = find(key);
-    if (!n) return;
-    if (auto f = n->value_exact<double>()) {
-      value = *f;
-    } else if (auto i = n->value_exact<std::int64_t>()) {
-      value = static_cast<double>(*i);
-    } else {
-      wrong(key, n, "a number");
-    }
-    if (!std::isfinite(value) || value < lo || value > hi) {
-      fail("{}: key '{}' = {} is out of range [{}, {}]", source_, path(key), value, lo, hi);
-    }
-  }
-  void integer(const char* key, int& value, int lo, int hi, const char*) {
-    const toml::node* n = find(key);
-    if (!n) return;
-    auto i = n->value_exact<std::int64_t>();
-    if (!i) wrong(key, n, "an integer");
-    if (*i < lo || *i > hi) fail("{}: key '{}' = {} is out of range [{}, {}]", source_, path(key), *i, lo, hi);
-    value = static_cast<int>(*i);
-  }
-  void flag(const char* key, bool& value, const char*) {
-    if (const toml::node* n = find(key)) {
-      auto b = n->value_exact<bool>();
-      if (!b) wrong(key, n, "a boolean");
-      value = *b;
-    }
-  }
-  template <typename F>
-  void table(const char* key, F&& body) {
-    const toml::node* n = find(key);
-    const toml::table* sub = nullptr;
-    if (n) {
-      sub = n->as_table();
-      if (!sub) wrong(key, n, "a table");
-    }
-    stack_.push_back({sub, path(key), {}});
-    body();
-    finish();
-    stack_.pop_back();
-  }
-  void finish() {
-    const Level& level = stack_.back();
-    if (!level.table) return;
-    for (const auto& [k, node] : *level.table) {
-      const std::string name(k.str());
-      if (!level.seen.count(name)) {
-        fail("{}: unknown key '{}.{}' (run `aorl bench-emulator --keys` for the list)", source_, level.prefix, name);
-      }
-    }
-  }
-
- private:
-  struct Level {
-    const toml::table* table;
-    std::string prefix;
-    std::set<std::string> seen;
-  };
-  const toml::node* find(const char* key) {
-    Level& level = stack_.back();
-    level.seen.insert(key);
-    return level.table ? level.table->get(key) : nullptr;
-  }
-  std::string path(const char* key) const { return stack_.back().prefix + "." + key; }
-  [[noreturn]] void wrong(const char* key, const toml::node* node, const char* expected) const {
-    std::ostringstream shown;
-    node->visit([&](const auto& value) { shown << value; });
-    fail("{}: key '{}' must be {}, got {}", source_, path(key), expected, shown.str());
-  }
-  std::string source_;
-  std::vector<Level> stack_;
-};
 
 class Writer {
  public:
@@ -220,7 +134,7 @@ BenchParams parse_bench_params(const config::Scenario& scenario) {
     if (!bench) fail("{}: key 'bench' must be a table", source);
   }
   BenchParams p;
-  Reader reader(bench, source);
+  config::TomlReader reader(bench, source, "bench", "aorl bench-emulator --keys");
   visit_bench(reader, p);
   reader.finish();
 
