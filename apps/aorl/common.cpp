@@ -16,7 +16,6 @@
 #include "aorl/core/error.hpp"
 #include "aorl/core/statistics.hpp"
 #include "aorl/io/files.hpp"
-#include "aorl/lab/experiments.hpp"
 #include "aorl/loop/tiptilt_env.hpp"
 #include "aorl/report/report.hpp"
 
@@ -332,7 +331,7 @@ control::GainSearch tune_gain(const RunEnvironment& run, const config::Scenario&
       std::fprintf(stderr, "%s\n", text.c_str());
     }
   };
-  return lab::tune_integrator_on(*run.env, frames, seed, done, on_run);
+  return control::tune_integrator_on(*run.env, frames, seed, done, on_run);
 }
 
 }  // namespace

@@ -132,7 +132,7 @@ inline constexpr const char* kGainSearchPartialFile = "gain_search.partial.json"
 
 /// The optimal integrator gain for `run`, recorded in `record` (kGainSearchFile: the gain, its RMS, every gain tried,
 /// and what the search ran on: the scenario, the bench's prefix and COG keywords ("" and none for the simulator),
-/// seconds per gain, seed). Searched on the bench itself (lab::tune_integrator_on, tune_seconds_for() of frames per
+/// seconds per gain, seed). Searched on the bench itself (control::tune_integrator_on, tune_seconds_for() of frames per
 /// gain, RMS of the measured COG), else in the simulator (control::tune_integrator). A record `earlier` ("" for none)
 /// of the same search, with the same inputs, is read instead of searching again: a resumed training keeps the
 /// reference integrator it started with, and `aorl evaluate` takes its policy's training's search when it would run

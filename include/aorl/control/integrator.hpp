@@ -7,11 +7,13 @@
 // integrator's own estimate of the corrector position). leak = 0 is the pure integrator.
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "aorl/config/scenario.hpp"
 #include "aorl/control/controller.hpp"
+#include "aorl/loop/environment.hpp"
 
 namespace aorl::control {
 
@@ -59,5 +61,17 @@ struct GainSearch {
 /// stability limit of the lag, then a fine scan (step 0.001) +-0.02 around the best coarse gain: the optimum is found
 /// to +-0.0005.
 GainSearch tune_integrator(const config::Scenario& scenario, double seconds, std::uint64_t seed);
+
+/// Integrator gain search on any environment, a bench included (tune_integrator above makes a TipTiltEnvironment of
+/// its own): gains from `step` to `max_gain` in steps of `step`, then +-step around the best in steps of step / 5,
+/// each a closed-loop run of `frames` frames with seed `seed`; the RMS is that of the observations (what a bench measures).
+/// `on_run`, if given, is called after each run with its number (1-based), the number of runs, the gain and its RMS
+/// (on a bench each run takes frames / rate seconds: the search is minutes). `done` holds runs of an interrupted
+/// search with the same arguments (its gains and rms_values): their gains are not run again, their RMS is taken as
+/// measured, and `on_run` is called only for the runs made now (numbered after those reused).
+GainSearch tune_integrator_on(
+    loop::Environment& env, std::size_t frames, std::uint64_t seed, const GainSearch& done = {},
+    const std::function<void(std::size_t run, std::size_t runs, double gain, double rms)>& on_run = {},
+    double max_gain = 1.0, double step = 0.05);
 
 }  // namespace aorl::control

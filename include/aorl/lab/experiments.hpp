@@ -12,7 +12,6 @@
 #include <vector>
 
 #include "aorl/config/scenario.hpp"
-#include "aorl/control/integrator.hpp"
 #include "aorl/loop/environment.hpp"
 
 namespace aorl::lab {
@@ -43,18 +42,6 @@ class ChildProcess {
   pid_t pid_ = -1;
   int status_ = -1;
 };
-
-/// Integrator gain search on an environment (the simulator's tune_integrator works on a TipTiltEnvironment it makes
-/// itself): gains from `step` to `max_gain` in steps of `step`, then +-step around the best in steps of step / 5, each
-/// a closed-loop run of `frames` frames with seed `seed`; the RMS is that of the observations (what a bench measures).
-/// `on_run`, if given, is called after each run with its number (1-based), the number of runs, the gain and its RMS
-/// (on a bench each run takes frames / rate seconds: the search is minutes). `done` holds runs of an interrupted
-/// search with the same arguments (its gains and rms_values): their gains are not run again, their RMS is taken as
-/// measured, and `on_run` is called only for the runs made now (numbered after those reused).
-control::GainSearch tune_integrator_on(
-    loop::Environment& env, std::size_t frames, std::uint64_t seed, const control::GainSearch& done = {},
-    const std::function<void(std::size_t run, std::size_t runs, double gain, double rms)>& on_run = {},
-    double max_gain = 1.0, double step = 0.05);
 
 /// The scenario of one point of the varying-vibration sweep: `base` with its disturbances replaced by one x vibration
 /// of `frequency_hz` and peak `amplitude_lambda_d` (none at 0 Hz: the bench's own noise, as in the paper), and one
