@@ -13,7 +13,8 @@
 #include "aorl/loop/tiptilt_env.hpp"
 
 // Counts heap allocations to check that step() never allocates.
-#if defined(__GLIBC__)
+// (Not under AddressSanitizer, which owns malloc: the normal build checks it.)
+#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
 extern "C" void* __libc_malloc(std::size_t size);
 namespace {
 std::atomic<bool> g_count{false};

@@ -27,7 +27,8 @@
 #include "aorl/optics/tiptilt_imager.hpp"
 
 // Counts heap allocations (Eigen and operator new both end in malloc) to check that the per-call path never allocates.
-#if defined(__GLIBC__)
+// (Not under AddressSanitizer, which owns malloc: the normal build checks it.)
+#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__)
 extern "C" void* __libc_malloc(std::size_t size);
 namespace {
 std::atomic<bool> g_count_mallocs{false};

@@ -20,6 +20,9 @@
 #include "aorl/rt/policy.hpp"
 #include "../support/rt_print.hpp"
 
+// AddressSanitizer owns the allocator: under it this file is empty (the normal build runs it).
+#if !defined(__SANITIZE_ADDRESS__)
+
 extern "C" {
 void* __libc_malloc(std::size_t);
 void* __libc_calloc(std::size_t, std::size_t);
@@ -186,3 +189,5 @@ TEST(RtNoAllocation, ControllerAdapterAct) {
 
 }  // namespace
 }  // namespace aorl::rt
+
+#endif  // !__SANITIZE_ADDRESS__
