@@ -249,8 +249,9 @@ float tanh_approx(float x) noexcept { return tanh_f(x); }
 
 using ForwardFn = bool (*)(const Network&, const float*, const float*, Scratch, float*, float*, float*) noexcept;
 
-// The ifunc resolver: runs once, when the program is loaded, before any constructor.
-extern "C" ForwardFn aorl_rt_resolve_forward() {
+// The ifunc resolver: runs once, when the program is loaded, before any constructor — and before a sanitizer's
+// run-time is set up, so it is built without their checks (an instrumented resolver crashes at load).
+extern "C" __attribute__((no_sanitize("address", "undefined"))) ForwardFn aorl_rt_resolve_forward() {
   __builtin_cpu_init();
   if (__builtin_cpu_supports("x86-64-v4")) return forward_v4;
   if (__builtin_cpu_supports("x86-64-v3")) return forward_v3;

@@ -428,7 +428,7 @@ Model decode(std::span<const std::uint8_t> bytes, std::string_view source) {
   const auto arrays = arrays_of(m);
   for (std::size_t k = 0; k < layout.size(); ++k) {
     arrays[k]->resize(layout[k].length);
-    std::memcpy(arrays[k]->data(), p + offset, 4 * layout[k].length);
+    if (layout[k].length > 0) std::memcpy(arrays[k]->data(), p + offset, 4 * layout[k].length);  // an empty array's data() may be null
     offset += 4 * layout[k].length;
   }
   try {
