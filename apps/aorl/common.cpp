@@ -142,6 +142,8 @@ RunEnvironment open_environment(const config::Scenario& scenario, const std::str
                                 const std::filesystem::path& out_dir) {
   RunEnvironment run;
   if (bench_prefix.empty()) {
+    // The simulator does not fly the [bench] table, but a mistyped bench key is an error wherever the scenario runs.
+    static_cast<void>(lab::parse_bench_params(scenario));
     run.env = std::make_unique<loop::TipTiltEnvironment>(scenario);
   } else {
     auto bench = lab::open_bench_for_run(scenario, bench_prefix, out_dir);

@@ -230,6 +230,10 @@ TEST(Cli, BadInputIsAClearError) {
   r = run_aorl("simulate --scenario " + (dir / "broken.toml").string() + " --out " + dir.string());
   EXPECT_EQ(r.status, 2);
   EXPECT_THAT(r.output, HasSubstr("broken.toml:2"));
+  // The [bench] table is checked in the simulator too (it used to be read only with --bench).
+  r = run_aorl("simulate --scenario lab-vibrations --seconds 1 --set bench.slm.nope=1 --out " + (dir / "b").string());
+  EXPECT_EQ(r.status, 2);
+  EXPECT_THAT(r.output, HasSubstr("bench.slm.nope"));
 }
 
 // Values that ran something else than asked: a negative --gain ran a gain search, nan/inf an open loop reported as
