@@ -243,29 +243,13 @@ std::string unquote(std::string_view name) {
 
 void write_json(const fs::path& file, const nlohmann::json& value) {
   create_parent(file);
-  // A temporary next to the target (same filesystem) so that the rename is atomic.
-  // Unique per process and call, so that concurrent writers never share a temporary.
-  static std::atomic<unsigned> counter{0};
-  fs::path tmp = file;
-  tmp += fmt::format(".tmp{}.{}", static_cast<long>(::getpid()), counter.fetch_add(1));
-  {
+  write_atomically(file, [&](const fs::path& tmp) {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) fail("{}: cannot open {} for writing: {}", file.string(), tmp.string(), std::strerror(errno));
     out << value.dump(2) << '\n';
     out.flush();
-    if (!out) {
-      std::error_code ignored;
-      fs::remove(tmp, ignored);
-      fail("{}: writing {} failed", file.string(), tmp.string());
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, file, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    fail("{}: cannot rename {} into place: {}", file.string(), tmp.string(), ec.message());
-  }
+    if (!out) fail("{}: writing {} failed", file.string(), tmp.string());
+  });
 }
 
 nlohmann::json read_json(const fs::path& file) {
