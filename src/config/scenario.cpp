@@ -290,14 +290,7 @@ void apply_override(toml::table& root, const std::string& assignment, const std:
   const std::string key = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
 
-  // The value as TOML (number, boolean, array, quoted string), else as a bare string.
-  toml::table parsed;
-  try {
-    parsed = toml::parse("v = " + text);
-  } catch (const toml::parse_error&) {
-    parsed = toml::table{};
-    parsed.insert("v", text);
-  }
+  const toml::table parsed = parse_override_value(text);
 
   // Walk the dotted path, creating tables as needed; numeric segments index arrays of tables.
   std::vector<std::string> parts;

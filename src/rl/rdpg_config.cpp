@@ -14,6 +14,7 @@
 #include <fmt/ranges.h>
 #include <toml++/toml.h>
 
+#include "aorl/config/toml_reader.hpp"
 #include "aorl/core/error.hpp"
 #include "aorl/core/names.hpp"
 #include "aorl/rl/rdpg.hpp"
@@ -474,15 +475,6 @@ void set_node(RdpgConfig& config, const std::string& key, const toml::node& node
   }
 }
 
-// The value of a key=value override as a TOML node: a TOML value, else a bare word (a string).
-toml::table parse_value(const std::string& value) {
-  try {
-    return toml::parse("v = " + value);
-  } catch (const toml::parse_error&) {
-    return toml::table{{"v", value}};
-  }
-}
-
 // Sets the "key=value" overrides of `config` in order (not validated); returns the keys.
 std::vector<std::string> set_overrides(RdpgConfig& config, const std::vector<std::string>& overrides) {
   std::vector<std::string> keys;
@@ -491,7 +483,7 @@ std::vector<std::string> set_overrides(RdpgConfig& config, const std::vector<std
     if (eq == std::string::npos) fail("rdpg override '{}' is not key=value", o);
     auto key = o.substr(0, eq);
     if (key.rfind("rdpg.", 0) == 0) key = key.substr(5);
-    const auto parsed = parse_value(o.substr(eq + 1));
+    const auto parsed = config::parse_override_value(o.substr(eq + 1));
     set_node(config, key, *parsed.get("v"));
     keys.push_back(key);
   }

@@ -21,6 +21,16 @@
 
 namespace aorl::config {
 
+/// The value of a `key=value` override (`--set`, `--rdpg`) as the node "v" of a table: a TOML value (number,
+/// boolean, array, quoted string), else the bare word as a string.
+inline toml::table parse_override_value(const std::string& text) {
+  try {
+    return toml::parse("v = " + text);
+  } catch (const toml::parse_error&) {
+    return toml::table{{"v", text}};
+  }
+}
+
 class TomlReader {
  public:
   /// `root` may be null (an absent table: every key keeps its default). `prefix` is the root's path ("" for a whole
